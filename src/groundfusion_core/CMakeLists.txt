@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.10)
+project(groundfusion_core)
+
+# ROS-free core: catkin is used only to build, export and run gtests.
+find_package(catkin REQUIRED)
+find_package(Eigen3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenMP REQUIRED)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+add_compile_options(-Wall -Wextra)
+
+# Each module is its own library, defined in src/<module>/CMakeLists.txt,
+# with its gtests in test/. Add a module: one name here, one add_subdirectory below.
+set(GF_CORE_LIBS
+  groundfusion_geometry
+  groundfusion_camera
+)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES ${GF_CORE_LIBS}
+  DEPENDS OpenCV
+)
+
+# The real data lives in ../shared/data beside the repository (resolved through
+# symlinks, so workspaces that link this package find it too).
+get_filename_component(GF_CORE_REAL_DIR "${PROJECT_SOURCE_DIR}" REALPATH)
+get_filename_component(GF_SHARED_DATA_DIR "${GF_CORE_REAL_DIR}/../../../shared/data" ABSOLUTE)
+
+include_directories(include SYSTEM ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
+
+# A module library with the common settings: gf_add_library(name SOURCES...)
+function(gf_add_library name)
+  add_library(${name} ${ARGN})
+  target_link_libraries(${name} PUBLIC ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  install(TARGETS ${name}
+    ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endfunction()
+
+# A gtest of the core: gf_add_gtest(name source LIBS...)
+function(gf_add_gtest name source)
+  if(CATKIN_ENABLE_TESTING)
+    catkin_add_gtest(${name} ${source}
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    if(TARGET ${name})
+      target_link_libraries(${name} ${ARGN} ${GTEST_MAIN_LIBRARIES})
+      target_compile_definitions(${name} PRIVATE
+        GF_SHARED_DATA_DIR="${GF_SHARED_DATA_DIR}")
+    endif()
+  endif()
+endfunction()
+
+add_subdirectory(src/geometry)
+add_subdirectory(src/camera)
+
+install(DIRECTORY include/${PROJECT_NAME}/
+  DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

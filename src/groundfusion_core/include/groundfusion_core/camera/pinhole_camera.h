@@ -1,0 +1,70 @@
+// Pinhole camera model, image pyramids, and vertex/normal maps.
+//
+// Images are OpenCV matrices with these types everywhere in the stack:
+//  - depth:     CV_32FC1, metres; an invalid pixel is 0 (never NaN: loaders and
+//               converters map NaN, inf and negative values to 0).
+//  - intensity: CV_32FC1, in [0, 1].
+//  - vertices:  CV_32FC3, camera coordinates in metres; invalid = (NaN, NaN, NaN).
+//  - normals:   CV_32FC3, unit vectors facing the camera; invalid = NaN.
+// Pixel (u, v) has its centre at integer coordinates (TUM / OpenCV convention).
+// All functions are pure and thread-safe; the heavier ones use OpenMP.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace groundfusion {
+
+struct PinholeCamera {
+  int width = 640;
+  int height = 480;
+  double fx = 525.0;
+  double fy = 525.0;
+  double cx = 319.5;
+  double cy = 239.5;
+
+  /// Throws std::invalid_argument naming the bad field (size <= 0, f == 0, ...).
+  void validate() const;
+
+  /// The camera for pyramid level `level` (0 = full resolution): each level
+  /// halves width and height, with pixel centres mapped as in pyrDown.
+  PinholeCamera level(int level) const;
+
+  Eigen::Vector2d project(const Eigen::Vector3d& p_C) const {
+    return Eigen::Vector2d(fx * p_C.x() / p_C.z() + cx, fy * p_C.y() / p_C.z() + cy);
+  }
+  Eigen::Vector3d backProject(double u, double v, double depth) const {
+    return Eigen::Vector3d((u - cx) / fx * depth, (v - cy) / fy * depth, depth);
+  }
+  /// True if (u, v) lies inside the image (pixel centres within [0, size-1]).
+  bool inImage(double u, double v) const {
+    return u >= 0.0 && v >= 0.0 && u <= width - 1.0 && v <= height - 1.0;
+  }
+  Eigen::Matrix3d K() const;
+  std::string toString() const;
+};
+
+/// Depth halved in size: the mean of the valid pixels of each 2x2 block whose
+/// depth is within `max_diff_m` of the block's nearest valid sample (so depth
+/// edges are not blurred into phantom surfaces); 0 if none is valid.
+cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m = 0.1f);
+
+/// Intensity (CV_32FC1) halved in size after a 5x5 Gaussian (cv::pyrDown).
+cv::Mat downsampleIntensity(const cv::Mat& intensity);
+
+/// `levels` images, level 0 the input.
+std::vector<cv::Mat> buildDepthPyramid(const cv::Mat& depth, int levels,
+                                       float max_diff_m = 0.1f);
+std::vector<cv::Mat> buildIntensityPyramid(const cv::Mat& intensity, int levels);
+
+/// Back-projects every valid depth pixel; invalid pixels get NaN vertices.
+cv::Mat depthToVertexMap(const cv::Mat& depth, const PinholeCamera& camera);
+
+/// Normals from central differences of the vertex map, oriented towards the
+/// camera. NaN where a neighbour is missing or the neighbours are farther than
+/// `max_neighbour_dist_m` apart (a depth edge).
+cv::Mat vertexToNormalMap(const cv::Mat& vertices, float max_neighbour_dist_m = 0.1f);
+
+}  // namespace groundfusion

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<package format="2">
+  <name>groundfusion_core</name>
+  <version>0.1.0</version>
+  <description>
+    ROS-free algorithms of groundfusion: SE(3) geometry, the pinhole camera and
+    image pyramids, RGB-D frames, TUM dataset I/O, trajectory evaluation (ATE/RPE),
+    and (in later modules) dense tracking, odometry fusion, surfel mapping and loop
+    closure. Depends on Eigen and OpenCV only; no roscpp.
+  </description>
+  <maintainer email="groundfusion@example.org">groundfusion developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <depend>eigen</depend>
+  <depend>libopencv-dev</depend>
+  <depend>yaml-cpp</depend>
+  <test_depend>gtest</test_depend>
+</package>

@@ -1,0 +1,183 @@
+#include "groundfusion_core/camera/pinhole_camera.h"
+
+#include <cmath>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace groundfusion {
+
+void PinholeCamera::validate() const {
+  auto fail = [](const std::string& what) {
+    throw std::invalid_argument("PinholeCamera: " + what);
+  };
+  if (width <= 0) fail("width must be > 0, got " + std::to_string(width));
+  if (height <= 0) fail("height must be > 0, got " + std::to_string(height));
+  if (!std::isfinite(fx) || fx == 0.0) fail("fx must be finite and non-zero, got " + std::to_string(fx));
+  if (!std::isfinite(fy) || fy == 0.0) fail("fy must be finite and non-zero, got " + std::to_string(fy));
+  if (!std::isfinite(cx)) fail("cx must be finite");
+  if (!std::isfinite(cy)) fail("cy must be finite");
+}
+
+PinholeCamera PinholeCamera::level(int level) const {
+  if (level < 0) throw std::invalid_argument("PinholeCamera::level: negative level");
+  PinholeCamera c = *this;
+  for (int i = 0; i < level; ++i) {
+    c.width = (c.width + 1) / 2;
+    c.height = (c.height + 1) / 2;
+    c.fx *= 0.5;
+    c.fy *= 0.5;
+    // Pixel centre u at the finer level maps to (u - 0.5) / 2 at the coarser one.
+    c.cx = (c.cx - 0.5) * 0.5;
+    c.cy = (c.cy - 0.5) * 0.5;
+  }
+  return c;
+}
+
+Eigen::Matrix3d PinholeCamera::K() const {
+  Eigen::Matrix3d K;
+  K << fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0;
+  return K;
+}
+
+std::string PinholeCamera::toString() const {
+  std::ostringstream os;
+  os << width << "x" << height << " fx=" << fx << " fy=" << fy << " cx=" << cx << " cy=" << cy;
+  return os.str();
+}
+
+namespace {
+void requireType(const cv::Mat& m, int type, const char* what) {
+  if (m.empty()) throw std::invalid_argument(std::string(what) + ": empty image");
+  if (m.type() != type) {
+    throw std::invalid_argument(std::string(what) + ": wrong image type " + std::to_string(m.type()) +
+                                " (expected " + std::to_string(type) + ")");
+  }
+}
+}  // namespace
+
+cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
+  requireType(depth, CV_32FC1, "downsampleDepth");
+  const int w = (depth.cols + 1) / 2, h = (depth.rows + 1) / 2;
+  cv::Mat out(h, w, CV_32FC1);
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < h; ++y) {
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      float d[4];
+      int n = 0;
+      for (int dy = 0; dy < 2; ++dy) {
+        const int yy = 2 * y + dy;
+        if (yy >= depth.rows) continue;
+        const float* row = depth.ptr<float>(yy);
+        for (int dx = 0; dx < 2; ++dx) {
+          const int xx = 2 * x + dx;
+          if (xx >= depth.cols) continue;
+          const float z = row[xx];
+          if (z > 0.0f && std::isfinite(z)) d[n++] = z;
+        }
+      }
+      if (n == 0) {
+        o[x] = 0.0f;
+        continue;
+      }
+      float ref = d[0];
+      for (int i = 1; i < n; ++i) ref = std::min(ref, d[i]);
+      float sum = 0.0f;
+      int cnt = 0;
+      for (int i = 0; i < n; ++i) {
+        if (d[i] - ref <= max_diff_m) {
+          sum += d[i];
+          ++cnt;
+        }
+      }
+      o[x] = sum / cnt;
+    }
+  }
+  return out;
+}
+
+cv::Mat downsampleIntensity(const cv::Mat& intensity) {
+  requireType(intensity, CV_32FC1, "downsampleIntensity");
+  cv::Mat out;
+  cv::pyrDown(intensity, out, cv::Size((intensity.cols + 1) / 2, (intensity.rows + 1) / 2));
+  return out;
+}
+
+std::vector<cv::Mat> buildDepthPyramid(const cv::Mat& depth, int levels, float max_diff_m) {
+  if (levels < 1) throw std::invalid_argument("buildDepthPyramid: levels must be >= 1");
+  std::vector<cv::Mat> pyr{depth};
+  for (int i = 1; i < levels; ++i) pyr.push_back(downsampleDepth(pyr.back(), max_diff_m));
+  return pyr;
+}
+
+std::vector<cv::Mat> buildIntensityPyramid(const cv::Mat& intensity, int levels) {
+  if (levels < 1) throw std::invalid_argument("buildIntensityPyramid: levels must be >= 1");
+  std::vector<cv::Mat> pyr{intensity};
+  for (int i = 1; i < levels; ++i) pyr.push_back(downsampleIntensity(pyr.back()));
+  return pyr;
+}
+
+cv::Mat depthToVertexMap(const cv::Mat& depth, const PinholeCamera& camera) {
+  requireType(depth, CV_32FC1, "depthToVertexMap");
+  if (depth.cols != camera.width || depth.rows != camera.height) {
+    throw std::invalid_argument("depthToVertexMap: depth is " + std::to_string(depth.cols) + "x" +
+                                std::to_string(depth.rows) + " but the camera is " +
+                                std::to_string(camera.width) + "x" + std::to_string(camera.height));
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float ifx = static_cast<float>(1.0 / camera.fx), ify = static_cast<float>(1.0 / camera.fy);
+  const float cx = static_cast<float>(camera.cx), cy = static_cast<float>(camera.cy);
+  cv::Mat out(depth.rows, depth.cols, CV_32FC3);
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* d = depth.ptr<float>(y);
+    cv::Vec3f* o = out.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = d[x];
+      if (z > 0.0f && std::isfinite(z)) {
+        o[x] = cv::Vec3f((x - cx) * ifx * z, (y - cy) * ify * z, z);
+      } else {
+        o[x] = cv::Vec3f(nan, nan, nan);
+      }
+    }
+  }
+  return out;
+}
+
+cv::Mat vertexToNormalMap(const cv::Mat& vertices, float max_neighbour_dist_m) {
+  requireType(vertices, CV_32FC3, "vertexToNormalMap");
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float max_d2 = max_neighbour_dist_m * max_neighbour_dist_m;
+  cv::Mat out(vertices.rows, vertices.cols, CV_32FC3, cv::Scalar(nan, nan, nan));
+#pragma omp parallel for schedule(static)
+  for (int y = 1; y < vertices.rows - 1; ++y) {
+    const cv::Vec3f* up = vertices.ptr<cv::Vec3f>(y - 1);
+    const cv::Vec3f* row = vertices.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* down = vertices.ptr<cv::Vec3f>(y + 1);
+    cv::Vec3f* o = out.ptr<cv::Vec3f>(y);
+    for (int x = 1; x < vertices.cols - 1; ++x) {
+      const cv::Vec3f& c = row[x];
+      const cv::Vec3f& l = row[x - 1];
+      const cv::Vec3f& r = row[x + 1];
+      const cv::Vec3f& u = up[x];
+      const cv::Vec3f& d = down[x];
+      if (std::isnan(c[2]) || std::isnan(l[2]) || std::isnan(r[2]) || std::isnan(u[2]) ||
+          std::isnan(d[2])) {
+        continue;
+      }
+      const cv::Vec3f dx = r - l, dy = d - u;
+      if (dx.dot(dx) > 4.0f * max_d2 || dy.dot(dy) > 4.0f * max_d2) continue;
+      cv::Vec3f n = dx.cross(dy);
+      const float len = std::sqrt(n.dot(n));
+      if (!(len > 0.0f)) continue;
+      n *= 1.0f / len;
+      if (n.dot(c) > 0.0f) n = -n;  // face the camera
+      o[x] = n;
+    }
+  }
+  return out;
+}
+
+}  // namespace groundfusion

@@ -1,0 +1,132 @@
+#include "groundfusion_core/camera/pinhole_camera.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+namespace groundfusion {
+namespace {
+
+TEST(PinholeCameraTest, ProjectBackProjectRoundTrip) {
+  PinholeCamera cam;
+  const Eigen::Vector3d p(0.3, -0.2, 2.0);
+  const Eigen::Vector2d uv = cam.project(p);
+  EXPECT_NEAR(uv.x(), 525.0 * 0.15 + 319.5, 1e-12);
+  EXPECT_NEAR(uv.y(), 525.0 * -0.1 + 239.5, 1e-12);
+  EXPECT_LT((cam.backProject(uv.x(), uv.y(), 2.0) - p).norm(), 1e-12);
+  EXPECT_TRUE(cam.inImage(0, 0));
+  EXPECT_TRUE(cam.inImage(639, 479));
+  EXPECT_FALSE(cam.inImage(639.5, 10));
+  EXPECT_FALSE(cam.inImage(-0.1, 10));
+}
+
+TEST(PinholeCameraTest, ValidateNamesBadField) {
+  PinholeCamera cam;
+  cam.fx = 0.0;
+  try {
+    cam.validate();
+    FAIL() << "expected an exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fx"), std::string::npos);
+  }
+  cam = PinholeCamera();
+  cam.width = -1;
+  EXPECT_THROW(cam.validate(), std::invalid_argument);
+  EXPECT_NO_THROW(PinholeCamera().validate());
+}
+
+TEST(PinholeCameraTest, PyramidLevelsKeepRaysConsistent) {
+  PinholeCamera cam;
+  const PinholeCamera c1 = cam.level(1), c2 = cam.level(2);
+  EXPECT_EQ(c1.width, 320);
+  EXPECT_EQ(c1.height, 240);
+  EXPECT_EQ(c2.width, 160);
+  EXPECT_NEAR(c1.fx, 262.5, 1e-12);
+  // Centre of the 2x2 block (0..1) at level 0 is pixel 0 at level 1: the ray
+  // through level-0 coordinate 0.5 equals the ray through level-1 pixel 0.
+  const Eigen::Vector3d r0 = cam.backProject(0.5, 0.5, 1.0);
+  const Eigen::Vector3d r1 = c1.backProject(0.0, 0.0, 1.0);
+  EXPECT_LT((r0 - r1).norm(), 1e-12);
+  EXPECT_THROW(cam.level(-1), std::invalid_argument);
+}
+
+TEST(PinholeCameraTest, DepthDownsamplingIgnoresInvalidAndEdges) {
+  cv::Mat d(4, 4, CV_32FC1, cv::Scalar(0.0f));
+  // Block (0,0): three valid at 1.0 and one invalid -> 1.0.
+  d.at<float>(0, 0) = 1.0f;
+  d.at<float>(0, 1) = 1.0f;
+  d.at<float>(1, 0) = 1.0f;
+  // Block (0,1): a depth edge, 2.0 and 3.0 -> the nearer surface only.
+  d.at<float>(0, 2) = 2.0f;
+  d.at<float>(1, 3) = 3.0f;
+  // Block (1,0): all invalid -> 0.  Block (1,1): 2.0 and 2.04 -> mean.
+  d.at<float>(2, 2) = 2.0f;
+  d.at<float>(3, 3) = 2.04f;
+  const cv::Mat h = downsampleDepth(d, 0.1f);
+  ASSERT_EQ(h.rows, 2);
+  ASSERT_EQ(h.cols, 2);
+  EXPECT_FLOAT_EQ(h.at<float>(0, 0), 1.0f);
+  EXPECT_FLOAT_EQ(h.at<float>(0, 1), 2.0f);
+  EXPECT_FLOAT_EQ(h.at<float>(1, 0), 0.0f);
+  EXPECT_NEAR(h.at<float>(1, 1), 2.02f, 1e-6);
+  // Odd sizes round up.
+  EXPECT_EQ(downsampleDepth(cv::Mat(5, 7, CV_32FC1, cv::Scalar(1.0f))).cols, 4);
+  EXPECT_THROW(downsampleDepth(cv::Mat(4, 4, CV_16UC1)), std::invalid_argument);
+}
+
+TEST(PinholeCameraTest, IntensityPyramidIsGaussianSmoothed) {
+  cv::Mat img(64, 64, CV_32FC1, cv::Scalar(0.0f));
+  img.at<float>(32, 32) = 1.0f;
+  const auto pyr = buildIntensityPyramid(img, 3);
+  ASSERT_EQ(pyr.size(), 3u);
+  EXPECT_EQ(pyr[1].cols, 32);
+  EXPECT_EQ(pyr[2].cols, 16);
+  // pyrDown's 5x5 kernel preserves the mean (sum / 4 per level).
+  EXPECT_NEAR(cv::sum(pyr[1])[0], 0.25, 1e-6);
+  EXPECT_GT(pyr[1].at<float>(16, 15), 0.0f);  // spread to the neighbours
+  const auto dpyr = buildDepthPyramid(cv::Mat(480, 640, CV_32FC1, cv::Scalar(2.0f)), 3);
+  EXPECT_EQ(dpyr[2].size(), cv::Size(160, 120));
+  EXPECT_FLOAT_EQ(dpyr[2].at<float>(60, 80), 2.0f);
+}
+
+TEST(PinholeCameraTest, VertexAndNormalMapsOfATiltedPlane) {
+  PinholeCamera cam;
+  cam.width = 160;
+  cam.height = 120;
+  cam.fx = cam.fy = 150.0;
+  cam.cx = 79.5;
+  cam.cy = 59.5;
+  // Plane n . X = d with n = normalized(0, 0.5, -1) (facing the camera).
+  const Eigen::Vector3d n = Eigen::Vector3d(0.0, 0.5, -1.0).normalized();
+  const double dist = -2.0;  // n . X = dist
+  cv::Mat depth(cam.height, cam.width, CV_32FC1);
+  for (int v = 0; v < cam.height; ++v) {
+    for (int u = 0; u < cam.width; ++u) {
+      const Eigen::Vector3d ray = cam.backProject(u, v, 1.0);
+      depth.at<float>(v, u) = static_cast<float>(dist / n.dot(ray));
+    }
+  }
+  depth.at<float>(60, 80) = 0.0f;  // a hole
+  const cv::Mat verts = depthToVertexMap(depth, cam);
+  const cv::Mat normals = vertexToNormalMap(verts);
+  EXPECT_TRUE(std::isnan(verts.at<cv::Vec3f>(60, 80)[0]));
+  EXPECT_TRUE(std::isnan(normals.at<cv::Vec3f>(60, 81)[0]));  // neighbour of the hole
+  EXPECT_TRUE(std::isnan(normals.at<cv::Vec3f>(0, 0)[0]));    // border
+  int checked = 0;
+  for (int v = 5; v < cam.height - 5; v += 7) {
+    for (int u = 5; u < cam.width - 5; u += 7) {
+      const cv::Vec3f nv = normals.at<cv::Vec3f>(v, u);
+      if (std::isnan(nv[0])) continue;
+      EXPECT_NEAR(nv[0] * n.x() + nv[1] * n.y() + nv[2] * n.z(), 1.0, 1e-4);
+      const cv::Vec3f p = verts.at<cv::Vec3f>(v, u);
+      EXPECT_NEAR(n.dot(Eigen::Vector3d(p[0], p[1], p[2])), dist, 1e-5);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 200);
+  EXPECT_THROW(depthToVertexMap(cv::Mat(10, 10, CV_32FC1), cam), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace groundfusion
