@@ -1,0 +1,30 @@
+#!/bin/bash
+# The README's test command (`make test`): installs the Debian packages, builds the
+# workspace, runs every gtest and rostest, and ends with `N passed, N failed`.
+# Exits non-zero on a build failure, any test failure, or when no test ran.
+set -eo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install_deps.sh
+source scripts/env.sh
+bash scripts/build.sh
+
+# Old results survive between runs: remove them so only this run is counted.
+rm -rf build/*/test_results
+set +e
+catkin test --no-status -j1 > logs/catkin_test.log 2>&1
+test_rc=$?
+set -e
+# Show the failing parts of the log (if any) without flooding the terminal.
+if [ $test_rc -ne 0 ]; then
+  echo "catkin test exited with $test_rc; the end of logs/catkin_test.log:"
+  tail -n 60 logs/catkin_test.log
+fi
+set +e
+/usr/bin/python3 scripts/summarize_tests.py build
+sum_rc=$?
+set -e
+if [ $sum_rc -ne 0 ]; then exit $sum_rc; fi
+if [ $test_rc -ne 0 ]; then
+  echo "catkin test failed although every result file passed (see logs/catkin_test.log)"
+  exit $test_rc
+fi

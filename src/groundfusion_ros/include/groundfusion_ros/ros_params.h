@@ -1,0 +1,59 @@
+// Maps ROS parameters onto the SLAM nodelet's configuration.
+//
+// One function reads every parameter (private namespace of the nodelet), applies
+// defaults, and validates: an invalid or contradictory value throws
+// ParameterError naming the parameter and the value, so the nodelet can refuse to
+// start. Not thread-safe with respect to the parameter server (call at start-up).
+#pragma once
+
+#include <ros/node_handle.h>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace groundfusion_ros {
+
+class ParameterError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Everything the SLAM nodelet reads from the parameter server. Units in names.
+struct SlamNodeConfig {
+  // REP-105 frames.
+  std::string map_frame = "map";
+  std::string odom_frame = "odom";
+  std::string base_frame = "base_footprint";
+  // Input synchronisation of colour, depth and camera info.
+  bool approximate_sync = true;
+  int sync_queue_size = 10;
+  double max_sync_dt_s = 0.02;  // approximate sync: largest stamp difference accepted
+  // Odometry through TF: how long to wait for odom -> base at an image stamp.
+  double tf_wait_s = 0.1;
+  // Where the camera-to-base extrinsic comes from: "tf" or a calibration YAML path.
+  std::string extrinsic_source = "tf";
+  // Fusion of odometry with the visual estimate (see DESIGN.md 2.4).
+  std::string fusion_mode = "adaptive";  // visual | odometry | fixed | adaptive | tight
+  double balance_scale = 1.0;            // s in a = clamp(s * d, a_min, a_max)
+  double fixed_weight = 0.5;             // a in the `fixed` mode
+  double weight_min = 0.0;
+  double weight_max = 1.0;
+  // Publishing.
+  double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
+  double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics
+
+  /// Throws ParameterError naming the first invalid parameter.
+  void validate() const;
+  /// Name = value lines, one per parameter, for the start-up log.
+  std::vector<std::pair<std::string, std::string>> toKeyValues() const;
+};
+
+/// Reads the private parameters of `pnh` into a SlamNodeConfig and validates it.
+/// A parameter of the wrong type throws ParameterError naming it and its type.
+SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh);
+
+/// The fusion modes accepted by `fusion_mode`.
+const std::vector<std::string>& fusionModeNames();
+
+}  // namespace groundfusion_ros

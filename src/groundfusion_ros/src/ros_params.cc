@@ -1,0 +1,166 @@
+#include "groundfusion_ros/ros_params.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace groundfusion_ros {
+
+namespace {
+
+std::string typeName(XmlRpc::XmlRpcValue::Type t) {
+  switch (t) {
+    case XmlRpc::XmlRpcValue::TypeBoolean: return "bool";
+    case XmlRpc::XmlRpcValue::TypeInt: return "int";
+    case XmlRpc::XmlRpcValue::TypeDouble: return "double";
+    case XmlRpc::XmlRpcValue::TypeString: return "string";
+    case XmlRpc::XmlRpcValue::TypeArray: return "list";
+    case XmlRpc::XmlRpcValue::TypeStruct: return "dict";
+    default: return "unknown";
+  }
+}
+
+// Reads `name` if set; an ill-typed value is an error, never silently ignored.
+// Ints are accepted where doubles are expected.
+class Reader {
+ public:
+  explicit Reader(const ros::NodeHandle& nh) : nh_(nh) {}
+
+  void get(const std::string& name, std::string& out) const {
+    XmlRpc::XmlRpcValue v;
+    if (!fetch(name, v)) return;
+    if (v.getType() != XmlRpc::XmlRpcValue::TypeString) wrongType(name, v, "string");
+    out = static_cast<std::string>(v);
+  }
+  void get(const std::string& name, bool& out) const {
+    XmlRpc::XmlRpcValue v;
+    if (!fetch(name, v)) return;
+    if (v.getType() != XmlRpc::XmlRpcValue::TypeBoolean) wrongType(name, v, "bool");
+    out = static_cast<bool>(v);
+  }
+  void get(const std::string& name, int& out) const {
+    XmlRpc::XmlRpcValue v;
+    if (!fetch(name, v)) return;
+    if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) wrongType(name, v, "int");
+    out = static_cast<int>(v);
+  }
+  void get(const std::string& name, double& out) const {
+    XmlRpc::XmlRpcValue v;
+    if (!fetch(name, v)) return;
+    if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) {
+      out = static_cast<int>(v);
+    } else if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
+      out = static_cast<double>(v);
+    } else {
+      wrongType(name, v, "double");
+    }
+  }
+
+ private:
+  bool fetch(const std::string& name, XmlRpc::XmlRpcValue& v) const {
+    return nh_.hasParam(name) && nh_.getParam(name, v);
+  }
+  [[noreturn]] void wrongType(const std::string& name, const XmlRpc::XmlRpcValue& v,
+                              const std::string& expected) const {
+    throw ParameterError("parameter " + nh_.resolveName(name) + " must be a " + expected +
+                         ", got a " + typeName(v.getType()));
+  }
+  const ros::NodeHandle& nh_;
+};
+
+template <typename T>
+std::string str(const T& v) {
+  std::ostringstream os;
+  os << std::boolalpha << v;
+  return os.str();
+}
+
+[[noreturn]] void invalid(const std::string& name, const std::string& value, const std::string& why) {
+  throw ParameterError("parameter ~" + name + " = " + value + " is invalid: " + why);
+}
+
+}  // namespace
+
+const std::vector<std::string>& fusionModeNames() {
+  static const std::vector<std::string> kModes{"visual", "odometry", "fixed", "adaptive", "tight"};
+  return kModes;
+}
+
+void SlamNodeConfig::validate() const {
+  for (const auto& [name, frame] : {std::pair<const char*, const std::string&>{"map_frame", map_frame},
+                                    {"odom_frame", odom_frame},
+                                    {"base_frame", base_frame}}) {
+    if (frame.empty()) invalid(name, "''", "frame names must not be empty");
+    if (frame.front() == '/') invalid(name, frame, "tf2 frame names must not start with '/'");
+  }
+  if (map_frame == odom_frame) invalid("odom_frame", odom_frame, "must differ from map_frame");
+  if (odom_frame == base_frame) invalid("base_frame", base_frame, "must differ from odom_frame");
+  if (sync_queue_size < 1) invalid("sync_queue_size", str(sync_queue_size), "must be >= 1");
+  if (!(max_sync_dt_s > 0.0) || !std::isfinite(max_sync_dt_s)) {
+    invalid("max_sync_dt_s", str(max_sync_dt_s), "must be > 0");
+  }
+  if (!(tf_wait_s >= 0.0) || !std::isfinite(tf_wait_s)) invalid("tf_wait_s", str(tf_wait_s), "must be >= 0");
+  if (extrinsic_source.empty()) {
+    invalid("extrinsic_source", "''", "must be 'tf' or the path of a calibration YAML file");
+  }
+  const auto& modes = fusionModeNames();
+  if (std::find(modes.begin(), modes.end(), fusion_mode) == modes.end()) {
+    invalid("fusion_mode", fusion_mode, "must be one of visual, odometry, fixed, adaptive, tight");
+  }
+  if (!(balance_scale >= 0.0) || !std::isfinite(balance_scale)) {
+    invalid("balance_scale", str(balance_scale), "must be >= 0");
+  }
+  if (!(weight_min >= 0.0 && weight_min <= 1.0)) invalid("weight_min", str(weight_min), "must be in [0, 1]");
+  if (!(weight_max >= 0.0 && weight_max <= 1.0)) invalid("weight_max", str(weight_max), "must be in [0, 1]");
+  if (weight_min > weight_max) {
+    invalid("weight_min", str(weight_min), "contradicts weight_max = " + str(weight_max) +
+                                               " (weight_min must not exceed weight_max)");
+  }
+  if (!(fixed_weight >= 0.0 && fixed_weight <= 1.0)) {
+    invalid("fixed_weight", str(fixed_weight), "must be in [0, 1]");
+  }
+  if (!std::isfinite(map_publish_period_s)) invalid("map_publish_period_s", "non-finite", "must be finite");
+  if (!std::isfinite(diagnostics_period_s)) invalid("diagnostics_period_s", "non-finite", "must be finite");
+}
+
+std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() const {
+  return {{"map_frame", map_frame},
+          {"odom_frame", odom_frame},
+          {"base_frame", base_frame},
+          {"approximate_sync", str(approximate_sync)},
+          {"sync_queue_size", str(sync_queue_size)},
+          {"max_sync_dt_s", str(max_sync_dt_s)},
+          {"tf_wait_s", str(tf_wait_s)},
+          {"extrinsic_source", extrinsic_source},
+          {"fusion_mode", fusion_mode},
+          {"balance_scale", str(balance_scale)},
+          {"fixed_weight", str(fixed_weight)},
+          {"weight_min", str(weight_min)},
+          {"weight_max", str(weight_max)},
+          {"map_publish_period_s", str(map_publish_period_s)},
+          {"diagnostics_period_s", str(diagnostics_period_s)}};
+}
+
+SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
+  SlamNodeConfig c;
+  const Reader r(pnh);
+  r.get("map_frame", c.map_frame);
+  r.get("odom_frame", c.odom_frame);
+  r.get("base_frame", c.base_frame);
+  r.get("approximate_sync", c.approximate_sync);
+  r.get("sync_queue_size", c.sync_queue_size);
+  r.get("max_sync_dt_s", c.max_sync_dt_s);
+  r.get("tf_wait_s", c.tf_wait_s);
+  r.get("extrinsic_source", c.extrinsic_source);
+  r.get("fusion_mode", c.fusion_mode);
+  r.get("balance_scale", c.balance_scale);
+  r.get("fixed_weight", c.fixed_weight);
+  r.get("weight_min", c.weight_min);
+  r.get("weight_max", c.weight_max);
+  r.get("map_publish_period_s", c.map_publish_period_s);
+  r.get("diagnostics_period_s", c.diagnostics_period_s);
+  c.validate();
+  return c;
+}
+
+}  // namespace groundfusion_ros
