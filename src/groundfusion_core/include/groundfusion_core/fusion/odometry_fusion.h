@@ -1,0 +1,121 @@
+// Fusion of the visual estimate with the odometry motion (DESIGN.md 2.4).
+//
+// In each Gauss-Newton iteration the visual estimate of the frame-to-frame
+// camera motion T_vis is combined with the odometry motion T_odo (both T_R_C,
+// the current camera in the reference camera):
+//     d = ||T_vis - T_odo||_F          (Frobenius norm of the 4x4 difference)
+//     a = clamp(f(s * d), a_min, a_max)
+//     T = T_vis * exp(a * log(T_vis^-1 * T_odo))   (geodesic interpolation)
+// a = 0 keeps the visual estimate, a = 1 takes the odometry. Modes:
+//   visual   a = 0 (odometry ignored, also as initial guess)
+//   odometry a = 1 (odometry only)
+//   fixed    a = fixed_weight
+//   adaptive a from the disagreement d (the paper)
+//   tight    no interpolation: the odometry motion enters the Gauss-Newton
+//            system as a prior residual r = log(T_R_C * T_odo^-1) with the
+//            odometry covariance and the base's planar constraint (no roll,
+//            pitch or height change of the base), mapped into the camera frame
+//            through the extrinsic, so directions the images leave unconstrained
+//            come from odometry.
+// Threading: OdometryFusionHook is used by one tracking thread at a time.
+#pragma once
+
+#include <string>
+
+#include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_core/tracking/dense_tracker.h"
+
+namespace groundfusion {
+
+enum class FusionMode { kVisual, kOdometry, kFixed, kAdaptive, kTight };
+const char* toString(FusionMode mode);
+/// Parses "visual" | "odometry" | "fixed" | "adaptive" | "tight"; throws
+/// std::invalid_argument listing the accepted names otherwise.
+FusionMode fusionModeFromString(const std::string& name);
+
+enum class WeightFunction {
+  kLinear,       // a = s * d
+  kExponential,  // a = 1 - exp(-s * d)
+};
+WeightFunction weightFunctionFromString(const std::string& name);
+const char* toString(WeightFunction f);
+
+struct FusionConfig {
+  FusionMode mode = FusionMode::kAdaptive;
+  WeightFunction weight_function = WeightFunction::kLinear;
+  double balance_scale = 10.0;  // s, per unit of Frobenius distance
+  double fixed_weight = 0.5;    // a in the fixed mode
+  double weight_min = 0.0;      // a_min
+  double weight_max = 1.0;      // a_max
+  // Tight mode: odometry noise of the base motion between two frames (1 sigma),
+  // growing with the distance and angle travelled, plus a floor.
+  double odo_sigma_translation_m = 0.002;      // floor per frame
+  double odo_sigma_translation_per_m = 0.02;   // fraction of the distance driven
+  double odo_sigma_yaw_rad = 0.002;
+  double odo_sigma_yaw_per_rad = 0.02;
+  // Planar constraint of the base (height, roll, pitch do not change).
+  double planar_sigma_z_m = 0.002;
+  double planar_sigma_roll_pitch_rad = 0.002;
+  // Scale of the visual normal equations: the tracker's H assumes residuals of
+  // unit variance, so the prior is multiplied by this sigma^2 (metres).
+  double visual_sigma_m = 0.01;
+
+  /// Throws std::invalid_argument naming the first bad field (e.g. a_min > a_max).
+  void validate() const;
+};
+
+/// ||A - B||_F of the 4x4 matrices.
+double frobeniusDistance(const SE3& a, const SE3& b);
+/// The weight a for a disagreement d under the config's mode and weight function.
+double fusionWeight(const FusionConfig& config, double d);
+/// T_vis * exp(a * log(T_vis^-1 * T_odo)).
+SE3 fusePoses(const SE3& T_vis, const SE3& T_odo, double a);
+
+/// The prior of the tight mode in the tracker's parametrisation (left twist on
+/// T_R_C, (v, w) order): information matrix of the camera motion for a base
+/// motion T_odo_base (odom frame deltas) and extrinsic T_B_C, scaled to the
+/// visual system (visual_sigma_m^2).
+Matrix6d tightPriorInformation(const FusionConfig& config, const SE3& T_B_C,
+                               const SE3& T_odo_base);
+
+/// Per-frame record of what the fusion did (the health signals of DESIGN.md 2.4).
+struct FusionRecord {
+  FusionMode mode = FusionMode::kAdaptive;
+  double weight = 0.0;      // a of the last iteration (tight: 0)
+  double distance = 0.0;    // d of the last iteration
+  double max_weight = 0.0;  // largest a over the iterations
+  int iterations = 0;
+};
+
+/// The TrackingHook that applies FusionConfig inside the tracker's loop.
+/// Call setOdometryMotion() before each track(); without it the hook is inert
+/// (visual tracking), which is how "odometry unavailable" falls back.
+class OdometryFusionHook : public TrackingHook {
+ public:
+  explicit OdometryFusionHook(const FusionConfig& config);
+
+  /// T_odo (camera motion T_R_C from odometry), the base motion that produced
+  /// it (for the tight prior's covariance) and the extrinsic.
+  void setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base, const SE3& T_B_C);
+  void clearOdometryMotion() { has_odometry_ = false; }
+  bool hasOdometryMotion() const { return has_odometry_; }
+
+  void augmentSystem(const TrackingIteration& it, const SE3& T_R_C, Matrix6d* H,
+                     Vector6d* b) override;
+  SE3 afterUpdate(const TrackingIteration& it, const SE3& T_R_C_vis) override;
+
+  /// Starts a new frame's record (called by setOdometryMotion / clear).
+  void resetRecord();
+  const FusionRecord& record() const { return record_; }
+  const FusionConfig& config() const { return config_; }
+  void setConfig(const FusionConfig& config);
+
+ private:
+  FusionConfig config_;
+  bool has_odometry_ = false;
+  SE3 T_odo_;
+  Matrix6d prior_information_ = Matrix6d::Zero();
+  FusionRecord record_;
+};
+
+}  // namespace groundfusion

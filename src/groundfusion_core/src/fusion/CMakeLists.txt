@@ -1,0 +1,3 @@
+gf_add_library(groundfusion_fusion odometry_fusion.cc)
+target_link_libraries(groundfusion_fusion PUBLIC groundfusion_geometry groundfusion_tracking)
+gf_add_gtest(odometry_fusion_test ${PROJECT_SOURCE_DIR}/test/odometry_fusion_test.cc groundfusion_fusion)

@@ -1,0 +1,153 @@
+#include "groundfusion_core/fusion/odometry_fusion.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace groundfusion {
+
+const char* toString(FusionMode mode) {
+  switch (mode) {
+    case FusionMode::kVisual: return "visual";
+    case FusionMode::kOdometry: return "odometry";
+    case FusionMode::kFixed: return "fixed";
+    case FusionMode::kAdaptive: return "adaptive";
+    case FusionMode::kTight: return "tight";
+  }
+  return "unknown";
+}
+
+FusionMode fusionModeFromString(const std::string& name) {
+  for (FusionMode m : {FusionMode::kVisual, FusionMode::kOdometry, FusionMode::kFixed,
+                       FusionMode::kAdaptive, FusionMode::kTight}) {
+    if (name == toString(m)) return m;
+  }
+  throw std::invalid_argument("unknown fusion mode '" + name +
+                              "' (expected visual, odometry, fixed, adaptive or tight)");
+}
+
+const char* toString(WeightFunction f) {
+  return f == WeightFunction::kLinear ? "linear" : "exponential";
+}
+
+WeightFunction weightFunctionFromString(const std::string& name) {
+  if (name == "linear") return WeightFunction::kLinear;
+  if (name == "exponential") return WeightFunction::kExponential;
+  throw std::invalid_argument("unknown weight function '" + name + "' (expected linear or exponential)");
+}
+
+void FusionConfig::validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("FusionConfig: " + what); };
+  auto in01 = [&](double v, const char* name) {
+    if (!(v >= 0.0 && v <= 1.0)) fail(std::string(name) + " must be in [0, 1], got " + std::to_string(v));
+  };
+  if (!(balance_scale >= 0.0) || !std::isfinite(balance_scale)) fail("balance_scale must be >= 0");
+  in01(fixed_weight, "fixed_weight");
+  in01(weight_min, "weight_min");
+  in01(weight_max, "weight_max");
+  if (weight_min > weight_max) {
+    fail("weight_min (" + std::to_string(weight_min) + ") must not exceed weight_max (" +
+         std::to_string(weight_max) + ")");
+  }
+  for (auto [v, name] : {std::pair<double, const char*>{odo_sigma_translation_m, "odo_sigma_translation_m"},
+                         {odo_sigma_yaw_rad, "odo_sigma_yaw_rad"},
+                         {planar_sigma_z_m, "planar_sigma_z_m"},
+                         {planar_sigma_roll_pitch_rad, "planar_sigma_roll_pitch_rad"},
+                         {visual_sigma_m, "visual_sigma_m"}}) {
+    if (!(v > 0.0) || !std::isfinite(v)) fail(std::string(name) + " must be > 0");
+  }
+  if (!(odo_sigma_translation_per_m >= 0.0)) fail("odo_sigma_translation_per_m must be >= 0");
+  if (!(odo_sigma_yaw_per_rad >= 0.0)) fail("odo_sigma_yaw_per_rad must be >= 0");
+}
+
+double frobeniusDistance(const SE3& a, const SE3& b) { return (a.matrix() - b.matrix()).norm(); }
+
+double fusionWeight(const FusionConfig& c, double d) {
+  switch (c.mode) {
+    case FusionMode::kVisual:
+    case FusionMode::kTight:
+      return 0.0;
+    case FusionMode::kOdometry:
+      return 1.0;
+    case FusionMode::kFixed:
+      return c.fixed_weight;
+    case FusionMode::kAdaptive: {
+      const double x = c.balance_scale * d;
+      const double a = c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x);
+      return std::clamp(a, c.weight_min, c.weight_max);
+    }
+  }
+  return 0.0;
+}
+
+SE3 fusePoses(const SE3& T_vis, const SE3& T_odo, double a) {
+  if (a <= 0.0) return T_vis;
+  if (a >= 1.0) return T_odo;
+  return interpolate(T_vis, T_odo, a);
+}
+
+Matrix6d tightPriorInformation(const FusionConfig& c, const SE3& T_B_C, const SE3& T_odo_base) {
+  const double dist = T_odo_base.translation().head<2>().norm();
+  const double dyaw = std::abs(T_odo_base.log()(5));
+  const double st = c.odo_sigma_translation_m + c.odo_sigma_translation_per_m * dist;
+  const double syaw = c.odo_sigma_yaw_rad + c.odo_sigma_yaw_per_rad * dyaw;
+  Vector6d info_base;  // (x, y, z, roll, pitch, yaw) of a left twist in the base frame
+  info_base << 1.0 / (st * st), 1.0 / (st * st), 1.0 / (c.planar_sigma_z_m * c.planar_sigma_z_m),
+      1.0 / (c.planar_sigma_roll_pitch_rad * c.planar_sigma_roll_pitch_rad),
+      1.0 / (c.planar_sigma_roll_pitch_rad * c.planar_sigma_roll_pitch_rad), 1.0 / (syaw * syaw);
+  // xi_C = Ad(T_C_B) xi_B  =>  Lambda_C = Ad(T_B_C)^T Lambda_B Ad(T_B_C).
+  const Matrix6d Ad = T_B_C.adjoint();
+  const Matrix6d info_cam = Ad.transpose() * info_base.asDiagonal() * Ad;
+  return (c.visual_sigma_m * c.visual_sigma_m) * info_cam;
+}
+
+OdometryFusionHook::OdometryFusionHook(const FusionConfig& config) : config_(config) {
+  config_.validate();
+  record_.mode = config_.mode;
+}
+
+void OdometryFusionHook::setConfig(const FusionConfig& config) {
+  config.validate();
+  config_ = config;
+  resetRecord();
+}
+
+void OdometryFusionHook::resetRecord() {
+  record_ = FusionRecord();
+  record_.mode = config_.mode;
+}
+
+void OdometryFusionHook::setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base, const SE3& T_B_C) {
+  T_odo_ = T_odo;
+  has_odometry_ = true;
+  prior_information_ = config_.mode == FusionMode::kTight
+                           ? tightPriorInformation(config_, T_B_C, T_odo_base)
+                           : Matrix6d::Zero();
+  resetRecord();
+}
+
+void OdometryFusionHook::augmentSystem(const TrackingIteration& /*it*/, const SE3& T_R_C, Matrix6d* H,
+                                       Vector6d* b) {
+  if (!has_odometry_ || config_.mode != FusionMode::kTight) return;
+  // r(xi) = log(exp(xi) T_R_C T_odo^-1) ~ r0 + xi for the small r0 of one frame.
+  const Vector6d r0 = (T_R_C * T_odo_.inverse()).log();
+  *H += prior_information_;
+  *b -= prior_information_ * r0;
+  record_.distance = frobeniusDistance(T_R_C, T_odo_);
+  ++record_.iterations;
+}
+
+SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& /*it*/, const SE3& T_R_C_vis) {
+  if (!has_odometry_ || config_.mode == FusionMode::kTight || config_.mode == FusionMode::kVisual) {
+    return T_R_C_vis;
+  }
+  const double d = frobeniusDistance(T_R_C_vis, T_odo_);
+  const double a = fusionWeight(config_, d);
+  record_.distance = d;
+  record_.weight = a;
+  record_.max_weight = std::max(record_.max_weight, a);
+  ++record_.iterations;
+  return fusePoses(T_R_C_vis, T_odo_, a);
+}
+
+}  // namespace groundfusion

@@ -1,0 +1,152 @@
+#include "groundfusion_core/fusion/odometry_fusion.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+namespace groundfusion {
+namespace {
+
+SE3 motion(double x, double yaw) { return SE3::fromXYYaw(x, 0.0, yaw); }
+
+TEST(OdometryFusionTest, FrobeniusDistance) {
+  EXPECT_EQ(frobeniusDistance(SE3(), SE3()), 0.0);
+  EXPECT_NEAR(frobeniusDistance(SE3(), SE3::fromTranslation(Eigen::Vector3d(0.03, 0.04, 0))), 0.05, 1e-15);
+  // A rotation by theta: ||R - I||_F = 2 sqrt(2) sin(theta / 2).
+  const double th = 0.3;
+  EXPECT_NEAR(frobeniusDistance(SE3(), motion(0, th)), 2.0 * std::sqrt(2.0) * std::sin(th / 2), 1e-14);
+}
+
+TEST(OdometryFusionTest, ModeWeightsAtTheirEnds) {
+  FusionConfig c;
+  for (double d : {0.0, 0.01, 0.5, 3.0}) {
+    c.mode = FusionMode::kVisual;
+    EXPECT_EQ(fusionWeight(c, d), 0.0);
+    c.mode = FusionMode::kOdometry;
+    EXPECT_EQ(fusionWeight(c, d), 1.0);
+    c.mode = FusionMode::kFixed;
+    c.fixed_weight = 0.3;
+    EXPECT_EQ(fusionWeight(c, d), 0.3);
+  }
+}
+
+TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
+  FusionConfig c;
+  c.mode = FusionMode::kAdaptive;
+  c.balance_scale = 10.0;
+  // Agreement within a few mm / mrad: small weight (visual accuracy is kept).
+  const SE3 T_odo = motion(0.007, 0.013);
+  const double d_agree = frobeniusDistance(motion(0.0068, 0.0128), T_odo);
+  EXPECT_LT(fusionWeight(c, d_agree), 0.01);
+  // Disagreement of 10 cm: the visual pose is unreliable, the weight saturates.
+  const double d_disagree = frobeniusDistance(motion(0.157, 0.013), T_odo);
+  EXPECT_EQ(fusionWeight(c, d_disagree), 1.0);
+  // Monotone in d, clamped to [a_min, a_max].
+  c.weight_min = 0.05;
+  c.weight_max = 0.8;
+  double prev = -1.0;
+  for (double d = 0.0; d < 0.3; d += 0.005) {
+    const double a = fusionWeight(c, d);
+    EXPECT_GE(a, prev);
+    EXPECT_GE(a, 0.05);
+    EXPECT_LE(a, 0.8);
+    prev = a;
+  }
+  c.weight_function = WeightFunction::kExponential;
+  EXPECT_NEAR(fusionWeight(c, 0.05), 1.0 - std::exp(-0.5), 1e-15);
+}
+
+TEST(OdometryFusionTest, FusionIsGeodesicOnSE3) {
+  const SE3 T_vis = motion(0.10, 0.0);
+  const SE3 T_odo = motion(0.00, 0.2);
+  EXPECT_LT((fusePoses(T_vis, T_odo, 0.0).matrix() - T_vis.matrix()).norm(), 1e-15);
+  EXPECT_LT((fusePoses(T_vis, T_odo, 1.0).matrix() - T_odo.matrix()).norm(), 1e-15);
+  const SE3 half = fusePoses(T_vis, T_odo, 0.5);
+  // Halfway: equal geodesic distance to both ends, and a proper rotation.
+  EXPECT_NEAR((T_vis.inverse() * half).log().norm(), (half.inverse() * T_odo).log().norm(), 1e-12);
+  EXPECT_NEAR(half.rotation().determinant(), 1.0, 1e-12);
+  EXPECT_NEAR(half.angle(), 0.1, 1e-12);
+}
+
+TEST(OdometryFusionTest, ConfigRefusesContradictions) {
+  FusionConfig c;
+  c.weight_min = 0.9;
+  c.weight_max = 0.1;
+  try {
+    c.validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("weight_min"), std::string::npos);
+  }
+  EXPECT_THROW(fusionModeFromString("magic"), std::invalid_argument);
+  EXPECT_EQ(fusionModeFromString("tight"), FusionMode::kTight);
+  EXPECT_THROW(OdometryFusionHook{c}, std::invalid_argument);
+}
+
+TEST(OdometryFusionTest, HookAppliesWeightAfterEachUpdate) {
+  FusionConfig c;
+  c.mode = FusionMode::kFixed;
+  c.fixed_weight = 0.25;
+  OdometryFusionHook hook(c);
+  TrackingIteration it;
+  const SE3 T_vis = motion(0.04, 0.0), T_odo = motion(0.0, 0.0);
+  // Without odometry the hook is inert (visual fallback).
+  EXPECT_LT((hook.afterUpdate(it, T_vis).matrix() - T_vis.matrix()).norm(), 1e-15);
+  hook.setOdometryMotion(T_odo, T_odo, SE3());
+  const SE3 fused = hook.afterUpdate(it, T_vis);
+  EXPECT_NEAR(fused.translation().x(), 0.03, 1e-12);
+  EXPECT_EQ(hook.record().weight, 0.25);
+  EXPECT_NEAR(hook.record().distance, 0.04, 1e-12);
+  EXPECT_EQ(hook.record().iterations, 1);
+}
+
+TEST(OdometryFusionTest, TightPriorFillsOnlyWeakDirections) {
+  // A visual system that constrains everything but the camera's x translation
+  // (e.g. a blank wall ahead): the prior must supply that direction from
+  // odometry and leave the well-observed ones to vision.
+  FusionConfig c;
+  c.mode = FusionMode::kTight;
+  OdometryFusionHook hook(c);
+  const SE3 T_B_C = SE3(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                            Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+                        Eigen::Vector3d(0, 0, 1.6));
+  const SE3 T_odo_base = SE3::fromXYYaw(0.0, 0.0, 0.0);
+  const SE3 T_odo = T_B_C.inverse() * T_odo_base * T_B_C;
+  hook.setOdometryMotion(T_odo, T_odo_base, T_B_C);
+
+  Matrix6d H = Matrix6d::Identity() * 1e4;
+  H(0, 0) = 0.0;  // camera x (the robot's lateral direction) unobserved
+  const SE3 T_R_C = SE3::fromTranslation(Eigen::Vector3d(0.05, 0.01, 0.0));  // drifted in x and y
+  // The visual gradient says "y is right where it is" (b = 0): solving
+  // (H + H_p) xi = b + b_p must move x back towards the odometry (0) and barely
+  // touch the well-observed y.
+  Vector6d b = Vector6d::Zero();
+  TrackingIteration it;
+  hook.augmentSystem(it, T_R_C, &H, &b);
+  const Vector6d xi = H.ldlt().solve(b);
+  EXPECT_NEAR(xi(0), -0.05, 2e-3);       // x fully corrected from odometry
+  EXPECT_LT(std::abs(xi(1)), 0.1 * 0.01);  // y stays visual
+  Eigen::SelfAdjointEigenSolver<Matrix6d> es(H);
+  EXPECT_GT(es.eigenvalues()(0), 0.0);  // the augmented system is well posed
+}
+
+TEST(OdometryFusionTest, TightPriorEncodesPlanarConstraint) {
+  // The base cannot change height: the prior's information on the camera's
+  // motion along the base z axis is that of planar_sigma_z_m.
+  FusionConfig c;
+  c.mode = FusionMode::kTight;
+  const SE3 T_B_C = SE3(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+                        Eigen::Vector3d(0, 0, 1.6));
+  const Matrix6d info = tightPriorInformation(c, T_B_C, SE3());
+  // Direction in camera coordinates of a pure base z translation.
+  Vector6d xi_B = Vector6d::Zero();
+  xi_B(2) = 1.0;
+  const Vector6d xi_C = T_B_C.inverse().adjoint() * xi_B;
+  const double info_z = xi_C.dot(info * xi_C);
+  EXPECT_NEAR(info_z, c.visual_sigma_m * c.visual_sigma_m / (c.planar_sigma_z_m * c.planar_sigma_z_m),
+              1e-6 * info_z);
+}
+
+}  // namespace
+}  // namespace groundfusion
