@@ -19,12 +19,16 @@ add_compile_options(-Wall -Wextra)
 set(GF_CORE_LIBS
   groundfusion_geometry
   groundfusion_camera
+  groundfusion_io
+  groundfusion_eval
+  groundfusion_odometry
+  groundfusion_navmap
 )
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${GF_CORE_LIBS}
-  DEPENDS OpenCV
+  DEPENDS OpenCV OCTOMAP
 )
 
 # The real data lives in ../shared/data beside the repository (resolved through
@@ -60,6 +64,10 @@ endfunction()
 
 add_subdirectory(src/geometry)
 add_subdirectory(src/camera)
+add_subdirectory(src/io)
+add_subdirectory(src/eval)
+add_subdirectory(src/odometry)
+add_subdirectory(src/navmap)
 
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

@@ -60,7 +60,9 @@ TEST(SO3Test, LogNearPi) {
     EXPECT_NEAR(w.norm(), angle, 1e-7) << eps;
     // At exactly pi the axis sign is ambiguous: both give the same rotation.
     EXPECT_LT((so3Exp(w) - R).norm(), 1e-9) << eps;
-    if (eps >= 1e-6) EXPECT_LT((w - angle * axis).norm(), 1e-6) << eps;
+    if (eps >= 1e-6) {
+      EXPECT_LT((w - angle * axis).norm(), 1e-6) << eps;
+    }
   }
   // A rotation by exactly pi about x (trace = -1, the classic failure case).
   const Eigen::Matrix3d Rx = Eigen::Vector3d(1, -1, -1).asDiagonal();

@@ -1,0 +1,106 @@
+// Maps for navigation from the dense map: an OctoMap (3D occupancy) and a 2D
+// occupancy grid, written in the formats the ROS navigation stack reads.
+//
+// OctoMap (buildOctoMap): occupied cells are the voxels that contain at least
+// `min_surfels_per_voxel` stable surfels; free cells are the voxels traversed by
+// rays from keyframe camera centres through their (subsampled) depth pixels,
+// up to one voxel before the measured surface. Occupied wins: a voxel with
+// surfels is set to the clamping maximum after all free updates, so grazing
+// rays cannot erase a wall. Everything is expressed in an output frame given by
+// T_out_W (e.g. the gravity-aligned ROS map frame), metres.
+//
+// 2D grid (projectToGrid): a column of the OctoMap is occupied if any occupied
+// voxel lies in the robot's height band [floor + min_obstacle_height,
+// floor + max_obstacle_height], free if it is not occupied and has a free voxel
+// in the band (or at floor level), unknown otherwise. Values as
+// nav_msgs/OccupancyGrid: -1 unknown, 0 free, 100 occupied; row-major, row 0
+// at origin_y (the bottom of the map).
+//
+// Files: writeOctoMapBinary (.bt) and writeMapServerFiles (.pgm + .yaml in
+// map_server's format, trinary) are atomic (temporary file + rename).
+// Threading: pure functions; buildOctoMap is single-threaded (OctoMap is not
+// thread-safe for updates).
+#pragma once
+
+#include <octomap/OcTree.h>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/geometry/se3.h"
+
+namespace groundfusion {
+
+struct OctoMapConfig {
+  double resolution_m = 0.05;
+  int min_surfels_per_voxel = 1;
+  double max_range_m = 4.0;      // rays longer than this are cut (free up to here)
+  int ray_step_px = 4;           // every n-th pixel in x and y casts a ray
+  double prob_miss = 0.4;        // OctoMap free update probability
+  double clamping_min = 0.12;
+  double clamping_max = 0.97;
+
+  void validate() const;  // throws std::invalid_argument naming the field
+};
+
+/// A keyframe for free-space carving: its pose, intrinsics and depth (metres).
+struct KeyframeDepth {
+  SE3 T_W_C;
+  PinholeCamera camera;
+  cv::Mat depth_m;  // CV_32FC1, 0 = invalid
+};
+
+struct OctoMapStats {
+  size_t occupied_leaves = 0;
+  size_t free_leaves = 0;
+  size_t surfels_used = 0;
+  size_t rays_cast = 0;
+};
+
+/// Builds the OctoMap from surfel positions (world frame W) and keyframes.
+std::unique_ptr<octomap::OcTree> buildOctoMap(const std::vector<Eigen::Vector3f>& surfels_W,
+                                              const std::vector<KeyframeDepth>& keyframes,
+                                              const SE3& T_out_W, const OctoMapConfig& config,
+                                              OctoMapStats* stats = nullptr);
+
+/// Writes a .bt file atomically; throws std::runtime_error naming the path.
+void writeOctoMapBinary(const octomap::OcTree& tree, const std::string& path);
+/// Reads a .bt file; throws std::runtime_error naming the path if unreadable.
+std::unique_ptr<octomap::OcTree> readOctoMapBinary(const std::string& path);
+
+struct OccupancyGridConfig {
+  double floor_z_m = 0.0;              // floor height in the output frame
+  double min_obstacle_height_m = 0.05; // band start above the floor
+  double max_obstacle_height_m = 1.7;  // band end: the robot's height (with the camera shelf)
+  double occupied_threshold = 0.5;     // OctoMap occupancy probability
+
+  void validate() const;
+};
+
+struct OccupancyGrid2D {
+  double resolution_m = 0.05;
+  double origin_x_m = 0.0;  // world position of cell (0, 0)'s corner
+  double origin_y_m = 0.0;
+  int width = 0;
+  int height = 0;
+  std::vector<int8_t> data;  // row-major, -1 unknown, 0 free, 100 occupied
+
+  int8_t at(int x, int y) const { return data[static_cast<size_t>(y) * width + x]; }
+  /// Cell of a world point, false if outside.
+  bool cellOf(double x_m, double y_m, int* cx, int* cy) const;
+  size_t count(int8_t value) const;
+};
+
+OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridConfig& config);
+
+/// Writes `<basename>.pgm` and `<basename>.yaml` (map_server format: image
+/// path, resolution, origin [x, y, yaw], negate 0, occupied_thresh 0.65,
+/// free_thresh 0.196; pixels 0 occupied, 254 free, 205 unknown; top row = max y).
+void writeMapServerFiles(const OccupancyGrid2D& grid, const std::string& basename);
+
+}  // namespace groundfusion

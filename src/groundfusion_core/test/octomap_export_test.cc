@@ -1,0 +1,188 @@
+#include "groundfusion_core/navmap/octomap_export.h"
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+namespace groundfusion {
+namespace {
+
+// A closed room [-2, 2] x [-1.5, 1.5] x [0, 2.5] (z up, output frame = world).
+constexpr double kX = 2.0, kY = 1.5, kZ = 2.5;
+
+double rayToRoom(const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+  double best = std::numeric_limits<double>::infinity();
+  const double lo[3] = {-kX, -kY, 0.0}, hi[3] = {kX, kY, kZ};
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-12) continue;
+    for (double plane : {lo[a], hi[a]}) {
+      const double t = (plane - o[a]) / d[a];
+      if (t > 1e-9) best = std::min(best, t);
+    }
+  }
+  return best;
+}
+
+// A camera at (0, 0, 1.2) looking along `yaw`, pitched 25 degrees down.
+KeyframeDepth renderKeyframe(double yaw) {
+  KeyframeDepth kf;
+  kf.camera.width = 160;
+  kf.camera.height = 120;
+  kf.camera.fx = kf.camera.fy = 131.25;
+  kf.camera.cx = 79.5;
+  kf.camera.cy = 59.5;
+  Eigen::Matrix3d R_link_opt;
+  R_link_opt << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                            Eigen::AngleAxisd(25.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                            R_link_opt;
+  kf.T_W_C = SE3(R, Eigen::Vector3d(0, 0, 1.2));
+  kf.depth_m = cv::Mat(kf.camera.height, kf.camera.width, CV_32FC1);
+  for (int v = 0; v < kf.camera.height; ++v) {
+    for (int u = 0; u < kf.camera.width; ++u) {
+      const Eigen::Vector3d ray_C = kf.camera.backProject(u, v, 1.0);
+      const double t = rayToRoom(kf.T_W_C.translation(), R * ray_C);
+      kf.depth_m.at<float>(v, u) = static_cast<float>(t);  // depth = t since ray_C.z = 1
+    }
+  }
+  return kf;
+}
+
+std::vector<Eigen::Vector3f> roomSurfels(double spacing) {
+  std::vector<Eigen::Vector3f> pts;
+  for (double a = -kX; a <= kX + 1e-9; a += spacing) {
+    for (double z = 0.0; z <= kZ + 1e-9; z += spacing) {
+      pts.emplace_back(a, -kY, z);
+      pts.emplace_back(a, kY, z);
+    }
+  }
+  for (double b = -kY; b <= kY + 1e-9; b += spacing) {
+    for (double z = 0.0; z <= kZ + 1e-9; z += spacing) {
+      pts.emplace_back(-kX, b, z);
+      pts.emplace_back(kX, b, z);
+    }
+    for (double a = -kX; a <= kX + 1e-9; a += spacing) pts.emplace_back(a, b, 0.0);  // floor
+  }
+  return pts;
+}
+
+std::string tempDir() {
+  const std::string d = "/tmp/gf_octomap_test_" + std::to_string(getpid());
+  mkdir(d.c_str(), 0755);
+  return d;
+}
+
+class OctoMapExportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    for (int k = 0; k < 8; ++k) keyframes_.push_back(renderKeyframe(k * M_PI / 4));
+    tree_ = buildOctoMap(roomSurfels(0.02), keyframes_, SE3(), config_, &stats_);
+  }
+  bool occupiedAt(const octomap::OcTree& t, double x, double y, double z) {
+    const octomap::OcTreeNode* n = t.search(x, y, z);
+    return n && t.isNodeOccupied(n);
+  }
+  bool freeAt(const octomap::OcTree& t, double x, double y, double z) {
+    const octomap::OcTreeNode* n = t.search(x, y, z);
+    return n && !t.isNodeOccupied(n);
+  }
+  OctoMapConfig config_;
+  std::vector<KeyframeDepth> keyframes_;
+  std::unique_ptr<octomap::OcTree> tree_;
+  OctoMapStats stats_;
+};
+
+TEST_F(OctoMapExportTest, WallsOccupiedInteriorFree) {
+  EXPECT_GT(stats_.occupied_leaves, 1000u);
+  EXPECT_GT(stats_.rays_cast, 5000u);
+  EXPECT_TRUE(occupiedAt(*tree_, 2.01, 0.3, 1.0));
+  EXPECT_TRUE(occupiedAt(*tree_, -0.5, -1.49, 0.5));
+  EXPECT_TRUE(occupiedAt(*tree_, 0.7, 0.7, 0.01));  // floor
+  EXPECT_TRUE(freeAt(*tree_, 1.0, 0.0, 0.8));
+  EXPECT_TRUE(freeAt(*tree_, -1.2, 0.8, 0.3));
+  EXPECT_EQ(tree_->search(3.0, 0.0, 1.0), nullptr);  // outside: unknown
+}
+
+TEST_F(OctoMapExportTest, BinaryRoundTripIsEqual) {
+  const std::string path = tempDir() + "/map.bt";
+  writeOctoMapBinary(*tree_, path);
+  const auto back = readOctoMapBinary(path);
+  EXPECT_EQ(back->getResolution(), tree_->getResolution());
+  EXPECT_EQ(back->getNumLeafNodes(), tree_->getNumLeafNodes());
+  size_t mismatches = 0;
+  for (auto it = tree_->begin_leafs(); it != tree_->end_leafs(); ++it) {
+    const octomap::OcTreeNode* n = back->search(it.getKey());
+    if (!n || back->isNodeOccupied(n) != tree_->isNodeOccupied(*it)) ++mismatches;
+  }
+  EXPECT_EQ(mismatches, 0u);
+  std::ofstream(path) << "garbage";
+  EXPECT_THROW(readOctoMapBinary(path), std::runtime_error);
+  EXPECT_THROW(readOctoMapBinary(path + ".missing"), std::runtime_error);
+}
+
+TEST_F(OctoMapExportTest, GridProjectsTheHeightBand) {
+  OccupancyGridConfig gc;
+  const OccupancyGrid2D g = projectToGrid(*tree_, gc);
+  ASSERT_GT(g.width, 70);
+  ASSERT_GT(g.height, 50);
+  int cx, cy;
+  ASSERT_TRUE(g.cellOf(2.01, 0.2, &cx, &cy));
+  EXPECT_EQ(g.at(cx, cy), 100);  // wall
+  ASSERT_TRUE(g.cellOf(0.9, 0.3, &cx, &cy));
+  EXPECT_EQ(g.at(cx, cy), 0);    // free floor space (the floor itself is below the band)
+  EXPECT_GT(g.count(0), g.count(100));
+  // The floor alone is not an obstacle: a grid whose band starts below the floor
+  // marks everything the floor covers as occupied.
+  OccupancyGridConfig low = gc;
+  low.floor_z_m = -0.1;
+  const OccupancyGrid2D g2 = projectToGrid(*tree_, low);
+  ASSERT_TRUE(g2.cellOf(0.9, 0.3, &cx, &cy));
+  EXPECT_EQ(g2.at(cx, cy), 100);
+}
+
+TEST_F(OctoMapExportTest, MapServerFiles) {
+  const OccupancyGrid2D g = projectToGrid(*tree_, OccupancyGridConfig());
+  const std::string base = tempDir() + "/map";
+  writeMapServerFiles(g, base);
+  std::ifstream pgm(base + ".pgm", std::ios::binary);
+  std::string magic, comment;
+  int w, h, maxval;
+  pgm >> magic;
+  pgm.ignore();
+  std::getline(pgm, comment);
+  pgm >> w >> h >> maxval;
+  pgm.ignore();
+  EXPECT_EQ(magic, "P5");
+  EXPECT_EQ(w, g.width);
+  EXPECT_EQ(h, g.height);
+  std::vector<unsigned char> px(static_cast<size_t>(w) * h);
+  pgm.read(reinterpret_cast<char*>(px.data()), px.size());
+  EXPECT_EQ(pgm.gcount(), static_cast<std::streamsize>(px.size()));
+  // Top-left pixel of the image is cell (0, height - 1).
+  const int8_t v = g.at(0, g.height - 1);
+  EXPECT_EQ(px[0], v < 0 ? 205 : (v >= 65 ? 0 : 254));
+  std::ifstream yaml(base + ".yaml");
+  std::stringstream ss;
+  ss << yaml.rdbuf();
+  EXPECT_NE(ss.str().find("image: map.pgm"), std::string::npos);
+  EXPECT_NE(ss.str().find("resolution: 0.05"), std::string::npos);
+  EXPECT_THROW(writeMapServerFiles(g, "/nonexistent_dir/map"), std::runtime_error);
+  EXPECT_THROW(writeMapServerFiles(OccupancyGrid2D(), base), std::runtime_error);
+}
+
+TEST(OctoMapConfigTest, Validation) {
+  OctoMapConfig c;
+  c.resolution_m = 0.0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  OccupancyGridConfig g;
+  g.max_obstacle_height_m = 0.01;
+  EXPECT_THROW(g.validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace groundfusion
