@@ -4,6 +4,7 @@
 Each test case is counted once:
   - gtest-*.xml (catkin_add_gtest) and rosunit-*.xml (the test node of a rostest):
     every <testcase>, by its outcome;
+    a rosunit file without any test case (the test node died) is one failure;
   - rostest-*.xml is rostest's wrapper around a rosunit file: it is not counted when
     it passed, but a failing wrapper (test node crashed, time limit, no result file)
     counts as one failure.
@@ -41,6 +42,12 @@ def main(results_root):
                 if outcome(case) == 'failed':
                     counts['failed'] += 1
                     failures.append('%s: %s' % (name, case.get('name')))
+            continue
+        cases = list(cases)
+        if not cases and name.startswith('rosunit-'):
+            # A rostest whose test node died before reporting anything.
+            counts['failed'] += 1
+            failures.append('%s: no test case reported (the test node died?)' % name)
             continue
         for case in cases:
             o = outcome(case)
