@@ -1,0 +1,29 @@
+<launch>
+  <!-- The simulated TurtleBot2 + Kinect in a world, speaking the robot's topics.
+       roslaunch launch/sim.launch scenario:=office_loop [world:=long_office]
+         [drive_script:=true] [rviz:=true] [use_sim_time:=true] [realtime_factor:=1.0] -->
+  <arg name="scenario" default="office_loop"/>
+  <arg name="world" default=""/>
+  <arg name="use_sim_time" default="true"/>
+  <arg name="realtime_factor" default="1.0"/>
+  <arg name="drive_script" default="false"/>
+  <arg name="shutdown_when_done" default="false"/>
+  <arg name="duration_s" default="0.0"/>
+  <arg name="depth_encoding" default="16UC1"/>
+  <arg name="rviz" default="false"/>
+  <arg name="rviz_config" default="$(dirname)/../rviz/sim.rviz"/>
+
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+  <node pkg="groundfusion_sim" type="sim_node" name="groundfusion_sim" output="screen"
+        required="$(arg shutdown_when_done)">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="world" value="$(arg world)"/>
+    <param name="realtime_factor" value="$(arg realtime_factor)"/>
+    <param name="drive_script" value="$(arg drive_script)"/>
+    <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
+    <param name="duration_s" value="$(arg duration_s)"/>
+    <param name="depth_encoding" value="$(arg depth_encoding)"/>
+  </node>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>
+</launch>

@@ -1,0 +1,178 @@
+// A simulation scenario, parsed from a YAML file under config/scenarios/: the
+// world, the robot and its start pose, the camera and its mount, the sensor
+// noise models, the scripted drive, the difficult-case options and the seed.
+//
+// Units: SI in the structs (metres, radians, seconds); the YAML files write
+// angles in degrees (`*_deg`). The format is documented in
+// src/groundfusion_sim/README.md.
+//
+// Plain data, no threading concerns. loadScenario() validates everything and
+// throws ConfigError naming the file, the key and what was expected.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_sim/config_error.h"
+#include "groundfusion_sim/world.h"
+
+namespace groundfusion {
+namespace sim {
+
+/// The RGB-D camera and its mount on the base.
+struct CameraConfig {
+  PinholeCamera intrinsics;  // Kinect v1 defaults: 640x480, f = 525, c = (319.5, 239.5)
+  double rate_hz = 30.0;
+  // camera_link in base_footprint (REP-103: x forward, y left, z up; roll,
+  // pitch, yaw about x, y, z; positive pitch tilts the camera down).
+  Eigen::Vector3d mount_xyz_m{0.0, 0.0, 1.6};
+  Eigen::Vector3d mount_rpy_rad{0.0, 25.0 * M_PI / 180.0, 0.0};
+  // Mount error, applied in camera_link: T_B_link_true = T_B_link * T_err.
+  Eigen::Vector3d mount_error_xyz_m{0.0, 0.0, 0.0};
+  Eigen::Vector3d mount_error_rpy_rad{0.0, 0.0, 0.0};
+  double exposure_s = 0.02;   // colour exposure (motion blur length)
+  bool motion_blur = false;   // blur colour along the rotational image motion
+  int motion_blur_samples = 9;
+};
+
+/// Kinect v1 depth model (see README "Noise models").
+struct DepthNoiseConfig {
+  bool enabled = true;        // false: exact depth (range limits still apply)
+  double min_range_m = 0.5;
+  double max_range_m = 4.5;
+  // Axial noise sigma(z) = a + b (z - z0)^2 (Nguyen, Izadi & Lovell 2012).
+  double sigma_a_m = 0.0012;
+  double sigma_b_per_m = 0.0019;
+  double sigma_z0_m = 0.4;
+  bool angle_term = true;     // + 0.0001 / sqrt(z) * theta^2 / (pi/2 - theta)^2
+  // Disparity quantisation: z = baseline * focal / d, d in steps of 1/subpixel px.
+  bool quantization = true;
+  double baseline_m = 0.075;
+  double disparity_focal_px = 580.0;
+  int disparity_subpixel = 8;
+  // Missing depth.
+  bool projector_shadow = true;      // IR projector `baseline_m` to the camera's +x
+  double edge_jump_m = 0.06;         // depth discontinuity threshold ...
+  double edge_jump_per_m = 0.03;     // ... + this * z
+  double edge_dropout_prob = 0.6;    // chance to lose a pixel next to an edge
+  double grazing_start_deg = 70.0;   // incidence angle where dropout begins
+  double grazing_max_deg = 82.0;     // incidence angle beyond which depth is lost
+  double random_dropout_prob = 0.002;
+};
+
+/// Colour sensor noise: Gaussian per channel, sigma = a + b * sqrt(value).
+struct ColorNoiseConfig {
+  bool enabled = true;
+  double sigma_const = 0.008;   // in units of full scale (1.0 = 255)
+  double sigma_shot = 0.012;    // shot-noise factor times sqrt(value in [0, 1])
+  double gain = 1.0;            // exposure gain applied before noise
+};
+
+/// TurtleBot2 / Kobuki base.
+struct RobotConfig {
+  double start_x_m = 0.0;       // start pose of base_footprint in the world
+  double start_y_m = 0.0;
+  double start_yaw_rad = 0.0;
+  double max_v_mps = 0.7;
+  double max_w_radps = 3.14;
+  double max_accel_mps2 = 1.0;
+  double max_alpha_radps2 = 3.0;
+  double radius_m = 0.177;
+  double height_m = 1.7;        // obstacles lower than this stop the robot
+  double physics_rate_hz = 300.0;
+};
+
+/// Kobuki odometry: x/y from the wheel encoders, yaw from the gyro.
+struct OdometryConfig {
+  double rate_hz = 50.0;
+  double wheel_separation_m = 0.230;
+  double left_scale_error = 0.0;      // measured = true * (1 + error)
+  double right_scale_error = 0.0;
+  double slip_sigma_sqrt_m = 0.0;     // per-wheel distance noise, m per sqrt(m)
+  std::string heading_source = "gyro";  // "gyro" or "encoders"
+  double gyro_scale_error = 0.0;
+  double gyro_bias_radps = 0.0;                    // initial bias
+  double gyro_bias_walk_radps_sqrt_s = 0.0;        // bias random walk
+  double gyro_noise_radps_sqrt_hz = 0.0;           // white rate noise density
+};
+
+/// One step of a scripted drive.
+struct DriveSegment {
+  enum class Type { kForward, kTurn, kArc, kWait, kGoto };
+  Type type = Type::kForward;
+  double distance_m = 0.0;   // kForward (negative: backwards)
+  double angle_rad = 0.0;    // kTurn, kArc (positive: counter-clockwise)
+  double radius_m = 0.0;     // kArc
+  double duration_s = 0.0;   // kWait
+  Eigen::Vector2d goal_m{0.0, 0.0};  // kGoto, in the world frame
+  double speed = 0.0;        // m/s (forward, arc, goto) or rad/s (turn); 0: default
+};
+
+/// The scripted drive: segments (or waypoints, which become kGoto segments)
+/// followed closed-loop on the feedback pose.
+struct DriveConfig {
+  std::vector<DriveSegment> segments;  // empty: no script
+  std::string feedback = "odometry";   // "odometry" or "ground_truth"
+  double linear_speed_mps = 0.2;       // the paper's speeds
+  double angular_speed_radps = 0.4;
+  int repeat = 1;                      // run the segment list this many times
+  double position_tolerance_m = 0.02;
+  double angle_tolerance_rad = 0.5 * M_PI / 180.0;
+};
+
+/// Explicit run of dropped frames.
+struct DropRun {
+  double start_s = 0.0;
+  int frames = 10;
+};
+
+/// Dropped camera frames (decided per frame index from the seed, stateless).
+struct DropConfig {
+  double probability = 0.0;            // each frame independently
+  double run_start_probability = 0.0;  // each frame starts a run of run_length
+  int run_length = 10;
+  std::vector<DropRun> runs;
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string file;        // the scenario YAML
+  std::string world_path;  // resolved path of the world YAML
+  World world;
+  std::uint64_t seed = 1;
+  double duration_s = 0.0;  // 0: until the script finishes (+ settle_s)
+  double settle_s = 1.0;
+  CameraConfig camera;
+  DepthNoiseConfig depth_noise;
+  ColorNoiseConfig color_noise;
+  RobotConfig robot;
+  OdometryConfig odometry;
+  DriveConfig drive;
+  DropConfig drops;
+  bool world_pedestrians = true;        // false: the world's pedestrians are removed
+  std::vector<Pedestrian> pedestrians;  // added to the world's
+  std::vector<std::string> difficulties;  // tags, e.g. "frame_drops", "pedestrians"
+};
+
+/// Parses and validates a scenario. The `world:` entry is resolved, in order,
+/// as an absolute path, relative to ../worlds/ beside the scenario's folder
+/// (config/worlds/ for config/scenarios/), relative to the scenario's folder
+/// (never the scenario file itself), and finally in the compiled-in
+/// config/worlds/ (defaultConfigDir()). Throws ConfigError(file, key, expected).
+Scenario loadScenario(const std::string& path);
+
+/// The effective scenario as YAML (every field, defaults filled in); `world`
+/// is written as given in `world_file`. loadScenario() reads it back.
+std::string scenarioToYaml(const Scenario& scenario, const std::string& world_file);
+
+/// The folder with the shipped worlds and scenarios (compiled-in default,
+/// overridden by the environment variable GROUNDFUSION_CONFIG_DIR).
+std::string defaultConfigDir();
+
+}  // namespace sim
+}  // namespace groundfusion
