@@ -21,8 +21,13 @@ set(GF_CORE_LIBS
   groundfusion_camera
   groundfusion_io
   groundfusion_eval
+  groundfusion_tracking
+  groundfusion_mapping
+  groundfusion_pipeline
   groundfusion_odometry
+  groundfusion_fusion
   groundfusion_navmap
+  groundfusion_system
 )
 
 catkin_package(
@@ -66,8 +71,13 @@ add_subdirectory(src/geometry)
 add_subdirectory(src/camera)
 add_subdirectory(src/io)
 add_subdirectory(src/eval)
+add_subdirectory(src/tracking)
+add_subdirectory(src/mapping)
+add_subdirectory(src/pipeline)
 add_subdirectory(src/odometry)
+add_subdirectory(src/fusion)
 add_subdirectory(src/navmap)
+add_subdirectory(src/system)
 
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

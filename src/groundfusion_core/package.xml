@@ -5,8 +5,9 @@
   <description>
     ROS-free algorithms of groundfusion: SE(3) geometry, the pinhole camera and
     image pyramids, RGB-D frames, TUM dataset I/O, trajectory evaluation (ATE/RPE),
-    and (in later modules) dense tracking, odometry fusion, surfel mapping and loop
-    closure. Depends on Eigen and OpenCV only; no roscpp.
+    dense frame-to-model tracking on a surfel map, odometry to camera poses and
+    its fusion with the visual estimate, tracking-failure recovery, and OctoMap /
+    occupancy-grid export. Depends on Eigen, OpenCV, yaml-cpp and OctoMap; no roscpp.
   </description>
   <maintainer email="groundfusion@example.org">groundfusion developers</maintainer>
   <license>BSD-3-Clause</license>
@@ -15,5 +16,6 @@
   <depend>eigen</depend>
   <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
+  <depend>liboctomap-dev</depend>
   <test_depend>gtest</test_depend>
 </package>

@@ -1,0 +1,31 @@
+# groundfusion: fusion of the base odometry with the visual estimate
+# (DESIGN.md 2.2 and 2.4). Loaded by groundfusion::loadFusionConfig (core,
+# system/slam_system.h); every key is optional, unknown keys are errors.
+
+fusion:
+  mode: adaptive          # visual | odometry | fixed | adaptive | tight
+  weight_function: linear # linear: a = s d; exponential: a = 1 - exp(-s d)
+  balance_scale: 10.0     # s, per unit of ||T_vis - T_odo||_F
+  fixed_weight: 0.5       # a in the fixed mode
+  weight_min: 0.0         # a_min
+  weight_max: 1.0         # a_max
+  # tight mode: odometry noise of one frame's base motion (1 sigma) and the
+  # base's planar constraint; the prior is scaled by visual_sigma_m^2.
+  odo_sigma_translation_m: 0.002
+  odo_sigma_translation_per_m: 0.02
+  odo_sigma_yaw_rad: 0.002
+  odo_sigma_yaw_per_rad: 0.02
+  planar_sigma_z_m: 0.002
+  planar_sigma_roll_pitch_rad: 0.002
+  visual_sigma_m: 0.01
+
+odometry:
+  max_interpolation_gap_s: 0.1   # odometry at 50 Hz: a few lost samples are fine
+  max_extrapolation_s: 0.05      # beyond the newest sample: stale
+  max_speed_mps: 2.0             # faster implied motion is a jump (teleport / reset)
+  max_yaw_rate_radps: 6.0
+  time_jump_back_s: 1.0          # time going back more than this clears the buffer
+  buffer_length_s: 30.0
+
+recovery:
+  recover_after_frames: 3        # good frames in a row to re-acquire tracking

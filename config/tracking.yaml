@@ -1,0 +1,60 @@
+# groundfusion dense tracking + surfel map defaults (issue 4).
+# Loaded by groundfusion::loadDenseSlamConfig (core, pipeline/config_yaml.h) and
+# by run_dataset --config. Every key is optional; unknown keys are errors.
+# The camera intrinsics come from the dataset / camera_info, not from here.
+
+pipeline:
+  min_depth_m: 0.3              # depth outside [min, max] is invalid
+  max_depth_m: 4.0
+  bilateral_filter: true        # smooth depth for tracking vertices and normals
+  bilateral_diameter_px: 5
+  bilateral_sigma_depth_m: 0.03
+  bilateral_sigma_space_px: 3.0
+  min_valid_pixels: 2000        # frames with less valid depth are rejected
+  normal_level: 1               # finer levels' normals from this pyramid level (0 = own)
+
+tracker:
+  num_levels: 3                 # 640x480, 320x240, 160x120
+  iterations_per_level: [4, 6, 10]   # finest level first
+  w_rgb: 0.1                    # E = E_icp + w_rgb * E_rgb (metres vs intensity in [0, 1])
+  robust_kernel: huber          # huber | none
+  huber_icp_m: 0.01
+  huber_rgb: 0.02
+  max_icp_distance_m: 0.1
+  max_normal_angle_deg: 30.0
+  max_rgb_residual: 0.15
+  min_rgb_gradient: 0.005       # per pixel, intensity units
+  rgb_max_depth_diff_m: 0.05
+  icp_noise_weighting: true     # scale ICP residuals by sigma(1 m) / sigma(z)
+  depth_noise_a_m: 0.0012       # sigma(z) = a + b (z - 0.4)^2
+  depth_noise_b_per_m: 0.0019
+  convergence_translation_m: 2.0e-5
+  convergence_rotation_rad: 2.0e-5
+  weak_eigenvalue_ratio: 1.0e-3
+  min_inliers: 500
+  min_inlier_ratio: 0.15
+  max_motion_translation_m: 0.3
+  max_motion_rotation_rad: 0.5
+
+map:
+  max_surfels: 4000000          # active + inactive; ~64 B each
+  confidence_stable: 4.0
+  unstable_timeout_frames: 10
+  active_window_frames: 200
+  min_depth_m: 0.3
+  max_depth_m: 4.0
+  weight_sigma: 0.6
+  radius_scale: 1.41
+  max_radius_m: 0.05
+  min_view_cosine: 0.3
+  depth_noise_a_m: 0.0012
+  depth_noise_b_per_m: 0.0019
+  association_sigmas: 3.0
+  association_min_distance_m: 0.01
+  association_max_angle_deg: 30.0
+  max_fuse_radius_ratio: 1.5
+  free_space_sigmas: 6.0
+  free_space_min_margin_m: 0.03
+  free_space_penalty: 1.0
+  max_splat_half_px: 3
+  render_unstable: true

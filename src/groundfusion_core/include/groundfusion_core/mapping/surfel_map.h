@@ -1,0 +1,172 @@
+// Surfel map for dense RGB-D SLAM on a CPU (ElasticFusion-style).
+//
+// Each surfel has a position and normal (world frame, metres), a colour (RGB,
+// 0..255), a radius (metres), a confidence (sum of measurement weights), the
+// times and frame indices it was first and last seen, and the frame it is
+// anchored to (the frame that created it). Storage is structure-of-arrays.
+//
+//  - fuse(): merges a frame taken at pose T_W_C. Pixels are associated with
+//    surfels through the index image of the prediction rendered for tracking
+//    this frame (a +-1 px search); an associated surfel is updated by a
+//    confidence-weighted average, each surfel taking at most one pixel per
+//    frame; unmatched pixels create new, unstable surfels. Afterwards surfels
+//    that the new depth sees through (free-space violations) are penalised or
+//    removed, unstable surfels not confirmed within a timeout are removed as
+//    outliers, and surfels unseen for `active_window_frames` move from the
+//    active window to inactive storage.
+//  - predict(): renders the active window into a camera (z-buffered disc
+//    splats sized by the surfel radii; per-pixel depth is the ray/surfel-plane
+//    intersection) giving depth, vertices, normals and intensity, plus an
+//    index map of the surfel centres (point-rendered, nearest first).
+//  - correctPoses(): moves every surfel rigidly with the corrected pose of its
+//    anchor frame (for loop closure); first/last-seen times are also kept for
+//    an embedded deformation graph.
+// Memory is bounded by `max_surfels` (active + inactive): when full, the
+// oldest inactive surfels are dropped first, then new surfels are refused.
+//
+// Threading: not thread-safe; call from one thread. fuse() and predict() use
+// OpenMP internally.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_core/tracking/model_prediction.h"
+
+namespace groundfusion {
+
+struct SurfelMapConfig {
+  int max_surfels = 4000000;          // active + inactive capacity
+  float confidence_stable = 4.0f;     // surfels below this are unstable
+  int unstable_timeout_frames = 10;   // unconfirmed unstable surfels removed after this
+  int active_window_frames = 200;     // unseen longer than this -> inactive storage
+  float min_depth_m = 0.3f;           // fusion depth range
+  float max_depth_m = 4.0f;
+  float weight_sigma = 0.6f;          // radial measurement weight exp(-g^2 / 2 sigma^2)
+  float radius_scale = 1.41f;         // radius = scale * z / f / |cos(view angle)| (EF: sqrt 2)
+  float max_radius_m = 0.05f;
+  float min_view_cosine = 0.3f;       // measurements more oblique than this are skipped
+  /// Depth noise model sigma(z) = a + b (z - 0.4)^2 (metres), used by the
+  /// association and free-space thresholds.
+  float depth_noise_a_m = 0.0012f;
+  float depth_noise_b_per_m = 0.0019f;
+  float association_sigmas = 3.0f;
+  float association_min_distance_m = 0.01f;
+  /// Normal angle gate at zero noise; widened by atan(sigma(z) f / 4 z) for
+  /// the noise of normals of far depth.
+  float association_max_angle_deg = 30.0f;
+  float max_fuse_radius_ratio = 1.5f;  // attributes not averaged from much coarser views
+  float free_space_sigmas = 6.0f;
+  float free_space_min_margin_m = 0.03f;
+  float free_space_penalty = 1.0f;     // confidence removed from a stable violator
+  int max_splat_half_px = 3;           // splat footprint cap, (2h+1)^2 pixels
+  bool render_unstable = true;         // unstable surfels also rendered in predict()
+
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const;
+};
+
+/// Structure-of-arrays surfel storage.
+struct SurfelArray {
+  std::vector<float> px, py, pz;         // position, world, metres
+  std::vector<float> nx, ny, nz;         // unit normal, world
+  std::vector<float> red, green, blue;   // colour 0..255
+  std::vector<float> radius_m, confidence;
+  std::vector<double> first_seen_s, last_seen_s;
+  std::vector<int32_t> first_frame, last_frame, anchor_frame;
+
+  size_t size() const { return px.size(); }
+  void resize(size_t n);
+  void clear() { resize(0); }
+  /// Keeps the entries with keep[i] != 0, in order.
+  void compact(const std::vector<uint8_t>& keep);
+  /// Appends entry i of `other`.
+  void append(const SurfelArray& other, size_t i);
+  /// Removes the first n entries.
+  void eraseFront(size_t n);
+  size_t bytesUsed() const;  // allocated capacity of all arrays
+  static constexpr size_t kBytesPerSurfel = 11 * sizeof(float) + 2 * sizeof(double) +
+                                            3 * sizeof(int32_t);
+};
+
+/// Per-call counts of fuse().
+struct FusionStats {
+  int measurements = 0;   // pixels with a usable measurement
+  int fused = 0;          // merged into an existing surfel
+  int covered = 0;        // associated but the surfel took another pixel
+  int created = 0;        // new surfels
+  int refused = 0;        // new surfels refused (map full)
+  int removed_outliers = 0;
+  int removed_free_space = 0;
+  int moved_inactive = 0;
+  int dropped_inactive = 0;  // oldest inactive dropped to stay within max_surfels
+  bool associated = false;   // the prediction's index map was usable
+};
+
+struct SurfelMapStats {
+  size_t active = 0, inactive = 0, stable_active = 0;
+  size_t memory_bytes = 0;   // bytes allocated by surfel storage and frame poses
+  size_t max_surfels = 0;
+};
+
+class SurfelMap {
+ public:
+  explicit SurfelMap(const SurfelMapConfig& config);
+
+  /// Fuses a frame: `vertices` and `normals` (CV_32FC3, camera coordinates,
+  /// NaN invalid) and `rgb` (CV_8UC3) of one size, `camera` their intrinsics,
+  /// taken at T_W_C. `association` is the prediction rendered from this map
+  /// for tracking the frame (nullptr or stale: no association, everything is
+  /// new). Frame indices must increase. Throws std::invalid_argument on
+  /// malformed images (the pipeline validates frames before calling).
+  FusionStats fuse(const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
+                   const PinholeCamera& camera, const SE3& T_W_C, double timestamp_s,
+                   int frame_index, const ModelPrediction* association);
+
+  /// Renders the active surfels into `camera` at T_W_C (see the class comment).
+  ModelPrediction predict(const PinholeCamera& camera, const SE3& T_W_C) const;
+
+  /// Moves surfels anchored to the frames in `corrected_T_W_C` (frame index ->
+  /// new pose) by new * old^-1, and records the new poses.
+  void correctPoses(const std::map<int, SE3>& corrected_T_W_C);
+
+  /// Writes all surfels (active and inactive; with `stable_only`, those at or
+  /// above confidence_stable) as a binary PLY with normals and colours,
+  /// atomically. Throws std::runtime_error naming the file on failure.
+  void exportPly(const std::string& path, bool stable_only = false) const;
+
+  const SurfelArray& active() const { return active_; }
+  const SurfelArray& inactive() const { return inactive_; }
+  const std::map<int, SE3>& framePoses() const { return frame_poses_; }
+  SurfelMapStats stats() const;
+  /// Incremented by every change of the active array (invalidates index maps).
+  uint64_t generation() const { return generation_; }
+  const SurfelMapConfig& config() const { return config_; }
+  void clear();
+
+ private:
+  float depthSigma(float z) const {
+    const float d = z - 0.4f;
+    return config_.depth_noise_a_m + config_.depth_noise_b_per_m * d * d;
+  }
+  void maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
+                int frame_index, FusionStats* stats);
+
+  SurfelMapConfig config_;
+  SurfelArray active_;
+  SurfelArray inactive_;
+  std::map<int, SE3> frame_poses_;
+  std::vector<uint64_t> claims_;  // scratch: per-surfel claim of fuse()
+  std::vector<float> weight_lut_;  // radial measurement weight per pixel
+  PinholeCamera weight_lut_camera_;
+  uint64_t generation_ = 1;
+  int last_frame_index_ = -1;
+};
+
+}  // namespace groundfusion

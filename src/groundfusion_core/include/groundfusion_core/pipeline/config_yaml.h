@@ -1,0 +1,28 @@
+// Loads the tracker, map and pipeline parameters from YAML (yaml-cpp).
+//
+// File layout (config/tracking.yaml is the shipped default):
+//   pipeline: {min_depth_m, max_depth_m, bilateral_filter, ...}
+//   tracker:  {num_levels, iterations_per_level: [finest, ..., coarsest],
+//              w_rgb, robust_kernel: huber|none, ...}
+//   map:      {max_surfels, confidence_stable, ...}
+// Every key is optional (missing keys keep the struct defaults); unknown keys,
+// values of the wrong type and values rejected by validate() raise
+// std::runtime_error naming the file, the line, the key and what was expected.
+// The camera is not read here: it comes from the dataset or camera_info.
+#pragma once
+
+#include <string>
+
+#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+
+namespace groundfusion {
+
+/// Loads `path` on top of `defaults` and validates the result.
+DenseSlamConfig loadDenseSlamConfig(const std::string& path,
+                                    const DenseSlamConfig& defaults = DenseSlamConfig());
+
+/// The same, from YAML text; `source_name` names it in error messages.
+DenseSlamConfig parseDenseSlamConfig(const std::string& yaml_text, const std::string& source_name,
+                                     const DenseSlamConfig& defaults = DenseSlamConfig());
+
+}  // namespace groundfusion

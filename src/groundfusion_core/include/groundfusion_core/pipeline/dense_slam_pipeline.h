@@ -1,0 +1,138 @@
+// Dense RGB-D SLAM front end: frame checks, pyramids, frame-to-model tracking
+// against the surfel map's prediction, fusion, and the next prediction.
+//
+// Per frame (process()):
+//  1. the frame is validated (types, sizes, timestamp order, enough valid
+//     depth); a bad frame is reported in FrameResult::status/message and
+//     skipped, leaving map and pose untouched;
+//  2. depth is range-truncated and (optionally) bilateral-filtered for the
+//     tracking vertices and the normals; fusion uses the unfiltered depth;
+//  3. the frame is tracked against the prediction rendered after the previous
+//     frame, from the given initial guess (default: the previous pose); a
+//     TrackingHook, when given, is called in every Gauss-Newton iteration;
+//  4. a tracked frame is fused into the map and the map is rendered at the
+//     new pose (the reference for the next frame). A frame whose tracking
+//     fails is not fused; its pose is the initial guess.
+// The first frame is placed at the initial guess (default identity).
+// Units: metres, seconds, milliseconds for the stage times.
+// Threading: not thread-safe; one caller thread. OpenMP is used inside.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/camera/rgbd_frame.h"
+#include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_core/mapping/surfel_map.h"
+#include "groundfusion_core/tracking/dense_tracker.h"
+#include "groundfusion_core/tracking/model_prediction.h"
+
+namespace groundfusion {
+
+struct DenseSlamConfig {
+  PinholeCamera camera;  // set from the dataset / camera_info, not from YAML
+  DenseTrackerConfig tracker;
+  SurfelMapConfig map;
+  float min_depth_m = 0.3f;  // depth outside [min, max] is treated as invalid
+  float max_depth_m = 4.0f;
+  bool bilateral_filter = true;       // smooth depth for tracking vertices and normals
+  int bilateral_diameter_px = 5;
+  float bilateral_sigma_depth_m = 0.03f;
+  float bilateral_sigma_space_px = 3.0f;
+  int min_valid_pixels = 2000;        // frames with less valid depth are rejected
+  int normal_level = 1;  // normals of finer levels taken from this pyramid level
+
+  /// Throws std::invalid_argument naming the first bad field (including the
+  /// tracker's, the map's and the camera's).
+  void validate() const;
+};
+
+enum class FrameStatus {
+  kOk,
+  kTrackingFailed,        // tracked poorly: not fused, pose = initial guess
+  kInvalidDepth,          // depth missing, of the wrong type, or (almost) all invalid
+  kInvalidColour,         // colour missing or of the wrong type
+  kSizeMismatch,          // colour / depth / camera sizes disagree
+  kTimestampOutOfOrder,   // timestamp not after the previous accepted frame
+};
+const char* toString(FrameStatus status);
+
+/// Wall-clock time of each stage, milliseconds.
+struct StageTimes {
+  double preprocess_ms = 0.0;  // checks, filtering, pyramids, vertex/normal maps
+  double tracking_ms = 0.0;
+  double fusion_ms = 0.0;      // fusion and map maintenance
+  double prediction_ms = 0.0;  // rendering and the reference pyramid
+  double total_ms = 0.0;
+};
+
+struct FrameResult {
+  FrameStatus status = FrameStatus::kOk;
+  std::string message;
+  int frame_index = -1;       // index among accepted frames, -1 if rejected
+  double timestamp_s = 0.0;
+  SE3 T_W_C;                  // pose (estimate, or initial guess on failure)
+  bool tracked = false;       // tracking ran (false for the first frame)
+  TrackingResult tracking;
+  FusionStats fusion;
+  SurfelMapStats map;
+  StageTimes times;
+  bool ok() const { return status == FrameStatus::kOk; }
+  /// True when the frame was rejected before processing (map untouched).
+  bool rejected() const {
+    return status != FrameStatus::kOk && status != FrameStatus::kTrackingFailed;
+  }
+};
+
+struct TrajectoryEntry {
+  double timestamp_s = 0.0;
+  SE3 T_W_C;
+  bool tracked_ok = true;
+};
+
+/// What DenseSlamPipeline::process() does with an accepted frame.
+struct DenseSlamProcessOptions {
+  bool track = true;  // false: place the frame at the initial guess, untracked
+  bool fuse = true;   // false: leave the map unchanged (the map is still
+                      // rendered at the frame's pose for the next frame)
+};
+
+class DenseSlamPipeline {
+ public:
+  explicit DenseSlamPipeline(const DenseSlamConfig& config);
+
+  using ProcessOptions = DenseSlamProcessOptions;
+
+  /// Processes one frame. `T_W_C_guess` (optional) is the initial guess of
+  /// the pose (default: the previous pose). Never throws on bad frames.
+  FrameResult process(const RgbdFrame& frame, const SE3* T_W_C_guess = nullptr,
+                      TrackingHook* hook = nullptr,
+                      const ProcessOptions& options = ProcessOptions());
+
+  const SurfelMap& map() const { return map_; }
+  SurfelMap& mutableMap() { return map_; }
+  /// One entry per accepted frame.
+  const std::vector<TrajectoryEntry>& trajectory() const { return trajectory_; }
+  const ModelPrediction& lastPrediction() const { return prediction_; }
+  const SE3& lastPose() const { return last_pose_; }
+  const DenseSlamConfig& config() const { return config_; }
+  void reset();
+  /// Re-renders the tracking reference (the prediction the next frame is
+  /// tracked against) at T_W_C, e.g. the pose carried on odometry while vision
+  /// failed, and makes it the last pose. The map is unchanged.
+  void renderReference(const SE3& T_W_C);
+
+ private:
+  DenseSlamConfig config_;
+  DenseTracker tracker_;
+  SurfelMap map_;
+  ModelPrediction prediction_;
+  std::vector<PredictionLevel> reference_;
+  std::vector<TrajectoryEntry> trajectory_;
+  SE3 last_pose_;
+  double last_timestamp_s_ = 0.0;
+  int next_frame_index_ = 0;
+};
+
+}  // namespace groundfusion

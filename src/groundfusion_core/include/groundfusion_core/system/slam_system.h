@@ -1,0 +1,123 @@
+// The SLAM system of DESIGN.md 2.2-2.4: dense frame-to-model tracking
+// (DenseSlamPipeline) with the base odometry turned into camera motions through
+// the extrinsic and fused in every Gauss-Newton iteration (OdometryFusionHook),
+// plus tracking-failure detection and recovery.
+//
+// Per frame:
+//  1. odometry: the base poses at the reference time (the frame the current
+//     prediction was rendered for) and at the frame time are interpolated from
+//     the OdometryBuffer; their camera motion T_odo is the initial guess (all
+//     modes but `visual`) and the fusion target. If odometry is unavailable
+//     (none yet, stale, a gap, a jump, time going backwards) the frame is
+//     tracked visually and the result says so (odometry_message);
+//  2. tracking: `odometry` mode places the frame at the odometry pose without
+//     tracking; the other modes track with the hook;
+//  3. failure: a frame whose tracking fails (too few inliers, degenerate,
+//     excessive motion) puts the system in kLost. While lost, poses are carried
+//     on odometry (or kept, without odometry), nothing is fused into the map,
+//     and the map is re-rendered at the carried pose so that the next frame is
+//     tracked from there. `recover_after_frames` consecutive good frames
+//     re-acquire tracking (kTracking again); frames tracked well while
+//     recovering are not fused either. Every failure and recovery is counted
+//     and reported in the frame result (events).
+// Units: metres, radians, seconds. Threading: not thread-safe; one caller.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "groundfusion_core/fusion/odometry_fusion.h"
+#include "groundfusion_core/io/trajectory_io.h"
+#include "groundfusion_core/odometry/camera_odometry.h"
+#include "groundfusion_core/odometry/odometry_buffer.h"
+#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+
+namespace groundfusion {
+
+struct SlamSystemConfig {
+  DenseSlamConfig slam;
+  FusionConfig fusion;
+  OdometryBufferConfig odometry;
+  int recover_after_frames = 3;  // consecutive good frames to leave kLost
+  /// Validates every part; throws std::invalid_argument naming the field.
+  void validate() const;
+};
+
+/// Loads the `fusion:` and `odometry:` sections of a YAML file (config/fusion.yaml)
+/// onto `defaults`; the tracker/map sections are read by loadDenseSlamConfig.
+/// Throws std::runtime_error naming the file, key and what was expected.
+void loadFusionConfig(const std::string& path, SlamSystemConfig* config);
+
+enum class TrackingState {
+  kInitializing,  // no frame yet
+  kTracking,
+  kLost,          // vision failed; pose carried on odometry
+  kRecovering,    // vision good again, not yet for recover_after_frames frames
+};
+const char* toString(TrackingState state);
+
+struct SystemFrameResult {
+  FrameResult frame;             // the pipeline's result (status, health, times)
+  TrackingState state = TrackingState::kInitializing;
+  SE3 T_W_C;                     // the pose reported for this frame
+  bool fused = false;            // the frame went into the map
+  bool odometry_used = false;    // odometry gave the guess / fusion target
+  std::string odometry_message;  // why odometry was not used (empty if it was)
+  SE3 T_W_C_odometry;            // the odometry-only camera pose (if odometry_used)
+  FusionRecord fusion;           // weight a, disagreement d
+  std::vector<std::string> events;  // failures, recoveries, odometry problems
+};
+
+struct SlamSystemStats {
+  int frames = 0;
+  int frames_rejected = 0;   // bad input, skipped
+  int frames_tracked_ok = 0;
+  int frames_lost = 0;       // frames spent in kLost or kRecovering
+  int failures = 0;          // transitions into kLost
+  int recoveries = 0;        // transitions back to kTracking
+  int odometry_unavailable = 0;  // frames without usable odometry (in a fused mode)
+  int odometry_events = 0;   // jumps, time resets, invalid samples
+};
+
+class SlamSystem {
+ public:
+  /// T_B_C: camera optical frame in base_footprint (the extrinsic).
+  SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C);
+
+  /// Adds an odometry sample; problems are counted and returned.
+  OdometryInsertResult addOdometry(const OdometrySample& sample);
+  /// Processes one frame (see the file comment). Never throws on bad frames.
+  SystemFrameResult processFrame(const RgbdFrame& frame);
+
+  void setFusionConfig(const FusionConfig& fusion);
+  const FusionConfig& fusionConfig() const { return hook_.config(); }
+  void reset();
+
+  const DenseSlamPipeline& pipeline() const { return *pipeline_; }
+  DenseSlamPipeline& mutablePipeline() { return *pipeline_; }
+  const SurfelMap& map() const { return pipeline_->map(); }
+  TrackingState state() const { return state_; }
+  const SlamSystemStats& stats() const { return stats_; }
+  /// Reported pose per processed frame (rejected frames are not in it).
+  const std::vector<StampedPose>& trajectory() const { return trajectory_; }
+  const SE3& extrinsic() const { return camera_odometry_.cameraToBase(); }
+
+ private:
+  bool odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_odo_base,
+                      std::string* why) const;
+
+  SlamSystemConfig config_;
+  std::unique_ptr<DenseSlamPipeline> pipeline_;
+  OdometryBuffer odometry_;
+  CameraOdometry camera_odometry_;
+  OdometryFusionHook hook_;
+  TrackingState state_ = TrackingState::kInitializing;
+  int good_frames_ = 0;
+  double reference_time_s_ = 0.0;  // time of the frame the reference was rendered for
+  SE3 reference_pose_;             // T_W_R
+  SlamSystemStats stats_;
+  std::vector<StampedPose> trajectory_;
+};
+
+}  // namespace groundfusion

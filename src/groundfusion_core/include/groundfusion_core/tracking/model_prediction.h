@@ -1,0 +1,57 @@
+// What the map predicts a camera sees: per-pixel vertices, normals, colour
+// intensity and depth rendered from the active surfels at a given pose, and the
+// image pyramid of that prediction that the tracker aligns against.
+//
+// Units and image types follow pinhole_camera.h: vertices and normals are in
+// the coordinates of the predicted camera (T_W_C below), metres; invalid
+// pixels hold NaN vertices/normals, depth 0, intensity 0 and index -1.
+// Plain data; a const ModelPrediction may be read from any number of threads.
+#pragma once
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/geometry/se3.h"
+
+namespace groundfusion {
+
+/// One level of a predicted (reference) image pyramid.
+struct PredictionLevel {
+  PinholeCamera camera;
+  cv::Mat vertices;   // CV_32FC3, reference camera coordinates, NaN = none
+  cv::Mat normals;    // CV_32FC3, unit, facing the camera, NaN = none
+  cv::Mat intensity;  // CV_32FC1 in [0, 1]; meaningful where vertices are valid
+  cv::Mat grad_x;     // CV_32FC1 d(intensity)/du per pixel, 0 where unknown
+  cv::Mat grad_y;     // CV_32FC1 d(intensity)/dv per pixel, 0 where unknown
+};
+
+struct ModelPrediction {
+  PinholeCamera camera;   // full-resolution camera the prediction was rendered for
+  SE3 T_W_C;              // pose of that camera in the world
+  int frame_index = -1;   // frame after whose fusion it was rendered
+  /// Map generation the index image refers to (SurfelMap::generation()); the
+  /// surfel indices are valid only while the map is still at this generation.
+  uint64_t map_generation = 0;
+  cv::Mat vertices;       // CV_32FC3
+  cv::Mat normals;        // CV_32FC3
+  cv::Mat intensity;      // CV_32FC1 [0, 1]
+  cv::Mat depth;          // CV_32FC1 metres, 0 = no surface
+  /// CV_32SC1 active-surfel index of the nearest surfel whose centre projects
+  /// to the pixel (point rendering, for fusion's data association), -1 = none.
+  cv::Mat index;
+  int valid_pixels = 0;   // pixels with a predicted surface
+
+  bool empty() const { return vertices.empty() || valid_pixels == 0; }
+};
+
+/// Builds `levels` reference levels (level 0 = full resolution) from a
+/// prediction: depth is downsampled edge-aware, normals averaged over valid
+/// 2x2 blocks and renormalised, intensity averaged over valid pixels, and the
+/// intensity gradients are central differences where both neighbours are
+/// valid. Throws std::invalid_argument if the prediction images are malformed.
+std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& prediction,
+                                                    int levels);
+
+}  // namespace groundfusion

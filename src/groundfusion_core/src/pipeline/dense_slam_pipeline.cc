@@ -1,0 +1,233 @@
+#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+
+#include <chrono>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace groundfusion {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::string sizeString(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+}
+
+}  // namespace
+
+const char* toString(FrameStatus status) {
+  switch (status) {
+    case FrameStatus::kOk: return "ok";
+    case FrameStatus::kTrackingFailed: return "tracking_failed";
+    case FrameStatus::kInvalidDepth: return "invalid_depth";
+    case FrameStatus::kInvalidColour: return "invalid_colour";
+    case FrameStatus::kSizeMismatch: return "size_mismatch";
+    case FrameStatus::kTimestampOutOfOrder: return "timestamp_out_of_order";
+  }
+  return "unknown";
+}
+
+void DenseSlamConfig::validate() const {
+  camera.validate();
+  tracker.validate();
+  map.validate();
+  auto fail = [](const std::string& what) {
+    throw std::invalid_argument("DenseSlamConfig: " + what);
+  };
+  if (!(min_depth_m >= 0.0f) || !(max_depth_m > min_depth_m)) {
+    fail("need 0 <= min_depth_m < max_depth_m");
+  }
+  if (bilateral_diameter_px < 1 || bilateral_diameter_px > 15) {
+    fail("bilateral_diameter_px must be in [1, 15]");
+  }
+  if (!(bilateral_sigma_depth_m > 0.0f)) fail("bilateral_sigma_depth_m must be > 0");
+  if (!(bilateral_sigma_space_px > 0.0f)) fail("bilateral_sigma_space_px must be > 0");
+  if (min_valid_pixels < 1) fail("min_valid_pixels must be >= 1");
+  if (normal_level < 0 || normal_level >= tracker.num_levels) {
+    fail("normal_level must be in [0, num_levels - 1]");
+  }
+  const int coarse = 1 << (tracker.num_levels - 1);
+  if (camera.width / coarse < 8 || camera.height / coarse < 8) {
+    fail("camera too small for " + std::to_string(tracker.num_levels) + " pyramid levels");
+  }
+}
+
+DenseSlamPipeline::DenseSlamPipeline(const DenseSlamConfig& config)
+    : config_(config), tracker_(config.tracker), map_(config.map) {
+  config_.validate();
+}
+
+void DenseSlamPipeline::reset() {
+  map_.clear();
+  prediction_ = ModelPrediction();
+  reference_.clear();
+  trajectory_.clear();
+  last_pose_ = SE3();
+  last_timestamp_s_ = 0.0;
+  next_frame_index_ = 0;
+}
+
+FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_guess,
+                                       TrackingHook* hook, const ProcessOptions& options) {
+  const auto t_start = Clock::now();
+  FrameResult res;
+  res.timestamp_s = frame.timestamp_s;
+  res.T_W_C = T_W_C_guess ? *T_W_C_guess : last_pose_;
+  res.map = map_.stats();
+  const PinholeCamera& cam = config_.camera;
+  auto reject = [&](FrameStatus status, const std::string& msg) {
+    res.status = status;
+    res.message = msg;
+    res.times.total_ms = msSince(t_start);
+    return res;
+  };
+
+  // 1. Checks.
+  if (frame.depth.empty() || frame.depth.type() != CV_32FC1) {
+    return reject(FrameStatus::kInvalidDepth,
+                  frame.depth.empty() ? "depth image is empty"
+                                      : "depth image must be CV_32FC1 metres, got type " +
+                                            std::to_string(frame.depth.type()));
+  }
+  if (frame.depth.cols != cam.width || frame.depth.rows != cam.height) {
+    return reject(FrameStatus::kSizeMismatch, "depth is " + sizeString(frame.depth) +
+                                                  " but the camera is " +
+                                                  std::to_string(cam.width) + "x" +
+                                                  std::to_string(cam.height));
+  }
+  if (frame.rgb.empty() || frame.rgb.type() != CV_8UC3) {
+    return reject(FrameStatus::kInvalidColour,
+                  frame.rgb.empty() ? "colour image is empty"
+                                    : "colour image must be CV_8UC3 RGB, got type " +
+                                          std::to_string(frame.rgb.type()));
+  }
+  if (frame.rgb.size() != frame.depth.size()) {
+    return reject(FrameStatus::kSizeMismatch, "colour is " + sizeString(frame.rgb) +
+                                                  " but depth is " + sizeString(frame.depth));
+  }
+  if (!frame.intensity.empty() &&
+      (frame.intensity.type() != CV_32FC1 || frame.intensity.size() != frame.depth.size())) {
+    return reject(FrameStatus::kInvalidColour,
+                  "intensity must be CV_32FC1 of the depth's size, got " +
+                      sizeString(frame.intensity) + " type " +
+                      std::to_string(frame.intensity.type()));
+  }
+  if (!std::isfinite(frame.timestamp_s)) {
+    return reject(FrameStatus::kTimestampOutOfOrder, "timestamp is not finite");
+  }
+  if (next_frame_index_ > 0 && !(frame.timestamp_s > last_timestamp_s_)) {
+    std::ostringstream os;
+    os.precision(17);
+    os << "timestamp " << frame.timestamp_s << " s is not after the previous frame's "
+       << last_timestamp_s_ << " s";
+    return reject(FrameStatus::kTimestampOutOfOrder, os.str());
+  }
+
+  // 2. Preprocessing: range-truncated depth (NaN/inf/negative -> 0).
+  cv::Mat depth(frame.depth.size(), CV_32FC1);
+  int valid = 0;
+  const float dmin = config_.min_depth_m, dmax = config_.max_depth_m;
+#pragma omp parallel for schedule(static) reduction(+ : valid)
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* in = frame.depth.ptr<float>(y);
+    float* out = depth.ptr<float>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = in[x];
+      const bool ok = std::isfinite(z) && z >= dmin && z <= dmax;
+      out[x] = ok ? z : 0.0f;
+      valid += ok;
+    }
+  }
+  if (valid < config_.min_valid_pixels) {
+    return reject(FrameStatus::kInvalidDepth,
+                  "only " + std::to_string(valid) + " valid depth pixels in [" +
+                      std::to_string(dmin) + ", " + std::to_string(dmax) + "] m, need " +
+                      std::to_string(config_.min_valid_pixels));
+  }
+  cv::Mat intensity = frame.intensity.empty() ? rgbToIntensity(frame.rgb) : frame.intensity;
+  cv::Mat filtered;
+  if (config_.bilateral_filter) {
+    cv::bilateralFilter(depth, filtered, config_.bilateral_diameter_px,
+                        config_.bilateral_sigma_depth_m, config_.bilateral_sigma_space_px);
+    // Keep holes as holes (the filter spreads valid depth into them).
+    filtered.setTo(0.0f, depth == 0.0f);
+  }
+  const TrackingFrame tf =
+      buildTrackingFrame(filtered.empty() ? depth : filtered, intensity, cam,
+                         config_.tracker.num_levels, cv::Mat(), config_.normal_level);
+  res.times.preprocess_ms = msSince(t_start);
+
+  // 3. Tracking.
+  const int frame_index = next_frame_index_;
+  SE3 pose = res.T_W_C;
+  if (frame_index > 0 && options.track) {
+    const auto t0 = Clock::now();
+    res.tracked = true;
+    if (reference_.empty()) {
+      res.tracking.status = TrackingStatus::kNoPrediction;
+      res.tracking.message = "the map predicts nothing at the reference pose";
+    } else {
+      res.tracking = tracker_.track(tf, reference_, prediction_.T_W_C, pose, hook);
+    }
+    res.times.tracking_ms = msSince(t0);
+    if (!res.tracking.ok()) {
+      res.status = FrameStatus::kTrackingFailed;
+      res.message = std::string("tracking failed (") + toString(res.tracking.status) +
+                    "): " + res.tracking.message;
+      res.frame_index = frame_index;
+      ++next_frame_index_;
+      last_timestamp_s_ = frame.timestamp_s;
+      trajectory_.push_back({frame.timestamp_s, pose, false});
+      last_pose_ = pose;
+      res.times.total_ms = msSince(t_start);
+      return res;
+    }
+    pose = res.tracking.T_W_C;
+  }
+
+  // 4. Fusion (raw depth vertices, filtered normals) and the next prediction.
+  if (options.fuse) {
+    const auto t0 = Clock::now();
+    const cv::Mat raw_vertices = config_.bilateral_filter ? depthToVertexMap(depth, cam)
+                                                          : tf.vertices[0];
+    res.fusion = map_.fuse(raw_vertices, tf.normals[0], frame.rgb, cam, pose, frame.timestamp_s,
+                           frame_index, frame_index > 0 ? &prediction_ : nullptr);
+    res.times.fusion_ms = msSince(t0);
+  }
+  {
+    const auto t0 = Clock::now();
+    prediction_ = map_.predict(cam, pose);
+    prediction_.frame_index = frame_index;
+    reference_ = prediction_.empty()
+                     ? std::vector<PredictionLevel>()
+                     : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
+    res.times.prediction_ms = msSince(t0);
+  }
+  res.status = FrameStatus::kOk;
+  res.message = "ok";
+  res.frame_index = frame_index;
+  res.T_W_C = pose;
+  res.map = map_.stats();
+  last_pose_ = pose;
+  last_timestamp_s_ = frame.timestamp_s;
+  ++next_frame_index_;
+  trajectory_.push_back({frame.timestamp_s, pose, true});
+  res.times.total_ms = msSince(t_start);
+  return res;
+}
+
+void DenseSlamPipeline::renderReference(const SE3& T_W_C) {
+  const int frame_index = prediction_.frame_index;
+  prediction_ = map_.predict(config_.camera, T_W_C);
+  prediction_.frame_index = frame_index;
+  reference_ = prediction_.empty() ? std::vector<PredictionLevel>()
+                                   : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
+  last_pose_ = T_W_C;
+}
+
+}  // namespace groundfusion

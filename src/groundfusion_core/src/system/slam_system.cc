@@ -1,0 +1,294 @@
+#include "groundfusion_core/system/slam_system.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace groundfusion {
+
+const char* toString(TrackingState state) {
+  switch (state) {
+    case TrackingState::kInitializing: return "initializing";
+    case TrackingState::kTracking: return "tracking";
+    case TrackingState::kLost: return "lost";
+    case TrackingState::kRecovering: return "recovering";
+  }
+  return "unknown";
+}
+
+void SlamSystemConfig::validate() const {
+  slam.validate();
+  fusion.validate();
+  odometry.validate();
+  if (recover_after_frames < 1) {
+    throw std::invalid_argument("SlamSystemConfig: recover_after_frames must be >= 1, got " +
+                                std::to_string(recover_after_frames));
+  }
+}
+
+namespace {
+
+[[noreturn]] void yamlFail(const std::string& path, const YAML::Node& node, const std::string& key,
+                           const std::string& what) {
+  const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
+  throw std::runtime_error(path + ":" + std::to_string(line) + ": key '" + key + "': " + what);
+}
+
+template <typename T>
+void readKey(const std::string& path, const YAML::Node& section, const std::string& prefix,
+             const std::string& key, T* out, const char* expected) {
+  const YAML::Node n = section[key];
+  if (!n) return;
+  try {
+    *out = n.as<T>();
+  } catch (const YAML::Exception&) {
+    yamlFail(path, n, prefix + key, std::string("expected ") + expected);
+  }
+}
+
+void checkKeys(const std::string& path, const YAML::Node& section, const std::string& prefix,
+               const std::vector<std::string>& known) {
+  for (auto it = section.begin(); it != section.end(); ++it) {
+    const std::string k = it->first.as<std::string>();
+    bool found = false;
+    for (const auto& kk : known) found |= kk == k;
+    if (!found) yamlFail(path, it->first, prefix + k, "unknown key");
+  }
+}
+
+}  // namespace
+
+void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open the fusion config");
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML (" +
+                             e.msg + ")");
+  }
+  if (!root.IsMap()) throw std::runtime_error(path + ": expected a mapping with fusion: / odometry:");
+  checkKeys(path, root, "", {"fusion", "odometry", "recovery"});
+  if (const YAML::Node f = root["fusion"]) {
+    checkKeys(path, f, "fusion.",
+              {"mode", "weight_function", "balance_scale", "fixed_weight", "weight_min",
+               "weight_max", "odo_sigma_translation_m", "odo_sigma_translation_per_m",
+               "odo_sigma_yaw_rad", "odo_sigma_yaw_per_rad", "planar_sigma_z_m",
+               "planar_sigma_roll_pitch_rad", "visual_sigma_m"});
+    FusionConfig& c = config->fusion;
+    if (f["mode"]) {
+      std::string m;
+      readKey(path, f, "fusion.", "mode", &m, "a string");
+      try {
+        c.mode = fusionModeFromString(m);
+      } catch (const std::invalid_argument& e) {
+        yamlFail(path, f["mode"], "fusion.mode", e.what());
+      }
+    }
+    if (f["weight_function"]) {
+      std::string w;
+      readKey(path, f, "fusion.", "weight_function", &w, "a string");
+      try {
+        c.weight_function = weightFunctionFromString(w);
+      } catch (const std::invalid_argument& e) {
+        yamlFail(path, f["weight_function"], "fusion.weight_function", e.what());
+      }
+    }
+    readKey(path, f, "fusion.", "balance_scale", &c.balance_scale, "a number");
+    readKey(path, f, "fusion.", "fixed_weight", &c.fixed_weight, "a number");
+    readKey(path, f, "fusion.", "weight_min", &c.weight_min, "a number");
+    readKey(path, f, "fusion.", "weight_max", &c.weight_max, "a number");
+    readKey(path, f, "fusion.", "odo_sigma_translation_m", &c.odo_sigma_translation_m, "a number");
+    readKey(path, f, "fusion.", "odo_sigma_translation_per_m", &c.odo_sigma_translation_per_m, "a number");
+    readKey(path, f, "fusion.", "odo_sigma_yaw_rad", &c.odo_sigma_yaw_rad, "a number");
+    readKey(path, f, "fusion.", "odo_sigma_yaw_per_rad", &c.odo_sigma_yaw_per_rad, "a number");
+    readKey(path, f, "fusion.", "planar_sigma_z_m", &c.planar_sigma_z_m, "a number");
+    readKey(path, f, "fusion.", "planar_sigma_roll_pitch_rad", &c.planar_sigma_roll_pitch_rad, "a number");
+    readKey(path, f, "fusion.", "visual_sigma_m", &c.visual_sigma_m, "a number");
+    try {
+      c.validate();
+    } catch (const std::invalid_argument& e) {
+      yamlFail(path, f, "fusion", e.what());
+    }
+  }
+  if (const YAML::Node o = root["odometry"]) {
+    checkKeys(path, o, "odometry.",
+              {"max_interpolation_gap_s", "max_extrapolation_s", "max_speed_mps",
+               "max_yaw_rate_radps", "time_jump_back_s", "buffer_length_s"});
+    OdometryBufferConfig& c = config->odometry;
+    readKey(path, o, "odometry.", "max_interpolation_gap_s", &c.max_interpolation_gap_s, "a number");
+    readKey(path, o, "odometry.", "max_extrapolation_s", &c.max_extrapolation_s, "a number");
+    readKey(path, o, "odometry.", "max_speed_mps", &c.max_speed_mps, "a number");
+    readKey(path, o, "odometry.", "max_yaw_rate_radps", &c.max_yaw_rate_radps, "a number");
+    readKey(path, o, "odometry.", "time_jump_back_s", &c.time_jump_back_s, "a number");
+    readKey(path, o, "odometry.", "buffer_length_s", &c.buffer_length_s, "a number");
+    try {
+      c.validate();
+    } catch (const std::invalid_argument& e) {
+      yamlFail(path, o, "odometry", e.what());
+    }
+  }
+  if (const YAML::Node r = root["recovery"]) {
+    checkKeys(path, r, "recovery.", {"recover_after_frames"});
+    readKey(path, r, "recovery.", "recover_after_frames", &config->recover_after_frames, "an integer");
+    if (config->recover_after_frames < 1) {
+      yamlFail(path, r, "recovery.recover_after_frames", "must be >= 1");
+    }
+  }
+}
+
+SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)
+    : config_(config),
+      odometry_(config.odometry),
+      camera_odometry_(T_B_C),
+      hook_(config.fusion) {
+  config_.validate();
+  pipeline_ = std::make_unique<DenseSlamPipeline>(config_.slam);
+}
+
+void SlamSystem::reset() {
+  pipeline_->reset();
+  odometry_.clear();
+  camera_odometry_ = CameraOdometry(camera_odometry_.cameraToBase());
+  state_ = TrackingState::kInitializing;
+  good_frames_ = 0;
+  stats_ = SlamSystemStats();
+  trajectory_.clear();
+}
+
+void SlamSystem::setFusionConfig(const FusionConfig& fusion) {
+  hook_.setConfig(fusion);  // validates
+  config_.fusion = fusion;
+}
+
+OdometryInsertResult SlamSystem::addOdometry(const OdometrySample& sample) {
+  OdometryInsertResult r = odometry_.insert(sample);
+  if (r.event == OdometryEvent::kPoseJump || r.event == OdometryEvent::kTimeJumpBack ||
+      r.event == OdometryEvent::kInvalid) {
+    ++stats_.odometry_events;
+  }
+  return r;
+}
+
+bool SlamSystem::odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_odo_base,
+                                std::string* why) const {
+  const OdometryQuery a = odometry_.poseAt(t_ref);
+  if (!a.ok()) {
+    *why = std::string("odometry unavailable at the reference frame (") + toString(a.status) +
+           "): " + a.message;
+    return false;
+  }
+  const OdometryQuery b = odometry_.poseAt(t_cur);
+  if (!b.ok()) {
+    *why = std::string("odometry unavailable (") + toString(b.status) + "): " + b.message;
+    return false;
+  }
+  *T_odo_base = a.T_O_B.inverse() * b.T_O_B;
+  *T_odo = camera_odometry_.cameraMotion(a.T_O_B, b.T_O_B);
+  return true;
+}
+
+SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame) {
+  SystemFrameResult out;
+  const FusionMode mode = hook_.config().mode;
+  const bool first = state_ == TrackingState::kInitializing;
+
+  // 1. Odometry motion since the reference frame.
+  SE3 T_odo, T_odo_base;
+  bool have_odo = false;
+  if (mode != FusionMode::kVisual && !first) {
+    have_odo = odometryMotion(reference_time_s_, frame.timestamp_s, &T_odo, &T_odo_base,
+                              &out.odometry_message);
+    if (!have_odo) {
+      out.odometry_message += "; tracking visually";
+      out.events.push_back(out.odometry_message);
+    }
+  }
+  out.odometry_used = have_odo;
+  if (have_odo) {
+    hook_.setOdometryMotion(T_odo, T_odo_base, camera_odometry_.cameraToBase());
+  } else {
+    hook_.clearOdometryMotion();
+    hook_.resetRecord();
+  }
+
+  // 2. Track (or place, in the odometry mode), fusing only while tracking well.
+  const SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
+  DenseSlamPipeline::ProcessOptions options;
+  options.track = !(mode == FusionMode::kOdometry && have_odo);
+  options.fuse = first || state_ == TrackingState::kTracking;
+  FrameResult fr = pipeline_->process(frame, &guess, have_odo ? &hook_ : nullptr, options);
+  out.fusion = hook_.record();
+  if (fr.rejected()) {
+    ++stats_.frames_rejected;
+    out.frame = fr;
+    out.state = state_;
+    out.T_W_C = pipeline_->lastPose();
+    out.events.push_back(std::string("frame rejected (") + toString(fr.status) + "): " + fr.message);
+    return out;
+  }
+  ++stats_.frames;
+  if (first) {
+    const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
+    if (q.ok()) camera_odometry_.setOrigin(q.T_O_B);
+    state_ = TrackingState::kTracking;
+  }
+
+  // 3. Failure and recovery.
+  const bool vision_ok = fr.ok();
+  if (vision_ok) ++stats_.frames_tracked_ok;
+  if (!first) {
+    switch (state_) {
+      case TrackingState::kTracking:
+        if (!vision_ok) {
+          state_ = TrackingState::kLost;
+          ++stats_.failures;
+          out.events.push_back(std::string("tracking lost: ") + fr.message +
+                               (have_odo ? "; carrying the pose on odometry" : "; keeping the last pose"));
+        }
+        break;
+      case TrackingState::kLost:
+      case TrackingState::kRecovering:
+        if (vision_ok) {
+          ++good_frames_;
+          state_ = good_frames_ >= config_.recover_after_frames ? TrackingState::kTracking
+                                                                : TrackingState::kRecovering;
+          if (state_ == TrackingState::kTracking) {
+            ++stats_.recoveries;
+            good_frames_ = 0;
+            out.events.push_back("tracking re-acquired");
+          }
+        } else {
+          good_frames_ = 0;
+          state_ = TrackingState::kLost;
+        }
+        break;
+      case TrackingState::kInitializing:
+        break;
+    }
+  }
+  if (state_ != TrackingState::kTracking) ++stats_.frames_lost;
+  if (!have_odo && mode != FusionMode::kVisual && !first) ++stats_.odometry_unavailable;
+
+  out.fused = fr.fusion.measurements > 0 || fr.fusion.created > 0;
+  out.T_W_C = fr.T_W_C;
+  // While vision is unreliable, re-render the map at the carried pose so the
+  // next frame is tracked from there (the pipeline keeps the last good
+  // reference otherwise).
+  if (!vision_ok && !first) pipeline_->renderReference(out.T_W_C);
+  reference_pose_ = out.T_W_C;  // the pipeline's prediction is rendered there
+  reference_time_s_ = frame.timestamp_s;
+  if (have_odo) {
+    const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
+    if (q.ok() && camera_odometry_.hasOrigin()) out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
+  }
+  out.state = state_;
+  out.frame = fr;
+  trajectory_.push_back({frame.timestamp_s, out.T_W_C});
+  return out;
+}
+
+}  // namespace groundfusion

@@ -1,0 +1,490 @@
+#include "groundfusion_core/tracking/dense_tracker.h"
+
+#include <omp.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace groundfusion {
+
+void DenseTrackerConfig::validate() const {
+  auto fail = [](const std::string& what) {
+    throw std::invalid_argument("DenseTrackerConfig: " + what);
+  };
+  if (num_levels < 1 || num_levels > kMaxLevels) {
+    fail("num_levels must be in [1, " + std::to_string(kMaxLevels) + "], got " +
+         std::to_string(num_levels));
+  }
+  if (static_cast<int>(iterations_per_level.size()) != num_levels) {
+    fail("iterations_per_level must have num_levels (" + std::to_string(num_levels) +
+         ") entries, got " + std::to_string(iterations_per_level.size()));
+  }
+  for (int it : iterations_per_level) {
+    if (it < 0) fail("iterations_per_level entries must be >= 0");
+  }
+  if (!(w_rgb >= 0.0)) fail("w_rgb must be >= 0");
+  if (!(huber_icp_m > 0.0)) fail("huber_icp_m must be > 0");
+  if (!(huber_rgb > 0.0)) fail("huber_rgb must be > 0");
+  if (!(max_icp_distance_m > 0.0)) fail("max_icp_distance_m must be > 0");
+  if (!(max_normal_angle_deg > 0.0 && max_normal_angle_deg <= 180.0)) {
+    fail("max_normal_angle_deg must be in (0, 180]");
+  }
+  if (!(max_rgb_residual > 0.0)) fail("max_rgb_residual must be > 0");
+  if (!(min_rgb_gradient >= 0.0)) fail("min_rgb_gradient must be >= 0");
+  if (!(rgb_max_depth_diff_m > 0.0)) fail("rgb_max_depth_diff_m must be > 0");
+  if (!(depth_noise_a_m > 0.0) || !(depth_noise_b_per_m >= 0.0)) {
+    fail("depth_noise_a_m must be > 0 and depth_noise_b_per_m >= 0");
+  }
+  if (!(convergence_translation_m >= 0.0)) fail("convergence_translation_m must be >= 0");
+  if (!(convergence_rotation_rad >= 0.0)) fail("convergence_rotation_rad must be >= 0");
+  if (!(weak_eigenvalue_ratio > 0.0 && weak_eigenvalue_ratio < 1.0)) {
+    fail("weak_eigenvalue_ratio must be in (0, 1)");
+  }
+  if (min_inliers < 6) fail("min_inliers must be >= 6");
+  if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) fail("min_inlier_ratio must be in [0, 1]");
+  if (!(max_motion_translation_m > 0.0)) fail("max_motion_translation_m must be > 0");
+  if (!(max_motion_rotation_rad > 0.0)) fail("max_motion_rotation_rad must be > 0");
+}
+
+const char* toString(TrackingStatus status) {
+  switch (status) {
+    case TrackingStatus::kOk: return "ok";
+    case TrackingStatus::kNoPrediction: return "no_prediction";
+    case TrackingStatus::kTooFewInliers: return "too_few_inliers";
+    case TrackingStatus::kDegenerate: return "degenerate";
+    case TrackingStatus::kExcessiveMotion: return "excessive_motion";
+  }
+  return "unknown";
+}
+
+std::string TrackingHealth::weakAxesString() const {
+  static const char* kNames[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+  std::string s;
+  for (int i = 0; i < 6; ++i) {
+    if (weak_axes_mask & (1 << i)) {
+      if (!s.empty()) s += ",";
+      s += kNames[i];
+    }
+  }
+  return s;
+}
+
+TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
+                                 const PinholeCamera& camera, int levels,
+                                 const cv::Mat& normal_depth, int normal_level) {
+  if (depth.type() != CV_32FC1 || intensity.type() != CV_32FC1) {
+    throw std::invalid_argument("buildTrackingFrame: depth and intensity must be CV_32FC1");
+  }
+  if (depth.cols != camera.width || depth.rows != camera.height ||
+      intensity.size() != depth.size()) {
+    throw std::invalid_argument("buildTrackingFrame: depth " + std::to_string(depth.cols) + "x" +
+                                std::to_string(depth.rows) + ", intensity " +
+                                std::to_string(intensity.cols) + "x" +
+                                std::to_string(intensity.rows) + " and camera " +
+                                std::to_string(camera.width) + "x" +
+                                std::to_string(camera.height) + " must agree");
+  }
+  const cv::Mat& nd = normal_depth.empty() ? depth : normal_depth;
+  if (nd.size() != depth.size() || nd.type() != CV_32FC1) {
+    throw std::invalid_argument("buildTrackingFrame: normal_depth must match depth");
+  }
+  TrackingFrame f;
+  f.depth = buildDepthPyramid(depth, levels);
+  std::vector<cv::Mat> nd_pyr = normal_depth.empty() ? f.depth : buildDepthPyramid(nd, levels);
+  f.intensity = buildIntensityPyramid(intensity, levels);
+  const int nl = std::min(normal_level, levels - 1);
+  for (int l = 0; l < levels; ++l) {
+    f.cameras.push_back(camera.level(l));
+    f.vertices.push_back(depthToVertexMap(f.depth[l], f.cameras[l]));
+    f.normals.push_back(
+        l < nl ? cv::Mat() : vertexToNormalMap(depthToVertexMap(nd_pyr[l], f.cameras[l])));
+  }
+  // Levels finer than normal_level take their normals from it (a baseline of
+  // 2^k pixels over averaged depth: much less noise on Kinect-class depth),
+  // where the depths agree.
+  for (int l = nl - 1; l >= 0; --l) {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const int k = nl - l;
+    const cv::Mat& dl = nd_pyr[l];
+    cv::Mat nout(dl.size(), CV_32FC3);
+    const cv::Mat& nsrc = f.normals[nl];
+    const cv::Mat& dsrc = nd_pyr[nl];
+#pragma omp parallel for schedule(static)
+    for (int y = 0; y < dl.rows; ++y) {
+      const float* d = dl.ptr<float>(y);
+      cv::Vec3f* o = nout.ptr<cv::Vec3f>(y);
+      const int ys = std::min(y >> k, nsrc.rows - 1);
+      const cv::Vec3f* src = nsrc.ptr<cv::Vec3f>(ys);
+      const float* ds = dsrc.ptr<float>(ys);
+      for (int x = 0; x < dl.cols; ++x) {
+        const int xs = std::min(x >> k, nsrc.cols - 1);
+        const bool ok = d[x] > 0.0f && std::fabs(ds[xs] - d[x]) < 0.05f * d[x];
+        o[x] = ok ? src[xs] : cv::Vec3f(nan, nan, nan);
+      }
+    }
+    f.normals[l] = nout;
+  }
+  f.valid_pixels = cv::countNonZero(depth > 0.0f);
+  return f;
+}
+
+// Upper triangle of H (21), b (6), and the error statistics of one linearisation.
+struct DenseTracker::System {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  int n_icp = 0, n_rgb = 0;
+  double rho_icp = 0.0, rho_rgb = 0.0;  // robust error sums
+  double sq_icp = 0.0, sq_rgb = 0.0;    // squared residual sums
+};
+
+namespace {
+
+// Row accumulator in float (a row has at most a few thousand terms): packed
+// upper triangle of J^T W J, J^T W r, and the error sums.
+struct RowAccumulator {
+  float h[21];
+  float g[6];
+  float rho, sq, k2;  // k2: sum of squared noise scale factors
+  int n;
+  void reset() {
+    for (float& v : h) v = 0.0f;
+    for (float& v : g) v = 0.0f;
+    rho = sq = k2 = 0.0f;
+    n = 0;
+  }
+  inline void add(const float J[6], float r, float w, float rho_r, float k2_r = 1.0f) {
+    k2 += k2_r;
+    int k = 0;
+    for (int i = 0; i < 6; ++i) {
+      const float wji = w * J[i];
+      for (int j = i; j < 6; ++j) h[k++] += wji * J[j];
+      g[i] += wji * r;
+    }
+    rho += rho_r;
+    sq += r * r;
+    ++n;
+  }
+};
+
+// Per-thread accumulator in double, fed row by row; threads are reduced in a
+// fixed order afterwards (no lock per pixel).
+struct Accumulator {
+  double h[21] = {0};
+  double g[6] = {0};
+  double rho = 0.0, sq = 0.0, k2 = 0.0;
+  int n = 0;
+
+  void add(const RowAccumulator& r) {
+    if (r.n == 0) return;
+    for (int i = 0; i < 21; ++i) h[i] += r.h[i];
+    for (int i = 0; i < 6; ++i) g[i] += r.g[i];
+    rho += r.rho;
+    sq += r.sq;
+    k2 += r.k2;
+    n += r.n;
+  }
+  void merge(const Accumulator& o) {
+    for (int i = 0; i < 21; ++i) h[i] += o.h[i];
+    for (int i = 0; i < 6; ++i) g[i] += o.g[i];
+    rho += o.rho;
+    sq += o.sq;
+    k2 += o.k2;
+    n += o.n;
+  }
+  void unpack(double scale, Matrix6d* H, Vector6d* b) const {
+    int k = 0;
+    for (int i = 0; i < 6; ++i) {
+      for (int j = i; j < 6; ++j) {
+        (*H)(i, j) += scale * h[k];
+        if (j != i) (*H)(j, i) += scale * h[k];
+        ++k;
+      }
+      (*b)(i) -= scale * g[i];
+    }
+  }
+};
+
+inline void robust(bool huber, float delta, float r, float* w, float* rho) {
+  const float a = std::fabs(r);
+  if (!huber || a <= delta) {
+    *w = 1.0f;
+    *rho = 0.5f * r * r;
+  } else {
+    *w = delta / a;
+    *rho = delta * (a - 0.5f * delta);
+  }
+}
+
+inline bool validVertex(const cv::Vec3f& v) { return !std::isnan(v[2]); }
+
+}  // namespace
+
+DenseTracker::DenseTracker(const DenseTrackerConfig& config) : config_(config) {
+  config_.validate();
+}
+
+DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
+                                               const PredictionLevel& ref, int level,
+                                               const SE3& T_R_C, bool use_rgb) const {
+  const cv::Mat& cur_v = frame.vertices[level];
+  const cv::Mat& cur_n = frame.normals[level];
+  const cv::Mat& cur_i = frame.intensity[level];
+  const PinholeCamera& cam = ref.camera;
+  const int rw = ref.vertices.cols, rh = ref.vertices.rows;
+  const Eigen::Matrix3f R = T_R_C.rotation().cast<float>();
+  const Eigen::Vector3f t = T_R_C.translation().cast<float>();
+  const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const float cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
+  const float max_d2 = static_cast<float>(config_.max_icp_distance_m * config_.max_icp_distance_m);
+  const float cos_max = static_cast<float>(std::cos(config_.max_normal_angle_deg * M_PI / 180.0));
+  const bool huber = config_.robust_kernel == RobustKernel::kHuber;
+  const float d_icp = static_cast<float>(config_.huber_icp_m);
+  const float d_rgb = static_cast<float>(config_.huber_rgb);
+  const float max_rgb = static_cast<float>(config_.max_rgb_residual);
+  const float min_g2 = static_cast<float>(config_.min_rgb_gradient * config_.min_rgb_gradient);
+  const float rgb_dz = static_cast<float>(config_.rgb_max_depth_diff_m);
+  const bool noise_weighting = config_.icp_noise_weighting;
+  const float noise_a = static_cast<float>(config_.depth_noise_a_m);
+  const float noise_b = static_cast<float>(config_.depth_noise_b_per_m);
+  const float sigma_1m = noise_a + noise_b * 0.36f;
+
+  const int nthreads = omp_get_max_threads();
+  std::vector<Accumulator> acc_icp(nthreads), acc_rgb(nthreads);
+#pragma omp parallel num_threads(nthreads)
+  {
+    const int tid = omp_get_thread_num();
+    Accumulator ai, ar;
+    RowAccumulator ri, rr;
+#pragma omp for schedule(static)
+    for (int y = 0; y < cur_v.rows; ++y) {
+      ri.reset();
+      rr.reset();
+      const cv::Vec3f* V = cur_v.ptr<cv::Vec3f>(y);
+      const cv::Vec3f* N = cur_n.ptr<cv::Vec3f>(y);
+      const float* I = cur_i.ptr<float>(y);
+      for (int x = 0; x < cur_v.cols; ++x) {
+        const cv::Vec3f& vc = V[x];
+        if (!validVertex(vc)) continue;
+        const Eigen::Vector3f p = R * Eigen::Vector3f(vc[0], vc[1], vc[2]) + t;
+        if (p.z() <= 1e-3f) continue;
+        const float iz = 1.0f / p.z();
+        const float u = fx * p.x() * iz + cx, v = fy * p.y() * iz + cy;
+        if (!(u > -0.5f && v > -0.5f && u < rw - 0.5f && v < rh - 0.5f)) continue;
+        const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
+        const cv::Vec3f& rv = ref.vertices.at<cv::Vec3f>(vi, ui);
+        if (!validVertex(rv)) continue;
+        // Point-to-plane ICP.
+        const cv::Vec3f& nc = N[x];
+        if (validVertex(nc)) {
+          const cv::Vec3f& rn = ref.normals.at<cv::Vec3f>(vi, ui);
+          const Eigen::Vector3f n(rn[0], rn[1], rn[2]);
+          const Eigen::Vector3f d = p - Eigen::Vector3f(rv[0], rv[1], rv[2]);
+          const Eigen::Vector3f nc_r = R * Eigen::Vector3f(nc[0], nc[1], nc[2]);
+          if (!std::isnan(rn[2]) && d.squaredNorm() <= max_d2 && n.dot(nc_r) >= cos_max) {
+            float k = 1.0f;
+            if (noise_weighting) {
+              const float dz = vc[2] - 0.4f;
+              k = sigma_1m / (noise_a + noise_b * dz * dz);
+            }
+            const float r = k * n.dot(d);
+            const Eigen::Vector3f pxn = k * p.cross(n);
+            const Eigen::Vector3f kn = k * n;
+            const float J[6] = {kn.x(), kn.y(), kn.z(), pxn.x(), pxn.y(), pxn.z()};
+            float w, rho;
+            robust(huber, d_icp, r, &w, &rho);
+            ri.add(J, r, w, rho, k * k);
+          }
+        }
+        // Photometric term: bilinear predicted intensity at the warped pixel.
+        if (!use_rgb || std::fabs(p.z() - rv[2]) > rgb_dz) continue;
+        if (!(u >= 0.0f && v >= 0.0f)) continue;
+        const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+        if (x0 + 1 >= rw || y0 + 1 >= rh) continue;
+        const cv::Vec3f* rv0 = ref.vertices.ptr<cv::Vec3f>(y0);
+        const cv::Vec3f* rv1 = ref.vertices.ptr<cv::Vec3f>(y0 + 1);
+        if (!validVertex(rv0[x0]) || !validVertex(rv0[x0 + 1]) || !validVertex(rv1[x0]) ||
+            !validVertex(rv1[x0 + 1])) {
+          continue;
+        }
+        const float ax = u - x0, ay = v - y0;
+        const float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay,
+                    w11 = ax * ay;
+        auto bil = [&](const cv::Mat& m) {
+          const float* r0 = m.ptr<float>(y0);
+          const float* r1 = m.ptr<float>(y0 + 1);
+          return w00 * r0[x0] + w10 * r0[x0 + 1] + w01 * r1[x0] + w11 * r1[x0 + 1];
+        };
+        const float gx = bil(ref.grad_x), gy = bil(ref.grad_y);
+        if (gx * gx + gy * gy < min_g2) continue;
+        const float r = bil(ref.intensity) - I[x];
+        if (std::fabs(r) > max_rgb) continue;
+        const float jx = gx * fx * iz, jy = gy * fy * iz;
+        const Eigen::Vector3f JT(jx, jy, -(jx * p.x() + jy * p.y()) * iz);
+        const Eigen::Vector3f Jw = p.cross(JT);
+        const float J[6] = {JT.x(), JT.y(), JT.z(), Jw.x(), Jw.y(), Jw.z()};
+        float w, rho;
+        robust(huber, d_rgb, r, &w, &rho);
+        rr.add(J, r, w, rho);
+      }
+      ai.add(ri);
+      ar.add(rr);
+    }
+    acc_icp[tid] = ai;
+    acc_rgb[tid] = ar;
+  }
+  Accumulator icp, rgb;
+  for (int i = 0; i < nthreads; ++i) {
+    icp.merge(acc_icp[i]);
+    rgb.merge(acc_rgb[i]);
+  }
+  System s;
+  // The noise scaling redistributes the ICP weight over depths; normalising
+  // by the mean squared scale keeps the balance with the photometric term.
+  const double icp_scale = icp.k2 > 0.0 ? icp.n / icp.k2 : 1.0;
+  icp.unpack(icp_scale, &s.H, &s.b);
+  if (use_rgb) rgb.unpack(config_.w_rgb, &s.H, &s.b);
+  s.n_icp = icp.n;
+  s.n_rgb = rgb.n;
+  s.rho_icp = icp.rho;
+  s.rho_rgb = rgb.rho;
+  s.sq_icp = icp.sq;
+  s.sq_rgb = rgb.sq;
+  return s;
+}
+
+TrackingResult DenseTracker::track(const TrackingFrame& frame,
+                                   const std::vector<PredictionLevel>& reference,
+                                   const SE3& T_W_R, const SE3& T_W_C_guess,
+                                   TrackingHook* hook) const {
+  TrackingResult result;
+  result.T_W_C = T_W_C_guess;
+  result.T_R_C = T_W_R.inverse() * T_W_C_guess;
+  const int levels = config_.num_levels;
+  if (static_cast<int>(reference.size()) < levels ||
+      static_cast<int>(frame.vertices.size()) < levels) {
+    result.status = TrackingStatus::kNoPrediction;
+    result.message = "reference has " + std::to_string(reference.size()) + " levels and frame " +
+                     std::to_string(frame.vertices.size()) + ", tracker needs " +
+                     std::to_string(levels);
+    return result;
+  }
+  for (int l = 0; l < levels; ++l) {
+    if (reference[l].vertices.size() != frame.vertices[l].size()) {
+      result.status = TrackingStatus::kNoPrediction;
+      result.message = "reference level " + std::to_string(l) + " size differs from the frame's";
+      return result;
+    }
+  }
+  const bool use_rgb = config_.w_rgb > 0.0;
+  SE3 T_R_C = result.T_R_C;
+  TrackingIteration info;
+  info.T_W_R = T_W_R;
+  info.T_R_C_initial = T_R_C;
+  System last;
+  bool have_last = false;
+  bool degenerate = false;
+  int global_it = 0;
+  for (int level = levels - 1; level >= 0; --level) {
+    const int max_it = config_.iterations_per_level[level];
+    int it = 0;
+    result.health.converged = false;
+    for (; it < max_it; ++it) {
+      System s = buildSystem(frame, reference[level], level, T_R_C, use_rgb);
+      if (level == 0) {
+        last = s;
+        have_last = true;
+      }
+      if (s.n_icp + s.n_rgb < 6) {
+        degenerate = level == 0;
+        break;
+      }
+      info.level = level;
+      info.iteration = it;
+      info.global_iteration = global_it;
+      info.icp_inliers = s.n_icp;
+      info.rgb_inliers = s.n_rgb;
+      info.error = (s.rho_icp + config_.w_rgb * s.rho_rgb) / (s.n_icp + s.n_rgb);
+      info.H = s.H;
+      info.b = s.b;
+      info.xi.setZero();
+      Matrix6d H = s.H;
+      Vector6d b = s.b;
+      if (hook) hook->augmentSystem(info, T_R_C, &H, &b);
+      const Eigen::LDLT<Matrix6d> ldlt(H);
+      Vector6d xi = ldlt.solve(b);
+      if (ldlt.info() != Eigen::Success || !xi.allFinite()) {
+        degenerate = level == 0;
+        break;
+      }
+      T_R_C = SE3::exp(xi) * T_R_C;
+      info.xi = xi;
+      if (hook) T_R_C = hook->afterUpdate(info, T_R_C);
+      ++global_it;
+      if (xi.head<3>().norm() < config_.convergence_translation_m &&
+          xi.tail<3>().norm() < config_.convergence_rotation_rad) {
+        ++it;
+        result.health.converged = true;
+        break;
+      }
+    }
+    result.health.iterations[level] = it;
+  }
+  T_R_C.normalize();
+  result.T_R_C = T_R_C;
+  result.T_W_C = T_W_R * T_R_C;
+  result.health.total_iterations = global_it;
+
+  TrackingHealth& h = result.health;
+  if (have_last) {
+    h.icp_inliers = last.n_icp;
+    h.rgb_inliers = last.n_rgb;
+    h.icp_inlier_ratio = frame.valid_pixels > 0 ? double(last.n_icp) / frame.valid_pixels : 0.0;
+    h.icp_rmse_m = last.n_icp > 0 ? std::sqrt(last.sq_icp / last.n_icp) : 0.0;
+    h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;
+    const int n = last.n_icp + last.n_rgb;
+    h.final_error = n > 0 ? (last.rho_icp + config_.w_rgb * last.rho_rgb) / n : 0.0;
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> es(last.H);
+    h.eigenvalues = es.eigenvalues();
+    h.eigenvectors = es.eigenvectors();
+    h.min_eigenvalue = h.eigenvalues(0);
+    const double max_ev = h.eigenvalues(5);
+    h.condition_number = h.min_eigenvalue > 0.0 ? max_ev / h.min_eigenvalue
+                                                : std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 6; ++i) {
+      if (!(h.eigenvalues(i) >= config_.weak_eigenvalue_ratio * max_ev) || max_ev <= 0.0) {
+        const Vector6d dir = h.eigenvectors.col(i);
+        h.weak_directions.push_back(dir);
+        for (int a = 0; a < 6; ++a) {
+          if (std::fabs(dir(a)) > 0.5) h.weak_axes_mask |= 1 << a;
+        }
+      }
+    }
+  }
+
+  std::ostringstream msg;
+  const double dt = T_R_C.translation().norm(), dr = T_R_C.angle();
+  if (degenerate || !have_last) {
+    result.status = TrackingStatus::kDegenerate;
+    msg << "normal equations could not be solved at level 0 (" << h.icp_inliers
+        << " ICP inliers, " << h.rgb_inliers << " photometric)";
+  } else if (h.icp_inliers < config_.min_inliers || h.icp_inlier_ratio < config_.min_inlier_ratio) {
+    result.status = TrackingStatus::kTooFewInliers;
+    msg << h.icp_inliers << " ICP inliers (ratio " << h.icp_inlier_ratio << "), need "
+        << config_.min_inliers << " and ratio " << config_.min_inlier_ratio;
+  } else if (dt > config_.max_motion_translation_m || dr > config_.max_motion_rotation_rad) {
+    result.status = TrackingStatus::kExcessiveMotion;
+    msg << "motion of " << dt << " m / " << dr << " rad from the reference exceeds "
+        << config_.max_motion_translation_m << " m / " << config_.max_motion_rotation_rad
+        << " rad";
+  } else {
+    result.status = TrackingStatus::kOk;
+    msg << "ok";
+  }
+  result.message = msg.str();
+  return result;
+}
+
+}  // namespace groundfusion

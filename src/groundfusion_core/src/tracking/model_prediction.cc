@@ -1,0 +1,126 @@
+#include "groundfusion_core/tracking/model_prediction.h"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace groundfusion {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+void require(const cv::Mat& m, int type, const cv::Size& size, const char* what) {
+  if (m.empty() || m.type() != type || m.size() != size) {
+    throw std::invalid_argument(std::string("buildPredictionPyramid: ") + what +
+                                " must be a non-empty image of type " + std::to_string(type) +
+                                " and size " + std::to_string(size.width) + "x" +
+                                std::to_string(size.height));
+  }
+}
+
+// Central-difference gradients where both neighbours carry a surface.
+void computeGradients(const cv::Mat& intensity, const cv::Mat& vertices, cv::Mat* gx,
+                      cv::Mat* gy) {
+  *gx = cv::Mat::zeros(intensity.size(), CV_32FC1);
+  *gy = cv::Mat::zeros(intensity.size(), CV_32FC1);
+  const int w = intensity.cols, h = intensity.rows;
+#pragma omp parallel for schedule(static)
+  for (int y = 1; y < h - 1; ++y) {
+    const float* I = intensity.ptr<float>(y);
+    const float* Iu = intensity.ptr<float>(y - 1);
+    const float* Id = intensity.ptr<float>(y + 1);
+    const cv::Vec3f* V = vertices.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* Vu = vertices.ptr<cv::Vec3f>(y - 1);
+    const cv::Vec3f* Vd = vertices.ptr<cv::Vec3f>(y + 1);
+    float* ox = gx->ptr<float>(y);
+    float* oy = gy->ptr<float>(y);
+    for (int x = 1; x < w - 1; ++x) {
+      if (std::isnan(V[x][2])) continue;
+      if (!std::isnan(V[x - 1][2]) && !std::isnan(V[x + 1][2])) {
+        ox[x] = 0.5f * (I[x + 1] - I[x - 1]);
+      }
+      if (!std::isnan(Vu[x][2]) && !std::isnan(Vd[x][2])) oy[x] = 0.5f * (Id[x] - Iu[x]);
+    }
+  }
+}
+
+// Halves normals and intensity over the valid fine pixels of each 2x2 block,
+// keeping only blocks whose coarse depth is valid.
+void downsampleNormalsIntensity(const cv::Mat& normals, const cv::Mat& intensity,
+                                const cv::Mat& coarse_depth, cv::Mat* out_normals,
+                                cv::Mat* out_intensity) {
+  const int w = coarse_depth.cols, h = coarse_depth.rows;
+  *out_normals = cv::Mat(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
+  *out_intensity = cv::Mat::zeros(h, w, CV_32FC1);
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < h; ++y) {
+    const float* cd = coarse_depth.ptr<float>(y);
+    cv::Vec3f* on = out_normals->ptr<cv::Vec3f>(y);
+    float* oi = out_intensity->ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      if (!(cd[x] > 0.0f)) continue;
+      cv::Vec3f n(0, 0, 0);
+      float isum = 0.0f;
+      int ni = 0;
+      for (int dy = 0; dy < 2; ++dy) {
+        const int yy = 2 * y + dy;
+        if (yy >= normals.rows) continue;
+        const cv::Vec3f* nrow = normals.ptr<cv::Vec3f>(yy);
+        const float* irow = intensity.ptr<float>(yy);
+        for (int dx = 0; dx < 2; ++dx) {
+          const int xx = 2 * x + dx;
+          if (xx >= normals.cols || std::isnan(nrow[xx][2])) continue;
+          n += nrow[xx];
+          isum += irow[xx];
+          ++ni;
+        }
+      }
+      if (ni == 0) continue;
+      const float len = std::sqrt(n.dot(n));
+      if (len < 1e-3f) continue;
+      on[x] = n * (1.0f / len);
+      oi[x] = isum / ni;
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& prediction,
+                                                    int levels) {
+  if (levels < 1) throw std::invalid_argument("buildPredictionPyramid: levels must be >= 1");
+  const cv::Size size(prediction.camera.width, prediction.camera.height);
+  require(prediction.vertices, CV_32FC3, size, "vertices");
+  require(prediction.normals, CV_32FC3, size, "normals");
+  require(prediction.intensity, CV_32FC1, size, "intensity");
+  require(prediction.depth, CV_32FC1, size, "depth");
+
+  std::vector<PredictionLevel> pyr(levels);
+  pyr[0].camera = prediction.camera;
+  pyr[0].vertices = prediction.vertices;
+  pyr[0].normals = prediction.normals;
+  pyr[0].intensity = prediction.intensity;
+  cv::Mat depth = prediction.depth;
+  for (int l = 1; l < levels; ++l) {
+    PredictionLevel& lv = pyr[l];
+    lv.camera = prediction.camera.level(l);
+    cv::Mat coarse = downsampleDepth(depth);
+    lv.vertices = depthToVertexMap(coarse, lv.camera);
+    downsampleNormalsIntensity(pyr[l - 1].normals, pyr[l - 1].intensity, coarse, &lv.normals,
+                               &lv.intensity);
+    // A vertex without a normal is unusable for point-to-plane ICP.
+    for (int y = 0; y < coarse.rows; ++y) {
+      cv::Vec3f* v = lv.vertices.ptr<cv::Vec3f>(y);
+      const cv::Vec3f* n = lv.normals.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < coarse.cols; ++x) {
+        if (std::isnan(n[x][2])) v[x] = cv::Vec3f(kNaN, kNaN, kNaN);
+      }
+    }
+    depth = coarse;
+  }
+  for (auto& lv : pyr) computeGradients(lv.intensity, lv.vertices, &lv.grad_x, &lv.grad_y);
+  return pyr;
+}
+
+}  // namespace groundfusion

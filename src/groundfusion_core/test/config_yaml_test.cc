@@ -1,0 +1,93 @@
+#include "groundfusion_core/pipeline/config_yaml.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace groundfusion {
+namespace {
+
+std::string errorOf(const std::string& yaml) {
+  try {
+    parseDenseSlamConfig(yaml, "test.yaml");
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
+  const DenseSlamConfig c = loadDenseSlamConfig(std::string(GF_CONFIG_DIR) + "/tracking.yaml");
+  const DenseSlamConfig d;
+  EXPECT_EQ(c.tracker.num_levels, d.tracker.num_levels);
+  EXPECT_EQ(c.tracker.iterations_per_level, d.tracker.iterations_per_level);
+  EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.1);
+  EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kHuber);
+  EXPECT_DOUBLE_EQ(c.tracker.huber_icp_m, d.tracker.huber_icp_m);
+  EXPECT_DOUBLE_EQ(c.tracker.min_inlier_ratio, d.tracker.min_inlier_ratio);
+  EXPECT_EQ(c.map.max_surfels, d.map.max_surfels);
+  EXPECT_FLOAT_EQ(c.map.confidence_stable, d.map.confidence_stable);
+  EXPECT_EQ(c.map.unstable_timeout_frames, d.map.unstable_timeout_frames);
+  EXPECT_FLOAT_EQ(c.map.free_space_min_margin_m, d.map.free_space_min_margin_m);
+  EXPECT_EQ(c.map.render_unstable, d.map.render_unstable);
+  EXPECT_EQ(c.bilateral_filter, d.bilateral_filter);
+  EXPECT_EQ(c.normal_level, d.normal_level);
+  EXPECT_EQ(c.tracker.icp_noise_weighting, d.tracker.icp_noise_weighting);
+  EXPECT_DOUBLE_EQ(c.tracker.huber_rgb, d.tracker.huber_rgb);
+  EXPECT_DOUBLE_EQ(c.tracker.max_rgb_residual, d.tracker.max_rgb_residual);
+  EXPECT_DOUBLE_EQ(c.tracker.convergence_translation_m, d.tracker.convergence_translation_m);
+  EXPECT_FLOAT_EQ(c.map.association_max_angle_deg, d.map.association_max_angle_deg);
+  EXPECT_FLOAT_EQ(c.max_depth_m, d.max_depth_m);
+}
+
+TEST(ConfigYamlTest, ReadsValuesAndKeepsDefaultsForMissingKeys) {
+  const DenseSlamConfig c = parseDenseSlamConfig(
+      "tracker:\n  w_rgb: 0.0\n  robust_kernel: none\n  num_levels: 2\n"
+      "  iterations_per_level: [3, 4]\nmap:\n  max_surfels: 1000\n",
+      "test.yaml");
+  EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.0);
+  EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kNone);
+  EXPECT_EQ(c.tracker.iterations_per_level, (std::vector<int>{3, 4}));
+  EXPECT_EQ(c.map.max_surfels, 1000);
+  EXPECT_FLOAT_EQ(c.map.confidence_stable, SurfelMapConfig().confidence_stable);
+}
+
+TEST(ConfigYamlTest, ErrorsNameFileLineKeyAndExpectedType) {
+  std::string e = errorOf("tracker:\n  w_rgb: lots\n");
+  EXPECT_NE(e.find("test.yaml:2"), std::string::npos) << e;
+  EXPECT_NE(e.find("tracker.w_rgb"), std::string::npos) << e;
+  EXPECT_NE(e.find("a number"), std::string::npos) << e;
+
+  e = errorOf("map:\n  max_surfels: 1.5\n");
+  EXPECT_NE(e.find("map.max_surfels"), std::string::npos) << e;
+  EXPECT_NE(e.find("an integer"), std::string::npos) << e;
+
+  e = errorOf("tracker:\n  robust_kernel: cauchy\n");
+  EXPECT_NE(e.find("'huber' or 'none'"), std::string::npos) << e;
+
+  e = errorOf("tracker:\n  iterations_per_level: 5\n");
+  EXPECT_NE(e.find("list of integers"), std::string::npos) << e;
+
+  e = errorOf("map:\n  max_surfel: 10\n");
+  EXPECT_NE(e.find("unknown key 'map.max_surfel'"), std::string::npos) << e;
+
+  e = errorOf("trackr:\n  w_rgb: 1\n");
+  EXPECT_NE(e.find("unknown section 'trackr'"), std::string::npos) << e;
+
+  e = errorOf("pipeline:\n  bilateral_filter: maybe\n");
+  EXPECT_NE(e.find("true or false"), std::string::npos) << e;
+
+  e = errorOf("tracker: [1, 2\n");
+  EXPECT_NE(e.find("YAML syntax error"), std::string::npos) << e;
+}
+
+TEST(ConfigYamlTest, ValuesRejectedByValidationNameTheField) {
+  const std::string e = errorOf("tracker:\n  num_levels: 2\n");  // 3 iteration entries
+  EXPECT_NE(e.find("iterations_per_level"), std::string::npos) << e;
+  const std::string e2 = errorOf("map:\n  max_depth_m: 0.1\n");
+  EXPECT_NE(e2.find("max_depth_m"), std::string::npos) << e2;
+  EXPECT_THROW(loadDenseSlamConfig("/nonexistent/tracking.yaml"), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace groundfusion

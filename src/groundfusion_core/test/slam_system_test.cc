@@ -1,0 +1,230 @@
+#include "groundfusion_core/system/slam_system.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "groundfusion_core/eval/trajectory_eval.h"
+#include "synthetic_scene.h"
+
+namespace groundfusion {
+namespace {
+
+using test::SyntheticScene;
+
+// Camera looking straight ahead from 1.0 m above the base (optical frame:
+// z forward = base x, x right = -base y, y down = -base z).
+SE3 extrinsic() {
+  Eigen::Matrix3d R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  return SE3(R, Eigen::Vector3d(0.1, 0.0, 1.0));
+}
+
+// The base drives forward at 0.3 m/s and yaws gently.
+SE3 basePose(double t) { return SE3::fromXYYaw(0.3 * t, 0.02 * t, 0.25 * std::sin(t)); }
+
+SE3 groundTruthCamera(double t) {
+  const SE3 T_B_C = extrinsic();
+  return T_B_C.inverse() * basePose(0.0).inverse() * basePose(t) * T_B_C;
+}
+
+PinholeCamera smallCamera() {
+  PinholeCamera c;
+  c.width = 320;
+  c.height = 240;
+  c.fx = c.fy = 262.5;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  return c;
+}
+
+SlamSystemConfig systemConfig(FusionMode mode) {
+  SlamSystemConfig c;
+  c.slam.camera = smallCamera();
+  c.slam.min_valid_pixels = 500;
+  c.fusion.mode = mode;
+  return c;
+}
+
+// Odometry with a 3 % scale error on the distance driven (a realistic wheel
+// error), 50 Hz, up to `t_end`.
+OdometrySample odometryAt(double t) {
+  const SE3 T = basePose(t);
+  OdometrySample s;
+  s.t = t;
+  s.x = 1.03 * T.translation().x();
+  s.y = 1.03 * T.translation().y();
+  s.yaw = so3Log(T.rotation()).z();
+  return s;
+}
+
+class SlamSystemTest : public ::testing::Test {
+ protected:
+  RgbdFrame frameAt(double t) const {
+    return room_.render(smallCamera(), groundTruthCamera(t), t, 0.001, 0.0015,
+                        static_cast<uint32_t>(1000 * t + 1));
+  }
+  // Feeds odometry up to t (inclusive), as it would arrive before the image.
+  void feedOdometry(SlamSystem& s, double t) {
+    while (next_odo_t_ <= t + 1e-9) {
+      s.addOdometry(odometryAt(next_odo_t_));
+      next_odo_t_ += 0.02;
+    }
+  }
+  double ateOf(const SlamSystem& s) const {
+    std::vector<StampedPose> gt;
+    for (const StampedPose& p : s.trajectory()) gt.push_back({p.t, groundTruthCamera(p.t)});
+    return computeAte(gt, s.trajectory(), AteConfig{AlignmentType::kNone}).translation_m.rmse;
+  }
+  SyntheticScene room_ = SyntheticScene::room();
+  double next_odo_t_ = 0.0;
+};
+
+TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
+  // The same frames tracked visually, with adaptive fusion and on odometry.
+  auto run = [&](FusionMode mode, double* max_weight) {
+    SlamSystem s(systemConfig(mode), extrinsic());
+    next_odo_t_ = 0.0;
+    for (int i = 0; i < 30; ++i) {
+      const double t = i / 30.0;
+      feedOdometry(s, t + 0.03);  // odometry arrives before the image is processed
+      const SystemFrameResult r = s.processFrame(frameAt(t));
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+      if (i > 0 && mode != FusionMode::kVisual) {
+        EXPECT_TRUE(r.odometry_used) << r.odometry_message;
+        *max_weight = std::max(*max_weight, r.fusion.weight);
+      }
+    }
+    EXPECT_EQ(s.stats().failures, 0);
+    return ateOf(s);
+  };
+  double w_visual = 0.0, w_adaptive = 0.0, w_odometry = 0.0;
+  const double ate_visual = run(FusionMode::kVisual, &w_visual);
+  const double ate_adaptive = run(FusionMode::kAdaptive, &w_adaptive);
+  const double ate_odometry = run(FusionMode::kOdometry, &w_odometry);
+  std::printf("ATE visual %.2f mm, adaptive %.2f mm (max weight %.3f), odometry %.2f mm\n",
+              ate_visual * 1e3, ate_adaptive * 1e3, w_adaptive, ate_odometry * 1e3);
+  // A 3 % odometry error is a few mm per frame: the weight stays small and the
+  // result is the visual one, not pulled towards the odometry.
+  EXPECT_LT(w_adaptive, 0.2);
+  EXPECT_LT(ate_adaptive, ate_visual * 1.2 + 0.001);
+  EXPECT_GT(ate_odometry, 0.0);
+}
+
+TEST_F(SlamSystemTest, OdometryModePlacesFramesOnOdometry) {
+  SlamSystem s(systemConfig(FusionMode::kOdometry), extrinsic());
+  for (int i = 0; i < 10; ++i) {
+    const double t = i / 30.0;
+    feedOdometry(s, t + 0.03);  // interpolated, not extrapolated: exact
+    const SystemFrameResult r = s.processFrame(frameAt(t));
+    ASSERT_TRUE(r.fused) << r.frame.message;
+    if (i > 0) {
+      // The pose is the odometry camera pose, scale error included.
+      EXPECT_LT((r.T_W_C.matrix() - r.T_W_C_odometry.matrix()).norm(), 1e-9) << i;
+      EXPECT_FALSE(r.frame.tracked);
+    }
+  }
+}
+
+TEST_F(SlamSystemTest, LostVisionIsCarriedOnOdometryNotFusedAndRecovered) {
+  SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
+  const SyntheticScene wall = SyntheticScene::plane(Eigen::Vector3d(1, 0, -0.3).normalized(), -0.6);
+  size_t surfels_before = 0;
+  int lost_frames = 0;
+  for (int i = 0; i < 30; ++i) {
+    const double t = i / 30.0;
+    feedOdometry(s, t);
+    // Frames 10..13: the view is a single plane far from the map (a
+    // pedestrian filling the view): vision cannot track them.
+    const bool blocked = i >= 10 && i < 14;
+    const RgbdFrame f = blocked ? wall.render(smallCamera(), SE3(), t) : frameAt(t);
+    if (i == 10) surfels_before = s.map().active().size() + s.map().inactive().size();
+    const SystemFrameResult r = s.processFrame(f);
+    if (blocked) {
+      EXPECT_NE(r.state, TrackingState::kTracking) << i;
+      EXPECT_FALSE(r.fused) << i;
+      EXPECT_TRUE(r.odometry_used);
+      // Carried on odometry: close to the truth (3 % scale error only).
+      EXPECT_LT(translationDistance(r.T_W_C, groundTruthCamera(t)), 0.02) << i;
+      ++lost_frames;
+    }
+    if (i == 13) {
+      EXPECT_EQ(s.map().active().size() + s.map().inactive().size(), surfels_before);
+    }
+  }
+  EXPECT_EQ(s.state(), TrackingState::kTracking);
+  EXPECT_EQ(s.stats().failures, 1);
+  EXPECT_EQ(s.stats().recoveries, 1);
+  EXPECT_GE(s.stats().frames_lost, lost_frames);
+  EXPECT_LT(ateOf(s), 0.01);
+}
+
+TEST_F(SlamSystemTest, OdometryStoppingFallsBackToVisualAndSaysSo) {
+  SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
+  bool reported = false;
+  for (int i = 0; i < 20; ++i) {
+    const double t = i / 30.0;
+    if (i < 8) feedOdometry(s, t);  // then the odometry stops arriving
+    const SystemFrameResult r = s.processFrame(frameAt(t));
+    ASSERT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+    if (i >= 10) {
+      EXPECT_FALSE(r.odometry_used);
+      EXPECT_NE(r.odometry_message.find("stale"), std::string::npos) << r.odometry_message;
+      EXPECT_NE(r.odometry_message.find("tracking visually"), std::string::npos);
+      reported = true;
+    }
+  }
+  EXPECT_TRUE(reported);
+  EXPECT_GT(s.stats().odometry_unavailable, 0);
+  EXPECT_LT(ateOf(s), 0.015);  // visual tracking of this path: ~1 cm (see above)
+}
+
+TEST_F(SlamSystemTest, OdometryTeleportAndTimeJumpAreReported) {
+  SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
+  bool across_jump = false;
+  for (int i = 0; i < 16; ++i) {
+    const double t = i / 30.0;
+    feedOdometry(s, t);
+    if (i == 7) {
+      // The odometry resets to a far-away pose (a teleport).
+      OdometrySample jump = odometryAt(next_odo_t_);
+      jump.x += 5.0;
+      EXPECT_EQ(s.addOdometry(jump).event, OdometryEvent::kPoseJump);
+      next_odo_t_ += 0.02;
+    }
+    const SystemFrameResult r = s.processFrame(frameAt(t));
+    ASSERT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+    across_jump |= r.odometry_message.find("across_jump") != std::string::npos;
+  }
+  EXPECT_TRUE(across_jump);
+  EXPECT_LT(ateOf(s), 0.01);  // the jump did not reach the pose
+  OdometrySample back = odometryAt(0.0);
+  back.t = -5.0;  // a rosbag looping
+  EXPECT_EQ(s.addOdometry(back).event, OdometryEvent::kTimeJumpBack);
+  EXPECT_GE(s.stats().odometry_events, 2);
+}
+
+TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
+  SlamSystemConfig c;
+  loadFusionConfig(GF_CONFIG_DIR "/fusion.yaml", &c);
+  EXPECT_NO_THROW(c.validate());
+  const std::string path = "/tmp/gf_fusion_config_test_" + std::to_string(getpid()) + ".yaml";
+  std::ofstream(path) << "fusion:\n  mode: adaptive\n  balanse_scale: 3\n";
+  try {
+    loadFusionConfig(path, &c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("fusion.balanse_scale"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path + ":3"), std::string::npos) << e.what();
+  }
+  std::ofstream(path) << "fusion:\n  weight_min: 0.9\n  weight_max: 0.1\n";
+  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::ofstream(path) << "fusion:\n  mode: sideways\n";
+  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace groundfusion
