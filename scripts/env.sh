@@ -19,5 +19,13 @@ if [ -f "${GF_ROOT}/devel/setup.bash" ]; then
   [ "${_gf_nounset}" = 1 ] && set -u
   unset _gf_nounset
 fi
+# The command-line tools (run_dataset, evaluate_trajectory, simulate_dataset, ...).
+for _gf_pkg in groundfusion_core groundfusion_sim; do
+  case ":${PATH}:" in
+    *":${GF_ROOT}/devel/lib/${_gf_pkg}:"*) ;;
+    *) export PATH="${PATH}:${GF_ROOT}/devel/lib/${_gf_pkg}" ;;
+  esac
+done
+unset _gf_pkg
 # Real data lives beside the clone; tests that need it skip when it is absent.
 export GROUNDFUSION_DATA="${GROUNDFUSION_DATA:-${GF_ROOT}/../shared/data}"

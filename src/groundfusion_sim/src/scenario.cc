@@ -147,6 +147,12 @@ Scenario loadScenario(const std::string& path) {
     candidates = {dir + "/../worlds/" + world, dir + "/" + world,
                   defaultConfigDir() + "/worlds/" + world};
   }
+  // A world may be named without its extension (`world: small_office`).
+  const bool has_ext = world.size() > 5 && world.compare(world.size() - 5, 5, ".yaml") == 0;
+  if (!world.empty() && !has_ext) {
+    const size_t n = candidates.size();
+    for (size_t i = 0; i < n; ++i) candidates.push_back(candidates[i] + ".yaml");
+  }
   for (const auto& c : candidates) {
     if (isFile(c) && !sameFile(c, path)) {
       sc.world_path = c;

@@ -91,6 +91,15 @@ TEST(ScenarioTest, ParsesSegmentsWithUnits) {
   EXPECT_EQ(sc.drive.segments[5].type, DriveSegment::Type::kGoto);
 }
 
+TEST(ScenarioTest, WorldMayBeNamedWithoutExtension) {
+  TempDir tmp;
+  tmp.write("worlds/w.yaml", test::simpleWorldYaml());
+  const std::string path = tmp.write("scenarios/s.yaml", test::simpleScenarioYaml("w", 1.0, 1.0, 0.0));
+  const Scenario sc = loadScenario(path);
+  EXPECT_EQ(sc.world.name, "test_room");
+  EXPECT_EQ(sc.world_path.substr(sc.world_path.size() - 6), "w.yaml");
+}
+
 struct BadCase {
   const char* name;
   std::string yaml;
