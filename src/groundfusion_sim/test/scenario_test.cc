@@ -94,7 +94,7 @@ TEST(ScenarioTest, ParsesSegmentsWithUnits) {
 TEST(ScenarioTest, WorldMayBeNamedWithoutExtension) {
   TempDir tmp;
   tmp.write("worlds/w.yaml", test::simpleWorldYaml());
-  const std::string path = tmp.write("scenarios/s.yaml", test::simpleScenarioYaml("w", 1.0, 1.0, 0.0));
+  const std::string path = tmp.write("scenarios/s.yaml", test::simpleScenarioYaml("w", 1.0, 1.0, 0.0, "duration_s: 5\n"));
   const Scenario sc = loadScenario(path);
   EXPECT_EQ(sc.world.name, "test_room");
   EXPECT_EQ(sc.world_path.substr(sc.world_path.size() - 6), "w.yaml");
