@@ -8,6 +8,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "groundfusion_core/eval/trajectory_eval.h"
 #include "test_data.h"
 
 namespace groundfusion {
@@ -379,6 +380,44 @@ TEST_F(TumDatasetTest, FrameSizeMustMatchIntrinsics) {
   const TumDataset ds = TumDataset::load(dir_);
   const std::string msg = errorOf([&] { ds.loadFrame(0); });
   EXPECT_NE(msg.find("image is 4x3 but the intrinsics say 640x480"), std::string::npos) << msg;
+}
+
+}  // namespace
+}  // namespace groundfusion
+
+namespace groundfusion {
+namespace {
+
+// The acceptance check of the foundation issue on the real ground truth: the
+// 37 ground-truth poses against themselves, and against a rigidly moved copy.
+TEST(TumDatasetRealDataTest, GroundTruthEvaluatesAgainstItselfAndAMovedCopy) {
+  std::string dir;
+  GF_REQUIRE_SHARED_DATA("tum_fr1_xyz_first37", dir);
+  const TumDataset ds = TumDataset::load(dir);
+  const std::vector<StampedPose> gt = ds.groundTruthAtPairs();
+  ASSERT_EQ(gt.size(), 37u);
+  EXPECT_LT(computeAte(gt, gt).translation_m.rmse, 1e-12);
+
+  // A pure translation: ATE 0 after alignment, exactly its length without.
+  const Eigen::Vector3d t(0.3, -0.4, 1.2);  // |t| = 1.3 m
+  std::vector<StampedPose> shifted, moved;
+  const SE3 G = SE3::exp((Vector6d() << 0.5, 0.2, -0.3, 0.1, -0.2, 0.4).finished());
+  for (const StampedPose& p : gt) {
+    shifted.push_back({p.t, SE3::fromTranslation(t) * p.T});
+    moved.push_back({p.t, G * p.T});
+  }
+  AteConfig none;
+  none.alignment = AlignmentType::kNone;
+  const AteResult raw = computeAte(gt, shifted, none);
+  EXPECT_NEAR(raw.translation_m.rmse, 1.3, 1e-9);
+  EXPECT_NEAR(raw.translation_m.min, 1.3, 1e-9);
+  EXPECT_LT(computeAte(gt, shifted).translation_m.rmse, 1e-9);
+  // A general rigid transform: ATE 0 after alignment; without it, the RMS of
+  // the distances each position is moved by.
+  EXPECT_LT(computeAte(gt, moved).translation_m.rmse, 1e-9);
+  double sum2 = 0.0;
+  for (const StampedPose& p : gt) sum2 += (G * p.T.translation() - p.T.translation()).squaredNorm();
+  EXPECT_NEAR(computeAte(gt, moved, none).translation_m.rmse, std::sqrt(sum2 / gt.size()), 1e-9);
 }
 
 }  // namespace

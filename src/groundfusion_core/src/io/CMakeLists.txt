@@ -6,7 +6,8 @@ gf_add_library(groundfusion_io
   tum_dataset.cc)
 target_link_libraries(groundfusion_io PUBLIC groundfusion_camera groundfusion_geometry)
 
-gf_add_gtest(tum_dataset_test ${PROJECT_SOURCE_DIR}/test/tum_dataset_test.cc groundfusion_io)
+gf_add_gtest(tum_dataset_test ${PROJECT_SOURCE_DIR}/test/tum_dataset_test.cc groundfusion_io
+  groundfusion_eval)
 gf_add_gtest(trajectory_io_test ${PROJECT_SOURCE_DIR}/test/trajectory_io_test.cc groundfusion_io)
 gf_add_gtest(timestamp_association_test ${PROJECT_SOURCE_DIR}/test/timestamp_association_test.cc
   groundfusion_io)
