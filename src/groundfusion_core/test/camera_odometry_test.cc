@@ -138,6 +138,25 @@ TEST(CameraOdometryTest, ExtrinsicYamlRoundTripAndErrors) {
   EXPECT_THROW(readExtrinsicYaml(path), std::runtime_error);
 }
 
+TEST(CameraOdometryTest, SimulatorExtrinsicBlocksLoad) {
+  // The simulator's extrinsics.yaml: blocks with `quaternion_xyzw`.
+  const std::string path = "/tmp/gf_extrinsic_sim_" + std::to_string(getpid()) + ".yaml";
+  std::ofstream(path) << "true_T_B_C:\n  translation_m: [0.01, 0, 1.6]\n"
+                         "  quaternion_xyzw: [0, 0, 0, 1]\n"
+                         "nominal_T_B_C:\n  translation_m: [0, 0, 1.6]\n"
+                         "  quaternion_xyzw: [0, 0, 0.7071067811865476, 0.7071067811865476]\n";
+  const Extrinsic nominal = readExtrinsicYaml(path, "nominal_T_B_C");
+  EXPECT_NEAR(nominal.T_parent_child.angle(), M_PI / 2, 1e-12);
+  EXPECT_NEAR(readExtrinsicYaml(path, "true_T_B_C").T_parent_child.translation().x(), 0.01, 1e-15);
+  try {
+    readExtrinsicYaml(path, "no_such_block");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_block"), std::string::npos);
+  }
+  std::remove(path.c_str());
+}
+
 TEST(CameraOdometryTest, ShippedDefaultExtrinsicLoads) {
   const Extrinsic ex = readExtrinsicYaml(GF_CALIBRATION_DIR "/camera_to_base.yaml");
   EXPECT_NEAR(ex.T_parent_child.translation().z(), 1.6, 1e-9);

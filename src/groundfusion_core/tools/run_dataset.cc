@@ -3,6 +3,12 @@
 //
 //   run_dataset DATASET_DIR OUT_DIR [--config FILE] [--start N] [--max-frames N]
 //               [--no-ply] [--ply-stable-only] [--progress | --no-progress]
+//               [--mode visual|odometry|fixed|adaptive|tight] [--fusion-config FILE]
+//               [--extrinsic FILE[:BLOCK]]
+//
+// With --mode, the frames go through the SlamSystem (odometry.txt of the
+// dataset fused with the visual estimate, failure detection and recovery);
+// without it, through the visual front end alone.
 //
 // Writes OUT_DIR/trajectory.txt (TUM format, T_W_C of each accepted frame),
 // OUT_DIR/map.ply (surfels with normals and colours), OUT_DIR/frames.csv (stage
@@ -18,6 +24,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
@@ -29,6 +36,7 @@
 #include "groundfusion_core/io/tum_dataset.h"
 #include "groundfusion_core/pipeline/config_yaml.h"
 #include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+#include "groundfusion_core/system/slam_system.h"
 
 namespace {
 
@@ -46,7 +54,12 @@ constexpr char kUsage[] =
     "  --no-ply             do not write map.ply\n"
     "  --ply-stable-only    write only stable surfels to map.ply\n"
     "  --progress           always draw the progress bar (default: when stderr is a tty)\n"
-    "  --no-progress        never draw it\n";
+    "  --no-progress        never draw it\n"
+    "  --mode MODE          run the SlamSystem with odometry fusion: visual, odometry,\n"
+    "                       fixed, adaptive or tight (needs odometry.txt in the dataset)\n"
+    "  --fusion-config FILE fusion / odometry / recovery parameters (config/fusion.yaml)\n"
+    "  --extrinsic FILE[:BLOCK]  camera-to-base T_B_C (calibration YAML); default: the\n"
+    "                       dataset's extrinsics.yaml, block nominal_T_B_C (simulator)\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -54,6 +67,7 @@ struct UsageError : std::runtime_error {
 
 struct Options {
   std::string dataset, out_dir, config;
+  std::string mode, fusion_config, extrinsic;
   long start = 0, max_frames = -1;
   bool ply = true, ply_stable_only = false;
   int progress = -1;  // -1 auto
@@ -92,6 +106,17 @@ Options parseArgs(int argc, char** argv) {
       o.ply_stable_only = true;
     } else if (a == "--progress") {
       o.progress = 1;
+    } else if (a == "--mode") {
+      o.mode = value();
+      try {
+        fusionModeFromString(o.mode);  // validates early
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("--mode: ") + e.what());
+      }
+    } else if (a == "--fusion-config") {
+      o.fusion_config = value();
+    } else if (a == "--extrinsic") {
+      o.extrinsic = value();
     } else if (a == "--no-progress") {
       o.progress = 0;
     } else if (!a.empty() && a[0] == '-') {
@@ -129,16 +154,16 @@ std::string csvHeader() {
          "final_error,min_eigenvalue,condition_number,weak_axes,iterations_l0,iterations_l1,"
          "iterations_l2,total_iterations,converged,fused,created,removed_outliers,"
          "removed_free_space,moved_inactive,surfels_active,surfels_inactive,surfels_stable,"
-         "memory_mb\n";
+         "memory_mb,state,odometry_used,fusion_weight,fusion_distance\n";
 }
 
-std::string csvRow(size_t i, const FrameResult& r) {
+std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) {
   const TrackingHealth& h = r.tracking.health;
   char buf[1024];
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f\n",
       i, r.timestamp_s, toString(r.status), r.tracked ? toString(r.tracking.status) : "first",
       r.times.preprocess_ms, r.times.tracking_ms, r.times.fusion_ms, r.times.prediction_ms,
       r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio, h.rgb_inliers, h.icp_rmse_m,
@@ -147,7 +172,8 @@ std::string csvRow(size_t i, const FrameResult& r) {
       h.iterations[0], h.iterations[1], h.iterations[2], h.total_iterations, h.converged ? 1 : 0,
       r.fusion.fused, r.fusion.created, r.fusion.removed_outliers, r.fusion.removed_free_space,
       r.fusion.moved_inactive, r.map.active, r.map.inactive, r.map.stable_active,
-      r.map.memory_bytes / 1048576.0);
+      r.map.memory_bytes / 1048576.0, sr ? toString(sr->state) : "-", sr && sr->odometry_used ? 1 : 0,
+      sr ? sr->fusion.weight : 0.0, sr ? sr->fusion.distance : 0.0);
   return buf;
 }
 
@@ -169,6 +195,33 @@ int run(const Options& o) {
   const size_t n = last - first;
   const bool progress = o.progress == 1 || (o.progress == -1 && ::isatty(2));
 
+  // With --mode: the SlamSystem (odometry fusion, failure and recovery).
+  std::unique_ptr<SlamSystem> system;
+  if (!o.mode.empty()) {
+    if (!ds.hasOdometry() && o.mode != "visual") {
+      throw std::runtime_error(o.dataset + ": --mode " + o.mode + " needs odometry.txt");
+    }
+    SlamSystemConfig sc;
+    sc.slam = cfg;
+    if (!o.fusion_config.empty()) loadFusionConfig(o.fusion_config, &sc);
+    sc.fusion.mode = fusionModeFromString(o.mode);
+    std::string ex_path = o.extrinsic, ex_block;
+    if (ex_path.empty()) {
+      ex_path = o.dataset + "/extrinsics.yaml";
+      ex_block = "nominal_T_B_C";
+    } else if (ex_path.find(':') != std::string::npos) {
+      ex_block = ex_path.substr(ex_path.find(':') + 1);
+      ex_path = ex_path.substr(0, ex_path.find(':'));
+    }
+    const Extrinsic ex = readExtrinsicYaml(ex_path, ex_block);
+    system = std::make_unique<SlamSystem>(sc, ex.T_parent_child);
+    std::printf("run_dataset: SlamSystem, fusion mode %s, extrinsic from %s%s%s\n", o.mode.c_str(),
+                ex_path.c_str(), ex_block.empty() ? "" : ":", ex_block.c_str());
+  }
+  const std::vector<OdometrySample>& odometry = ds.odometry();
+  size_t next_odo = 0;
+  constexpr double kOdometryLeadS = 0.03;  // odometry arrives before the image is processed
+
   DenseSlamPipeline pipeline(cfg);
   std::string csv = csvHeader();
   std::vector<double> total_ms, tracking_ms;
@@ -180,10 +233,24 @@ int run(const Options& o) {
     const auto t0 = std::chrono::steady_clock::now();
     const RgbdFrame frame = ds.loadFrame(i);
     const auto t1 = std::chrono::steady_clock::now();
-    const FrameResult r = pipeline.process(frame);
+    SystemFrameResult sr;
+    if (system) {
+      while (next_odo < odometry.size() && odometry[next_odo].t <= frame.timestamp_s + kOdometryLeadS) {
+        const OdometryInsertResult ins = system->addOdometry(odometry[next_odo++]);
+        if (ins.event != OdometryEvent::kNone) {
+          std::fprintf(stderr, "%sodometry: %s\n", progress ? "\n" : "", ins.message.c_str());
+        }
+      }
+      sr = system->processFrame(frame);
+      for (const std::string& e : sr.events) {
+        std::fprintf(stderr, "%sframe %zu (t=%.6f): %s\n", progress ? "\n" : "", i,
+                     frame.timestamp_s, e.c_str());
+      }
+    }
+    const FrameResult r = system ? sr.frame : pipeline.process(frame);
     io_s += std::chrono::duration<double>(t1 - t0).count();
     pipeline_s += r.times.total_ms / 1000.0;
-    csv += csvRow(i, r);
+    csv += csvRow(i, r, system ? &sr : nullptr);
     if (r.rejected()) {
       ++rejected;
       std::fprintf(stderr, "%sframe %zu (t=%.6f) skipped: %s\n", progress ? "\n" : "", i,
@@ -191,7 +258,7 @@ int run(const Options& o) {
     } else {
       total_ms.push_back(r.times.total_ms);
       if (r.tracked) tracking_ms.push_back(r.times.tracking_ms);
-      if (r.status == FrameStatus::kTrackingFailed) {
+      if (r.status == FrameStatus::kTrackingFailed && !system) {
         ++failures;
         std::fprintf(stderr, "%sframe %zu (t=%.6f): %s\n", progress ? "\n" : "", i,
                      r.timestamp_s, r.message.c_str());
@@ -202,13 +269,19 @@ int run(const Options& o) {
   if (progress) std::fputc('\n', stderr);
 
   std::vector<StampedPose> est;
-  for (const auto& e : pipeline.trajectory()) est.push_back({e.timestamp_s, e.T_W_C});
+  if (system) {
+    est = system->trajectory();
+    failures = system->stats().failures;
+  } else {
+    for (const auto& e : pipeline.trajectory()) est.push_back({e.timestamp_s, e.T_W_C});
+  }
+  const SurfelMap& map = system ? system->map() : pipeline.map();
   writeTrajectoryTum(o.out_dir + "/trajectory.txt", est,
                      "groundfusion run_dataset: T_W_C of each frame, world = first camera");
   writeFileAtomically(o.out_dir + "/frames.csv", csv);
-  if (o.ply) pipeline.map().exportPly(o.out_dir + "/map.ply", o.ply_stable_only);
+  if (o.ply) map.exportPly(o.out_dir + "/map.ply", o.ply_stable_only);
 
-  const SurfelMapStats ms = pipeline.map().stats();
+  const SurfelMapStats ms = map.stats();
   const double median = percentile(total_ms, 0.5), p90 = percentile(total_ms, 0.9);
   const double fps = total_ms.empty() ? 0.0 : total_ms.size() / std::max(1e-9, pipeline_s);
   std::ostringstream json;
@@ -221,6 +294,15 @@ int run(const Options& o) {
        << ",\n  \"surfels_active\": " << ms.active << ",\n  \"surfels_inactive\": " << ms.inactive
        << ",\n  \"memory_mb\": " << ms.memory_bytes / 1048576.0;
   std::printf("frames: %zu processed, %d tracking failures, %d rejected\n", n, failures, rejected);
+  if (system) {
+    const SlamSystemStats& st = system->stats();
+    std::printf("fusion %s: %d failures, %d recoveries, %d frames lost, %d frames without odometry, "
+                "%d odometry events\n",
+                o.mode.c_str(), st.failures, st.recoveries, st.frames_lost, st.odometry_unavailable,
+                st.odometry_events);
+    json << ",\n  \"mode\": \"" << o.mode << "\",\n  \"recoveries\": " << st.recoveries
+         << ",\n  \"frames_lost\": " << st.frames_lost;
+  }
   std::printf("time per frame (pipeline, excl. image loading %.1f ms/frame): median %.2f ms, "
               "p90 %.2f ms, %.1f fps on %d threads\n",
               n ? 1000.0 * io_s / n : 0.0, median, p90, fps, omp_get_max_threads());

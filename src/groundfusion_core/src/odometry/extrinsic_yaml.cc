@@ -37,7 +37,7 @@ std::vector<double> readVector(const YAML::Node& root, const std::string& path, 
 }
 }  // namespace
 
-Extrinsic readExtrinsicYaml(const std::string& path) {
+Extrinsic readExtrinsicYaml(const std::string& path, const std::string& block) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -48,15 +48,21 @@ Extrinsic readExtrinsicYaml(const std::string& path) {
                              std::to_string(e.mark.line + 1) + ")");
   }
   if (!root.IsMap()) throw std::runtime_error(path + ": expected a YAML mapping");
+  if (!block.empty() && (!root[block] || !root[block].IsMap())) {
+    fail(path, block, "missing (expected a mapping)");
+  }
+  const YAML::Node node = block.empty() ? root : root[block];
   Extrinsic ex;
-  if (root["parent_frame"]) ex.parent_frame = root["parent_frame"].as<std::string>();
-  if (root["child_frame"]) ex.child_frame = root["child_frame"].as<std::string>();
-  if (root["source"]) ex.source = root["source"].as<std::string>();
-  const auto t = readVector(root, path, "translation_m", 3);
-  const auto q = readVector(root, path, "rotation_xyzw", 4);
+  if (node["parent_frame"]) ex.parent_frame = node["parent_frame"].as<std::string>();
+  if (node["child_frame"]) ex.child_frame = node["child_frame"].as<std::string>();
+  if (node["source"]) ex.source = node["source"].as<std::string>();
+  const auto t = readVector(node, path, "translation_m", 3);
+  const std::string rot_key = node["quaternion_xyzw"] && !node["rotation_xyzw"] ? "quaternion_xyzw"
+                                                                               : "rotation_xyzw";
+  const auto q = readVector(node, path, rot_key, 4);
   const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
   if (std::abs(norm - 1.0) > 1e-3) {
-    fail(path, "rotation_xyzw", "quaternion norm is " + std::to_string(norm) + " (expected 1)");
+    fail(path, rot_key, "quaternion norm is " + std::to_string(norm) + " (expected 1)");
   }
   ex.T_parent_child = SE3(Eigen::Quaterniond(q[3], q[0], q[1], q[2]), Eigen::Vector3d(t[0], t[1], t[2]));
   return ex;

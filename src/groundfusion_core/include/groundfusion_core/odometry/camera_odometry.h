@@ -65,7 +65,10 @@ struct Extrinsic {
 };
 
 /// Reads an extrinsic YAML; throws std::runtime_error naming the file and key.
-Extrinsic readExtrinsicYaml(const std::string& path);
+/// With `block`, the keys are read from that mapping (e.g. the simulator's
+/// extrinsics.yaml has `nominal_T_B_C:` and `true_T_B_C:` blocks, whose
+/// rotation key is `quaternion_xyzw`; both spellings are accepted).
+Extrinsic readExtrinsicYaml(const std::string& path, const std::string& block = "");
 /// Writes it atomically (temp file + rename).
 void writeExtrinsicYaml(const std::string& path, const Extrinsic& extrinsic);
 
