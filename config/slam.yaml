@@ -27,3 +27,11 @@ weight_max: 1.0
 # Publishing periods (<= 0 disables).
 map_publish_period_s: 1.0
 diagnostics_period_s: 1.0
+
+# Inputs (the OpenNI2 driver's topics; the simulator publishes the same).
+rgb_topic: /camera/rgb/image_raw
+depth_topic: /camera/depth_registered/image_raw
+camera_info_topic: /camera/rgb/camera_info
+# Core parameter files, relative paths from the launch file ("" = built-in defaults).
+tracking_config: ""
+fusion_config: ""

@@ -30,8 +30,9 @@ set(GF_CORE_LIBS
   groundfusion_system
 )
 
+find_package(octomap REQUIRED)
 catkin_package(
-  INCLUDE_DIRS include
+  INCLUDE_DIRS include ${EIGEN3_INCLUDE_DIR} ${OCTOMAP_INCLUDE_DIRS}
   LIBRARIES ${GF_CORE_LIBS}
   DEPENDS OpenCV OCTOMAP
 )

@@ -17,7 +17,13 @@
   <depend>pluginlib</depend>
   <depend>diagnostic_msgs</depend>
   <depend>std_msgs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>message_filters</depend>
+  <depend>tf2_ros</depend>
   <test_depend>rostest</test_depend>
+  <test_depend>groundfusion_sim</test_depend>
   <test_depend>rospy</test_depend>
   <test_depend>rosunit</test_depend>
 

@@ -137,6 +137,11 @@ std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() c
           {"fixed_weight", str(fixed_weight)},
           {"weight_min", str(weight_min)},
           {"weight_max", str(weight_max)},
+          {"rgb_topic", rgb_topic},
+          {"depth_topic", depth_topic},
+          {"camera_info_topic", camera_info_topic},
+          {"tracking_config", tracking_config},
+          {"fusion_config", fusion_config},
           {"map_publish_period_s", str(map_publish_period_s)},
           {"diagnostics_period_s", str(diagnostics_period_s)}};
 }
@@ -157,6 +162,11 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   r.get("fixed_weight", c.fixed_weight);
   r.get("weight_min", c.weight_min);
   r.get("weight_max", c.weight_max);
+  r.get("rgb_topic", c.rgb_topic);
+  r.get("depth_topic", c.depth_topic);
+  r.get("camera_info_topic", c.camera_info_topic);
+  r.get("tracking_config", c.tracking_config);
+  r.get("fusion_config", c.fusion_config);
   r.get("map_publish_period_s", c.map_publish_period_s);
   r.get("diagnostics_period_s", c.diagnostics_period_s);
   c.validate();

@@ -39,6 +39,13 @@ struct SlamNodeConfig {
   double fixed_weight = 0.5;             // a in the `fixed` mode
   double weight_min = 0.0;
   double weight_max = 1.0;
+  // Inputs (colour, registered depth, camera info), remappable by parameter.
+  std::string rgb_topic = "/camera/rgb/image_raw";
+  std::string depth_topic = "/camera/depth_registered/image_raw";
+  std::string camera_info_topic = "/camera/rgb/camera_info";
+  // Core parameter files ("" = built-in defaults): tracker/map and fusion.
+  std::string tracking_config;
+  std::string fusion_config;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics

@@ -1,0 +1,33 @@
+// Messages <-> core types for the SLAM nodelet. Every conversion checks its
+// input and returns false with a message naming what was wrong (encoding,
+// size, step, intrinsics), so the caller can skip the frame with a throttled
+// error instead of crashing. Pure functions; thread-safe.
+#pragma once
+
+#include <geometry_msgs/Pose.h>
+#include <geometry_msgs/Transform.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/geometry/se3.h"
+
+namespace groundfusion_ros {
+
+/// Colour to CV_8UC3 RGB: encodings rgb8, bgr8 (swapped), mono8 (expanded).
+bool imageToRgb(const sensor_msgs::Image& msg, cv::Mat* rgb, std::string* error);
+/// Depth to CV_32FC1 metres (0 = invalid): 16UC1 (millimetres) or 32FC1 (metres,
+/// NaN / inf / <= 0 become 0).
+bool imageToDepth(const sensor_msgs::Image& msg, cv::Mat* depth_m, std::string* error);
+/// Pinhole intrinsics from K (distortion is ignored: registered, rectified input).
+bool cameraInfoToPinhole(const sensor_msgs::CameraInfo& msg, groundfusion::PinholeCamera* camera,
+                         std::string* error);
+
+groundfusion::SE3 toSE3(const geometry_msgs::Transform& t);
+geometry_msgs::Transform toTransform(const groundfusion::SE3& T);
+geometry_msgs::Pose toPose(const groundfusion::SE3& T);
+
+}  // namespace groundfusion_ros
