@@ -17,10 +17,10 @@ echo "bench: $(date -u +%FT%TZ), $(nproc) cores, load average $(cut -d' ' -f1-3 
 venv=build/bench_venv
 if [ "${GF_BENCH_NO_VENV:-0}" != 1 ]; then
   if [ ! -x "$venv/bin/python" ]; then
-    echo "bench: creating $venv with evo and open3d from PyPI"
+    echo "bench: creating $venv with evo and open3d-cpu from PyPI"
     /usr/bin/python3 -m venv "$venv"
     "$venv/bin/pip" install -q --upgrade pip
-    "$venv/bin/pip" install -q evo open3d || echo "bench: pip install failed; the peers are skipped"
+    "$venv/bin/pip" install -q evo open3d-cpu || echo "bench: pip install failed; the peers are skipped"
   fi
   export EVO_BIN_DIR="$PWD/$venv/bin" GF_OPEN3D_PYTHON="$PWD/$venv/bin/python"
 fi

@@ -98,4 +98,8 @@ for entry in "${DATASETS[@]}"; do
 done
 
 /usr/bin/python3 "$REPO/bench/tracking/compare.py" "$OUT" "$WORK" "${DATASETS[@]}"
+if [ -n "${GF_BENCH_OFFICE_FRAMES:-}" ]; then
+  printf '\nNote: office_loop was limited to its first %s frames (GF_BENCH_OFFICE_FRAMES).\n' \
+    "$GF_BENCH_OFFICE_FRAMES" >> "$OUT/tracking.md"
+fi
 echo "[bench/tracking] wrote $OUT/tracking.md, tracking.csv, tracking.json"
