@@ -190,6 +190,11 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   const Eigen::Matrix3f Rrc = T_R_C.rotation().cast<float>();
   const Eigen::Vector3f trc = T_R_C.translation().cast<float>();
   const float cos_gate_rad = config_.association_max_angle_deg * float(M_PI) / 180.0f;
+  // The widened gate min(1.4, gate + atan(x)) reaches its cap 1.4 rad from
+  // x >= tan(1.4 - gate) (x >= 0 always; a gate above 1.4 is always capped).
+  const float cos_gate = std::cos(cos_gate_rad), sin_gate = std::sin(cos_gate_rad);
+  const float cos_clamp = std::cos(1.4f);
+  const float x_clamp = cos_gate_rad < 1.4f ? std::tan(1.4f - cos_gate_rad) : 0.0f;
   const float inv_norm = 1.0f / std::sqrt(float(camera.cx * camera.cx + camera.cy * camera.cy));
   const float inv_2s2 = 1.0f / (2.0f * config_.weight_sigma * config_.weight_sigma);
   const float f_mean = 0.5f * float(std::fabs(camera.fx) + std::fabs(camera.fy));
@@ -231,8 +236,11 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
                                   config_.association_sigmas * depthSigma(zm));
     // Normals of far, noisy depth are noisy: widen the angle gate by the
     // angle of the depth noise over a 4-pixel baseline.
-    const float cos_assoc = std::cos(std::min(
-        1.4f, cos_gate_rad + std::atan(depthSigma(zm) * f_mean / (4.0f * zm))));
+    // cos(min(1.4, gate + atan(x))) without libm calls:
+    // cos(gate + atan(x)) = (cos(gate) - x sin(gate)) / sqrt(1 + x^2).
+    const float xg = depthSigma(zm) * f_mean / (4.0f * zm);
+    const float cos_assoc =
+        xg >= x_clamp ? cos_clamp : (cos_gate - xg * sin_gate) / std::sqrt(1.0f + xg * xg);
     float best_score_local = std::numeric_limits<float>::max();
     int32_t best = kNoSurfel;
     for (int yy = vr - 1; yy <= vr + 1; ++yy) {

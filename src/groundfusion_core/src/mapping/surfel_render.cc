@@ -148,7 +148,8 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
         const float rx = (u - cx) * ifx;
         // Ray (rx, ry, 1) meets the surfel plane at depth z = n.p / n.ray.
         const float denom = nn.x() * rx + nn.y() * ry + nn.z();
-        if (!(std::fabs(denom) > 0.2f * std::sqrt(rx * rx + ry * ry + 1.0f))) continue;
+        // |denom| > 0.2 |ray|, squared (no sqrt in the inner loop).
+        if (!(denom * denom > 0.04f * (rx * rx + ry * ry + 1.0f))) continue;
         const float z = np / denom;
         if (!(z > min_z)) continue;
         const float dx = rx * z - p.x(), dy = ry * z - p.y(), dz = z - p.z();

@@ -142,26 +142,28 @@ struct DenseTracker::System {
 
 namespace {
 
-// Row accumulator in float (a row has at most a few thousand terms): packed
-// upper triangle of J^T W J, J^T W r, and the error sums.
+// Row accumulator in float (a row has at most a few thousand terms). Each
+// term adds the rows i < 6 of the outer product (w J_i) (J, r, 0): a fixed
+// 8-wide inner loop the compiler vectorises (the same products and sums as
+// the packed upper triangle, so the results are unchanged). Columns j >= i
+// of rows i give J^T W J, column 6 gives J^T W r; the rest is unused.
 struct RowAccumulator {
-  float h[21];
-  float g[6];
+  alignas(32) float m[6][8];
   float rho, sq, k2;  // k2: sum of squared noise scale factors
   int n;
   void reset() {
-    for (float& v : h) v = 0.0f;
-    for (float& v : g) v = 0.0f;
+    for (auto& row : m) {
+      for (float& v : row) v = 0.0f;
+    }
     rho = sq = k2 = 0.0f;
     n = 0;
   }
   inline void add(const float J[6], float r, float w, float rho_r, float k2_r = 1.0f) {
     k2 += k2_r;
-    int k = 0;
+    const float a[8] = {J[0], J[1], J[2], J[3], J[4], J[5], r, 0.0f};
     for (int i = 0; i < 6; ++i) {
       const float wji = w * J[i];
-      for (int j = i; j < 6; ++j) h[k++] += wji * J[j];
-      g[i] += wji * r;
+      for (int j = 0; j < 8; ++j) m[i][j] += wji * a[j];
     }
     rho += rho_r;
     sq += r * r;
@@ -179,8 +181,11 @@ struct Accumulator {
 
   void add(const RowAccumulator& r) {
     if (r.n == 0) return;
-    for (int i = 0; i < 21; ++i) h[i] += r.h[i];
-    for (int i = 0; i < 6; ++i) g[i] += r.g[i];
+    int k = 0;
+    for (int i = 0; i < 6; ++i) {
+      for (int j = i; j < 6; ++j) h[k++] += r.m[i][j];
+      g[i] += r.m[i][6];
+    }
     rho += r.rho;
     sq += r.sq;
     k2 += r.k2;
