@@ -56,5 +56,5 @@ map:
   free_space_sigmas: 6.0
   free_space_min_margin_m: 0.03
   free_space_penalty: 1.0
-  max_splat_half_px: 3
+  max_splat_half_px: 2          # footprint cap (2h+1)^2 px; 2: same accuracy as 3, cheaper prediction
   render_unstable: true

@@ -65,7 +65,7 @@ struct SurfelMapConfig {
   float free_space_sigmas = 6.0f;
   float free_space_min_margin_m = 0.03f;
   float free_space_penalty = 1.0f;     // confidence removed from a stable violator
-  int max_splat_half_px = 3;           // splat footprint cap, (2h+1)^2 pixels
+  int max_splat_half_px = 2;           // splat footprint cap, (2h+1)^2 pixels
   bool render_unstable = true;         // unstable surfels also rendered in predict()
 
   /// Throws std::invalid_argument naming the first bad field.
