@@ -39,12 +39,12 @@ tracker:
 map:
   max_surfels: 4000000          # active + inactive; ~64 B each
   confidence_stable: 4.0
-  unstable_timeout_frames: 10
+  unstable_timeout_frames: 20
   active_window_frames: 200
   min_depth_m: 0.3
   max_depth_m: 4.0
   weight_sigma: 0.6
-  radius_scale: 1.41
+  radius_scale: 1.0
   max_radius_m: 0.05
   min_view_cosine: 0.3
   depth_noise_a_m: 0.0012

@@ -44,12 +44,12 @@ namespace groundfusion {
 struct SurfelMapConfig {
   int max_surfels = 4000000;          // active + inactive capacity
   float confidence_stable = 4.0f;     // surfels below this are unstable
-  int unstable_timeout_frames = 10;   // unconfirmed unstable surfels removed after this
+  int unstable_timeout_frames = 20;   // unconfirmed unstable surfels removed after this
   int active_window_frames = 200;     // unseen longer than this -> inactive storage
   float min_depth_m = 0.3f;           // fusion depth range
   float max_depth_m = 4.0f;
   float weight_sigma = 0.6f;          // radial measurement weight exp(-g^2 / 2 sigma^2)
-  float radius_scale = 1.41f;         // radius = scale * z / f / |cos(view angle)| (EF: sqrt 2)
+  float radius_scale = 1.0f;          // radius = scale * z / f / |cos(view angle)|; 1.41 (EF) drifts more on office_loop
   float max_radius_m = 0.05f;
   float min_view_cosine = 0.3f;       // measurements more oblique than this are skipped
   /// Depth noise model sigma(z) = a + b (z - 0.4)^2 (metres), used by the
