@@ -1,0 +1,372 @@
+#!/usr/bin/python3
+"""The fusion study of issue 5: every fusion mode on every difficult scenario of
+the simulator, plus office_loop, over several seeds.
+
+For each scenario and seed the simulator renders a dataset (simulate_dataset);
+for each mode run_dataset runs the SlamSystem on it; evaluate_map measures the
+map against the simulator's true surfaces (world_points.ply) and the mapped
+thickness of the world's table tops. The table goes to
+bench/results/fusion_study.md (+ .json), plots (PNG) beside it, and the paper's
+claims are checked against the numbers (they are reported, never tuned).
+
+    bench/study/run_study.py [--scenarios a,b] [--modes visual,adaptive]
+                             [--seeds 2] [--max-frames N] [--work DIR] [--out DIR]
+
+Definitions (also written into the table's header):
+  ATE           RMSE of the camera positions after SE(3) alignment (evaluate_trajectory).
+  ATE %         ATE RMSE / ground-truth path length.
+  drift         mean RPE translation over 1 m of path, in % (RPE at delta 1 m).
+  failures      frames whose visual tracking failed (tracker health), in any mode.
+  lost          frames the SlamSystem spent without a visual estimate (carried on
+                odometry in the fused modes; held in visual mode).
+  lost track    a run "loses tracking" when its largest position error exceeds
+                10 cm, or (visual mode) any frame failed: the pose can no longer be
+                trusted there.
+  map mean/p90  distance of each stable map point to the nearest true surface point
+                (world_points.ply), the map placed in the world by the first
+                estimated pose put on its true pose (drift included); points
+                beyond 10 cm are counted separately (beyond %).
+  table         95th minus 5th percentile of the mapped heights on the table top,
+                5 cm inside its edges, within 10 cm of its height (paper Fig. 2).
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+import yaml
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+DIFFICULT = ["frame_drops", "pedestrians", "empty_hall", "low_texture",
+             "corridor_out_of_range", "fast_turns"]
+ALL_SCENARIOS = DIFFICULT + ["office_loop"]
+MODES = ["visual", "odometry", "fixed", "adaptive", "tight"]
+LOST_ATE_MAX_M = 0.10
+
+
+def log(msg):
+    print(f"[study {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def run(cmd, logfile):
+    with open(logfile, "w") as f:
+        r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if r.returncode != 0:
+        with open(logfile) as f:
+            tail = f.read()[-2000:]
+        raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}); log {logfile}:\n{tail}")
+
+
+def tool(devel, pkg, name):
+    path = os.path.join(devel, "lib", pkg, name)
+    if not os.access(path, os.X_OK):
+        sys.exit(f"run_study: {path} not found: build the workspace first (make build)")
+    return path
+
+
+def tables_of(world_yaml):
+    """Table tops of a simulator world (world.yaml copied into the dataset)."""
+    with open(world_yaml) as f:
+        world = yaml.safe_load(f)
+    out = []
+    for t in world.get("tables", []) or []:
+        cx, cy = t["position_m"]
+        sx, sy = t["size_m"]
+        out.append((t["name"], cx, cy, sx, sy, t.get("yaw_deg", 0.0), t["height_m"]))
+    return out
+
+
+def read_frames(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def evaluate_run(devel, dataset, run_dir, tables):
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        s = json.load(f)
+    frames = read_frames(os.path.join(run_dir, "frames.csv"))
+    failures = sum(1 for r in frames if r["status"] == "tracking_failed")
+    cmd = [tool(devel, "groundfusion_core", "evaluate_trajectory"),
+           os.path.join(dataset, "groundtruth.txt"), os.path.join(run_dir, "trajectory.txt"),
+           "--rpe-delta", "1", "--rpe-unit", "meters",
+           "--save-aligned", os.path.join(run_dir, "aligned.txt")]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    drift = float("nan")
+    for line in out.stdout.splitlines():
+        if line.startswith("RPE drift"):
+            drift = float(line.split("mean")[1].split()[0])
+    acc_json = os.path.join(run_dir, "map_accuracy.json")
+    cmd = [tool(devel, "groundfusion_core", "evaluate_map"), os.path.join(run_dir, "map.ply"),
+           os.path.join(dataset, "world_points.ply"),
+           "--gt", os.path.join(dataset, "groundtruth.txt"),
+           "--est", os.path.join(run_dir, "trajectory.txt"), "--json", acc_json]
+    for t in tables:
+        cmd += ["--table", ",".join(str(v) for v in t)]
+    run(cmd, os.path.join(run_dir, "evaluate_map.log"))
+    with open(acc_json) as f:
+        acc = json.load(f)
+    thick = [t["thickness_m"] for t in acc["tables"] if t["points"] >= 20]
+    return {
+        "ate_m": s.get("ate_rmse_m", float("nan")),
+        "ate_max_m": s.get("ate_max_m", float("nan")),
+        "path_m": s.get("path_length_m", float("nan")),
+        "drift_pct": drift,
+        "failures": failures,
+        "lost": s.get("frames_lost", 0),
+        "recoveries": s.get("recoveries", 0),
+        "frames": s.get("frames", len(frames)),
+        "median_ms": s.get("median_ms", float("nan")),
+        "map_mean_m": acc["mean_m"],
+        "map_p90_m": acc["p90_m"],
+        "map_beyond_frac": acc["beyond"] / max(1, acc["map_points"]),
+        "table_m": statistics.mean(thick) if thick else float("nan"),
+    }
+
+
+def lost_track(r, mode):
+    return r["ate_max_m"] > LOST_ATE_MAX_M or (mode == "visual" and r["failures"] > 0)
+
+
+def mean(vals):
+    vals = [v for v in vals if v == v]
+    return statistics.mean(vals) if vals else float("nan")
+
+
+def plots(out_dir, scenario, seed, dataset, runs, modes):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def load(path):
+        rows = []
+        with open(path) as f:
+            for line in f:
+                if line.startswith("#") or not line.strip():
+                    continue
+                v = [float(x) for x in line.split()]
+                rows.append(v)
+        return rows
+
+    gt = load(os.path.join(dataset, "groundtruth.txt"))
+    fig, ax = plt.subplots(1, 3, figsize=(18, 5.5))
+    ax[0].plot([r[1] for r in gt], [r[2] for r in gt], "k-", lw=2, label="ground truth")
+    gt_t = [r[0] for r in gt]
+    for mode in modes:
+        path = os.path.join(runs[mode], "aligned.txt")
+        if not os.path.exists(path):
+            continue
+        est = load(path)
+        ax[0].plot([r[1] for r in est], [r[2] for r in est], "-", lw=1, label=mode)
+        # Position error over time (nearest ground-truth stamp).
+        err_t, err = [], []
+        j = 0
+        for r in est:
+            while j + 1 < len(gt_t) and abs(gt_t[j + 1] - r[0]) <= abs(gt_t[j] - r[0]):
+                j += 1
+            g = gt[j]
+            err_t.append(r[0] - gt_t[0])
+            err.append(100.0 * math.dist(r[1:4], g[1:4]))
+        ax[1].plot(err_t, err, lw=1, label=mode)
+    ax[0].set_title(f"{scenario} seed {seed}: trajectories (x-y, world)")
+    ax[0].set_xlabel("x [m]")
+    ax[0].set_ylabel("y [m]")
+    ax[0].axis("equal")
+    ax[0].legend(fontsize=8)
+    ax[1].set_title("position error after SE(3) alignment")
+    ax[1].set_xlabel("time [s]")
+    ax[1].set_ylabel("error [cm]")
+    ax[1].legend(fontsize=8)
+    for mode in ("adaptive", "tight"):
+        if mode not in runs:
+            continue
+        fr = read_frames(os.path.join(runs[mode], "frames.csv"))
+        t = [float(r["timestamp"]) for r in fr]
+        ax[2].plot(t, [float(r["fusion_weight"]) for r in fr], lw=1, label=f"{mode}: weight a")
+        ax[2].plot(t, [float(r["fusion_distance"]) for r in fr], lw=1, label=f"{mode}: d")
+    ax[2].set_yscale("symlog", linthresh=1e-3)
+    ax[2].set_title("fusion weight a and distance d")
+    ax[2].set_xlabel("time [s]")
+    ax[2].legend(fontsize=8)
+    fig.tight_layout()
+    png = os.path.join(out_dir, f"fusion_study_{scenario}.png")
+    fig.savefig(png + ".tmp.png", dpi=80)
+    os.replace(png + ".tmp.png", png)
+    plt.close(fig)
+    return os.path.basename(png)
+
+
+def fmt(v, scale=1.0, digits=1):
+    return "-" if v != v else f"{v * scale:.{digits}f}"
+
+
+def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
+    md = []
+    md.append("# Fusion study (issue 5)\n")
+    md.append(f"Generated by `bench/study/run_study.py {' '.join(sys.argv[1:])}` on "
+              f"{time.strftime('%Y-%m-%d %H:%M')} ({os.cpu_count()} cores"
+              + (f", first {args.max_frames} frames of each run" if args.max_frames else "")
+              + "). Values are means over the seeds listed.\n")
+    md.append(__doc__.split("Definitions")[1].replace("(also written into the table's header):",
+                                                      "Definitions:\n```") + "```\n")
+    md.append("| scenario | seeds | mode | ATE cm | ATE % | drift %/m | failures | lost | "
+              "lost track | map mean mm | map p90 mm | beyond % | table mm | ms/frame |")
+    md.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for sc in scenarios:
+        for mode in modes:
+            rs = [results[(sc, seed, mode)] for seed in seeds_of[sc] if (sc, seed, mode) in results]
+            if not rs:
+                continue
+            lt = sum(1 for r in rs if lost_track(r, mode))
+            md.append(
+                f"| {sc} | {len(rs)} | {mode} | {fmt(mean([r['ate_m'] for r in rs]), 100, 2)} | "
+                f"{fmt(mean([r['ate_m'] / r['path_m'] for r in rs]), 100, 2)} | "
+                f"{fmt(mean([r['drift_pct'] for r in rs]), 1, 2)} | "
+                f"{sum(r['failures'] for r in rs)} | {sum(r['lost'] for r in rs)} | "
+                f"{lt}/{len(rs)} | {fmt(mean([r['map_mean_m'] for r in rs]), 1e3, 1)} | "
+                f"{fmt(mean([r['map_p90_m'] for r in rs]), 1e3, 1)} | "
+                f"{fmt(mean([r['map_beyond_frac'] for r in rs]), 100, 1)} | "
+                f"{fmt(mean([r['table_m'] for r in rs]), 1e3, 1)} | "
+                f"{fmt(mean([r['median_ms'] for r in rs]), 1, 0)} |")
+    md.append("")
+    md.append("## The paper's claims, checked\n")
+
+    def agg(sc, mode, key):
+        return mean([results[(sc, s, mode)][key] for s in seeds_of[sc] if (sc, s, mode) in results])
+
+    def any_lost(sc, mode):
+        return any(lost_track(results[(sc, s, mode)], mode)
+                   for s in seeds_of[sc] if (sc, s, mode) in results)
+
+    diff = [s for s in scenarios if s in DIFFICULT]
+    if "visual" in modes and diff:
+        bad = [s for s in diff if any_lost(s, "visual") or agg(s, "visual", "ate_m") > 0.10]
+        md.append(f"1. Visual-only loses tracking or ends with ATE > 10 cm in at least 3 "
+                  f"difficult scenarios: **{'holds' if len(bad) >= 3 else 'does not hold'}** "
+                  f"({len(bad)} of {len(diff)}: {', '.join(bad) or 'none'}).")
+    for m in ("adaptive", "tight"):
+        if m not in modes or not diff:
+            continue
+        lost = [s for s in diff if any_lost(s, m)]
+        over = [s for s in diff if agg(s, m, "ate_m") / agg(s, m, "path_m") > 0.01]
+        md.append(f"2. `{m}` loses tracking in no difficult scenario: "
+                  f"**{'holds' if not lost else 'does not hold'}** "
+                  f"(lost in: {', '.join(lost) or 'none'}); ATE under 1 % of the distance in "
+                  f"each: **{'holds' if not over else 'does not hold'}** "
+                  f"(over 1 %: " + (", ".join(
+                      f"{s} {100 * agg(s, m, 'ate_m') / agg(s, m, 'path_m'):.2f} %"
+                      for s in over) or "none") + ").")
+    if all(m in modes for m in ("adaptive", "odometry", "fixed")):
+        def better(s):
+            a = agg(s, "adaptive", "map_mean_m")
+            return a < agg(s, "odometry", "map_mean_m") and a < agg(s, "fixed", "map_mean_m")
+        office_ok = "office_loop" in scenarios and better("office_loop")
+        wins = [s for s in diff if better(s)]
+        md.append(f"3. `adaptive` has a lower map-to-surface error than `odometry` and `fixed` "
+                  f"on office_loop: **{'holds' if office_ok else 'does not hold'}**; on at "
+                  f"least half of the difficult scenarios: "
+                  f"**{'holds' if 2 * len(wins) >= len(diff) else 'does not hold'}** "
+                  f"({len(wins)} of {len(diff)}: {', '.join(wins) or 'none'}).")
+    md.append("")
+    if pngs:
+        md.append("## Plots (first seed of each scenario)\n")
+        for sc, png in pngs.items():
+            md.append(f"![{sc}]({png})\n")
+    path = os.path.join(out_dir, "fusion_study.md")
+    with open(path + ".tmp", "w") as f:
+        f.write("\n".join(md) + "\n")
+    os.replace(path + ".tmp", path)
+    rows = [{"scenario": k[0], "seed": k[1], "mode": k[2], **v} for k, v in results.items()]
+    with open(os.path.join(out_dir, "fusion_study.json.tmp"), "w") as f:
+        json.dump(rows, f, indent=1)
+    os.replace(os.path.join(out_dir, "fusion_study.json.tmp"),
+               os.path.join(out_dir, "fusion_study.json"))
+    return path
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenarios", default=",".join(ALL_SCENARIOS))
+    ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--seeds", type=int, default=2,
+                    help="seeds per scenario: the scenario's own, then +1, +2, ...")
+    ap.add_argument("--max-frames", type=int, default=0, help="limit each run (0: all)")
+    ap.add_argument("--work", default=os.path.join(os.environ.get("TMPDIR", "/tmp"),
+                                                   "groundfusion_study"))
+    ap.add_argument("--out", default=os.path.join(REPO, "bench", "results"))
+    ap.add_argument("--devel", default=os.path.join(REPO, "devel"))
+    ap.add_argument("--keep-datasets", action="store_true",
+                    help="keep the rendered datasets (about 1.3 GB per minute of driving)")
+    ap.add_argument("--no-plots", action="store_true")
+    args = ap.parse_args()
+    scenarios = [s for s in args.scenarios.split(",") if s]
+    modes = [m for m in args.modes.split(",") if m]
+    for s in scenarios:
+        if not os.path.exists(os.path.join(REPO, "config", "scenarios", s + ".yaml")):
+            sys.exit(f"run_study: unknown scenario '{s}' (no config/scenarios/{s}.yaml)")
+    for m in modes:
+        if m not in MODES:
+            sys.exit(f"run_study: unknown mode '{m}' (one of {', '.join(MODES)})")
+    if args.seeds < 1:
+        sys.exit("run_study: --seeds must be >= 1")
+    os.makedirs(args.work, exist_ok=True)
+    os.makedirs(args.out, exist_ok=True)
+    simulate = tool(args.devel, "groundfusion_sim", "simulate_dataset")
+    run_dataset = tool(args.devel, "groundfusion_core", "run_dataset")
+    env_threads = os.environ.setdefault("OMP_NUM_THREADS", "2")
+    os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+    log(f"{len(scenarios)} scenarios x {len(modes)} modes x {args.seeds} seeds, "
+        f"{env_threads} threads, work {args.work}")
+    results, seeds_of, pngs = {}, {}, {}
+    for sc in scenarios:
+        scen_yaml = os.path.join(REPO, "config", "scenarios", sc + ".yaml")
+        with open(scen_yaml) as f:
+            base_seed = int(yaml.safe_load(f).get("seed", 1))
+        seeds_of[sc] = [base_seed + k for k in range(args.seeds)]
+        for seed in seeds_of[sc]:
+            tag = f"{sc}_s{seed}" + (f"_f{args.max_frames}" if args.max_frames else "")
+            ds = os.path.join(args.work, "datasets", tag)
+            if not os.path.exists(os.path.join(ds, "rgb.txt")):
+                log(f"rendering {sc} seed {seed}")
+                if os.path.exists(ds):
+                    shutil.rmtree(ds)
+                os.makedirs(os.path.dirname(ds), exist_ok=True)
+                cmd = [simulate, scen_yaml, ds, "--seed", str(seed), "--no-progress"]
+                if args.max_frames:
+                    cmd += ["--frames", str(args.max_frames)]
+                run(cmd, ds + ".log")
+            tables = tables_of(os.path.join(ds, "world.yaml"))
+            runs = {}
+            for mode in modes:
+                rd = os.path.join(args.work, "runs", tag, mode)
+                os.makedirs(rd, exist_ok=True)
+                log(f"{sc} seed {seed}: {mode}")
+                cmd = [run_dataset, ds, rd, "--mode", mode,
+                       "--config", os.path.join(REPO, "config", "tracking.yaml"),
+                       "--fusion-config", os.path.join(REPO, "config", "fusion.yaml"),
+                       "--ply-stable-only", "--no-progress"]
+                if args.max_frames:
+                    cmd += ["--max-frames", str(args.max_frames)]
+                run(cmd, os.path.join(rd, "run.log"))
+                results[(sc, seed, mode)] = evaluate_run(args.devel, ds, rd, tables)
+                r = results[(sc, seed, mode)]
+                log(f"  ATE {100 * r['ate_m']:.2f} cm, failures {r['failures']}, lost "
+                    f"{r['lost']}, map mean {1e3 * r['map_mean_m']:.1f} mm")
+                runs[mode] = rd
+            if seed == seeds_of[sc][0] and not args.no_plots:
+                pngs[sc] = plots(args.out, sc, seed, ds, runs, modes)
+            if not args.keep_datasets:
+                shutil.rmtree(ds)
+            # Partial report after every dataset: a long study can be inspected early.
+            write_report(args.out, results, scenarios, modes, seeds_of, pngs, args)
+    path = write_report(args.out, results, scenarios, modes, seeds_of, pngs, args)
+    log(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
