@@ -21,6 +21,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   const DenseSlamConfig d;
   EXPECT_EQ(c.tracker.num_levels, d.tracker.num_levels);
   EXPECT_EQ(c.tracker.iterations_per_level, d.tracker.iterations_per_level);
+  EXPECT_EQ(c.tracker.level0_stride, d.tracker.level0_stride);
   EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.1);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kHuber);
   EXPECT_DOUBLE_EQ(c.tracker.huber_icp_m, d.tracker.huber_icp_m);
@@ -43,11 +44,12 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
 TEST(ConfigYamlTest, ReadsValuesAndKeepsDefaultsForMissingKeys) {
   const DenseSlamConfig c = parseDenseSlamConfig(
       "tracker:\n  w_rgb: 0.0\n  robust_kernel: none\n  num_levels: 2\n"
-      "  iterations_per_level: [3, 4]\nmap:\n  max_surfels: 1000\n",
+      "  iterations_per_level: [3, 4]\n  level0_stride: 2\nmap:\n  max_surfels: 1000\n",
       "test.yaml");
   EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.0);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kNone);
   EXPECT_EQ(c.tracker.iterations_per_level, (std::vector<int>{3, 4}));
+  EXPECT_EQ(c.tracker.level0_stride, 2);
   EXPECT_EQ(c.map.max_surfels, 1000);
   EXPECT_FLOAT_EQ(c.map.confidence_stable, SurfelMapConfig().confidence_stable);
 }
@@ -84,6 +86,8 @@ TEST(ConfigYamlTest, ErrorsNameFileLineKeyAndExpectedType) {
 TEST(ConfigYamlTest, ValuesRejectedByValidationNameTheField) {
   const std::string e = errorOf("tracker:\n  num_levels: 2\n");  // 3 iteration entries
   EXPECT_NE(e.find("iterations_per_level"), std::string::npos) << e;
+  const std::string e1 = errorOf("tracker:\n  level0_stride: 0\n");
+  EXPECT_NE(e1.find("level0_stride"), std::string::npos) << e1;
   const std::string e2 = errorOf("map:\n  max_depth_m: 0.1\n");
   EXPECT_NE(e2.find("max_depth_m"), std::string::npos) << e2;
   EXPECT_THROW(loadDenseSlamConfig("/nonexistent/tracking.yaml"), std::runtime_error);

@@ -234,6 +234,196 @@ TEST(DenseTrackerTest, EmptyOrMismatchedReferenceIsReportedNotThrown) {
       << toString(r.status);
 }
 
+// Straightforward reference of the tracker's normal equations at T_R_C: the
+// same per-pixel terms (float), accumulated one by one in double.
+struct ReferenceSystem {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  // The same sums over the absolute values of the terms: the scale against
+  // which a summation error is measured (b and off-diagonals cancel).
+  Matrix6d H_abs = Matrix6d::Zero();
+  Vector6d b_abs = Vector6d::Zero();
+  int n_icp = 0, n_rgb = 0;
+};
+
+ReferenceSystem referenceSystem(const TrackingFrame& frame, const PredictionLevel& ref, int level,
+                                const SE3& T_R_C, const DenseTrackerConfig& c, int stride) {
+  const cv::Mat& cur_v = frame.vertices[level];
+  const cv::Mat& cur_n = frame.normals[level];
+  const cv::Mat& cur_i = frame.intensity[level];
+  const PinholeCamera& cam = ref.camera;
+  const int rw = ref.vertices.cols, rh = ref.vertices.rows;
+  const Eigen::Matrix3f R = T_R_C.rotation().cast<float>();
+  const Eigen::Vector3f t = T_R_C.translation().cast<float>();
+  const float fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
+  const float max_d2 = c.max_icp_distance_m * c.max_icp_distance_m;
+  const float cos_max = std::cos(c.max_normal_angle_deg * M_PI / 180.0);
+  const float noise_a = c.depth_noise_a_m, noise_b = c.depth_noise_b_per_m;
+  const float sigma_1m = noise_a + noise_b * 0.36f;
+  const bool huber = c.robust_kernel == RobustKernel::kHuber;
+  const float d_icp = c.huber_icp_m, d_rgb = c.huber_rgb, rgb_dz = c.rgb_max_depth_diff_m;
+  const float max_rgb = c.max_rgb_residual;
+  const float min_g2 = c.min_rgb_gradient * c.min_rgb_gradient;
+  auto huberWeight = [](float delta, float r) {
+    return std::fabs(r) <= delta ? 1.0 : double(delta) / std::fabs(r);
+  };
+  Matrix6d H_icp = Matrix6d::Zero(), H_rgb = Matrix6d::Zero();
+  Vector6d b_icp = Vector6d::Zero(), b_rgb = Vector6d::Zero();
+  Matrix6d Ha_icp = Matrix6d::Zero(), Ha_rgb = Matrix6d::Zero();
+  Vector6d ba_icp = Vector6d::Zero(), ba_rgb = Vector6d::Zero();
+  double k2_sum = 0.0;
+  ReferenceSystem out;
+  auto valid = [](const cv::Vec3f& v) { return !std::isnan(v[2]); };
+  for (int y = 0; y < cur_v.rows; y += stride) {
+    for (int x = 0; x < cur_v.cols; x += stride) {
+      const cv::Vec3f vc = cur_v.at<cv::Vec3f>(y, x);
+      if (!valid(vc)) continue;
+      const Eigen::Vector3f p = R * Eigen::Vector3f(vc[0], vc[1], vc[2]) + t;
+      if (p.z() <= 1e-3f) continue;
+      const float iz = 1.0f / p.z();
+      const float u = fx * p.x() * iz + cx, v = fy * p.y() * iz + cy;
+      if (!(u > -0.5f && v > -0.5f && u < rw - 0.5f && v < rh - 0.5f)) continue;
+      const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
+      const cv::Vec3f rv = ref.vertices.at<cv::Vec3f>(vi, ui);
+      if (!valid(rv)) continue;
+      const cv::Vec3f nc = cur_n.at<cv::Vec3f>(y, x);
+      const cv::Vec3f rn = ref.normals.at<cv::Vec3f>(vi, ui);
+      if (valid(nc) && valid(rn)) {
+        const Eigen::Vector3f n(rn[0], rn[1], rn[2]);
+        const Eigen::Vector3f d = p - Eigen::Vector3f(rv[0], rv[1], rv[2]);
+        if (d.squaredNorm() <= max_d2 && n.dot(R * Eigen::Vector3f(nc[0], nc[1], nc[2])) >= cos_max) {
+          const float dz = vc[2] - 0.4f;
+          const float k = c.icp_noise_weighting ? sigma_1m / (noise_a + noise_b * dz * dz) : 1.0f;
+          const float r = k * n.dot(d);
+          Vector6d J;
+          J << k * n.cast<double>(), k * p.cast<double>().cross(n.cast<double>());
+          const double w = huber ? huberWeight(d_icp, r) : 1.0;
+          H_icp += w * J * J.transpose();
+          b_icp -= w * J * double(r);
+          Ha_icp += w * (J * J.transpose()).cwiseAbs();
+          ba_icp += w * (J * double(r)).cwiseAbs();
+          k2_sum += double(k) * k;
+          ++out.n_icp;
+        }
+      }
+      if (c.w_rgb <= 0.0 || std::fabs(p.z() - rv[2]) > rgb_dz) continue;
+      if (!(u >= 0.0f && v >= 0.0f)) continue;
+      const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+      if (x0 + 1 >= rw || y0 + 1 >= rh) continue;
+      if (!valid(ref.vertices.at<cv::Vec3f>(y0, x0)) || !valid(ref.vertices.at<cv::Vec3f>(y0, x0 + 1)) ||
+          !valid(ref.vertices.at<cv::Vec3f>(y0 + 1, x0)) ||
+          !valid(ref.vertices.at<cv::Vec3f>(y0 + 1, x0 + 1))) {
+        continue;
+      }
+      const float ax = u - x0, ay = v - y0;
+      const float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay, w11 = ax * ay;
+      auto bil = [&](const cv::Mat& m) {
+        return w00 * m.at<float>(y0, x0) + w10 * m.at<float>(y0, x0 + 1) +
+               w01 * m.at<float>(y0 + 1, x0) + w11 * m.at<float>(y0 + 1, x0 + 1);
+      };
+      const float gx = bil(ref.grad_x), gy = bil(ref.grad_y);
+      if (gx * gx + gy * gy < min_g2) continue;
+      const float r = bil(ref.intensity) - cur_i.at<float>(y, x);
+      if (std::fabs(r) > max_rgb) continue;
+      const Eigen::Vector3d pd = p.cast<double>();
+      const double jx = gx * fx / pd.z(), jy = gy * fy / pd.z();
+      const Eigen::Vector3d JT(jx, jy, -(jx * pd.x() + jy * pd.y()) / pd.z());
+      Vector6d J;
+      J << JT, pd.cross(JT);
+      const double w = huber ? huberWeight(d_rgb, r) : 1.0;
+      H_rgb += w * J * J.transpose();
+      b_rgb -= w * J * double(r);
+      Ha_rgb += w * (J * J.transpose()).cwiseAbs();
+      ba_rgb += w * (J * double(r)).cwiseAbs();
+      ++out.n_rgb;
+    }
+  }
+  const double area = static_cast<double>(stride) * stride;
+  const double icp_scale = k2_sum > 0.0 ? out.n_icp / k2_sum : 1.0;
+  out.H = area * (icp_scale * H_icp + c.w_rgb * H_rgb);
+  out.b = area * (icp_scale * b_icp + c.w_rgb * b_rgb);
+  out.H_abs = area * (icp_scale * Ha_icp + c.w_rgb * Ha_rgb);
+  out.b_abs = area * (icp_scale * ba_icp + c.w_rgb * ba_rgb);
+  return out;
+}
+
+// Records the system and linearisation point of every iteration.
+class SystemRecorder : public TrackingHook {
+ public:
+  struct Entry {
+    int level, icp_inliers, rgb_inliers;
+    SE3 T_R_C;
+    Matrix6d H;
+    Vector6d b;
+  };
+  void augmentSystem(const TrackingIteration& it, const SE3& T_R_C, Matrix6d*, Vector6d*) override {
+    entries.push_back({it.level, it.icp_inliers, it.rgb_inliers, T_R_C, it.H, it.b});
+  }
+  std::vector<Entry> entries;
+};
+
+void expectSystemsMatchReference(const DenseTrackerConfig& c) {
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::room();
+  const SE3 T_W_R = poseFrom({0.05, -0.02, 0.1}, {0.01, -0.02, 0.015});
+  // Noisy depth (fixed seeds): the terms are random-looking, far from exact.
+  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0, 0.0005, 0.001, 7);
+  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  const SE3 T_W_C = T_W_R * poseFrom({0.02, 0.01, -0.015}, {0.02, -0.01, 0.03});
+  const TrackingFrame cur = trackingFrame(scene.render(cam, T_W_C, 1.0, 0.0005, 0.001, 11), cam, 3);
+  SystemRecorder rec;
+  const TrackingResult r = DenseTracker(c).track(cur, pyr, T_W_R, T_W_R, &rec);
+  ASSERT_TRUE(r.ok()) << r.message;
+  ASSERT_GE(rec.entries.size(), 3u);
+  int levels_seen = 0;
+  for (const SystemRecorder::Entry& e : rec.entries) {
+    levels_seen |= 1 << e.level;
+    const ReferenceSystem s = referenceSystem(cur, pyr[e.level], e.level, e.T_R_C, c,
+                                              e.level == 0 ? c.level0_stride : 1);
+    EXPECT_EQ(e.icp_inliers, s.n_icp) << "level " << e.level;
+    EXPECT_EQ(e.rgb_inliers, s.n_rgb) << "level " << e.level;
+    ASSERT_GT(s.n_icp, 1000);
+    const double h_err = ((e.H - s.H).cwiseAbs().array() / s.H_abs.array()).maxCoeff();
+    const double b_err = ((e.b - s.b).cwiseAbs().array() / s.b_abs.array()).maxCoeff();
+    EXPECT_LT(h_err, 1e-6) << "level " << e.level;
+    EXPECT_LT(b_err, 1e-6) << "level " << e.level;
+  }
+  EXPECT_EQ(levels_seen, 7);
+}
+
+TEST(DenseTrackerTest, NormalEquationsMatchAStraightforwardAccumulation) {
+  expectSystemsMatchReference(DenseTrackerConfig());
+  DenseTrackerConfig c;
+  c.robust_kernel = RobustKernel::kNone;
+  c.icp_noise_weighting = false;
+  expectSystemsMatchReference(c);
+  c = DenseTrackerConfig();
+  c.level0_stride = 2;
+  expectSystemsMatchReference(c);
+}
+
+TEST(DenseTrackerTest, Level0StrideTwoStillRecoversKnownMotion) {
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::room();
+  const SE3 T_W_R = poseFrom({0.1, -0.1, 0.2}, {0.02, -0.05, 0.01});
+  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0);
+  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  DenseTrackerConfig c;
+  c.level0_stride = 2;
+  DenseTracker tracker(c);
+  for (const Motion& m : testMotions()) {
+    const SE3 T_W_C = T_W_R * poseFrom(m.t, m.w);
+    const RgbdFrame cur = scene.render(cam, T_W_C, 1.0);
+    const TrackingResult r = tracker.track(trackingFrame(cur, cam, 3), pyr, T_W_R, T_W_R);
+    ASSERT_TRUE(r.ok()) << r.message;
+    expectPoseNear(r.T_W_C, T_W_C, 1e-3, 0.1);
+    // Inliers and their ratio refer to the evaluated quarter of the pixels.
+    EXPECT_GT(r.health.icp_inlier_ratio, 0.5);
+    EXPECT_LT(r.health.icp_inliers, cam.width * cam.height / 4 + 1);
+    EXPECT_EQ(r.health.weak_axes_mask, 0) << r.health.weakAxesString();
+  }
+}
+
 TEST(DenseTrackerTest, ConfigValidationNamesTheField) {
   DenseTrackerConfig c;
   c.iterations_per_level = {1, 2};

@@ -72,6 +72,41 @@ void DenseSlamPipeline::reset() {
   next_frame_index_ = 0;
 }
 
+PreprocessedFrame DenseSlamPipeline::preprocess(const RgbdFrame& frame,
+                                                const DenseSlamConfig& config) {
+  PreprocessedFrame pre;
+  // Range-truncated depth (NaN/inf/negative -> 0).
+  cv::Mat depth(frame.depth.size(), CV_32FC1);
+  int valid = 0;
+  const float dmin = config.min_depth_m, dmax = config.max_depth_m;
+#pragma omp parallel for schedule(static) reduction(+ : valid)
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* in = frame.depth.ptr<float>(y);
+    float* out = depth.ptr<float>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = in[x];
+      const bool ok = std::isfinite(z) && z >= dmin && z <= dmax;
+      out[x] = ok ? z : 0.0f;
+      valid += ok;
+    }
+  }
+  pre.depth = depth;
+  pre.valid_pixels = valid;
+  if (valid < config.min_valid_pixels) return pre;
+  cv::Mat intensity = frame.intensity.empty() ? rgbToIntensity(frame.rgb) : frame.intensity;
+  cv::Mat filtered;
+  if (config.bilateral_filter) {
+    cv::bilateralFilter(depth, filtered, config.bilateral_diameter_px,
+                        config.bilateral_sigma_depth_m, config.bilateral_sigma_space_px);
+    // Keep holes as holes (the filter spreads valid depth into them).
+    filtered.setTo(0.0f, depth == 0.0f);
+  }
+  pre.tracking = buildTrackingFrame(filtered.empty() ? depth : filtered, intensity,
+                                    config.camera, config.tracker.num_levels, cv::Mat(),
+                                    config.normal_level);
+  return pre;
+}
+
 FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_guess,
                                        TrackingHook* hook, const ProcessOptions& options) {
   const auto t_start = Clock::now();
@@ -128,38 +163,17 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
     return reject(FrameStatus::kTimestampOutOfOrder, os.str());
   }
 
-  // 2. Preprocessing: range-truncated depth (NaN/inf/negative -> 0).
-  cv::Mat depth(frame.depth.size(), CV_32FC1);
-  int valid = 0;
-  const float dmin = config_.min_depth_m, dmax = config_.max_depth_m;
-#pragma omp parallel for schedule(static) reduction(+ : valid)
-  for (int y = 0; y < depth.rows; ++y) {
-    const float* in = frame.depth.ptr<float>(y);
-    float* out = depth.ptr<float>(y);
-    for (int x = 0; x < depth.cols; ++x) {
-      const float z = in[x];
-      const bool ok = std::isfinite(z) && z >= dmin && z <= dmax;
-      out[x] = ok ? z : 0.0f;
-      valid += ok;
-    }
-  }
-  if (valid < config_.min_valid_pixels) {
+  // 2. Preprocessing.
+  const PreprocessedFrame pre = preprocess(frame, config_);
+  const cv::Mat& depth = pre.depth;
+  if (pre.valid_pixels < config_.min_valid_pixels) {
     return reject(FrameStatus::kInvalidDepth,
-                  "only " + std::to_string(valid) + " valid depth pixels in [" +
-                      std::to_string(dmin) + ", " + std::to_string(dmax) + "] m, need " +
+                  "only " + std::to_string(pre.valid_pixels) + " valid depth pixels in [" +
+                      std::to_string(config_.min_depth_m) + ", " +
+                      std::to_string(config_.max_depth_m) + "] m, need " +
                       std::to_string(config_.min_valid_pixels));
   }
-  cv::Mat intensity = frame.intensity.empty() ? rgbToIntensity(frame.rgb) : frame.intensity;
-  cv::Mat filtered;
-  if (config_.bilateral_filter) {
-    cv::bilateralFilter(depth, filtered, config_.bilateral_diameter_px,
-                        config_.bilateral_sigma_depth_m, config_.bilateral_sigma_space_px);
-    // Keep holes as holes (the filter spreads valid depth into them).
-    filtered.setTo(0.0f, depth == 0.0f);
-  }
-  const TrackingFrame tf =
-      buildTrackingFrame(filtered.empty() ? depth : filtered, intensity, cam,
-                         config_.tracker.num_levels, cv::Mat(), config_.normal_level);
+  const TrackingFrame& tf = pre.tracking;
   res.times.preprocess_ms = msSince(t_start);
 
   // 3. Tracking.

@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -24,6 +25,9 @@ void DenseTrackerConfig::validate() const {
   }
   for (int it : iterations_per_level) {
     if (it < 0) fail("iterations_per_level entries must be >= 0");
+  }
+  if (level0_stride < 1 || level0_stride > 4) {
+    fail("level0_stride must be in [1, 4], got " + std::to_string(level0_stride));
   }
   if (!(w_rgb >= 0.0)) fail("w_rgb must be >= 0");
   if (!(huber_icp_m > 0.0)) fail("huber_icp_m must be > 0");
@@ -142,55 +146,30 @@ struct DenseTracker::System {
 
 namespace {
 
-// Row accumulator in float (a row has at most a few thousand terms). Each
-// term adds the rows i < 6 of the outer product (w J_i) (J, r, 0): a fixed
-// 8-wide inner loop the compiler vectorises (the same products and sums as
-// the packed upper triangle, so the results are unchanged). Columns j >= i
-// of rows i give J^T W J, column 6 gives J^T W r; the rest is unused.
-struct RowAccumulator {
-  alignas(32) float m[6][8];
-  float rho, sq, k2;  // k2: sum of squared noise scale factors
-  int n;
-  void reset() {
-    for (auto& row : m) {
-      for (float& v : row) v = 0.0f;
-    }
-    rho = sq = k2 = 0.0f;
-    n = 0;
-  }
-  inline void add(const float J[6], float r, float w, float rho_r, float k2_r = 1.0f) {
-    k2 += k2_r;
-    const float a[8] = {J[0], J[1], J[2], J[3], J[4], J[5], r, 0.0f};
-    for (int i = 0; i < 6; ++i) {
-      const float wji = w * J[i];
-      for (int j = 0; j < 8; ++j) m[i][j] += wji * a[j];
-    }
-    rho += rho_r;
-    sq += r * r;
-    ++n;
-  }
-};
+// Eight float lanes (GCC/Clang vector extension: one AVX register, or two
+// SSE registers in the portable build).
+typedef float v8f __attribute__((vector_size(32)));
+typedef float v8f_unaligned __attribute__((vector_size(32), aligned(4)));
+constexpr int kLanes = 8;
+
+// Unaligned load of 8 floats (a macro-like cast: no vector-returning function
+// in the portable ABI).
+#define GF_LOAD8(p) (*reinterpret_cast<const v8f_unaligned*>(p))
+
+// Sum of the lanes in a fixed order.
+inline float laneSum(const v8f& v) {
+  return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+}
 
 // Per-thread accumulator in double, fed row by row; threads are reduced in a
-// fixed order afterwards (no lock per pixel).
+// fixed order afterwards (no lock per pixel). h: upper triangle of J^T W J
+// row by row, g: J^T W r.
 struct Accumulator {
   double h[21] = {0};
   double g[6] = {0};
   double rho = 0.0, sq = 0.0, k2 = 0.0;
   int n = 0;
 
-  void add(const RowAccumulator& r) {
-    if (r.n == 0) return;
-    int k = 0;
-    for (int i = 0; i < 6; ++i) {
-      for (int j = i; j < 6; ++j) h[k++] += r.m[i][j];
-      g[i] += r.m[i][6];
-    }
-    rho += r.rho;
-    sq += r.sq;
-    k2 += r.k2;
-    n += r.n;
-  }
   void merge(const Accumulator& o) {
     for (int i = 0; i < 21; ++i) h[i] += o.h[i];
     for (int i = 0; i < 6; ++i) g[i] += o.g[i];
@@ -212,6 +191,84 @@ struct Accumulator {
   }
 };
 
+// The terms of one image row in structure-of-arrays form (phase 1 of the
+// accumulation: Jacobian, residual and weight per inlier), summed in float
+// with kLanes independent lanes (phase 2), then added to an Accumulator.
+class TermBuffer {
+ public:
+  explicit TermBuffer(int capacity)
+      : cap_((capacity + kLanes - 1) / kLanes * kLanes),
+        storage_(static_cast<size_t>(8) * cap_ + kLanes) {
+    // 32-byte aligned start; cap_ is a multiple of kLanes.
+    const uintptr_t addr = reinterpret_cast<uintptr_t>(storage_.data());
+    base_ = storage_.data() + ((32 - addr % 32) % 32) / sizeof(float);
+  }
+  void clear() {
+    n_ = 0;
+    rho_ = sq_ = k2_ = 0.0f;
+  }
+  inline void push(const float J[6], float r, float w, float rho, float k2 = 1.0f) {
+    float* c = base_ + n_;
+    for (int k = 0; k < 6; ++k) c[k * cap_] = J[k];
+    c[6 * cap_] = r;
+    c[7 * cap_] = w;
+    rho_ += rho;
+    sq_ += r * r;
+    k2_ += k2;
+    ++n_;
+  }
+  /// Adds the row's 21 + 6 sums and statistics to `acc` and clears the row.
+  void flushInto(Accumulator* acc) {
+    if (n_ > 0) {
+      const int n = (n_ + kLanes - 1) / kLanes * kLanes;
+      for (int k = 0; k < 8; ++k) {
+        for (int x = n_; x < n; ++x) base_[k * cap_ + x] = 0.0f;
+      }
+      float out[27];
+      sumRow<0>(n, out);
+      sumRow<1>(n, out);
+      sumRow<2>(n, out);
+      sumRow<3>(n, out);
+      sumRow<4>(n, out);
+      sumRow<5>(n, out);
+      int k = 0, o = 0;
+      for (int i = 0; i < 6; ++i) {
+        for (int j = i; j < 6; ++j) acc->h[k++] += out[o++];
+        acc->g[i] += out[o++];
+      }
+      acc->rho += rho_;
+      acc->sq += sq_;
+      acc->k2 += k2_;
+      acc->n += n_;
+    }
+    clear();
+  }
+
+ private:
+  // Row I of the 6x7 block [J^T W J | J^T W r]: sums of w J_I J_j (j >= I)
+  // and w J_I r, written to out at the packed offset of row I.
+  template <int I>
+  void sumRow(int n, float* out) const {
+    constexpr int kCols = 7 - I;
+    constexpr int kOffset = I * 7 - I * (I - 1) / 2;  // sum of (7 - i), i < I
+    v8f acc[kCols];
+    for (int j = 0; j < kCols; ++j) acc[j] = v8f{};
+    const float* w = base_ + 7 * cap_;
+    const float* ji = base_ + I * cap_;
+    for (int x = 0; x < n; x += kLanes) {
+      const v8f wj = GF_LOAD8(w + x) * GF_LOAD8(ji + x);
+      for (int j = 0; j < kCols; ++j) acc[j] += wj * GF_LOAD8(base_ + (I + j) * cap_ + x);
+    }
+    for (int j = 0; j < kCols; ++j) out[kOffset + j] = laneSum(acc[j]);
+  }
+
+  int cap_;
+  std::vector<float> storage_;
+  float* base_ = nullptr;
+  int n_ = 0;
+  float rho_ = 0.0f, sq_ = 0.0f, k2_ = 0.0f;
+};
+
 inline void robust(bool huber, float delta, float r, float* w, float* rho) {
   const float a = std::fabs(r);
   if (!huber || a <= delta) {
@@ -225,6 +282,18 @@ inline void robust(bool huber, float delta, float r, float* w, float* rho) {
 
 inline bool validVertex(const cv::Vec3f& v) { return !std::isnan(v[2]); }
 
+// Valid current pixels at level 0 on the grid of the given stride.
+int evaluatedValidPixels(const TrackingFrame& frame, int stride) {
+  if (stride == 1) return frame.valid_pixels;
+  const cv::Mat& v = frame.vertices[0];
+  int n = 0;
+  for (int y = 0; y < v.rows; y += stride) {
+    const cv::Vec3f* row = v.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < v.cols; x += stride) n += validVertex(row[x]);
+  }
+  return n;
+}
+
 }  // namespace
 
 DenseTracker::DenseTracker(const DenseTrackerConfig& config) : config_(config) {
@@ -233,7 +302,8 @@ DenseTracker::DenseTracker(const DenseTrackerConfig& config) : config_(config) {
 
 DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
                                                const PredictionLevel& ref, int level,
-                                               const SE3& T_R_C, bool use_rgb) const {
+                                               const SE3& T_R_C, bool use_rgb,
+                                               int stride) const {
   const cv::Mat& cur_v = frame.vertices[level];
   const cv::Mat& cur_n = frame.normals[level];
   const cv::Mat& cur_i = frame.intensity[level];
@@ -262,15 +332,15 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   {
     const int tid = omp_get_thread_num();
     Accumulator ai, ar;
-    RowAccumulator ri, rr;
+    TermBuffer ri(cur_v.cols), rr(cur_v.cols);
+    const int rows = (cur_v.rows + stride - 1) / stride;
 #pragma omp for schedule(static)
-    for (int y = 0; y < cur_v.rows; ++y) {
-      ri.reset();
-      rr.reset();
+    for (int yi = 0; yi < rows; ++yi) {
+      const int y = yi * stride;
       const cv::Vec3f* V = cur_v.ptr<cv::Vec3f>(y);
       const cv::Vec3f* N = cur_n.ptr<cv::Vec3f>(y);
       const float* I = cur_i.ptr<float>(y);
-      for (int x = 0; x < cur_v.cols; ++x) {
+      for (int x = 0; x < cur_v.cols; x += stride) {
         const cv::Vec3f& vc = V[x];
         if (!validVertex(vc)) continue;
         const Eigen::Vector3f p = R * Eigen::Vector3f(vc[0], vc[1], vc[2]) + t;
@@ -300,7 +370,7 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
             const float J[6] = {kn.x(), kn.y(), kn.z(), pxn.x(), pxn.y(), pxn.z()};
             float w, rho;
             robust(huber, d_icp, r, &w, &rho);
-            ri.add(J, r, w, rho, k * k);
+            ri.push(J, r, w, rho, k * k);
           }
         }
         // Photometric term: bilinear predicted intensity at the warped pixel.
@@ -332,10 +402,10 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
         const float J[6] = {JT.x(), JT.y(), JT.z(), Jw.x(), Jw.y(), Jw.z()};
         float w, rho;
         robust(huber, d_rgb, r, &w, &rho);
-        rr.add(J, r, w, rho);
+        rr.push(J, r, w, rho);
       }
-      ai.add(ri);
-      ar.add(rr);
+      ri.flushInto(&ai);
+      rr.flushInto(&ar);
     }
     acc_icp[tid] = ai;
     acc_rgb[tid] = ar;
@@ -348,9 +418,11 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   System s;
   // The noise scaling redistributes the ICP weight over depths; normalising
   // by the mean squared scale keeps the balance with the photometric term.
+  // A subsampled level stands for stride^2 times as many pixels.
+  const double area = static_cast<double>(stride) * stride;
   const double icp_scale = icp.k2 > 0.0 ? icp.n / icp.k2 : 1.0;
-  icp.unpack(icp_scale, &s.H, &s.b);
-  if (use_rgb) rgb.unpack(config_.w_rgb, &s.H, &s.b);
+  icp.unpack(area * icp_scale, &s.H, &s.b);
+  if (use_rgb) rgb.unpack(area * config_.w_rgb, &s.H, &s.b);
   s.n_icp = icp.n;
   s.n_rgb = rgb.n;
   s.rho_icp = icp.rho;
@@ -397,7 +469,8 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
     int it = 0;
     result.health.converged = false;
     for (; it < max_it; ++it) {
-      System s = buildSystem(frame, reference[level], level, T_R_C, use_rgb);
+      System s = buildSystem(frame, reference[level], level, T_R_C, use_rgb,
+                             level == 0 ? config_.level0_stride : 1);
       if (level == 0) {
         last = s;
         have_last = true;
@@ -446,7 +519,8 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   if (have_last) {
     h.icp_inliers = last.n_icp;
     h.rgb_inliers = last.n_rgb;
-    h.icp_inlier_ratio = frame.valid_pixels > 0 ? double(last.n_icp) / frame.valid_pixels : 0.0;
+    const int evaluated = evaluatedValidPixels(frame, config_.level0_stride);
+    h.icp_inlier_ratio = evaluated > 0 ? double(last.n_icp) / evaluated : 0.0;
     h.icp_rmse_m = last.n_icp > 0 ? std::sqrt(last.sq_icp / last.n_icp) : 0.0;
     h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;
     const int n = last.n_icp + last.n_rgb;

@@ -98,6 +98,15 @@ struct DenseSlamProcessOptions {
                       // rendered at the frame's pose for the next frame)
 };
 
+/// Step 2 of process(): the preprocessed images of one frame.
+struct PreprocessedFrame {
+  cv::Mat depth;          // CV_32FC1 range-truncated input depth (metres, 0 = invalid)
+  int valid_pixels = 0;   // pixels of `depth` in [min_depth_m, max_depth_m]
+  /// Tracking pyramid (vertices from the filtered depth when bilateral_filter
+  /// is on); empty when valid_pixels < min_valid_pixels.
+  TrackingFrame tracking;
+};
+
 class DenseSlamPipeline {
  public:
   explicit DenseSlamPipeline(const DenseSlamConfig& config);
@@ -109,6 +118,11 @@ class DenseSlamPipeline {
   FrameResult process(const RgbdFrame& frame, const SE3* T_W_C_guess = nullptr,
                       TrackingHook* hook = nullptr,
                       const ProcessOptions& options = ProcessOptions());
+
+  /// Range truncation, bilateral filter and tracking pyramid of a frame that
+  /// passed the checks of process() (CV_32FC1 depth, CV_8UC3 colour, sizes of
+  /// config.camera). Pure function; uses OpenMP inside.
+  static PreprocessedFrame preprocess(const RgbdFrame& frame, const DenseSlamConfig& config);
 
   const SurfelMap& map() const { return map_; }
   SurfelMap& mutableMap() { return map_; }

@@ -43,6 +43,11 @@ struct DenseTrackerConfig {
   int num_levels = 3;
   /// Gauss-Newton iterations per level, index 0 = finest (640x480) level.
   std::vector<int> iterations_per_level = {4, 6, 10};
+  /// The finest level evaluates every level0_stride-th pixel in x and y (1 =
+  /// all). Its system is scaled by level0_stride^2 so that H, b (and what a
+  /// TrackingHook sees) keep the magnitude of the full-resolution system; the
+  /// inlier counts and ratios of the health refer to the evaluated pixels.
+  int level0_stride = 1;
   /// Weight of the photometric term; 0 disables it (ICP only).
   double w_rgb = 0.1;
   RobustKernel robust_kernel = RobustKernel::kHuber;
@@ -65,7 +70,8 @@ struct DenseTrackerConfig {
   /// Health: an eigenvalue of H below this fraction of the largest one marks
   /// its eigenvector as a weakly constrained direction.
   double weak_eigenvalue_ratio = 1e-3;
-  /// Failure: fewer inliers (absolute / fraction of valid pixels) at level 0,
+  /// Failure: fewer inliers (absolute / fraction of valid pixels) at level 0
+  /// (both counted on the evaluated pixels, see level0_stride),
   /// or a step larger than these bounds, marks the result as failed.
   int min_inliers = 500;
   double min_inlier_ratio = 0.15;
@@ -100,8 +106,8 @@ TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
 
 /// Health of one tracking run, computed on the finest level's last iteration.
 struct TrackingHealth {
-  int icp_inliers = 0;
-  double icp_inlier_ratio = 0.0;   // icp_inliers / valid current pixels at level 0
+  int icp_inliers = 0;             // evaluated pixels only (see level0_stride)
+  double icp_inlier_ratio = 0.0;   // icp_inliers / evaluated valid current pixels at level 0
   int rgb_inliers = 0;
   double icp_rmse_m = 0.0;         // RMS point-to-plane residual of the inliers
   double rgb_rmse = 0.0;           // RMS intensity residual of the photometric inliers
@@ -193,7 +199,7 @@ class DenseTracker {
  private:
   struct System;
   System buildSystem(const TrackingFrame& frame, const PredictionLevel& ref, int level,
-                     const SE3& T_R_C, bool use_rgb) const;
+                     const SE3& T_R_C, bool use_rgb, int stride) const;
 
   DenseTrackerConfig config_;
 };
