@@ -16,6 +16,8 @@ pipeline:
 tracker:
   num_levels: 3                 # 640x480, 320x240, 160x120
   iterations_per_level: [4, 6, 10]   # finest level first
+  level0_stride: 2              # finest level: every n-th pixel in x and y (system scaled by n^2)
+  level0_final_full: true       # with a stride: the last finest-level iteration uses all pixels
   w_rgb: 0.1                    # E = E_icp + w_rgb * E_rgb (metres vs intensity in [0, 1])
   robust_kernel: huber          # huber | none
   huber_icp_m: 0.01

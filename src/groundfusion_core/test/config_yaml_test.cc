@@ -22,6 +22,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_EQ(c.tracker.num_levels, d.tracker.num_levels);
   EXPECT_EQ(c.tracker.iterations_per_level, d.tracker.iterations_per_level);
   EXPECT_EQ(c.tracker.level0_stride, d.tracker.level0_stride);
+  EXPECT_EQ(c.tracker.level0_final_full, d.tracker.level0_final_full);
   EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.1);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kHuber);
   EXPECT_DOUBLE_EQ(c.tracker.huber_icp_m, d.tracker.huber_icp_m);

@@ -351,13 +351,13 @@ ReferenceSystem referenceSystem(const TrackingFrame& frame, const PredictionLeve
 class SystemRecorder : public TrackingHook {
  public:
   struct Entry {
-    int level, icp_inliers, rgb_inliers;
+    int level, stride, icp_inliers, rgb_inliers;
     SE3 T_R_C;
     Matrix6d H;
     Vector6d b;
   };
   void augmentSystem(const TrackingIteration& it, const SE3& T_R_C, Matrix6d*, Vector6d*) override {
-    entries.push_back({it.level, it.icp_inliers, it.rgb_inliers, T_R_C, it.H, it.b});
+    entries.push_back({it.level, it.stride, it.icp_inliers, it.rgb_inliers, T_R_C, it.H, it.b});
   }
   std::vector<Entry> entries;
 };
@@ -375,11 +375,12 @@ void expectSystemsMatchReference(const DenseTrackerConfig& c) {
   const TrackingResult r = DenseTracker(c).track(cur, pyr, T_W_R, T_W_R, &rec);
   ASSERT_TRUE(r.ok()) << r.message;
   ASSERT_GE(rec.entries.size(), 3u);
-  int levels_seen = 0;
+  int levels_seen = 0, strides_seen = 0;
   for (const SystemRecorder::Entry& e : rec.entries) {
     levels_seen |= 1 << e.level;
-    const ReferenceSystem s = referenceSystem(cur, pyr[e.level], e.level, e.T_R_C, c,
-                                              e.level == 0 ? c.level0_stride : 1);
+    strides_seen |= 1 << e.stride;
+    EXPECT_TRUE(e.stride == 1 || (e.level == 0 && e.stride == c.level0_stride));
+    const ReferenceSystem s = referenceSystem(cur, pyr[e.level], e.level, e.T_R_C, c, e.stride);
     EXPECT_EQ(e.icp_inliers, s.n_icp) << "level " << e.level;
     EXPECT_EQ(e.rgb_inliers, s.n_rgb) << "level " << e.level;
     ASSERT_GT(s.n_icp, 1000);
@@ -389,16 +390,21 @@ void expectSystemsMatchReference(const DenseTrackerConfig& c) {
     EXPECT_LT(b_err, 1e-6) << "level " << e.level;
   }
   EXPECT_EQ(levels_seen, 7);
+  EXPECT_EQ(strides_seen, (1 << 1) | (1 << c.level0_stride));
 }
 
 TEST(DenseTrackerTest, NormalEquationsMatchAStraightforwardAccumulation) {
-  expectSystemsMatchReference(DenseTrackerConfig());
   DenseTrackerConfig c;
+  c.level0_stride = 1;
+  expectSystemsMatchReference(c);
   c.robust_kernel = RobustKernel::kNone;
   c.icp_noise_weighting = false;
   expectSystemsMatchReference(c);
   c = DenseTrackerConfig();
-  c.level0_stride = 2;
+  c.level0_stride = 2;  // strided level-0 iterations, then a full-resolution one
+  expectSystemsMatchReference(c);
+  c.level0_stride = 3;
+  c.level0_final_full = false;
   expectSystemsMatchReference(c);
 }
 
@@ -410,6 +416,7 @@ TEST(DenseTrackerTest, Level0StrideTwoStillRecoversKnownMotion) {
   const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
   DenseTrackerConfig c;
   c.level0_stride = 2;
+  c.level0_final_full = false;  // every level-0 iteration strided
   DenseTracker tracker(c);
   for (const Motion& m : testMotions()) {
     const SE3 T_W_C = T_W_R * poseFrom(m.t, m.w);
@@ -421,6 +428,15 @@ TEST(DenseTrackerTest, Level0StrideTwoStillRecoversKnownMotion) {
     EXPECT_GT(r.health.icp_inlier_ratio, 0.5);
     EXPECT_LT(r.health.icp_inliers, cam.width * cam.height / 4 + 1);
     EXPECT_EQ(r.health.weak_axes_mask, 0) << r.health.weakAxesString();
+    // With the final full-resolution iteration (the default) the health is
+    // full resolution again.
+    c.level0_final_full = true;
+    const TrackingResult f =
+        DenseTracker(c).track(trackingFrame(cur, cam, 3), pyr, T_W_R, T_W_R);
+    ASSERT_TRUE(f.ok()) << f.message;
+    expectPoseNear(f.T_W_C, T_W_C, 1e-3, 0.1);
+    EXPECT_GT(f.health.icp_inliers, cam.width * cam.height / 4);
+    c.level0_final_full = false;
   }
 }
 

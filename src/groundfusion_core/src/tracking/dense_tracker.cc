@@ -142,6 +142,7 @@ struct DenseTracker::System {
   int n_icp = 0, n_rgb = 0;
   double rho_icp = 0.0, rho_rgb = 0.0;  // robust error sums
   double sq_icp = 0.0, sq_rgb = 0.0;    // squared residual sums
+  int stride = 1;                       // pixel stride it was evaluated with
 };
 
 namespace {
@@ -429,6 +430,7 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   s.rho_rgb = rgb.rho;
   s.sq_icp = icp.sq;
   s.sq_rgb = rgb.sq;
+  s.stride = stride;
   return s;
 }
 
@@ -468,9 +470,16 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
     const int max_it = config_.iterations_per_level[level];
     int it = 0;
     result.health.converged = false;
+    // Level 0 with a stride: the last iteration (the max_it-th, or the one
+    // after a strided step met the convergence test) is at full resolution
+    // when level0_final_full is set.
+    const bool strided = level == 0 && config_.level0_stride > 1;
+    const bool final_full = strided && config_.level0_final_full;
+    bool final_pass = false;
     for (; it < max_it; ++it) {
-      System s = buildSystem(frame, reference[level], level, T_R_C, use_rgb,
-                             level == 0 ? config_.level0_stride : 1);
+      if (final_full && it == max_it - 1) final_pass = true;
+      const int stride = strided && !final_pass ? config_.level0_stride : 1;
+      System s = buildSystem(frame, reference[level], level, T_R_C, use_rgb, stride);
       if (level == 0) {
         last = s;
         have_last = true;
@@ -482,6 +491,7 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
       info.level = level;
       info.iteration = it;
       info.global_iteration = global_it;
+      info.stride = stride;
       info.icp_inliers = s.n_icp;
       info.rgb_inliers = s.n_rgb;
       info.error = (s.rho_icp + config_.w_rgb * s.rho_rgb) / (s.n_icp + s.n_rgb);
@@ -501,8 +511,18 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
       info.xi = xi;
       if (hook) T_R_C = hook->afterUpdate(info, T_R_C);
       ++global_it;
-      if (xi.head<3>().norm() < config_.convergence_translation_m &&
-          xi.tail<3>().norm() < config_.convergence_rotation_rad) {
+      const bool small_step = xi.head<3>().norm() < config_.convergence_translation_m &&
+                              xi.tail<3>().norm() < config_.convergence_rotation_rad;
+      if (final_pass) {
+        ++it;
+        result.health.converged = small_step;
+        break;
+      }
+      if (small_step) {
+        if (final_full) {
+          final_pass = true;  // one more iteration, at full resolution
+          continue;
+        }
         ++it;
         result.health.converged = true;
         break;
@@ -519,7 +539,7 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   if (have_last) {
     h.icp_inliers = last.n_icp;
     h.rgb_inliers = last.n_rgb;
-    const int evaluated = evaluatedValidPixels(frame, config_.level0_stride);
+    const int evaluated = evaluatedValidPixels(frame, last.stride);
     h.icp_inlier_ratio = evaluated > 0 ? double(last.n_icp) / evaluated : 0.0;
     h.icp_rmse_m = last.n_icp > 0 ? std::sqrt(last.sq_icp / last.n_icp) : 0.0;
     h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;

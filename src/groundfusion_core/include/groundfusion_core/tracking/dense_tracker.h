@@ -46,8 +46,13 @@ struct DenseTrackerConfig {
   /// The finest level evaluates every level0_stride-th pixel in x and y (1 =
   /// all). Its system is scaled by level0_stride^2 so that H, b (and what a
   /// TrackingHook sees) keep the magnitude of the full-resolution system; the
-  /// inlier counts and ratios of the health refer to the evaluated pixels.
-  int level0_stride = 1;
+  /// inlier counts and ratios (hook, health) refer to the evaluated pixels.
+  int level0_stride = 2;
+  /// With level0_stride > 1: the finest level's last iteration (its
+  /// iterations_per_level-th, or the one after a strided step met the
+  /// convergence test) evaluates all pixels, so the final step and the health
+  /// are full resolution.
+  bool level0_final_full = true;
   /// Weight of the photometric term; 0 disables it (ICP only).
   double w_rgb = 0.1;
   RobustKernel robust_kernel = RobustKernel::kHuber;
@@ -153,6 +158,7 @@ struct TrackingIteration {
   int level = 0;             // pyramid level (0 = finest)
   int iteration = 0;         // iteration within the level
   int global_iteration = 0;  // iterations done so far over all levels
+  int stride = 1;            // pixel stride of this system (level0_stride or 1)
   int icp_inliers = 0;
   int rgb_inliers = 0;
   double error = 0.0;        // robust error per inlier before the step
