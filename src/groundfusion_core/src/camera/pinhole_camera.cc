@@ -57,6 +57,31 @@ void requireType(const cv::Mat& m, int type, const char* what) {
 }
 }  // namespace
 
+namespace {
+// One output pixel of downsampleDepth from up to four samples, in the order
+// (0,0), (1,0), (0,1), (1,1); n = number of samples present.
+inline float blockDepth(const float* z, int n, float max_diff_m) {
+  // Invalid samples count as +inf for the minimum and add exactly 0 to the
+  // sum, so the result equals the mean over the valid samples near the
+  // nearest one, summed in sample order.
+  const float inf = std::numeric_limits<float>::infinity();
+  bool ok[4];
+  float ref = inf;
+  for (int i = 0; i < n; ++i) {
+    ok[i] = z[i] > 0.0f && std::isfinite(z[i]);
+    ref = std::min(ref, ok[i] ? z[i] : inf);
+  }
+  float sum = 0.0f;
+  int cnt = 0;
+  for (int i = 0; i < n; ++i) {
+    const bool use = ok[i] && z[i] - ref <= max_diff_m;
+    sum += use ? z[i] : 0.0f;
+    cnt += use;
+  }
+  return cnt > 0 ? sum / cnt : 0.0f;
+}
+}  // namespace
+
 cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
   requireType(depth, CV_32FC1, "downsampleDepth");
   const int w = (depth.cols + 1) / 2, h = (depth.rows + 1) / 2;
@@ -64,35 +89,21 @@ cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < h; ++y) {
     float* o = out.ptr<float>(y);
+    const float* r0 = depth.ptr<float>(2 * y);
+    const bool has_r1 = 2 * y + 1 < depth.rows;
+    const float* r1 = has_r1 ? depth.ptr<float>(2 * y + 1) : r0;
     for (int x = 0; x < w; ++x) {
-      float d[4];
+      const int xx = 2 * x;
+      const bool has_c1 = xx + 1 < depth.cols;
+      float z[4];
       int n = 0;
-      for (int dy = 0; dy < 2; ++dy) {
-        const int yy = 2 * y + dy;
-        if (yy >= depth.rows) continue;
-        const float* row = depth.ptr<float>(yy);
-        for (int dx = 0; dx < 2; ++dx) {
-          const int xx = 2 * x + dx;
-          if (xx >= depth.cols) continue;
-          const float z = row[xx];
-          if (z > 0.0f && std::isfinite(z)) d[n++] = z;
-        }
+      z[n++] = r0[xx];
+      if (has_c1) z[n++] = r0[xx + 1];
+      if (has_r1) {
+        z[n++] = r1[xx];
+        if (has_c1) z[n++] = r1[xx + 1];
       }
-      if (n == 0) {
-        o[x] = 0.0f;
-        continue;
-      }
-      float ref = d[0];
-      for (int i = 1; i < n; ++i) ref = std::min(ref, d[i]);
-      float sum = 0.0f;
-      int cnt = 0;
-      for (int i = 0; i < n; ++i) {
-        if (d[i] - ref <= max_diff_m) {
-          sum += d[i];
-          ++cnt;
-        }
-      }
-      o[x] = sum / cnt;
+      o[x] = blockDepth(z, n, max_diff_m);
     }
   }
   return out;
@@ -149,15 +160,23 @@ cv::Mat depthToVertexMap(const cv::Mat& depth, const PinholeCamera& camera) {
 cv::Mat vertexToNormalMap(const cv::Mat& vertices, float max_neighbour_dist_m) {
   requireType(vertices, CV_32FC3, "vertexToNormalMap");
   const float nan = std::numeric_limits<float>::quiet_NaN();
+  const cv::Vec3f nan3(nan, nan, nan);
   const float max_d2 = max_neighbour_dist_m * max_neighbour_dist_m;
-  cv::Mat out(vertices.rows, vertices.cols, CV_32FC3, cv::Scalar(nan, nan, nan));
+  cv::Mat out(vertices.rows, vertices.cols, CV_32FC3);
 #pragma omp parallel for schedule(static)
-  for (int y = 1; y < vertices.rows - 1; ++y) {
+  for (int y = 0; y < vertices.rows; ++y) {
+    cv::Vec3f* o = out.ptr<cv::Vec3f>(y);
+    if (y == 0 || y == vertices.rows - 1) {
+      for (int x = 0; x < vertices.cols; ++x) o[x] = nan3;
+      continue;
+    }
     const cv::Vec3f* up = vertices.ptr<cv::Vec3f>(y - 1);
     const cv::Vec3f* row = vertices.ptr<cv::Vec3f>(y);
     const cv::Vec3f* down = vertices.ptr<cv::Vec3f>(y + 1);
-    cv::Vec3f* o = out.ptr<cv::Vec3f>(y);
+    o[0] = nan3;
+    o[vertices.cols - 1] = nan3;
     for (int x = 1; x < vertices.cols - 1; ++x) {
+      o[x] = nan3;
       const cv::Vec3f& c = row[x];
       const cv::Vec3f& l = row[x - 1];
       const cv::Vec3f& r = row[x + 1];

@@ -103,8 +103,13 @@ TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
   for (int l = 0; l < levels; ++l) {
     f.cameras.push_back(camera.level(l));
     f.vertices.push_back(depthToVertexMap(f.depth[l], f.cameras[l]));
-    f.normals.push_back(
-        l < nl ? cv::Mat() : vertexToNormalMap(depthToVertexMap(nd_pyr[l], f.cameras[l])));
+    if (l < nl) {
+      f.normals.emplace_back();
+    } else if (normal_depth.empty()) {
+      f.normals.push_back(vertexToNormalMap(f.vertices[l]));  // same depth: reuse
+    } else {
+      f.normals.push_back(vertexToNormalMap(depthToVertexMap(nd_pyr[l], f.cameras[l])));
+    }
   }
   // Levels finer than normal_level take their normals from it (a baseline of
   // 2^k pixels over averaged depth: much less noise on Kinect-class depth),
