@@ -186,13 +186,19 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
   std::printf("prediction: %d covered, %d holes, error rms %.3f sigma, worst %.2f sigma, %d > 3 "
               "sigma\n",
               covered, holes, rms_ratio, worst_ratio, bad);
-  // Holes where the map has surface: measured 0.10 % (pixels next to depth
-  // edges and grazing surfaces where the 1 px neighbourhood test is loose).
-  EXPECT_LT(holes, covered / 500);
-  EXPECT_LT(rms_ratio, 1.0);          // within the depth noise
-  // Beyond 3 sigma: measured about 1.5 % of the covered pixels (far, noisy
-  // wall at 3.8 m where normals are poor); a single raw frame has 0.27 %.
-  EXPECT_LT(bad, covered / 50);
+  // Holes where the map has surface: measured 9 of 283k covered pixels
+  // (pixels next to depth edges and grazing surfaces where the 1 px
+  // neighbourhood test is loose).
+  EXPECT_LT(holes, covered / 5000);
+  // Within the depth noise, and better than a single raw frame (rms 1 sigma,
+  // 0.27 % beyond 3 sigma): measured rms 0.49 sigma, worst 2.4 sigma. Every
+  // covered pixel must be within 3 sigma of the single-frame noise. (Before
+  // the confidence-aware rendering 1.2 % were beyond it, worst 6 sigma: the
+  // single-measurement surfels fusion creates from the noise tail showed
+  // through, and through gaps between the discs of the fused surface.)
+  EXPECT_LT(rms_ratio, 0.6);
+  EXPECT_EQ(bad, 0);
+  EXPECT_LT(worst_ratio, 3.0);
   // Index, vertices and normals are consistent with the depth.
   for (int y = 0; y < cam.height; y += 7) {
     for (int x = 0; x < cam.width; x += 7) {

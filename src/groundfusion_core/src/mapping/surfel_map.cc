@@ -22,6 +22,7 @@ inline int fastRound(float x) {
 constexpr int32_t kNoSurfel = -1;
 constexpr int32_t kSkip = -2;
 constexpr int32_t kCovered = -3;
+constexpr int32_t kNoiseTail = -4;
 
 template <typename T>
 void compactVector(std::vector<T>& v, const std::vector<uint8_t>& keep) {
@@ -72,6 +73,9 @@ void SurfelMapConfig::validate() const {
   if (!(free_space_min_margin_m >= 0.0f)) fail("free_space_min_margin_m must be >= 0");
   if (!(free_space_penalty >= 0.0f)) fail("free_space_penalty must be >= 0");
   if (max_splat_half_px < 0 || max_splat_half_px > 8) fail("max_splat_half_px must be in [0, 8]");
+  if (!(render_surface_sigmas >= 0.0f)) fail("render_surface_sigmas must be >= 0");
+  if (!(noise_tail_sigmas >= 0.0f)) fail("noise_tail_sigmas must be >= 0");
+  if (!(min_splat_radius_px >= 0.0f)) fail("min_splat_radius_px must be >= 0");
 }
 
 void SurfelArray::resize(size_t n) {
@@ -142,6 +146,8 @@ void SurfelMap::clear() {
   inactive_.clear();
   frame_poses_.clear();
   claims_.clear();
+  hot_.clear();
+  taken_.clear();
   ++generation_;
   last_frame_index_ = -1;
 }
@@ -154,7 +160,8 @@ SurfelMapStats SurfelMap::stats() const {
     if (active_.confidence[i] >= config_.confidence_stable) ++s.stable_active;
   }
   s.memory_bytes = active_.bytesUsed() + inactive_.bytesUsed() +
-                   claims_.capacity() * sizeof(uint64_t) +
+                   claims_.capacity() * sizeof(uint64_t) + hot_.capacity() * sizeof(HotSurfel) +
+                   taken_.capacity() * sizeof(uint32_t) +
                    frame_poses_.size() * (sizeof(SE3) + sizeof(int) + 32);
   s.max_surfels = static_cast<size_t>(config_.max_surfels);
   return s;
@@ -215,69 +222,87 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     weight_lut_camera_ = camera;
   }
 
-  // Pass 1: per-pixel measurement and association.
-  std::vector<int32_t> assoc(npix, kSkip);
-  std::vector<float> meas(static_cast<size_t>(npix) * 8);  // p(3) n(3) weight radius
-  std::vector<float> depth_of(npix, 0.0f);                 // camera z of the measurement
+  // Pass 1: per-pixel measurement and association. The per-pixel scratch is
+  // kept between frames; every entry that is read is written first.
+  FuseScratch& fs = fuse_scratch_;
+  fs.assoc.resize(npix);
+  fs.meas.resize(static_cast<size_t>(npix));
+  fs.ref_px.resize(npix);
+  fs.best_score.resize(npix);
+  int32_t* assoc = fs.assoc.data();
+  Measurement* meas = fs.meas.data();
+  int32_t* ref_px = fs.ref_px.data();
+  float* best_score = fs.best_score.data();
   if (claims_.size() < active_.size()) claims_.resize(active_.size(), ~uint64_t(0));
+  if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
+  const uint32_t stamp = ++taken_stamp_;
+  uint32_t* taken = taken_.data();
+  const HotSurfel* hot = hot_.data();
   const int rw = rcam.width, rh = rcam.height;
-  std::vector<int32_t> ref_px(npix, -1);
-  std::vector<float> best_score(npix, 0.0f);
   const size_t n_active = active_.size();
+  const float near_miss_sigmas = config_.noise_tail_sigmas;
   // Best surfel for pixel `pix` among the index map's 3x3 neighbourhood of
   // (ur, vr): compatible normal, within the noise along the normal, and
-  // nearest to the pixel's ray; surfels with taken[s] set are skipped.
-  auto search = [&](int pix, int ur, int vr, const uint8_t* taken, float* score_out) {
-    const float* m = &meas[static_cast<size_t>(pix) * 8];
-    const Eigen::Vector3f pw(m[0], m[1], m[2]), nw(m[3], m[4], m[5]);
-    const float radius = m[7];
-    const float zm = depth_of[pix];
+  // nearest to the pixel's ray; with `check_taken`, surfels taken in round 1
+  // are skipped. Returns kCovered if no surfel qualifies but one passes the
+  // normal and lateral tests within noise_tail_sigmas along the normal: the
+  // measurement is then the tail of the depth noise about that surfel.
+  auto search = [&](int pix, int ur, int vr, bool check_taken, float* score_out) {
+    const Measurement& m = meas[pix];
+    const float zm = m.depth_m;
+    const float sig = depthSigma(zm);
     const float max_dn = std::max(config_.association_min_distance_m,
-                                  config_.association_sigmas * depthSigma(zm));
+                                  config_.association_sigmas * sig);
+    const float max_dn_tail = std::max(max_dn, near_miss_sigmas * sig);
     // Normals of far, noisy depth are noisy: widen the angle gate by the
     // angle of the depth noise over a 4-pixel baseline.
     // cos(min(1.4, gate + atan(x))) without libm calls:
     // cos(gate + atan(x)) = (cos(gate) - x sin(gate)) / sqrt(1 + x^2).
-    const float xg = depthSigma(zm) * f_mean / (4.0f * zm);
+    const float xg = sig * f_mean / (4.0f * zm);
     const float cos_assoc =
         xg >= x_clamp ? cos_clamp : (cos_gate - xg * sin_gate) / std::sqrt(1.0f + xg * xg);
     float best_score_local = std::numeric_limits<float>::max();
     int32_t best = kNoSurfel;
+    bool near_miss = false;
     for (int yy = vr - 1; yy <= vr + 1; ++yy) {
       if (yy < 0 || yy >= rh) continue;
       const int32_t* idx = association->index.ptr<int32_t>(yy);
       for (int xx = ur - 1; xx <= ur + 1; ++xx) {
         if (xx < 0 || xx >= rw) continue;
-        const int32_t s = idx[xx];
-        if (s < 0 || s >= static_cast<int32_t>(n_active)) continue;
-        if (taken && taken[s]) continue;
-        const Eigen::Vector3f ps(active_.px[s], active_.py[s], active_.pz[s]);
-        const Eigen::Vector3f ns(active_.nx[s], active_.ny[s], active_.nz[s]);
-        if (ns.dot(nw) < cos_assoc) continue;
-        const Eigen::Vector3f d = pw - ps;
-        const float dn = ns.dot(d);
-        if (std::fabs(dn) > max_dn) continue;
-        const float lat2 = d.squaredNorm() - dn * dn;
-        const float rs = std::max(active_.radius_m[s], radius);
+        const int32_t si = idx[xx];
+        if (si < 0 || si >= static_cast<int32_t>(n_active)) continue;
+        if (check_taken && taken[si] == stamp) continue;
+        const HotSurfel& hs = hot[si];
+        if (hs.n[0] * m.n[0] + hs.n[1] * m.n[1] + hs.n[2] * m.n[2] < cos_assoc) continue;
+        const float dx = m.p[0] - hs.p[0], dy = m.p[1] - hs.p[1], dz = m.p[2] - hs.p[2];
+        const float dn = hs.n[0] * dx + hs.n[1] * dy + hs.n[2] * dz;
+        const float adn = std::fabs(dn);
+        if (adn > max_dn_tail) continue;
+        const float lat2 = dx * dx + dy * dy + dz * dz - dn * dn;
+        const float rs = std::max(hs.radius_m, m.radius_m);
         if (lat2 > 4.0f * rs * rs) continue;
+        if (adn > max_dn) {
+          near_miss = true;
+          continue;
+        }
         // Lateral distance to the ray only: ranking by the distance along
         // the normal would let noisy surfels attract like-signed noise.
         const float score = lat2 / (rs * rs);
         if (score < best_score_local) {
           best_score_local = score;
-          best = s;
+          best = si;
         }
       }
     }
     *score_out = best_score_local;
-    return best;
+    return best < 0 && near_miss ? kCovered : best;
   };
   // Claims surfel s for pixel pix: the lowest (score, pixel) wins, whatever
   // the thread order.
-  auto claim = [&](int pix, int32_t s, float score) {
+  auto claim = [&](int pix, int32_t si, float score) {
     const uint32_t qscore = static_cast<uint32_t>(std::min(score, 1e4f) * 1e5f);
     const uint64_t key = (static_cast<uint64_t>(qscore) << 32) | static_cast<uint32_t>(pix);
-    uint64_t* slot = &claims_[s];
+    uint64_t* slot = &claims_[si];
     uint64_t cur = __atomic_load_n(slot, __ATOMIC_RELAXED);
     while (key < cur && !__atomic_compare_exchange_n(slot, &cur, key, true, __ATOMIC_RELAXED,
                                                      __ATOMIC_RELAXED)) {
@@ -290,6 +315,8 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     const cv::Vec3f* N = normals.ptr<cv::Vec3f>(y);
     for (int x = 0; x < w; ++x) {
       const int pix = y * w + x;
+      assoc[pix] = kSkip;
+      ref_px[pix] = -1;
       const cv::Vec3f& vc = V[x];
       const cv::Vec3f& nc = N[x];
       if (std::isnan(vc[2]) || std::isnan(nc[2])) continue;
@@ -304,11 +331,12 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
           std::min(config_.max_radius_m, config_.radius_scale * z / f_mean / view_cos);
       const Eigen::Vector3f pw = Rwc * v + twc;
       const Eigen::Vector3f nw = Rwc * n;
-      float* m = &meas[static_cast<size_t>(pix) * 8];
-      m[0] = pw.x(); m[1] = pw.y(); m[2] = pw.z();
-      m[3] = nw.x(); m[4] = nw.y(); m[5] = nw.z();
-      m[6] = weight; m[7] = radius;
-      depth_of[pix] = z;
+      Measurement& m = meas[pix];
+      m.p[0] = pw.x(); m.p[1] = pw.y(); m.p[2] = pw.z();
+      m.n[0] = nw.x(); m.n[1] = nw.y(); m.n[2] = nw.z();
+      m.weight = weight;
+      m.radius_m = radius;
+      m.depth_m = z;
       ++measurements;
       assoc[pix] = kNoSurfel;
       if (!assoc_ok) continue;
@@ -317,8 +345,12 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       const int ur = static_cast<int>(fastRound(rcam.fx * pr.x() / pr.z() + rcam.cx));
       const int vr = static_cast<int>(fastRound(rcam.fy * pr.y() / pr.z() + rcam.cy));
       if (ur < 0 || vr < 0 || ur >= rw || vr >= rh) continue;
+      const int32_t best = search(pix, ur, vr, false, &best_score[pix]);
+      if (best == kCovered) {
+        assoc[pix] = kNoiseTail;
+        continue;
+      }
       ref_px[pix] = static_cast<int32_t>(vr * rw + ur);
-      const int32_t best = search(pix, ur, vr, nullptr, &best_score[pix]);
       if (best < 0) continue;
       assoc[pix] = best;
       claim(pix, best, best_score[pix]);
@@ -330,13 +362,12 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   // so that most measurements are fused even where surfels and pixels do not
   // pair up one-to-one.
   if (assoc_ok) {
-    std::vector<uint8_t> taken(active_.size(), 0);
 #pragma omp parallel for schedule(static)
     for (int pix = 0; pix < npix; ++pix) {
-      const int32_t s = assoc[pix];
-      if (s < 0) continue;
-      if (static_cast<uint32_t>(claims_[s] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
-        taken[s] = 1;
+      const int32_t si = assoc[pix];
+      if (si < 0) continue;
+      if (static_cast<uint32_t>(claims_[si] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
+        taken[si] = stamp;
       } else {
         assoc[pix] = kCovered;
       }
@@ -345,74 +376,84 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     for (int pix = 0; pix < npix; ++pix) {
       if (assoc[pix] != kCovered) continue;
       const int ur = ref_px[pix] % rw, vr = ref_px[pix] / rw;
-      const int32_t best = search(pix, ur, vr, taken.data(), &best_score[pix]);
+      const int32_t best = search(pix, ur, vr, true, &best_score[pix]);
+      ref_px[pix] = -1;
       if (best < 0) continue;
-      ref_px[pix] = -1 - best;  // remember the round-2 candidate
+      ref_px[pix] = -2 - best;  // remember the round-2 candidate
       claim(pix, best, best_score[pix]);
     }
 #pragma omp parallel for schedule(static)
     for (int pix = 0; pix < npix; ++pix) {
-      if (assoc[pix] != kCovered || ref_px[pix] >= 0) continue;
-      const int32_t s = -1 - ref_px[pix];
-      if (static_cast<uint32_t>(claims_[s] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
-        assoc[pix] = s;
+      if (assoc[pix] != kCovered || ref_px[pix] >= -1) continue;
+      const int32_t si = -2 - ref_px[pix];
+      if (static_cast<uint32_t>(claims_[si] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
+        assoc[pix] = si;
       }
     }
   }
-
 
   // Pass 2: fuse the winners (each surfel is written by exactly one pixel).
   const cv::Mat rgb_c = rgb.isContinuous() ? rgb : rgb.clone();
   const uint8_t* colour = rgb_c.ptr<uint8_t>(0);
   const float ratio = config_.max_fuse_radius_ratio;
-  int fused = 0, covered = 0;
-#pragma omp parallel for schedule(static) reduction(+ : fused, covered)
+  int fused = 0, covered = 0, noise_tail = 0;
+  HotSurfel* hotw = hot_.data();
+#pragma omp parallel for schedule(static) reduction(+ : fused, covered, noise_tail)
   for (int pix = 0; pix < npix; ++pix) {
-    const int32_t s = assoc[pix];
-    if (s == kCovered) ++covered;
-    if (s < 0) continue;
-    const float* m = &meas[static_cast<size_t>(pix) * 8];
-    const float c = active_.confidence[s], a = m[6];
-    if (m[7] <= ratio * active_.radius_m[s]) {
+    const int32_t si = assoc[pix];
+    if (si == kCovered) ++covered;
+    if (si == kNoiseTail) ++noise_tail;
+    if (si < 0) continue;
+    const Measurement& m = meas[pix];
+    HotSurfel& hs = hotw[si];
+    const float c = hs.confidence, a = m.weight;
+    if (m.radius_m <= ratio * hs.radius_m) {
       const float inv = 1.0f / (c + a);
-      active_.px[s] = (c * active_.px[s] + a * m[0]) * inv;
-      active_.py[s] = (c * active_.py[s] + a * m[1]) * inv;
-      active_.pz[s] = (c * active_.pz[s] + a * m[2]) * inv;
-      float nx = c * active_.nx[s] + a * m[3], ny = c * active_.ny[s] + a * m[4],
-            nz = c * active_.nz[s] + a * m[5];
+      for (int k = 0; k < 3; ++k) hs.p[k] = (c * hs.p[k] + a * m.p[k]) * inv;
+      const float nx = c * hs.n[0] + a * m.n[0], ny = c * hs.n[1] + a * m.n[1],
+                  nz = c * hs.n[2] + a * m.n[2];
       const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
       if (len > 1e-6f) {
-        active_.nx[s] = nx / len;
-        active_.ny[s] = ny / len;
-        active_.nz[s] = nz / len;
+        hs.n[0] = nx / len;
+        hs.n[1] = ny / len;
+        hs.n[2] = nz / len;
       }
+      hs.radius_m = (c * hs.radius_m + a * m.radius_m) * inv;
+      active_.px[si] = hs.p[0];
+      active_.py[si] = hs.p[1];
+      active_.pz[si] = hs.p[2];
+      active_.nx[si] = hs.n[0];
+      active_.ny[si] = hs.n[1];
+      active_.nz[si] = hs.n[2];
+      active_.radius_m[si] = hs.radius_m;
       const uint8_t* col = colour + static_cast<size_t>(pix) * 3;
-      active_.red[s] = (c * active_.red[s] + a * col[0]) * inv;
-      active_.green[s] = (c * active_.green[s] + a * col[1]) * inv;
-      active_.blue[s] = (c * active_.blue[s] + a * col[2]) * inv;
-      active_.radius_m[s] = (c * active_.radius_m[s] + a * m[7]) * inv;
+      active_.red[si] = (c * active_.red[si] + a * col[0]) * inv;
+      active_.green[si] = (c * active_.green[si] + a * col[1]) * inv;
+      active_.blue[si] = (c * active_.blue[si] + a * col[2]) * inv;
     }
-    active_.confidence[s] = c + a;
-    active_.last_seen_s[s] = timestamp_s;
-    active_.last_frame[s] = frame_index;
+    hs.confidence = c + a;
+    active_.confidence[si] = c + a;
+    active_.last_seen_s[si] = timestamp_s;
+    active_.last_frame[si] = frame_index;
     ++fused;
   }
   stats.fused = fused;
   stats.covered = covered;
+  stats.noise_tail = noise_tail;
   // Reset the claims of this frame.
 #pragma omp parallel for schedule(static)
   for (int pix = 0; pix < npix; ++pix) {
-    const int32_t s = assoc[pix];
-    if (s >= 0) claims_[s] = ~uint64_t(0);
+    const int32_t si = assoc[pix];
+    if (si >= 0) claims_[si] = ~uint64_t(0);
   }
 
   // Pass 3: new surfels for unmatched pixels, in pixel order.
   std::vector<int32_t> row_count(h + 1, 0);
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < h; ++y) {
-    int n = 0;
-    for (int x = 0; x < w; ++x) n += assoc[y * w + x] == kNoSurfel;
-    row_count[y + 1] = n;
+    int cnt = 0;
+    for (int x = 0; x < w; ++x) cnt += assoc[y * w + x] == kNoSurfel;
+    row_count[y + 1] = cnt;
   }
   for (int y = 0; y < h; ++y) row_count[y + 1] += row_count[y];
   int wanted = row_count[h];
@@ -430,33 +471,43 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   stats.created = allowed;
   const size_t base = active_.size();
   active_.resize(base + allowed);
+  hot_.resize(base + allowed);
+  hotw = hot_.data();
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < h; ++y) {
     int k = row_count[y];
     for (int x = 0; x < w && k < allowed; ++x) {
       const int pix = y * w + x;
       if (assoc[pix] != kNoSurfel) continue;
-      const size_t s = base + k++;
-      const float* m = &meas[static_cast<size_t>(pix) * 8];
+      const size_t si = base + k++;
+      const Measurement& m = meas[pix];
       const uint8_t* col = colour + static_cast<size_t>(pix) * 3;
-      active_.px[s] = m[0];
-      active_.py[s] = m[1];
-      active_.pz[s] = m[2];
-      active_.nx[s] = m[3];
-      active_.ny[s] = m[4];
-      active_.nz[s] = m[5];
-      active_.red[s] = col[0];
-      active_.green[s] = col[1];
-      active_.blue[s] = col[2];
-      active_.radius_m[s] = m[7];
-      active_.confidence[s] = m[6];
-      active_.first_seen_s[s] = timestamp_s;
-      active_.last_seen_s[s] = timestamp_s;
-      active_.first_frame[s] = frame_index;
-      active_.last_frame[s] = frame_index;
-      active_.anchor_frame[s] = frame_index;
+      HotSurfel& hs = hotw[si];
+      for (int j = 0; j < 3; ++j) {
+        hs.p[j] = m.p[j];
+        hs.n[j] = m.n[j];
+      }
+      hs.radius_m = m.radius_m;
+      hs.confidence = m.weight;
+      active_.px[si] = m.p[0];
+      active_.py[si] = m.p[1];
+      active_.pz[si] = m.p[2];
+      active_.nx[si] = m.n[0];
+      active_.ny[si] = m.n[1];
+      active_.nz[si] = m.n[2];
+      active_.red[si] = col[0];
+      active_.green[si] = col[1];
+      active_.blue[si] = col[2];
+      active_.radius_m[si] = m.radius_m;
+      active_.confidence[si] = m.weight;
+      active_.first_seen_s[si] = timestamp_s;
+      active_.last_seen_s[si] = timestamp_s;
+      active_.first_frame[si] = frame_index;
+      active_.last_frame[si] = frame_index;
+      active_.anchor_frame[si] = frame_index;
     }
   }
+  if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
   claims_.resize(active_.size(), ~uint64_t(0));
   frame_poses_[frame_index] = T_W_C;
   last_frame_index_ = frame_index;
@@ -519,6 +570,7 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
         ++free_space;
       } else {
         active_.confidence[i] -= config_.free_space_penalty;
+        hot_[i].confidence = active_.confidence[i];
         if (active_.confidence[i] <= 0.0f) {
           action[i] = kFreeSpace;
           ++free_space;
@@ -536,6 +588,7 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   std::vector<uint8_t> keep(n);
   for (size_t i = 0; i < n; ++i) keep[i] = action[i] == kKeep;
   active_.compact(keep);
+  compactVector(hot_, keep);
   claims_.assign(active_.size(), ~uint64_t(0));
 }
 
@@ -569,6 +622,11 @@ void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {
       const Eigen::Vector3f nn = R * Eigen::Vector3f(a->nx[i], a->ny[i], a->nz[i]);
       a->px[i] = p.x(); a->py[i] = p.y(); a->pz[i] = p.z();
       a->nx[i] = nn.x(); a->ny[i] = nn.y(); a->nz[i] = nn.z();
+      if (a == &active_) {
+        HotSurfel& hs = hot_[i];
+        hs.p[0] = p.x(); hs.p[1] = p.y(); hs.p[2] = p.z();
+        hs.n[0] = nn.x(); hs.n[1] = nn.y(); hs.n[2] = nn.z();
+      }
     }
   }
   ++generation_;

@@ -1,13 +1,24 @@
 // SurfelMap::predict(): CPU rendering of the active surfels.
 //
-// Pass A renders each surfel's centre as a point (z-buffered, nearest first):
-// this is the index map for fusion, and where a pixel holds a centre it is
-// that surfel which supplies depth (its plane at the pixel ray), normal and
-// colour. Taking the nearest of several overlapping noisy splats instead
-// would bias the prediction towards the camera by about a noise sigma.
-// Pass B splats discs (radius from the surfel, footprint capped) only where
-// they fill a pixel without a centre, or lie clearly in front of it (so a
-// sparse near surface still occludes what is behind it).
+// Every rendered surfel is transformed into the camera once (pass 1), and
+// its centre pixel, depth and sub-pixel offset are kept for pass 2.
+//
+// Pass 1 z-buffers the centres (nearest first), which gives the depth of the
+// nearest surface at each pixel. Pass 2 then chooses, among the centres that
+// lie on that surface (within render_surface_sigmas of the depth noise behind
+// the nearest one), the most confident surfel: it supplies depth (its plane
+// at the pixel's ray), normal and colour, and it is the index map's entry for
+// fusion. The nearest of several noisy samples would bias the prediction
+// towards the camera, and the unstable surfels that fusion creates from the
+// tail of the depth noise (measurements beyond the association gate) would
+// otherwise show through a well-fused surface.
+// Pass 3 (per pixel) collects the discs that cover the pixel (radius from the
+// surfel, footprint capped at max_splat_half_px): its own chosen centre's and
+// those of the chosen centres of its neighbours. The nearest disc defines the
+// pixel's surface (so a sparse near surface still occludes what is behind
+// it), and of the discs on that surface the most confident is rendered. (A
+// pixel with a stable centre of its own keeps it unless a nearer surface
+// covers it: only the neighbours clearly in front are evaluated there.)
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -27,16 +38,24 @@ inline int fastRound(float x) {
 
 constexpr uint64_t kEmpty = ~uint64_t(0);
 
+inline uint32_t floatBits(float z) {
+  uint32_t bits;
+  std::memcpy(&bits, &z, sizeof(bits));
+  return bits;
+}
+// Keys ordered by (non-negative) depth, then index.
 inline uint64_t packKey(float z, uint32_t i) {
-  uint32_t zbits;
-  std::memcpy(&zbits, &z, sizeof(zbits));
-  return (static_cast<uint64_t>(zbits) << 32) | i;
+  return (static_cast<uint64_t>(floatBits(z)) << 32) | i;
 }
 inline float keyDepth(uint64_t key) {
   const uint32_t zbits = static_cast<uint32_t>(key >> 32);
   float z;
   std::memcpy(&z, &zbits, sizeof(z));
   return z;
+}
+// Keys ordered by decreasing (non-negative) confidence, then index.
+inline uint64_t confidenceKey(float confidence, uint32_t i) {
+  return (static_cast<uint64_t>(~floatBits(std::max(confidence, 0.0f))) << 32) | i;
 }
 inline void atomicMin(uint64_t* slot, uint64_t key) {
   uint64_t cur = __atomic_load_n(slot, __ATOMIC_RELAXED);
@@ -49,118 +68,128 @@ inline void atomicMin(uint64_t* slot, uint64_t key) {
 
 ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C) const {
   const int w = camera.width, h = camera.height;
+  const size_t npix = static_cast<size_t>(w) * h;
   const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
   ModelPrediction pred;
   pred.camera = camera;
   pred.T_W_C = T_W_C;
   pred.frame_index = last_frame_index_;
   pred.map_generation = generation_;
-  pred.vertices = cv::Mat(h, w, CV_32FC3, cv::Scalar(nan, nan, nan));
-  pred.normals = cv::Mat(h, w, CV_32FC3, cv::Scalar(nan, nan, nan));
-  pred.intensity = cv::Mat::zeros(h, w, CV_32FC1);
-  pred.depth = cv::Mat::zeros(h, w, CV_32FC1);
-  pred.index = cv::Mat(h, w, CV_32SC1, cv::Scalar(-1));
+  pred.vertices.create(h, w, CV_32FC3);
+  pred.normals.create(h, w, CV_32FC3);
+  pred.intensity.create(h, w, CV_32FC1);
+  pred.depth.create(h, w, CV_32FC1);
+  pred.index.create(h, w, CV_32SC1);
   const size_t n = active_.size();
-  if (n == 0) return pred;
+  if (n == 0) {
+    pred.vertices.setTo(cv::Scalar(nan, nan, nan));
+    pred.normals.setTo(cv::Scalar(nan, nan, nan));
+    pred.intensity.setTo(0.0f);
+    pred.depth.setTo(0.0f);
+    pred.index.setTo(-1);
+    return pred;
+  }
 
   const SE3 T_C_W = T_W_C.inverse();
   const Eigen::Matrix3f R = T_C_W.rotation().cast<float>();
   const Eigen::Vector3f t = T_C_W.translation().cast<float>();
   const float fx = float(camera.fx), fy = float(camera.fy), cx = float(camera.cx),
               cy = float(camera.cy);
-  const float ifx = 1.0f / fx, ify = 1.0f / fy;
+  const float ifx = 1.0f / fx, ify = 1.0f / fy, afx = std::fabs(fx);
   const float min_z = 0.05f;
   const int hmax = config_.max_splat_half_px;
   const bool unstable = config_.render_unstable;
   const float c_stable = config_.confidence_stable;
-  auto rendered = [&](size_t i) { return unstable || active_.confidence[i] >= c_stable; };
-  // Splats closer than this to a pixel's centre sample belong to its surface.
+  const float band_sigmas = config_.render_surface_sigmas;
+  const float min_r_px = config_.min_splat_radius_px;
+  // Depth band behind the nearest centre that belongs to the same surface.
+  auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
+  // A plane intersection this close to the centre's depth is trusted.
   auto tolerance = [&](float z) { return 0.005f + 3.0f * depthSigma(z); };
 
-  // Pass A: centres.
-  std::vector<uint64_t> abuf(static_cast<size_t>(w) * h, kEmpty);
-  uint64_t* ab = abuf.data();
+  RenderScratch& s = render_scratch_;
+  s.depth_key.assign(npix, kEmpty);
+  s.choice.assign(npix, kEmpty);
+  s.proj_pix.resize(n);
+  s.proj_z.resize(n);
+  uint64_t* zb = s.depth_key.data();
+  uint64_t* cb = s.choice.data();
+  int32_t* proj_pix = s.proj_pix.data();
+  float* proj_z = s.proj_z.data();
+  const float *px = active_.px.data(), *py = active_.py.data(), *pz = active_.pz.data();
+  const float* conf = active_.confidence.data();
+
+  // Pass 1: transform and project every rendered surfel once; z-buffer the
+  // centres.
 #pragma omp parallel for schedule(static)
   for (size_t i = 0; i < n; ++i) {
-    if (!rendered(i)) continue;
-    const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
-    if (p.z() < min_z) continue;
-    const int u = static_cast<int>(fastRound(fx * p.x() / p.z() + cx));
-    const int v = static_cast<int>(fastRound(fy * p.y() / p.z() + cy));
+    proj_pix[i] = -1;
+    if (!unstable && conf[i] < c_stable) continue;
+    const float x = R(0, 0) * px[i] + R(0, 1) * py[i] + R(0, 2) * pz[i] + t(0);
+    const float y = R(1, 0) * px[i] + R(1, 1) * py[i] + R(1, 2) * pz[i] + t(1);
+    const float z = R(2, 0) * px[i] + R(2, 1) * py[i] + R(2, 2) * pz[i] + t(2);
+    if (!(z >= min_z)) continue;
+    const float iz = 1.0f / z;
+    const int u = fastRound(fx * x * iz + cx), v = fastRound(fy * y * iz + cy);
     if (u < 0 || v < 0 || u >= w || v >= h) continue;
-    atomicMin(ab + static_cast<size_t>(v) * w + u, packKey(p.z(), static_cast<uint32_t>(i)));
+    const int32_t pix = v * w + u;
+    proj_pix[i] = pix;
+    proj_z[i] = z;
+    atomicMin(zb + pix, packKey(z, static_cast<uint32_t>(i)));
   }
 
-  // Pass A2: of the centres on the nearest surface of a pixel, keep the one
-  // nearest to the pixel centre (the minimum depth of several noisy samples
-  // would be biased towards the camera). abuf keeps that surface's depth.
-  std::vector<uint64_t> cbuf(static_cast<size_t>(w) * h, kEmpty);
-  uint64_t* cb = cbuf.data();
+  // Pass 2: the most confident centre on each pixel's nearest surface.
 #pragma omp parallel for schedule(static)
   for (size_t i = 0; i < n; ++i) {
-    if (!rendered(i)) continue;
-    const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
-    if (p.z() < min_z) continue;
-    const float uf = fx * p.x() / p.z() + cx, vf = fy * p.y() / p.z() + cy;
-    const int u = static_cast<int>(fastRound(uf)), v = static_cast<int>(fastRound(vf));
-    if (u < 0 || v < 0 || u >= w || v >= h) continue;
-    const size_t pix = static_cast<size_t>(v) * w + u;
-    const float zmin = keyDepth(ab[pix]);
-    if (p.z() > zmin + tolerance(zmin)) continue;
-    const float d2 = (uf - u) * (uf - u) + (vf - v) * (vf - v);  // < 0.5
-    atomicMin(cb + pix, packKey(d2 + 1.0f, static_cast<uint32_t>(i)));
-  }
-#pragma omp parallel for schedule(static)
-  for (size_t pix = 0; pix < cbuf.size(); ++pix) {
-    if (cb[pix] == kEmpty) continue;
-    const uint32_t i = static_cast<uint32_t>(cb[pix] & 0xffffffffu);
-    const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
-    ab[pix] = packKey(p.z(), i);
+    const int32_t pix = proj_pix[i];
+    if (pix < 0) continue;
+    const float zmin = keyDepth(zb[pix]);
+    if (proj_z[i] > zmin + band(zmin)) continue;
+    atomicMin(cb + pix, confidenceKey(conf[i], static_cast<uint32_t>(i)));
   }
 
-  // Pass B: disc splats, where no centre sample of the same (or a nearer)
-  // surface exists.
-  std::vector<uint64_t> bbuf(static_cast<size_t>(w) * h, kEmpty);
-  uint64_t* bb = bbuf.data();
-#pragma omp parallel for schedule(dynamic, 4096)
-  for (size_t i = 0; i < n; ++i) {
-    if (!rendered(i)) continue;
-    const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
-    if (p.z() < min_z) continue;
-    const float iz = 1.0f / p.z();
-    const float r = active_.radius_m[i];
-    const float r_px = r * std::fabs(fx) * iz;
-    const int half = std::min(hmax, static_cast<int>(std::ceil(r_px - 0.5f)));
-    if (half <= 0) continue;
-    const Eigen::Vector3f nn = R * Eigen::Vector3f(active_.nx[i], active_.ny[i], active_.nz[i]);
-    const int u0 = static_cast<int>(fastRound(fx * p.x() * iz + cx));
-    const int v0 = static_cast<int>(fastRound(fy * p.y() * iz + cy));
-    if (u0 + half < 0 || v0 + half < 0 || u0 - half >= w || v0 - half >= h) continue;
-    const float np = nn.dot(p);
-    const float r2 = r * r;
-    const float tol = tolerance(p.z());
-    for (int v = std::max(0, v0 - half); v <= std::min(h - 1, v0 + half); ++v) {
-      const float ry = (v - cy) * ify;
-      for (int u = std::max(0, u0 - half); u <= std::min(w - 1, u0 + half); ++u) {
-        const size_t pix = static_cast<size_t>(v) * w + u;
-        const uint64_t a = ab[pix];
-        if (a != kEmpty && p.z() > keyDepth(a) - tol) continue;  // a centre is here
-        const float rx = (u - cx) * ifx;
-        // Ray (rx, ry, 1) meets the surfel plane at depth z = n.p / n.ray.
-        const float denom = nn.x() * rx + nn.y() * ry + nn.z();
-        // |denom| > 0.2 |ray|, squared (no sqrt in the inner loop).
-        if (!(denom * denom > 0.04f * (rx * rx + ry * ry + 1.0f))) continue;
-        const float z = np / denom;
-        if (!(z > min_z)) continue;
-        const float dx = rx * z - p.x(), dy = ry * z - p.y(), dz = z - p.z();
-        if (dx * dx + dy * dy + dz * dz > r2) continue;
-        atomicMin(bb + pix, packKey(z, static_cast<uint32_t>(i)));
-      }
+  // The chosen centre of each pixel in camera coordinates.
+  s.centres.resize(npix);
+  s.centre_z.resize(npix);
+  s.centre_half.resize(npix);
+  CentreRecord* centres = s.centres.data();
+  float* centre_z = s.centre_z.data();
+  int8_t* centre_half = s.centre_half.data();
+  s.centre_conf.resize(npix);
+  float* centre_conf = s.centre_conf.data();
+#pragma omp parallel for schedule(static)
+  for (size_t pix = 0; pix < npix; ++pix) {
+    const uint64_t key = cb[pix];
+    if (key == kEmpty) {
+      centre_z[pix] = inf;
+      centre_half[pix] = -1;
+      centre_conf[pix] = -1.0f;
+      continue;
     }
+    const uint32_t i = static_cast<uint32_t>(key & 0xffffffffu);
+    CentreRecord& c = centres[pix];
+    const HotSurfel& hs = hot_[i];
+    const Eigen::Vector3f p = R * Eigen::Vector3f(hs.p[0], hs.p[1], hs.p[2]) + t;
+    const Eigen::Vector3f nn = R * Eigen::Vector3f(hs.n[0], hs.n[1], hs.n[2]);
+    c.p[0] = p.x(); c.p[1] = p.y(); c.p[2] = p.z();
+    c.n[0] = nn.x(); c.n[1] = nn.y(); c.n[2] = nn.z();
+    // Discs at least min_splat_radius_px wide, so that the chosen centres
+    // (about one per pixel, anywhere within it) leave no gaps.
+    c.radius_m = std::max(hs.radius_m, min_r_px * p.z() / afx);
+    c.confidence = hs.confidence;
+    c.intensity =
+        (0.299f * active_.red[i] + 0.587f * active_.green[i] + 0.114f * active_.blue[i]) / 255.0f;
+    c.index = static_cast<int32_t>(i);
+    centre_z[pix] = p.z();
+    centre_conf[pix] = c.confidence;
+    const float r_px = c.radius_m * afx / p.z();
+    centre_half[pix] = static_cast<int8_t>(std::min(hmax, static_cast<int>(std::ceil(r_px - 0.5f))));
   }
 
+  // Pass 3 (per pixel): splats of the neighbouring centres, then the output.
   int valid = 0;
-#pragma omp parallel for schedule(static) reduction(+ : valid)
+#pragma omp parallel for schedule(dynamic, 8) reduction(+ : valid)
   for (int v = 0; v < h; ++v) {
     cv::Vec3f* V = pred.vertices.ptr<cv::Vec3f>(v);
     cv::Vec3f* N = pred.normals.ptr<cv::Vec3f>(v);
@@ -168,38 +197,86 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     float* D = pred.depth.ptr<float>(v);
     int32_t* X = pred.index.ptr<int32_t>(v);
     const float ry = (v - cy) * ify;
+    const int v0 = std::max(0, v - hmax), v1 = std::min(h - 1, v + hmax);
+    struct Candidate {
+      float z;
+      int32_t pix;
+    };
+    Candidate cand[(2 * 8 + 1) * (2 * 8 + 1)];
     for (int u = 0; u < w; ++u) {
       const size_t pix = static_cast<size_t>(v) * w + u;
-      const uint64_t a = ab[pix], b = bb[pix];
-      if (a != kEmpty) X[u] = static_cast<int32_t>(a & 0xffffffffu);
-      const Eigen::Vector3f ray((u - cx) * ifx, ry, 1.0f);
-      uint32_t i;
-      float z;
-      if (b != kEmpty && (a == kEmpty || keyDepth(b) < keyDepth(a))) {
-        i = static_cast<uint32_t>(b & 0xffffffffu);
-        z = keyDepth(b);
-      } else if (a != kEmpty) {
-        i = static_cast<uint32_t>(a & 0xffffffffu);
-        z = keyDepth(a);  // centre depth; refined on the surfel's plane below
-        const Eigen::Vector3f p =
-            R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
-        const Eigen::Vector3f nn =
-            R * Eigen::Vector3f(active_.nx[i], active_.ny[i], active_.nz[i]);
-        const float den = nn.dot(ray);
-        if (std::fabs(den) > 0.2f * ray.norm()) {
-          const float zp = nn.dot(p) / den;
-          if (zp > min_z && std::fabs(zp - z) < tolerance(z)) z = zp;
+      X[u] = centre_z[pix] < inf ? centres[pix].index : -1;
+      const float rx = (u - cx) * ifx;
+      const float ray2 = rx * rx + ry * ry + 1.0f;
+      // The discs covering the pixel: its own centre's and its neighbours'.
+      // With a centre of its own, only the neighbours clearly in front of it
+      // (a nearer surface) or more confident than it can change the result.
+      const float za = centre_z[pix];
+      const float zlimit = za < inf && centre_conf[pix] >= c_stable ? za - band(za) : inf;
+      int nc = 0;
+      float zbest = inf;
+      const int u0 = std::max(0, u - hmax), u1 = std::min(w - 1, u + hmax);
+      for (int vv = v0; vv <= v1; ++vv) {
+        const int dy = std::abs(vv - v);
+        const size_t row = static_cast<size_t>(vv) * w;
+        for (int uu = u0; uu <= u1; ++uu) {
+          const size_t q = row + uu;
+          const int half = centre_half[q];  // -1: no centre
+          if (q != pix && !(centre_z[q] < zlimit)) continue;  // also skips empty ones
+          if (std::max(dy, std::abs(uu - u)) > half) continue;
+          const CentreRecord& c = centres[q];
+          // Ray (rx, ry, 1) meets the surfel plane at depth z = n.p / n.ray.
+          const float denom = c.n[0] * rx + c.n[1] * ry + c.n[2];
+          // |denom| > 0.2 |ray|, squared (no sqrt in the inner loop).
+          const bool facing = denom * denom > 0.04f * ray2;
+          float z = facing ? (c.n[0] * c.p[0] + c.n[1] * c.p[1] + c.n[2] * c.p[2]) / denom : 0.0f;
+          if (q == pix) {
+            // The pixel's own centre: its plane if that is near the centre's
+            // depth, else the centre's depth.
+            if (!(facing && z > min_z && std::fabs(z - c.p[2]) < tolerance(c.p[2]))) z = c.p[2];
+          } else {
+            if (!facing || !(z > min_z)) continue;
+            const float dx = rx * z - c.p[0], dyy = ry * z - c.p[1], dz = z - c.p[2];
+            if (dx * dx + dyy * dyy + dz * dz > c.radius_m * c.radius_m) continue;
+          }
+          cand[nc++] = {z, static_cast<int32_t>(q)};
+          zbest = std::min(zbest, z);
         }
-      } else {
+      }
+      const CentreRecord* src = nullptr;
+      float z = 0.0f;
+      if (nc > 0) {
+        // The most confident disc on the nearest surface.
+        const float zcut = zbest + band(zbest);
+        uint64_t best = kEmpty;
+        for (int k = 0; k < nc; ++k) {
+          if (cand[k].z > zcut) continue;
+          const CentreRecord& c = centres[cand[k].pix];
+          const uint64_t key = confidenceKey(c.confidence, static_cast<uint32_t>(c.index));
+          if (key < best) {
+            best = key;
+            src = &c;
+            z = cand[k].z;
+          }
+        }
+      }
+      if (src == nullptr) {
+        V[u] = cv::Vec3f(nan, nan, nan);
+        N[u] = cv::Vec3f(nan, nan, nan);
+        D[u] = 0.0f;
+        I[u] = 0.0f;
         continue;
       }
-      Eigen::Vector3f nn = R * Eigen::Vector3f(active_.nx[i], active_.ny[i], active_.nz[i]);
-      if (nn.dot(ray) > 0.0f) nn = -nn;  // face the camera
-      V[u] = cv::Vec3f(ray.x() * z, ray.y() * z, z);
-      N[u] = cv::Vec3f(nn.x(), nn.y(), nn.z());
+      float n0 = src->n[0], n1 = src->n[1], n2 = src->n[2];
+      if (n0 * rx + n1 * ry + n2 > 0.0f) {  // face the camera
+        n0 = -n0;
+        n1 = -n1;
+        n2 = -n2;
+      }
+      V[u] = cv::Vec3f(rx * z, ry * z, z);
+      N[u] = cv::Vec3f(n0, n1, n2);
       D[u] = z;
-      I[u] = (0.299f * active_.red[i] + 0.587f * active_.green[i] + 0.114f * active_.blue[i]) /
-             255.0f;
+      I[u] = src->intensity;
       ++valid;
     }
   }

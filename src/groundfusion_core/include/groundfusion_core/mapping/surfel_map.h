@@ -16,16 +16,17 @@
 //    active window to inactive storage.
 //  - predict(): renders the active window into a camera (z-buffered disc
 //    splats sized by the surfel radii; per-pixel depth is the ray/surfel-plane
-//    intersection) giving depth, vertices, normals and intensity, plus an
-//    index map of the surfel centres (point-rendered, nearest first).
+//    intersection; of the surfels on a pixel's nearest surface the most
+//    confident is taken) giving depth, vertices, normals and intensity, plus
+//    an index map of the surfel centres (point-rendered).
 //  - correctPoses(): moves every surfel rigidly with the corrected pose of its
 //    anchor frame (for loop closure); first/last-seen times are also kept for
 //    an embedded deformation graph.
 // Memory is bounded by `max_surfels` (active + inactive): when full, the
 // oldest inactive surfels are dropped first, then new surfels are refused.
 //
-// Threading: not thread-safe; call from one thread. fuse() and predict() use
-// OpenMP internally.
+// Threading: not thread-safe, not even predict() (it reuses scratch buffers);
+// call from one thread. fuse() and predict() use OpenMP internally.
 #pragma once
 
 #include <cstddef>
@@ -62,11 +63,22 @@ struct SurfelMapConfig {
   /// the noise of normals of far depth.
   float association_max_angle_deg = 30.0f;
   float max_fuse_radius_ratio = 1.5f;  // attributes not averaged from much coarser views
+  /// A measurement beyond association_sigmas but within this many sigmas of
+  /// a surfel that passes the normal and lateral tests is the tail of the
+  /// depth noise about it: it is neither fused nor made a new surfel (which
+  /// would sit ~3 sigma off the surface). <= association_sigmas disables.
+  float noise_tail_sigmas = 6.0f;
   float free_space_sigmas = 6.0f;
   float free_space_min_margin_m = 0.03f;
   float free_space_penalty = 1.0f;     // confidence removed from a stable violator
   int max_splat_half_px = 2;           // splat footprint cap, (2h+1)^2 pixels
   bool render_unstable = true;         // unstable surfels also rendered in predict()
+  /// predict(): surfels within 5 mm + this many depth-noise sigmas behind the
+  /// nearest one at a pixel are one surface, of which the most confident is
+  /// rendered (so the noise-tail surfels fusion creates do not show through).
+  float render_surface_sigmas = 6.0f;
+  /// predict(): disc radius floor in pixels (fills the gaps between centres).
+  float min_splat_radius_px = 1.5f;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
@@ -100,6 +112,7 @@ struct FusionStats {
   int measurements = 0;   // pixels with a usable measurement
   int fused = 0;          // merged into an existing surfel
   int covered = 0;        // associated but the surfel took another pixel
+  int noise_tail = 0;     // beyond the association gate, within noise_tail_sigmas
   int created = 0;        // new surfels
   int refused = 0;        // new surfels refused (map full)
   int removed_outliers = 0;
@@ -158,7 +171,46 @@ class SurfelMap {
   void maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
                 int frame_index, FusionStats* stats);
 
+  // Scratch of predict(), kept between calls to avoid reallocation.
+  struct CentreRecord {  // the surfel chosen at a pixel, camera coordinates
+    float p[3], n[3];
+    float radius_m, confidence, intensity;
+    int32_t index;
+  };
+  struct RenderScratch {
+    std::vector<uint64_t> depth_key, choice;  // per pixel
+    std::vector<int32_t> proj_pix;            // per surfel, -1 = not in view
+    std::vector<float> proj_z;                // per surfel
+    std::vector<CentreRecord> centres;        // per pixel
+    std::vector<float> centre_z;              // per pixel, +inf = no centre
+    std::vector<float> centre_conf;           // per pixel, -1 = no centre
+    std::vector<int8_t> centre_half;          // per pixel, splat half footprint
+  };
+
+  // Hot geometry of the active surfels, a packed mirror of active_ (same
+  // order), read by fusion's association and by predict().
+  struct alignas(32) HotSurfel {
+    float p[3];
+    float radius_m;
+    float n[3];
+    float confidence;
+  };
+  struct Measurement {  // a pixel's measurement in the world frame
+    float p[3], n[3];
+    float weight, radius_m, depth_m;
+  };
+  struct FuseScratch {  // per pixel, kept between frames
+    std::vector<int32_t> assoc, ref_px;
+    std::vector<Measurement> meas;
+    std::vector<float> best_score;
+  };
+
   SurfelMapConfig config_;
+  std::vector<HotSurfel> hot_;
+  std::vector<uint32_t> taken_;  // per active surfel: stamp of the frame that took it
+  uint32_t taken_stamp_ = 0;
+  FuseScratch fuse_scratch_;
+  mutable RenderScratch render_scratch_;
   SurfelArray active_;
   SurfelArray inactive_;
   std::map<int, SE3> frame_poses_;

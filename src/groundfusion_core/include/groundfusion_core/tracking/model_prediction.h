@@ -38,8 +38,9 @@ struct ModelPrediction {
   cv::Mat normals;        // CV_32FC3
   cv::Mat intensity;      // CV_32FC1 [0, 1]
   cv::Mat depth;          // CV_32FC1 metres, 0 = no surface
-  /// CV_32SC1 active-surfel index of the nearest surfel whose centre projects
-  /// to the pixel (point rendering, for fusion's data association), -1 = none.
+  /// CV_32SC1 active-surfel index of the surfel whose centre projects to the
+  /// pixel (point rendering, for fusion's data association; of several on the
+  /// nearest surface the most confident), -1 = none.
   cv::Mat index;
   int valid_pixels = 0;   // pixels with a predicted surface
 
