@@ -56,5 +56,5 @@ map:
   free_space_sigmas: 6.0
   free_space_min_margin_m: 0.03
   free_space_penalty: 1.0
-  max_splat_half_px: 2          # footprint cap (2h+1)^2 px; 2: same accuracy as 3, cheaper prediction
+  max_splat_half_px: 1          # footprint cap (2h+1)^2 px; 1: office ATE 0.067 cm vs 0.072 cm at 2, prediction ~40 % cheaper
   render_unstable: true

@@ -135,16 +135,16 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
       }
     }
   }
-  const int m = map.config().max_splat_half_px;
+  const int m = std::max(2, map.config().max_splat_half_px);
   for (int y = m; y < cam.height - m; ++y) {
     for (int x = m; x < cam.width - m; ++x) {
       const float zt = truth.depth.at<float>(y, x);
       if (!(zt > 0.0f) || zt > map.config().max_depth_m) continue;
       const cv::Vec3f tn = true_n.at<cv::Vec3f>(y, x), tv = true_v.at<cv::Vec3f>(y, x);
       if (std::isnan(tn[2]) || std::fabs(tn.dot(tv)) < min_cos * std::sqrt(tv.dot(tv))) continue;
-      // Pixels within a splat radius (max_splat_half_px) of a depth
-      // discontinuity are excluded: a splat of the nearer surface
-      // legitimately overlaps there.
+      // Pixels within 2 px (or a larger splat radius, max_splat_half_px) of
+      // a depth discontinuity are excluded: a splat of the nearer surface,
+      // and the normals of the smoothed depth, legitimately overlap there.
       bool edge = false;
       for (int dy = -m; dy <= m && !edge; ++dy) {
         for (int dx = -m; dx <= m; ++dx) {

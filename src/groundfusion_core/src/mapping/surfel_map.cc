@@ -358,9 +358,9 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   }
   stats.measurements = measurements;
 
-  // Resolve round 1, then let its losers claim untaken neighbours (round 2),
-  // so that most measurements are fused even where surfels and pixels do not
-  // pair up one-to-one.
+  // Resolve round 1, then (association_second_round) let its losers claim
+  // untaken neighbours (round 2), so that more measurements are fused where
+  // surfels and pixels do not pair up one-to-one.
   if (assoc_ok) {
 #pragma omp parallel for schedule(static)
     for (int pix = 0; pix < npix; ++pix) {
@@ -372,6 +372,7 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
         assoc[pix] = kCovered;
       }
     }
+    if (config_.association_second_round)
 #pragma omp parallel for schedule(static)
     for (int pix = 0; pix < npix; ++pix) {
       if (assoc[pix] != kCovered) continue;

@@ -177,6 +177,8 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     // Discs at least min_splat_radius_px wide, so that the chosen centres
     // (about one per pixel, anywhere within it) leave no gaps.
     c.radius_m = std::max(hs.radius_m, min_r_px * p.z() / afx);
+    c.radius2 = c.radius_m * c.radius_m;
+    c.np = c.n[0] * c.p[0] + c.n[1] * c.p[1] + c.n[2] * c.p[2];
     c.confidence = hs.confidence;
     c.intensity =
         (0.299f * active_.red[i] + 0.587f * active_.green[i] + 0.114f * active_.blue[i]) / 255.0f;
@@ -229,7 +231,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
           const float denom = c.n[0] * rx + c.n[1] * ry + c.n[2];
           // |denom| > 0.2 |ray|, squared (no sqrt in the inner loop).
           const bool facing = denom * denom > 0.04f * ray2;
-          float z = facing ? (c.n[0] * c.p[0] + c.n[1] * c.p[1] + c.n[2] * c.p[2]) / denom : 0.0f;
+          float z = facing ? c.np / denom : 0.0f;
           if (q == pix) {
             // The pixel's own centre: its plane if that is near the centre's
             // depth, else the centre's depth.
@@ -237,7 +239,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
           } else {
             if (!facing || !(z > min_z)) continue;
             const float dx = rx * z - c.p[0], dyy = ry * z - c.p[1], dz = z - c.p[2];
-            if (dx * dx + dyy * dyy + dz * dz > c.radius_m * c.radius_m) continue;
+            if (dx * dx + dyy * dyy + dz * dz > c.radius2) continue;
           }
           cand[nc++] = {z, static_cast<int32_t>(q)};
           zbest = std::min(zbest, z);
