@@ -135,16 +135,16 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
       }
     }
   }
-  const int m = map.config().max_splat_half_px;
+  const int m = std::max(2, map.config().max_splat_half_px);
   for (int y = m; y < cam.height - m; ++y) {
     for (int x = m; x < cam.width - m; ++x) {
       const float zt = truth.depth.at<float>(y, x);
       if (!(zt > 0.0f) || zt > map.config().max_depth_m) continue;
       const cv::Vec3f tn = true_n.at<cv::Vec3f>(y, x), tv = true_v.at<cv::Vec3f>(y, x);
       if (std::isnan(tn[2]) || std::fabs(tn.dot(tv)) < min_cos * std::sqrt(tv.dot(tv))) continue;
-      // Pixels within a splat radius (max_splat_half_px) of a depth
-      // discontinuity are excluded: a splat of the nearer surface
-      // legitimately overlaps there.
+      // Pixels within 2 px (or a larger splat radius, max_splat_half_px) of
+      // a depth discontinuity are excluded: a splat of the nearer surface,
+      // and the normals of the smoothed depth, legitimately overlap there.
       bool edge = false;
       for (int dy = -m; dy <= m && !edge; ++dy) {
         for (int dx = -m; dx <= m; ++dx) {
@@ -186,13 +186,19 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
   std::printf("prediction: %d covered, %d holes, error rms %.3f sigma, worst %.2f sigma, %d > 3 "
               "sigma\n",
               covered, holes, rms_ratio, worst_ratio, bad);
-  // Holes where the map has surface: measured 0.10 % (pixels next to depth
-  // edges and grazing surfaces where the 1 px neighbourhood test is loose).
-  EXPECT_LT(holes, covered / 500);
-  EXPECT_LT(rms_ratio, 1.0);          // within the depth noise
-  // Beyond 3 sigma: measured about 1.5 % of the covered pixels (far, noisy
-  // wall at 3.8 m where normals are poor); a single raw frame has 0.27 %.
-  EXPECT_LT(bad, covered / 50);
+  // Holes where the map has surface: measured 9 of 283k covered pixels
+  // (pixels next to depth edges and grazing surfaces where the 1 px
+  // neighbourhood test is loose).
+  EXPECT_LT(holes, covered / 5000);
+  // Within the depth noise, and better than a single raw frame (rms 1 sigma,
+  // 0.27 % beyond 3 sigma): measured rms 0.49 sigma, worst 2.4 sigma. Every
+  // covered pixel must be within 3 sigma of the single-frame noise. (Before
+  // the confidence-aware rendering 1.2 % were beyond it, worst 6 sigma: the
+  // single-measurement surfels fusion creates from the noise tail showed
+  // through, and through gaps between the discs of the fused surface.)
+  EXPECT_LT(rms_ratio, 0.6);
+  EXPECT_EQ(bad, 0);
+  EXPECT_LT(worst_ratio, 3.0);
   // Index, vertices and normals are consistent with the depth.
   for (int y = 0; y < cam.height; y += 7) {
     for (int x = 0; x < cam.width; x += 7) {
