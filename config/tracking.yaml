@@ -55,8 +55,12 @@ map:
   association_min_distance_m: 0.01
   association_max_angle_deg: 30.0
   max_fuse_radius_ratio: 1.5
+  association_second_round: true  # losers of a claim try untaken neighbours (off: fusion ~35 % cheaper)
+  noise_tail_sigmas: 6.0        # beyond the gate but within this of a surfel: noise, neither fused nor new
   free_space_sigmas: 6.0
   free_space_min_margin_m: 0.03
   free_space_penalty: 1.0
   max_splat_half_px: 1          # footprint cap (2h+1)^2 px; 1: office ATE 0.067 cm vs 0.072 cm at 2, prediction ~40 % cheaper
   render_unstable: true
+  render_surface_sigmas: 6.0    # predict: surfels within 5 mm + this many sigmas behind the nearest are one surface (most confident wins)
+  min_splat_radius_px: 1.5      # predict: disc radius floor (fills the gaps between centres)

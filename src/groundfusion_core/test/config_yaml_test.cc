@@ -32,6 +32,11 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_EQ(c.map.unstable_timeout_frames, d.map.unstable_timeout_frames);
   EXPECT_FLOAT_EQ(c.map.free_space_min_margin_m, d.map.free_space_min_margin_m);
   EXPECT_EQ(c.map.render_unstable, d.map.render_unstable);
+  EXPECT_EQ(c.map.max_splat_half_px, d.map.max_splat_half_px);
+  EXPECT_EQ(c.map.association_second_round, d.map.association_second_round);
+  EXPECT_FLOAT_EQ(c.map.noise_tail_sigmas, d.map.noise_tail_sigmas);
+  EXPECT_FLOAT_EQ(c.map.render_surface_sigmas, d.map.render_surface_sigmas);
+  EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, d.map.min_splat_radius_px);
   EXPECT_EQ(c.bilateral_filter, d.bilateral_filter);
   EXPECT_EQ(c.normal_level, d.normal_level);
   EXPECT_EQ(c.tracker.icp_noise_weighting, d.tracker.icp_noise_weighting);
@@ -45,13 +50,16 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
 TEST(ConfigYamlTest, ReadsValuesAndKeepsDefaultsForMissingKeys) {
   const DenseSlamConfig c = parseDenseSlamConfig(
       "tracker:\n  w_rgb: 0.0\n  robust_kernel: none\n  num_levels: 2\n"
-      "  iterations_per_level: [3, 4]\n  level0_stride: 2\nmap:\n  max_surfels: 1000\n",
+      "  iterations_per_level: [3, 4]\n  level0_stride: 2\nmap:\n  max_surfels: 1000\n"
+      "  association_second_round: false\n  min_splat_radius_px: 2.0\n",
       "test.yaml");
   EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.0);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kNone);
   EXPECT_EQ(c.tracker.iterations_per_level, (std::vector<int>{3, 4}));
   EXPECT_EQ(c.tracker.level0_stride, 2);
   EXPECT_EQ(c.map.max_surfels, 1000);
+  EXPECT_FALSE(c.map.association_second_round);
+  EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, 2.0f);
   EXPECT_FLOAT_EQ(c.map.confidence_stable, SurfelMapConfig().confidence_stable);
 }
 

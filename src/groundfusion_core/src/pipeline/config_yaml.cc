@@ -167,11 +167,15 @@ DenseSlamConfig parseNode(const YAML::Node& root, const std::string& source,
     s.readFloat("association_min_distance_m", &m.association_min_distance_m);
     s.readFloat("association_max_angle_deg", &m.association_max_angle_deg);
     s.readFloat("max_fuse_radius_ratio", &m.max_fuse_radius_ratio);
+    s.readBool("association_second_round", &m.association_second_round);
+    s.readFloat("noise_tail_sigmas", &m.noise_tail_sigmas);
     s.readFloat("free_space_sigmas", &m.free_space_sigmas);
     s.readFloat("free_space_min_margin_m", &m.free_space_min_margin_m);
     s.readFloat("free_space_penalty", &m.free_space_penalty);
     s.readInt("max_splat_half_px", &m.max_splat_half_px);
     s.readBool("render_unstable", &m.render_unstable);
+    s.readFloat("render_surface_sigmas", &m.render_surface_sigmas);
+    s.readFloat("min_splat_radius_px", &m.min_splat_radius_px);
     s.checkUnknown();
   }
   try {
