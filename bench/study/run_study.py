@@ -316,6 +316,12 @@ def main():
         sys.exit("run_study: --seeds must be >= 1")
     os.makedirs(args.work, exist_ok=True)
     os.makedirs(args.out, exist_ok=True)
+    # The parameter files are copied once: edits during a study of hours must
+    # not mix configurations between its runs.
+    cfg_dir = os.path.join(args.work, "config")
+    os.makedirs(cfg_dir, exist_ok=True)
+    for name in ("tracking.yaml", "fusion.yaml"):
+        shutil.copyfile(os.path.join(REPO, "config", name), os.path.join(cfg_dir, name))
     simulate = tool(args.devel, "groundfusion_sim", "simulate_dataset")
     run_dataset = tool(args.devel, "groundfusion_core", "run_dataset")
     env_threads = os.environ.setdefault("OMP_NUM_THREADS", "2")
@@ -347,8 +353,8 @@ def main():
                 os.makedirs(rd, exist_ok=True)
                 log(f"{sc} seed {seed}: {mode}")
                 cmd = [run_dataset, ds, rd, "--mode", mode,
-                       "--config", os.path.join(REPO, "config", "tracking.yaml"),
-                       "--fusion-config", os.path.join(REPO, "config", "fusion.yaml"),
+                       "--config", os.path.join(cfg_dir, "tracking.yaml"),
+                       "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
                        "--ply-stable-only", "--no-progress"]
                 if args.max_frames:
                     cmd += ["--max-frames", str(args.max_frames)]
