@@ -219,7 +219,8 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
     md.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for sc in scenarios:
         for mode in modes:
-            rs = [results[(sc, seed, mode)] for seed in seeds_of[sc] if (sc, seed, mode) in results]
+            rs = [results[(sc, seed, mode)] for seed in seeds_of.get(sc, [])
+                  if (sc, seed, mode) in results]
             if not rs:
                 continue
             lt = sum(1 for r in rs if lost_track(r, mode))
@@ -237,13 +238,16 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
     md.append("## The paper's claims, checked\n")
 
     def agg(sc, mode, key):
-        return mean([results[(sc, s, mode)][key] for s in seeds_of[sc] if (sc, s, mode) in results])
+        return mean([results[(sc, s, mode)][key] for s in seeds_of.get(sc, [])
+                     if (sc, s, mode) in results])
 
     def any_lost(sc, mode):
         return any(lost_track(results[(sc, s, mode)], mode)
-                   for s in seeds_of[sc] if (sc, s, mode) in results)
+                   for s in seeds_of.get(sc, []) if (sc, s, mode) in results)
 
-    diff = [s for s in scenarios if s in DIFFICULT]
+    # Only scenarios with results (a partial report is written after each dataset).
+    done = {k[0] for k in results}
+    diff = [s for s in scenarios if s in DIFFICULT and s in done]
     if "visual" in modes and diff:
         bad = [s for s in diff if any_lost(s, "visual") or agg(s, "visual", "ate_m") > 0.10]
         md.append(f"1. Visual-only loses tracking or ends with ATE > 10 cm in at least 3 "
@@ -265,7 +269,7 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
         def better(s):
             a = agg(s, "adaptive", "map_mean_m")
             return a < agg(s, "odometry", "map_mean_m") and a < agg(s, "fixed", "map_mean_m")
-        office_ok = "office_loop" in scenarios and better("office_loop")
+        office_ok = "office_loop" in done and better("office_loop")
         wins = [s for s in diff if better(s)]
         md.append(f"3. `adaptive` has a lower map-to-surface error than `odometry` and `fixed` "
                   f"on office_loop: **{'holds' if office_ok else 'does not hold'}**; on at "
@@ -351,14 +355,20 @@ def main():
             for mode in modes:
                 rd = os.path.join(args.work, "runs", tag, mode)
                 os.makedirs(rd, exist_ok=True)
-                log(f"{sc} seed {seed}: {mode}")
+                done_marker = os.path.join(rd, ".done")
                 cmd = [run_dataset, ds, rd, "--mode", mode,
                        "--config", os.path.join(cfg_dir, "tracking.yaml"),
                        "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
                        "--ply-stable-only", "--no-progress"]
                 if args.max_frames:
                     cmd += ["--max-frames", str(args.max_frames)]
-                run(cmd, os.path.join(rd, "run.log"))
+                if os.path.exists(done_marker):
+                    log(f"{sc} seed {seed}: {mode} (done before, re-evaluated)")
+                else:
+                    log(f"{sc} seed {seed}: {mode}")
+                    run(cmd, os.path.join(rd, "run.log"))
+                    with open(done_marker, "w") as f:
+                        f.write(" ".join(cmd) + "\n")
                 results[(sc, seed, mode)] = evaluate_run(args.devel, ds, rd, tables)
                 r = results[(sc, seed, mode)]
                 log(f"  ATE {100 * r['ate_m']:.2f} cm, failures {r['failures']}, lost "
