@@ -24,9 +24,31 @@ fixed_weight: 0.5         # a in the fixed mode
 weight_min: 0.0
 weight_max: 1.0
 
-# Publishing periods (<= 0 disables).
+# In a fused mode, a frame without odometry at its stamp: skipped with an error
+# (true) or tracked visually with a warning (false).
+require_odometry: true
+
+# Publishing periods (<= 0 disables): the map cloud (~map_cloud, only while
+# subscribed) and /diagnostics.
 map_publish_period_s: 1.0
 diagnostics_period_s: 1.0
+
+# OctoMap (~octomap_markers) and 2D grid (grid_topic), rebuilt from a snapshot on a
+# background thread every octomap_period_s (<= 0: only on save and at shutdown).
+octomap_period_s: 5.0
+octomap_resolution_m: 0.05
+octomap_max_range_m: 4.0      # free-space rays are cut here
+octomap_ray_step_px: 4        # every n-th pixel (of 640x480) of a keyframe casts a ray
+keyframe_distance_m: 0.2      # keyframes for free-space carving
+keyframe_angle_deg: 15.0
+max_keyframes: 400
+# Height band of the 2D grid (map frame, z up): floor + min .. floor + max.
+floor_z_m: 0.0
+min_obstacle_height_m: 0.05
+max_obstacle_height_m: 1.7    # the TurtleBot2 with the Kinect shelf
+grid_topic: /map
+# OctoMap written at shutdown ("" = none); the save_map service writes all files.
+shutdown_octomap_path: ""
 
 # Inputs (the OpenNI2 driver's topics; the simulator publishes the same).
 rgb_topic: /camera/rgb/image_raw

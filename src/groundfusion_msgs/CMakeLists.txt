@@ -5,6 +5,11 @@ find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
 
 add_message_files(FILES
   BumperEvent.msg
+  TrackingHealth.msg
+)
+add_service_files(FILES
+  SaveMap.srv
+  SetFusionMode.srv
 )
 generate_messages(DEPENDENCIES std_msgs)
 

@@ -5,7 +5,9 @@
   <description>
     Messages of groundfusion that std, sensor, nav and diagnostic messages cannot
     express: the Kobuki bumper event (kobuki_msgs is not packaged in Debian 12; same
-    fields and constants, so tools written for the real base read it alike).
+    fields and constants, so tools written for the real base read it alike), the
+    SLAM nodelet's per-frame tracking health, and its services (save the map,
+    switch the fusion mode).
   </description>
   <maintainer email="groundfusion@example.org">groundfusion developers</maintainer>
   <license>BSD-3-Clause</license>

@@ -9,30 +9,56 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
-  groundfusion_core roscpp nodelet pluginlib diagnostic_msgs std_msgs sensor_msgs
-  geometry_msgs nav_msgs message_filters tf2_ros)
+  groundfusion_core groundfusion_msgs roscpp nodelet pluginlib diagnostic_msgs std_msgs std_srvs
+  sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters tf2_ros dynamic_reconfigure)
+find_package(octomap REQUIRED)
+
+# The fusion parameters on dynamic_reconfigure (Python generator, Debian's
+# python3-dynamic-reconfigure): generates groundfusion_ros/SlamFusionConfig.h.
+generate_dynamic_reconfigure_options(cfg/SlamFusion.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES groundfusion_ros_params groundfusion_slam_nodelet
-  CATKIN_DEPENDS groundfusion_core roscpp nodelet pluginlib diagnostic_msgs std_msgs sensor_msgs
-    geometry_msgs nav_msgs message_filters tf2_ros
+  LIBRARIES groundfusion_ros_params groundfusion_map_outputs groundfusion_slam_nodelet
+  CATKIN_DEPENDS groundfusion_core groundfusion_msgs roscpp nodelet pluginlib diagnostic_msgs std_msgs
+    std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters tf2_ros
+    dynamic_reconfigure
 )
 
-include_directories(include ${catkin_INCLUDE_DIRS})
+include_directories(include ${catkin_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 
 # Parameter loading (ROS params -> config structs), shared by nodelets and tests.
 add_library(groundfusion_ros_params src/ros_params.cc src/conversions.cc)
 target_link_libraries(groundfusion_ros_params ${catkin_LIBRARIES})
 
-add_library(groundfusion_slam_nodelet src/slam_nodelet.cc)
-target_link_libraries(groundfusion_slam_nodelet groundfusion_ros_params ${catkin_LIBRARIES})
-# The core's module libraries are exported by its catkin package.
-add_dependencies(groundfusion_slam_nodelet ${catkin_EXPORTED_TARGETS})
+# Map outputs from a snapshot: cloud, markers, grid, save to a directory.
+add_library(groundfusion_map_outputs src/map_outputs.cc)
+target_link_libraries(groundfusion_map_outputs ${catkin_LIBRARIES} ${OCTOMAP_LIBRARIES})
+add_dependencies(groundfusion_map_outputs ${catkin_EXPORTED_TARGETS})
 
-install(TARGETS groundfusion_ros_params groundfusion_slam_nodelet
+add_library(groundfusion_slam_nodelet src/slam_nodelet.cc)
+target_link_libraries(groundfusion_slam_nodelet groundfusion_ros_params groundfusion_map_outputs
+  ${catkin_LIBRARIES} ${OCTOMAP_LIBRARIES})
+# The core's module libraries, the messages and the dynamic_reconfigure header.
+add_dependencies(groundfusion_slam_nodelet ${catkin_EXPORTED_TARGETS} ${PROJECT_NAME}_gencfg)
+
+# The same nodelet as a standalone node (nodelet::Loader).
+add_executable(slam_node src/slam_node.cc)
+target_link_libraries(slam_node ${catkin_LIBRARIES})
+add_dependencies(slam_node groundfusion_slam_nodelet)
+
+# Offline evaluation of a saved OctoMap against the simulator's world occupancy.
+add_executable(evaluate_octomap tools/evaluate_octomap.cc)
+target_link_libraries(evaluate_octomap ${catkin_LIBRARIES} ${OCTOMAP_LIBRARIES})
+add_dependencies(evaluate_octomap ${catkin_EXPORTED_TARGETS})
+
+catkin_install_python(PROGRAMS scripts/tum_player.py scripts/demo_recorder.py
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+install(TARGETS groundfusion_ros_params groundfusion_map_outputs groundfusion_slam_nodelet
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS slam_node evaluate_octomap RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
@@ -43,8 +69,14 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(ros_params_test groundfusion_ros_params ${catkin_LIBRARIES})
   catkin_add_gtest(conversions_test test/conversions_test.cc)
   target_link_libraries(conversions_test groundfusion_ros_params ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
+  # Cloud / markers / grid messages and the all-or-nothing save.
+  catkin_add_gtest(map_outputs_test test/map_outputs_test.cc)
+  target_link_libraries(map_outputs_test groundfusion_map_outputs ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
   # The nodelet loads in a manager, reads config/slam.yaml and unloads cleanly.
   add_rostest(test/slam_nodelet_smoke.test)
-  # The nodelet on the live simulator: map -> odom, pose within 5 cm of ground truth.
-  add_rostest(test/slam_sim.test DEPENDENCIES groundfusion_slam_nodelet)
+  # The nodelet on the live simulator: map -> odom, pose within 5 cm of ground
+  # truth, map cloud, save service, OctoMap read back, /map.
+  add_rostest(test/slam_sim.test DEPENDENCIES groundfusion_slam_nodelet evaluate_octomap)
+  # Bad input on every topic, services, dynamic_reconfigure, the standalone node.
+  add_rostest(test/slam_bad_input.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
 endif()

@@ -12,6 +12,7 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <depend>groundfusion_core</depend>
+  <depend>groundfusion_msgs</depend>
   <depend>roscpp</depend>
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
@@ -20,12 +21,16 @@
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
+  <depend>visualization_msgs</depend>
+  <depend>std_srvs</depend>
+  <depend>dynamic_reconfigure</depend>
+  <depend>liboctomap-dev</depend>
   <depend>message_filters</depend>
   <depend>tf2_ros</depend>
   <test_depend>rostest</test_depend>
   <test_depend>groundfusion_sim</test_depend>
-  <test_depend>rospy</test_depend>
   <test_depend>rosunit</test_depend>
+  <exec_depend>rospy</exec_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>

@@ -121,6 +121,30 @@ void SlamNodeConfig::validate() const {
   }
   if (!std::isfinite(map_publish_period_s)) invalid("map_publish_period_s", "non-finite", "must be finite");
   if (!std::isfinite(diagnostics_period_s)) invalid("diagnostics_period_s", "non-finite", "must be finite");
+  if (!std::isfinite(octomap_period_s)) invalid("octomap_period_s", "non-finite", "must be finite");
+  if (!(octomap_resolution_m >= 0.01 && octomap_resolution_m <= 1.0)) {
+    invalid("octomap_resolution_m", str(octomap_resolution_m), "must be in [0.01, 1] metres");
+  }
+  if (!(octomap_max_range_m > 0.0) || !std::isfinite(octomap_max_range_m)) {
+    invalid("octomap_max_range_m", str(octomap_max_range_m), "must be > 0");
+  }
+  if (octomap_ray_step_px < 1) invalid("octomap_ray_step_px", str(octomap_ray_step_px), "must be >= 1");
+  if (!(keyframe_distance_m >= 0.0) || !std::isfinite(keyframe_distance_m)) {
+    invalid("keyframe_distance_m", str(keyframe_distance_m), "must be >= 0");
+  }
+  if (!(keyframe_angle_deg >= 0.0) || !std::isfinite(keyframe_angle_deg)) {
+    invalid("keyframe_angle_deg", str(keyframe_angle_deg), "must be >= 0");
+  }
+  if (max_keyframes < 1) invalid("max_keyframes", str(max_keyframes), "must be >= 1");
+  if (!std::isfinite(floor_z_m)) invalid("floor_z_m", "non-finite", "must be finite");
+  if (!(min_obstacle_height_m >= 0.0) || !std::isfinite(min_obstacle_height_m)) {
+    invalid("min_obstacle_height_m", str(min_obstacle_height_m), "must be >= 0");
+  }
+  if (!(max_obstacle_height_m > min_obstacle_height_m) || !std::isfinite(max_obstacle_height_m)) {
+    invalid("max_obstacle_height_m", str(max_obstacle_height_m),
+            "must exceed min_obstacle_height_m = " + str(min_obstacle_height_m));
+  }
+  if (grid_topic.empty()) invalid("grid_topic", "''", "must not be empty");
 }
 
 std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() const {
@@ -143,7 +167,20 @@ std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() c
           {"tracking_config", tracking_config},
           {"fusion_config", fusion_config},
           {"map_publish_period_s", str(map_publish_period_s)},
-          {"diagnostics_period_s", str(diagnostics_period_s)}};
+          {"diagnostics_period_s", str(diagnostics_period_s)},
+          {"require_odometry", str(require_odometry)},
+          {"octomap_period_s", str(octomap_period_s)},
+          {"octomap_resolution_m", str(octomap_resolution_m)},
+          {"octomap_max_range_m", str(octomap_max_range_m)},
+          {"octomap_ray_step_px", str(octomap_ray_step_px)},
+          {"keyframe_distance_m", str(keyframe_distance_m)},
+          {"keyframe_angle_deg", str(keyframe_angle_deg)},
+          {"max_keyframes", str(max_keyframes)},
+          {"floor_z_m", str(floor_z_m)},
+          {"min_obstacle_height_m", str(min_obstacle_height_m)},
+          {"max_obstacle_height_m", str(max_obstacle_height_m)},
+          {"grid_topic", grid_topic},
+          {"shutdown_octomap_path", shutdown_octomap_path}};
 }
 
 SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
@@ -169,6 +206,19 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   r.get("fusion_config", c.fusion_config);
   r.get("map_publish_period_s", c.map_publish_period_s);
   r.get("diagnostics_period_s", c.diagnostics_period_s);
+  r.get("require_odometry", c.require_odometry);
+  r.get("octomap_period_s", c.octomap_period_s);
+  r.get("octomap_resolution_m", c.octomap_resolution_m);
+  r.get("octomap_max_range_m", c.octomap_max_range_m);
+  r.get("octomap_ray_step_px", c.octomap_ray_step_px);
+  r.get("keyframe_distance_m", c.keyframe_distance_m);
+  r.get("keyframe_angle_deg", c.keyframe_angle_deg);
+  r.get("max_keyframes", c.max_keyframes);
+  r.get("floor_z_m", c.floor_z_m);
+  r.get("min_obstacle_height_m", c.min_obstacle_height_m);
+  r.get("max_obstacle_height_m", c.max_obstacle_height_m);
+  r.get("grid_topic", c.grid_topic);
+  r.get("shutdown_octomap_path", c.shutdown_octomap_path);
   c.validate();
   return c;
 }

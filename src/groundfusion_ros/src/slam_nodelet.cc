@@ -3,9 +3,14 @@
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
+#include <groundfusion_msgs/TrackingHealth.h>
 #include <pluginlib/class_list_macros.hpp>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <boost/bind/bind.hpp>
+#include <cmath>
 #include <sstream>
 
 #include "groundfusion_core/camera/rgbd_frame.h"
@@ -17,7 +22,49 @@ namespace groundfusion_ros {
 
 namespace gf = groundfusion;
 
-SlamNodelet::~SlamNodelet() { diagnostics_timer_.stop(); }
+SlamNodelet::~SlamNodelet() {
+  diagnostics_timer_.stop();
+  input_watchdog_.stop();
+  cloud_timer_.stop();
+  octomap_timer_.stop();
+  rgb_sub_.unsubscribe();
+  depth_sub_.unsubscribe();
+  info_sub_.unsubscribe();
+  {
+    std::lock_guard<std::mutex> lock(export_mutex_);
+    export_stop_ = true;
+  }
+  export_cv_.notify_all();
+  if (export_thread_.joinable()) export_thread_.join();
+  if (configured_ && !config_.shutdown_octomap_path.empty()) {
+    try {
+      const MapSnapshot s = takeSnapshot(true);
+      const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomapConfig());
+      gf::writeOctoMapBinary(*tree, config_.shutdown_octomap_path);
+      ROS_INFO("groundfusion SLAM: OctoMap (%zu leaves) written to %s at shutdown",
+               static_cast<size_t>(tree->getNumLeafNodes()), config_.shutdown_octomap_path.c_str());
+    } catch (const std::exception& e) {
+      ROS_ERROR("groundfusion SLAM: cannot write the OctoMap at shutdown: %s", e.what());
+    }
+  }
+}
+
+gf::OctoMapConfig SlamNodelet::octomapConfig() const {
+  gf::OctoMapConfig c;
+  c.resolution_m = config_.octomap_resolution_m;
+  c.max_range_m = config_.octomap_max_range_m;
+  // Keyframe depth is stored at half resolution (320x240).
+  c.ray_step_px = std::max(1, config_.octomap_ray_step_px / 2);
+  return c;
+}
+
+gf::OccupancyGridConfig SlamNodelet::gridConfig() const {
+  gf::OccupancyGridConfig c;
+  c.floor_z_m = config_.floor_z_m;
+  c.min_obstacle_height_m = config_.min_obstacle_height_m;
+  c.max_obstacle_height_m = config_.max_obstacle_height_m;
+  return c;
+}
 
 void SlamNodelet::onInit() {
   ros::NodeHandle& nh = getNodeHandle();
@@ -29,15 +76,16 @@ void SlamNodelet::onInit() {
     // Core parameter files, then the ROS parameters that override them.
     if (!config_.tracking_config.empty()) system_config_.slam = gf::loadDenseSlamConfig(config_.tracking_config);
     if (!config_.fusion_config.empty()) gf::loadFusionConfig(config_.fusion_config, &system_config_);
-    system_config_.fusion.mode = gf::fusionModeFromString(config_.fusion_mode);
-    system_config_.fusion.balance_scale = config_.balance_scale;
-    system_config_.fusion.fixed_weight = config_.fixed_weight;
-    system_config_.fusion.weight_min = config_.weight_min;
-    system_config_.fusion.weight_max = config_.weight_max;
-    system_config_.fusion.validate();
+    std::string err;
+    if (!applyFusion(config_.fusion_mode, config_.balance_scale, config_.fixed_weight, config_.weight_min,
+                     config_.weight_max, &err)) {
+      throw ParameterError(err);
+    }
     if (config_.extrinsic_source != "tf") {
       T_B_C_ = gf::readExtrinsicYaml(config_.extrinsic_source).T_parent_child;
     }
+    octomapConfig().validate();
+    gridConfig().validate();
     configured_ = true;
   } catch (const std::exception& e) {
     // Fail loudly and stay inert: shutting the manager down would take the other
@@ -56,11 +104,50 @@ void SlamNodelet::onInit() {
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
     pose_pub_ = pnh.advertise<geometry_msgs::PoseStamped>("pose", 10);
     path_pub_ = pnh.advertise<nav_msgs::Path>("path", 1, true);
+    health_pub_ = pnh.advertise<groundfusion_msgs::TrackingHealth>("health", 10);
+    cloud_pub_ = pnh.advertise<sensor_msgs::PointCloud2>("map_cloud", 1);
+    markers_pub_ = pnh.advertise<visualization_msgs::MarkerArray>("octomap_markers", 1, true);
+    grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>(config_.grid_topic, 1, true);
     path_.header.frame_id = config_.map_frame;
+    save_srv_ = pnh.advertiseService("save_map", &SlamNodelet::onSaveMap, this);
+    reset_srv_ = pnh.advertiseService("reset", &SlamNodelet::onReset, this);
+    mode_srv_ = pnh.advertiseService("set_fusion_mode", &SlamNodelet::onSetFusionMode, this);
+    reconfigure_server_ =
+        std::make_unique<dynamic_reconfigure::Server<SlamFusionConfig>>(reconfigure_mutex_, pnh);
+    {
+      // The server starts from the parameter server (the values just loaded).
+      SlamFusionConfig initial;
+      initial.fusion_mode = config_.fusion_mode;
+      initial.balance_scale = config_.balance_scale;
+      initial.fixed_weight = config_.fixed_weight;
+      initial.weight_min = config_.weight_min;
+      initial.weight_max = config_.weight_max;
+      reconfigure_server_->updateConfig(initial);
+    }
+    reconfigure_server_->setCallback(boost::bind(&SlamNodelet::onReconfigure, this,
+                                                 boost::placeholders::_1, boost::placeholders::_2));
+
     const int q = config_.sync_queue_size;
     rgb_sub_.subscribe(nh, config_.rgb_topic, q);
     depth_sub_.subscribe(nh, config_.depth_topic, q);
     info_sub_.subscribe(nh, config_.camera_info_topic, q);
+    // Arrival times for the input watchdog (a missing topic stalls the sync silently).
+    rgb_sub_.registerCallback(boost::function<void(const sensor_msgs::ImageConstPtr&)>(
+        [this](const sensor_msgs::ImageConstPtr&) {
+          std::lock_guard<std::mutex> l(input_mutex_);
+          rgb_seen_ = ros::WallTime::now();
+        }));
+    depth_sub_.registerCallback(boost::function<void(const sensor_msgs::ImageConstPtr&)>(
+        [this](const sensor_msgs::ImageConstPtr&) {
+          std::lock_guard<std::mutex> l(input_mutex_);
+          depth_seen_ = ros::WallTime::now();
+        }));
+    info_sub_.registerCallback(boost::function<void(const sensor_msgs::CameraInfoConstPtr&)>(
+        [this](const sensor_msgs::CameraInfoConstPtr&) {
+          std::lock_guard<std::mutex> l(input_mutex_);
+          info_seen_ = ros::WallTime::now();
+        }));
+    input_watchdog_ = nh.createWallTimer(ros::WallDuration(1.0), &SlamNodelet::checkInputs, this);
     using namespace boost::placeholders;
     if (config_.approximate_sync) {
       approx_sync_ = std::make_unique<message_filters::Synchronizer<ApproxPolicy>>(
@@ -72,12 +159,115 @@ void SlamNodelet::onInit() {
           ExactPolicy(q), rgb_sub_, depth_sub_, info_sub_);
       exact_sync_->registerCallback(boost::bind(&SlamNodelet::onFrame, this, _1, _2, _3));
     }
+    if (config_.map_publish_period_s > 0.0) {
+      cloud_timer_ = nh.createTimer(ros::Duration(config_.map_publish_period_s), &SlamNodelet::publishMapCloud, this);
+    }
+    export_thread_ = std::thread(&SlamNodelet::exportLoop, this);
+    if (config_.octomap_period_s > 0.0) {
+      octomap_timer_ = nh.createTimer(ros::Duration(config_.octomap_period_s), [this](const ros::TimerEvent&) {
+        {
+          std::lock_guard<std::mutex> lock(export_mutex_);
+          export_requested_ = true;
+        }
+        export_cv_.notify_one();
+      });
+    }
   }
 
   const double period = configured_ ? config_.diagnostics_period_s : 1.0;
   if (period > 0.0) {
     diagnostics_timer_ = nh.createTimer(ros::Duration(period), &SlamNodelet::publishDiagnostics, this);
   }
+}
+
+bool SlamNodelet::applyFusion(const std::string& mode, double balance_scale, double fixed_weight,
+                              double weight_min, double weight_max, std::string* error) {
+  SlamNodeConfig candidate = config_;
+  candidate.fusion_mode = mode;
+  candidate.balance_scale = balance_scale;
+  candidate.fixed_weight = fixed_weight;
+  candidate.weight_min = weight_min;
+  candidate.weight_max = weight_max;
+  gf::FusionConfig fusion = system_config_.fusion;
+  try {
+    candidate.validate();
+    fusion.mode = gf::fusionModeFromString(mode);
+    fusion.balance_scale = balance_scale;
+    fusion.fixed_weight = fixed_weight;
+    fusion.weight_min = weight_min;
+    fusion.weight_max = weight_max;
+    fusion.validate();
+    if (system_) system_->setFusionConfig(fusion);
+  } catch (const std::exception& e) {
+    *error = e.what();
+    return false;
+  }
+  config_ = candidate;
+  system_config_.fusion = fusion;
+  return true;
+}
+
+void SlamNodelet::onReconfigure(SlamFusionConfig& c, uint32_t /*level*/) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::string err;
+  if (!applyFusion(c.fusion_mode, c.balance_scale, c.fixed_weight, c.weight_min, c.weight_max, &err)) {
+    NODELET_ERROR("dynamic_reconfigure: fusion parameters refused, keeping the previous ones: %s", err.c_str());
+    // Report back what is in effect.
+    c.fusion_mode = config_.fusion_mode;
+    c.balance_scale = config_.balance_scale;
+    c.fixed_weight = config_.fixed_weight;
+    c.weight_min = config_.weight_min;
+    c.weight_max = config_.weight_max;
+    return;
+  }
+  NODELET_INFO("fusion: mode %s, balance_scale %g, fixed_weight %g, weight [%g, %g]",
+               config_.fusion_mode.c_str(), config_.balance_scale, config_.fixed_weight, config_.weight_min,
+               config_.weight_max);
+}
+
+bool SlamNodelet::onSetFusionMode(groundfusion_msgs::SetFusionMode::Request& req,
+                                  groundfusion_msgs::SetFusionMode::Response& res) {
+  SlamFusionConfig current;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::string err;
+    res.success = applyFusion(req.mode, config_.balance_scale, config_.fixed_weight, config_.weight_min,
+                              config_.weight_max, &err);
+    res.message = res.success ? "fusion mode is now " + config_.fusion_mode : err;
+    current.fusion_mode = config_.fusion_mode;
+    current.balance_scale = config_.balance_scale;
+    current.fixed_weight = config_.fixed_weight;
+    current.weight_min = config_.weight_min;
+    current.weight_max = config_.weight_max;
+  }
+  if (res.success) {
+    reconfigure_server_->updateConfig(current);  // keep dynamic_reconfigure in step
+    NODELET_INFO("set_fusion_mode: %s", res.message.c_str());
+  } else {
+    NODELET_ERROR("set_fusion_mode refused: %s", res.message.c_str());
+  }
+  return true;
+}
+
+bool SlamNodelet::onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  resetMapLocked();
+  res.success = true;
+  res.message = "map, keyframes and path cleared; the next frame starts a new map";
+  NODELET_INFO("reset: %s", res.message.c_str());
+  return true;
+}
+
+void SlamNodelet::resetMapLocked() {
+  if (system_) {
+    failures_base_ += system_->stats().failures;
+    recoveries_base_ += system_->stats().recoveries;
+  }
+  system_.reset();
+  keyframes_.clear();
+  path_.poses.clear();
+  last_stamp_ = ros::Time();
+  last_result_ = gf::SystemFrameResult();
 }
 
 bool SlamNodelet::lookupOdometry(const ros::Time& stamp, gf::SE3* T_O_B, std::string* error) {
@@ -87,7 +277,7 @@ bool SlamNodelet::lookupOdometry(const ros::Time& stamp, gf::SE3* T_O_B, std::st
     *T_O_B = toSE3(t.transform);
     return true;
   } catch (const tf2::TransformException& e) {
-    *error = std::string("no odometry (") + config_.odom_frame + " -> " + config_.base_frame +
+    *error = std::string("no odometry (TF ") + config_.odom_frame + " -> " + config_.base_frame +
              ") at the image stamp: " + e.what();
     return false;
   }
@@ -100,7 +290,15 @@ bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::strin
       last_problem_ = "camera_info changed size from " + camera_.toString() + " to " + camera.toString();
       return false;
     }
+    if (camera_frame != camera_frame_) {
+      last_problem_ = "the depth image's frame changed from '" + camera_frame_ + "' to '" + camera_frame + "'";
+      return false;
+    }
     return true;
+  }
+  if (camera_frame.empty()) {
+    last_problem_ = "the depth image has an empty header.frame_id (needed for the camera extrinsic)";
+    return false;
   }
   if (config_.extrinsic_source == "tf") {
     try {
@@ -108,11 +306,19 @@ bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::strin
           config_.base_frame, camera_frame, stamp, ros::Duration(config_.tf_wait_s));
       T_B_C_ = toSE3(t.transform);
     } catch (const tf2::TransformException& e) {
-      last_problem_ = "no camera extrinsic (" + config_.base_frame + " -> " + camera_frame + "): " + e.what();
+      last_problem_ = "no camera extrinsic (TF " + config_.base_frame + " -> " + camera_frame + "): " + e.what();
       return false;
     }
   }
+  gf::SE3 T_O_B0;
+  std::string err;
+  const bool have_odo = lookupOdometry(stamp, &T_O_B0, &err);
+  if (!have_odo && config_.require_odometry && system_config_.fusion.mode != gf::FusionMode::kVisual) {
+    last_problem_ = err;
+    return false;
+  }
   camera_ = camera;
+  camera_frame_ = camera_frame;
   gf::SlamSystemConfig c = system_config_;
   c.slam.camera = camera;
   try {
@@ -121,12 +327,91 @@ bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::strin
     last_problem_ = std::string("cannot start the SLAM system: ") + e.what();
     return false;
   }
-  gf::SE3 T_O_B0;
-  std::string err;
-  T_map_W_ = (lookupOdometry(stamp, &T_O_B0, &err) ? T_O_B0 : gf::SE3()) * T_B_C_;
+  // A new map continues from the current map -> odom correction (identity at start).
+  T_map_W_ = T_map_odom_ * (have_odo ? T_O_B0 : gf::SE3()) * T_B_C_;
   NODELET_INFO("SLAM started: camera %s in frame %s, fusion mode %s", camera.toString().c_str(),
                camera_frame.c_str(), config_.fusion_mode.c_str());
   return true;
+}
+
+void SlamNodelet::maybeAddKeyframe(const gf::SE3& T_W_C, const cv::Mat& depth_m) {
+  if (!keyframes_.empty()) {
+    const gf::SE3& last = keyframes_.back().T_W_C;
+    const bool far = gf::translationDistance(last, T_W_C) >= config_.keyframe_distance_m;
+    const bool turned = gf::rotationDistance(last, T_W_C) >= config_.keyframe_angle_deg * M_PI / 180.0;
+    if (!far && !turned) return;
+  }
+  gf::KeyframeDepth kf;
+  kf.T_W_C = T_W_C;
+  kf.camera = camera_.level(1);
+  kf.depth_m = gf::downsampleDepth(depth_m);
+  keyframes_.push_back(std::move(kf));
+  if (static_cast<int>(keyframes_.size()) > config_.max_keyframes) keyframes_.erase(keyframes_.begin());
+}
+
+void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& problem) {
+  groundfusion_msgs::TrackingHealth h;
+  h.header.stamp = stamp;
+  h.header.frame_id = config_.map_frame;
+  h.fusion_mode = config_.fusion_mode;
+  h.state = system_ ? gf::toString(system_->state()) : "initializing";
+  h.problem = problem;
+  if (problem.empty()) {
+    const auto& th = last_result_.frame.tracking.health;
+    h.weight = last_result_.fusion.weight;
+    h.distance = last_result_.fusion.distance;
+    h.icp_inlier_ratio = th.icp_inlier_ratio;
+    h.icp_rmse_m = th.icp_rmse_m;
+    h.odometry_used = last_result_.odometry_used;
+    h.fused = last_result_.fused;
+    h.processing_time_s = last_result_.frame.times.total_ms * 1e-3;
+    h.latency_s = last_latency_s_;
+  }
+  h.frames_in = static_cast<uint32_t>(frames_in_);
+  h.frames_processed = static_cast<uint32_t>(frames_processed_);
+  h.frames_dropped = static_cast<uint32_t>(frames_dropped_);
+  h.frames_rejected = static_cast<uint32_t>(frames_rejected_);
+  h.failures = static_cast<uint32_t>(failures_base_ + (system_ ? system_->stats().failures : 0));
+  h.recoveries = static_cast<uint32_t>(recoveries_base_ + (system_ ? system_->stats().recoveries : 0));
+  if (system_) {
+    const gf::SurfelMapStats ms = system_->map().stats();
+    h.surfels = ms.active + ms.inactive;
+  }
+  health_pub_.publish(h);
+}
+
+void SlamNodelet::logProblem(const ros::Time& stamp, const std::string& why) {
+  const std::string kind = why.substr(0, why.find_first_of(":0123456789"));
+  const ros::WallTime now = ros::WallTime::now();
+  auto it = problem_logged_.find(kind);
+  if (it != problem_logged_.end() && (now - it->second).toSec() < kProblemThrottleS) return;
+  problem_logged_[kind] = now;
+  NODELET_ERROR("frame at %.3f skipped: %s", stamp.toSec(), why.c_str());
+}
+
+void SlamNodelet::checkInputs(const ros::WallTimerEvent&) {
+  constexpr double kSilentS = 2.0;
+  std::string problem;
+  {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    const ros::WallTime now = ros::WallTime::now();
+    auto recent = [&](const ros::WallTime& t) { return !t.isZero() && (now - t).toSec() < kSilentS; };
+    if (recent(synced_seen_) || !(recent(rgb_seen_) || recent(depth_seen_) || recent(info_seen_))) return;
+    std::vector<std::string> silent;
+    if (!recent(rgb_seen_)) silent.push_back("colour (" + config_.rgb_topic + ")");
+    if (!recent(depth_seen_)) silent.push_back("depth (" + config_.depth_topic + ")");
+    if (!recent(info_seen_)) silent.push_back("camera_info (" + config_.camera_info_topic + ")");
+    if (silent.empty()) {
+      problem = "colour, depth and camera_info arrive but never synchronise (stamps differ by more than "
+                "max_sync_dt_s = " + std::to_string(config_.max_sync_dt_s) + " s?)";
+    } else {
+      problem = "no synchronised frame for " + std::to_string(kSilentS) + " s: nothing on";
+      for (size_t i = 0; i < silent.size(); ++i) problem += (i ? ", " : " ") + silent[i];
+    }
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  last_problem_ = problem;
+  logProblem(ros::Time::now(), problem);
 }
 
 void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
@@ -139,17 +424,28 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   }
   ++frames_in_;
   const ros::Time stamp = depth_msg->header.stamp;
+  {
+    std::lock_guard<std::mutex> input_lock(input_mutex_);
+    synced_seen_ = ros::WallTime::now();
+  }
   auto reject = [&](const std::string& why) {
     ++frames_rejected_;
     last_problem_ = why;
-    NODELET_ERROR_THROTTLE(2.0, "frame at %.3f skipped: %s", stamp.toSec(), why.c_str());
+    logProblem(stamp, why);
+    publishHealth(stamp, why);
   };
   if (!last_stamp_.isZero() && stamp + ros::Duration(1.0) < last_stamp_) {
-    NODELET_WARN("time went backwards (%.3f after %.3f, e.g. a looping rosbag): resetting the map",
-                 stamp.toSec(), last_stamp_.toSec());
-    system_.reset();
-    path_.poses.clear();
-    last_stamp_ = ros::Time();
+    NODELET_ERROR("time went backwards (%.3f after %.3f, e.g. a looping rosbag): resetting the map",
+                  stamp.toSec(), last_stamp_.toSec());
+    last_problem_ = "time went backwards from " + std::to_string(last_stamp_.toSec()) + " to " +
+                    std::to_string(stamp.toSec()) + ": map reset";
+    resetMapLocked();
+    T_map_odom_ = gf::SE3();  // a new session (the odometry restarts with the bag)
+    tf_buffer_->clear();
+  } else if (!last_stamp_.isZero() && stamp <= last_stamp_) {
+    // Small steps back or repeats (out-of-order or duplicated messages).
+    return reject("image stamp " + std::to_string(stamp.toSec()) + " is not after the last processed " +
+                  std::to_string(last_stamp_.toSec()) + " (time going backwards)");
   }
   cv::Mat rgb, depth;
   gf::PinholeCamera camera;
@@ -164,7 +460,7 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   }
   if (!ensureSystem(camera, depth_msg->header.frame_id, stamp)) return reject(last_problem_);
 
-  // Odometry at the image stamp through TF; without it the frame is tracked visually.
+  // Odometry at the image stamp through TF.
   gf::SE3 T_O_B;
   const bool have_odo = lookupOdometry(stamp, &T_O_B, &err);
   if (have_odo) {
@@ -178,6 +474,7 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
       NODELET_WARN_THROTTLE(2.0, "odometry: %s", ins.message.c_str());
     }
   } else if (system_config_.fusion.mode != gf::FusionMode::kVisual) {
+    if (config_.require_odometry) return reject(err);
     NODELET_WARN_THROTTLE(5.0, "%s; tracking visually", err.c_str());
   }
 
@@ -192,6 +489,7 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   ++frames_processed_;
   last_stamp_ = stamp;
   last_result_ = r;
+  if (r.fused) maybeAddKeyframe(r.T_W_C, depth);
 
   const gf::SE3 T_map_C = T_map_W_ * r.T_W_C;
   geometry_msgs::PoseStamped pose;
@@ -199,19 +497,107 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   pose.header.frame_id = config_.map_frame;
   pose.pose = toPose(T_map_C);
   pose_pub_.publish(pose);
+  last_latency_s_ = (ros::Time::now() - stamp).toSec();
   path_.poses.push_back(pose);
   path_.header.stamp = stamp;
   path_pub_.publish(path_);
   if (have_odo) {
     // map -> odom such that map -> odom -> base equals the SLAM estimate.
     const gf::SE3 T_map_B = T_map_C * T_B_C_.inverse();
+    T_map_odom_ = T_map_B * T_O_B.inverse();
     geometry_msgs::TransformStamped tf;
     tf.header.stamp = stamp;
     tf.header.frame_id = config_.map_frame;
     tf.child_frame_id = config_.odom_frame;
-    tf.transform = toTransform(T_map_B * T_O_B.inverse());
+    tf.transform = toTransform(T_map_odom_);
     tf_broadcaster_.sendTransform(tf);
   }
+  publishHealth(stamp, "");
+}
+
+MapSnapshot SlamNodelet::takeSnapshot(bool with_surfels) {
+  MapSnapshot s;
+  std::lock_guard<std::mutex> lock(mutex_);
+  s.T_map_W = T_map_W_;
+  s.keyframes = keyframes_;  // shallow cv::Mat copies: stored keyframes are never written
+  if (!system_) return s;
+  const gf::SurfelMap& map = system_->map();
+  s.surfels_total = map.active().size() + map.inactive().size();
+  if (with_surfels) {
+    const float stable = map.config().confidence_stable;
+    s.positions_W.reserve(s.surfels_total);
+    s.normals_W.reserve(s.surfels_total);
+    s.colours.reserve(s.surfels_total);
+    for (const gf::SurfelArray* a : {&map.active(), &map.inactive()}) {
+      for (size_t i = 0; i < a->size(); ++i) {
+        if (a->confidence[i] < stable) continue;
+        s.positions_W.emplace_back(a->px[i], a->py[i], a->pz[i]);
+        s.normals_W.emplace_back(a->nx[i], a->ny[i], a->nz[i]);
+        s.colours.push_back({static_cast<uint8_t>(std::clamp(a->red[i], 0.0f, 255.0f)),
+                             static_cast<uint8_t>(std::clamp(a->green[i], 0.0f, 255.0f)),
+                             static_cast<uint8_t>(std::clamp(a->blue[i], 0.0f, 255.0f))});
+      }
+    }
+  }
+  s.trajectory_map.reserve(system_->trajectory().size());
+  for (const gf::StampedPose& p : system_->trajectory()) s.trajectory_map.push_back({p.t, T_map_W_ * p.T});
+  return s;
+}
+
+void SlamNodelet::publishMapCloud(const ros::TimerEvent&) {
+  if (cloud_pub_.getNumSubscribers() == 0) return;
+  const MapSnapshot s = takeSnapshot(true);
+  if (s.positions_W.empty()) return;
+  cloud_pub_.publish(toPointCloud2(s, config_.map_frame, ros::Time::now()));
+}
+
+void SlamNodelet::exportLoop() {
+  // Below the tracking thread: the OctoMap build may take a second or more.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(export_mutex_);
+      export_cv_.wait(lock, [this] { return export_requested_ || export_stop_; });
+      if (export_stop_) return;
+      export_requested_ = false;
+    }
+    try {
+      const MapSnapshot s = takeSnapshot(true);
+      if (s.positions_W.empty()) continue;
+      const ros::WallTime t0 = ros::WallTime::now();
+      gf::OctoMapStats stats;
+      const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomapConfig(), &stats);
+      const ros::Time stamp = ros::Time::now();
+      const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gridConfig());
+      grid_pub_.publish(toOccupancyGridMsg(grid, config_.map_frame, stamp, config_.floor_z_m));
+      markers_pub_.publish(octomapMarkers(*tree, config_.map_frame, stamp, config_.floor_z_m,
+                                          config_.floor_z_m + config_.max_obstacle_height_m));
+      NODELET_DEBUG("OctoMap: %zu occupied / %zu free leaves from %zu surfels and %zu keyframes in %.2f s",
+                    stats.occupied_leaves, stats.free_leaves, stats.surfels_used, s.keyframes.size(),
+                    (ros::WallTime::now() - t0).toSec());
+    } catch (const std::exception& e) {
+      NODELET_ERROR_THROTTLE(10.0, "OctoMap / grid export failed: %s", e.what());
+    }
+  }
+}
+
+bool SlamNodelet::onSaveMap(groundfusion_msgs::SaveMap::Request& req, groundfusion_msgs::SaveMap::Response& res) {
+  const MapSnapshot s = takeSnapshot(true);
+  SaveResult r;
+  if (s.positions_W.empty()) {
+    r.message = "save_map: the map is empty (no stable surfels yet); nothing written";
+  } else {
+    r = saveMapFiles(req.directory, s, octomapConfig(), gridConfig());
+  }
+  res.success = r.success;
+  res.message = r.message;
+  res.files = r.files;
+  if (r.success) {
+    NODELET_INFO("%s", r.message.c_str());
+  } else {
+    NODELET_ERROR("%s", r.message.c_str());
+  }
+  return true;
 }
 
 void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
@@ -233,16 +619,14 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
     diagnostics_pub_.publish(array);
     return;
   }
-  status.level = diagnostic_msgs::DiagnosticStatus::OK;
-  status.message = "configured";
-  for (const auto& [key, value] : config_.toKeyValues()) add(status, key, value);
-  array.status.push_back(status);
-
   diagnostic_msgs::DiagnosticStatus track;
   track.name = getName() + ": tracking";
   track.hardware_id = "groundfusion";
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    status.level = diagnostic_msgs::DiagnosticStatus::OK;
+    status.message = "configured";
+    for (const auto& [key, value] : config_.toKeyValues()) add(status, key, value);
     if (!system_) {
       track.level = diagnostic_msgs::DiagnosticStatus::WARN;
       track.message = last_problem_.empty() ? "waiting for RGB-D input" : last_problem_;
@@ -257,8 +641,9 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
       add(track, "icp_inlier_ratio", std::to_string(h.icp_inlier_ratio));
       add(track, "icp_rmse_m", std::to_string(h.icp_rmse_m));
       add(track, "odometry_used", last_result_.odometry_used ? "true" : "false");
-      add(track, "failures", std::to_string(system_->stats().failures));
-      add(track, "recoveries", std::to_string(system_->stats().recoveries));
+      add(track, "failures", std::to_string(failures_base_ + system_->stats().failures));
+      add(track, "recoveries", std::to_string(recoveries_base_ + system_->stats().recoveries));
+      add(track, "keyframes", std::to_string(keyframes_.size()));
     }
     add(track, "frames_in", std::to_string(frames_in_));
     add(track, "frames_processed", std::to_string(frames_processed_));
@@ -266,6 +651,7 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
     add(track, "frames_rejected", std::to_string(frames_rejected_));
     if (!last_problem_.empty()) add(track, "last_problem", last_problem_);
   }
+  array.status.push_back(status);
   array.status.push_back(track);
   diagnostics_pub_.publish(array);
 }

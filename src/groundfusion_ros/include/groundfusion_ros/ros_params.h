@@ -46,9 +46,29 @@ struct SlamNodeConfig {
   // Core parameter files ("" = built-in defaults): tracker/map and fusion.
   std::string tracking_config;
   std::string fusion_config;
+  // Odometry: in a fused mode (all but `visual`), a frame without odometry at its
+  // stamp is skipped with an error (true) or tracked visually with a warning (false).
+  bool require_odometry = true;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics
+  // OctoMap and 2D grid: rebuilt on a background thread every octomap_period_s
+  // (<= 0: only on the save service and at shutdown).
+  double octomap_period_s = 5.0;
+  double octomap_resolution_m = 0.05;
+  double octomap_max_range_m = 4.0;     // free-space rays are cut here
+  int octomap_ray_step_px = 4;          // every n-th keyframe pixel (of 640x480) casts a ray
+  // Keyframes for free-space carving: a fused frame this far from the last one.
+  double keyframe_distance_m = 0.2;
+  double keyframe_angle_deg = 15.0;
+  int max_keyframes = 400;              // oldest dropped beyond this
+  // Height band of the 2D grid, in the map frame (z up, floor at floor_z_m).
+  double floor_z_m = 0.0;
+  double min_obstacle_height_m = 0.05;  // above the floor
+  double max_obstacle_height_m = 1.7;   // the robot's height (with the camera shelf)
+  std::string grid_topic = "/map";
+  // Written (atomically) when the nodelet shuts down; "" = nothing written.
+  std::string shutdown_octomap_path;
 
   /// Throws ParameterError naming the first invalid parameter.
   void validate() const;

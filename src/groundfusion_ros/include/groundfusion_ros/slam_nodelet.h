@@ -5,18 +5,30 @@
 //              approximate or exact by parameter); odometry through TF
 //              (odom_frame -> base_frame at each image stamp, waiting tf_wait_s)
 //  publishes   ~pose (geometry_msgs/PoseStamped, camera in map_frame), ~path
-//              (nav_msgs/Path), TF map_frame -> odom_frame (REP-105), /diagnostics
-//              (configuration, tracking state, fusion weight a, disagreement d,
-//              inlier ratio, residual, frames in / processed / dropped / rejected)
+//              (nav_msgs/Path, latched), ~health (groundfusion_msgs/TrackingHealth,
+//              every frame taken), ~map_cloud (sensor_msgs/PointCloud2, stable
+//              surfels, every map_publish_period_s while subscribed),
+//              ~octomap_markers (visualization_msgs/MarkerArray, latched),
+//              grid_topic (nav_msgs/OccupancyGrid, latched, default /map),
+//              TF map_frame -> odom_frame (REP-105), /diagnostics
+//  services    ~save_map (groundfusion_msgs/SaveMap), ~reset (std_srvs/Trigger),
+//              ~set_fusion_mode (groundfusion_msgs/SetFusionMode);
+//              dynamic_reconfigure (cfg/SlamFusion.cfg) for the fusion parameters
 // The map frame is the odom frame at the first processed frame (z up, floor
 // plane), so the map is gravity-aligned for the OctoMap and the 2D grid.
 //
 // Threading: the sync callback runs on a manager thread; a frame that arrives
 // while the previous one is still being processed is dropped (counted), so the
-// node never falls behind the camera. `mutex_` guards the system and the
-// statistics; the diagnostics timer takes it too.
+// node never falls behind the camera. `mutex_` guards the system, keyframes and
+// statistics; the timers and services take it only to copy a MapSnapshot (a
+// few ms). The OctoMap, markers and grid are built from the snapshot on a
+// background thread at a lower CPU priority (nice +10), so heavy exports never
+// stall tracking; the map cloud is converted outside the lock.
 #pragma once
 
+#include <dynamic_reconfigure/server.h>
+#include <groundfusion_msgs/SaveMap.h>
+#include <groundfusion_msgs/SetFusionMode.h>
 #include <message_filters/subscriber.h>
 #include <message_filters/sync_policies/approximate_time.h>
 #include <message_filters/sync_policies/exact_time.h>
@@ -26,15 +38,24 @@
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_broadcaster.h>
 #include <tf2_ros/transform_listener.h>
 
+#include <boost/thread/recursive_mutex.hpp>
+#include <condition_variable>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
+#include <vector>
 
+#include "groundfusion_core/navmap/octomap_export.h"
 #include "groundfusion_core/system/slam_system.h"
+#include "groundfusion_ros/SlamFusionConfig.h"
+#include "groundfusion_ros/map_outputs.h"
 #include "groundfusion_ros/ros_params.h"
 
 namespace groundfusion_ros {
@@ -54,10 +75,38 @@ class SlamNodelet : public nodelet::Nodelet {
   void onFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
                const sensor_msgs::CameraInfoConstPtr& info);
   void publishDiagnostics(const ros::TimerEvent&);
+  void publishMapCloud(const ros::TimerEvent&);
+  void exportLoop();  // the background OctoMap / grid thread
+  bool onSaveMap(groundfusion_msgs::SaveMap::Request& req, groundfusion_msgs::SaveMap::Response& res);
+  bool onReset(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool onSetFusionMode(groundfusion_msgs::SetFusionMode::Request& req,
+                       groundfusion_msgs::SetFusionMode::Response& res);
+  void onReconfigure(SlamFusionConfig& config, uint32_t level);
+  /// Validates and applies fusion parameters (to the running system too).
+  /// Caller holds mutex_. Returns false with a message naming the bad value.
+  bool applyFusion(const std::string& mode, double balance_scale, double fixed_weight,
+                   double weight_min, double weight_max, std::string* error);
   /// Creates the system on the first frame (needs intrinsics and the extrinsic).
   bool ensureSystem(const groundfusion::PinholeCamera& camera, const std::string& camera_frame,
                     const ros::Time& stamp);
   bool lookupOdometry(const ros::Time& stamp, groundfusion::SE3* T_O_B, std::string* error);
+  /// Drops the map, keyframes and path (caller holds mutex_); the next frame
+  /// starts a new map at the current map -> odom correction.
+  void resetMapLocked();
+  void maybeAddKeyframe(const groundfusion::SE3& T_W_C, const cv::Mat& depth_m);
+  /// Copies the stable surfels, keyframes and trajectory (takes mutex_).
+  MapSnapshot takeSnapshot(bool with_surfels);
+  void publishHealth(const ros::Time& stamp, const std::string& problem);
+  /// Logs `why` as an error at most once per kProblemThrottleS for each kind of
+  /// problem (the text up to its first ':' or digit), so that different
+  /// problems in a row are all named. Caller holds mutex_.
+  void logProblem(const ros::Time& stamp, const std::string& why);
+  /// Wall-clock watchdog: one input topic publishing while another is silent
+  /// (e.g. no camera_info) means no synchronised frame: say which is missing.
+  void checkInputs(const ros::WallTimerEvent&);
+  static constexpr double kProblemThrottleS = 2.0;
+  groundfusion::OctoMapConfig octomapConfig() const;
+  groundfusion::OccupancyGridConfig gridConfig() const;
 
   SlamNodeConfig config_;
   bool configured_ = false;
@@ -67,12 +116,17 @@ class SlamNodelet : public nodelet::Nodelet {
   std::mutex mutex_;
   std::unique_ptr<groundfusion::SlamSystem> system_;
   groundfusion::PinholeCamera camera_;
+  std::string camera_frame_;
   groundfusion::SE3 T_B_C_;
-  groundfusion::SE3 T_map_W_;  // first camera frame in the map (= odom at start)
+  groundfusion::SE3 T_map_W_;     // SLAM world (first camera frame) in the map
+  groundfusion::SE3 T_map_odom_;  // last published map -> odom correction
   ros::Time last_stamp_;
   std::string last_problem_;
   groundfusion::SystemFrameResult last_result_;
+  double last_latency_s_ = 0.0;
+  std::vector<groundfusion::KeyframeDepth> keyframes_;
   unsigned long frames_in_ = 0, frames_processed_ = 0, frames_dropped_ = 0, frames_rejected_ = 0;
+  unsigned long failures_base_ = 0, recoveries_base_ = 0;  // from systems before a reset
 
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
@@ -81,9 +135,25 @@ class SlamNodelet : public nodelet::Nodelet {
   message_filters::Subscriber<sensor_msgs::CameraInfo> info_sub_;
   std::unique_ptr<message_filters::Synchronizer<ApproxPolicy>> approx_sync_;
   std::unique_ptr<message_filters::Synchronizer<ExactPolicy>> exact_sync_;
-  ros::Publisher pose_pub_, path_pub_, diagnostics_pub_;
+  ros::Publisher pose_pub_, path_pub_, diagnostics_pub_, health_pub_, cloud_pub_, markers_pub_, grid_pub_;
+  ros::ServiceServer save_srv_, reset_srv_, mode_srv_;
   nav_msgs::Path path_;
-  ros::Timer diagnostics_timer_;
+  ros::Timer diagnostics_timer_, cloud_timer_, octomap_timer_;
+  ros::WallTimer input_watchdog_;
+  std::map<std::string, ros::WallTime> problem_logged_;  // throttle per kind of problem
+  // Last wall time a message arrived on rgb / depth / camera_info, and a frame was synchronised.
+  std::mutex input_mutex_;
+  ros::WallTime rgb_seen_, depth_seen_, info_seen_, synced_seen_;
+
+  boost::recursive_mutex reconfigure_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<SlamFusionConfig>> reconfigure_server_;
+
+  // Background export thread: woken by octomap_timer_ or stop.
+  std::thread export_thread_;
+  std::mutex export_mutex_;
+  std::condition_variable export_cv_;
+  bool export_requested_ = false;
+  bool export_stop_ = false;
 };
 
 }  // namespace groundfusion_ros

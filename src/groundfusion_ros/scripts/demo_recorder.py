@@ -1,0 +1,166 @@
+#!/usr/bin/python3
+"""The demo's conductor: records the ground truth and the SLAM nodelet's health
+while the simulator drives its scripted scenario, then saves the map and ends
+the launch.
+
+It records /ground_truth/camera_pose (T_world_C, TUM) and the camera intrinsics
+(/camera/rgb/camera_info), and every ~health message of the SLAM nodelet. The
+drive is over when the true camera pose has not changed (1 mm, 0.1 deg) for
+~still_s of simulated time after it moved at least 0.5 m, or at ~max_duration_s;
+it then waits ~settle_s, calls ~save_service with ~out_dir, and writes into
+~out_dir: groundtruth.txt, camera.txt (`width height fx fy cx cy`) and
+health.csv, plus summary.json with the frame counts and the latency from image
+stamp to pose (median, 90th percentile). Then it shuts down (run it with
+required="true" so the launch ends with it).
+
+Parameters (~): out_dir (required), save_service (/slam/save_map), health_topic
+(/slam/health), still_s (3.0), settle_s (2.0), max_duration_s (300.0, simulated).
+"""
+import json
+import math
+import os
+import threading
+import time
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import PoseStamped
+from groundfusion_msgs.msg import TrackingHealth
+from groundfusion_msgs.srv import SaveMap
+from sensor_msgs.msg import CameraInfo
+
+
+def write_atomic(path, text):
+    tmp = path + '.tmp'
+    with open(tmp, 'w') as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Recorder(object):
+    def __init__(self):
+        self.out_dir = rospy.get_param('~out_dir', '')
+        if not self.out_dir:
+            raise rospy.ROSInitException('~out_dir is required (the folder for the map and the results)')
+        os.makedirs(self.out_dir, exist_ok=True)
+        self.save_service = rospy.get_param('~save_service', '/slam/save_map')
+        self.still_s = float(rospy.get_param('~still_s', 3.0))
+        self.settle_s = float(rospy.get_param('~settle_s', 2.0))
+        self.max_duration_s = float(rospy.get_param('~max_duration_s', 300.0))
+        self.lock = threading.Lock()
+        self.gt = []
+        self.health = []
+        self.camera = None
+        self.moved = 0.0
+        self.start = None
+        self.last_change = None
+        self.last_pose = None
+        rospy.Subscriber('/ground_truth/camera_pose', PoseStamped, self.on_gt, queue_size=200)
+        rospy.Subscriber(rospy.get_param('~health_topic', '/slam/health'), TrackingHealth, self.on_health,
+                         queue_size=200)
+        rospy.Subscriber('/camera/rgb/camera_info', CameraInfo, self.on_info, queue_size=1)
+
+    def on_info(self, msg):
+        with self.lock:
+            self.camera = (msg.width, msg.height, msg.K[0], msg.K[4], msg.K[2], msg.K[5])
+
+    def on_gt(self, msg):
+        p, q = msg.pose.position, msg.pose.orientation
+        row = (msg.header.stamp.to_sec(), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+        with self.lock:
+            if self.gt and row[0] <= self.gt[-1][0]:
+                return
+            self.gt.append(row)
+            if self.start is None:
+                self.start = self.last_pose = row
+                self.last_change = row[0]
+                return
+            dp = math.dist(row[1:4], self.last_pose[1:4])
+            dq = 2.0 * math.acos(min(1.0, abs(sum(a * b for a, b in zip(row[4:], self.last_pose[4:])))))
+            if dp > 0.001 or dq > math.radians(0.1):
+                self.last_change = row[0]
+                self.last_pose = row
+            self.moved = max(self.moved, math.dist(row[1:4], self.start[1:4]))
+
+    def on_health(self, msg):
+        with self.lock:
+            self.health.append((msg.header.stamp.to_sec(), msg.state, msg.fusion_mode, msg.weight, msg.distance,
+                                msg.icp_inlier_ratio, msg.icp_rmse_m, int(msg.fused), msg.processing_time_s,
+                                msg.latency_s, msg.frames_in, msg.frames_processed, msg.frames_dropped,
+                                msg.frames_rejected, msg.failures, msg.recoveries, msg.surfels, msg.problem))
+
+    def drive_done(self):
+        with self.lock:
+            if self.start is None:
+                return False
+            now = rospy.Time.now().to_sec()
+            if now - self.start[0] > self.max_duration_s:
+                rospy.logwarn('demo_recorder: ~max_duration_s %.0f s reached', self.max_duration_s)
+                return True
+            return self.moved > 0.5 and now - self.last_change > self.still_s
+
+    def finish(self):
+        rospy.loginfo('demo_recorder: drive finished; saving the map to %s', self.out_dir)
+        rospy.wait_for_service(self.save_service, timeout=30.0)
+        res = rospy.ServiceProxy(self.save_service, SaveMap)(self.out_dir)
+        with self.lock:
+            gt = list(self.gt)
+            health = list(self.health)
+            camera = self.camera
+        write_atomic(os.path.join(self.out_dir, 'groundtruth.txt'),
+                     '# ground-truth camera poses T_world_C (simulator)\n' +
+                     ''.join('%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n' % r for r in gt))
+        if camera is not None:
+            write_atomic(os.path.join(self.out_dir, 'camera.txt'), '%d %d %.9g %.9g %.9g %.9g\n' % camera)
+        cols = ('stamp state fusion_mode weight distance icp_inlier_ratio icp_rmse_m fused processing_time_s '
+                'latency_s frames_in frames_processed frames_dropped frames_rejected failures recoveries surfels '
+                'problem').split()
+        write_atomic(os.path.join(self.out_dir, 'health.csv'),
+                     ','.join(cols) + '\n' + ''.join(','.join(str(v).replace(',', ';') for v in r) + '\n'
+                                                     for r in health))
+        ok = [r for r in health if not r[-1]]
+        last = health[-1] if health else None
+        lat = np.array([r[9] for r in ok]) if ok else np.zeros(0)
+        proc = np.array([r[8] for r in ok]) if ok else np.zeros(0)
+        summary = {
+            'save_success': bool(res.success), 'save_message': res.message, 'files': list(res.files),
+            'frames_in': last[10] if last else 0, 'frames_processed': last[11] if last else 0,
+            'frames_dropped': last[12] if last else 0, 'frames_rejected': last[13] if last else 0,
+            'failures': last[14] if last else 0, 'recoveries': last[15] if last else 0,
+            'surfels': last[16] if last else 0,
+            'latency_median_s': float(np.median(lat)) if lat.size else None,
+            'latency_p90_s': float(np.percentile(lat, 90)) if lat.size else None,
+            'processing_median_s': float(np.median(proc)) if proc.size else None,
+            'processing_p90_s': float(np.percentile(proc, 90)) if proc.size else None,
+            'ground_truth_poses': len(gt),
+        }
+        write_atomic(os.path.join(self.out_dir, 'summary.json'), json.dumps(summary, indent=2) + '\n')
+        if not res.success:
+            rospy.logerr('demo_recorder: save failed: %s', res.message)
+        rospy.loginfo('demo_recorder: %s', res.message)
+
+
+def main():
+    rospy.init_node('demo_recorder')
+    rec = Recorder()
+    deadline = time.monotonic() + 60.0
+    while not rospy.is_shutdown() and rospy.Time.now().is_zero():
+        if time.monotonic() > deadline:
+            rospy.logfatal('demo_recorder: no /clock after 60 s')
+            return
+        time.sleep(0.05)
+    while not rospy.is_shutdown() and not rec.drive_done():
+        time.sleep(0.2)
+    if rospy.is_shutdown():
+        return
+    end = rospy.Time.now() + rospy.Duration(rec.settle_s)
+    while not rospy.is_shutdown() and rospy.Time.now() < end:
+        time.sleep(0.1)
+    rec.finish()
+    rospy.signal_shutdown('demo done')
+
+
+if __name__ == '__main__':
+    main()

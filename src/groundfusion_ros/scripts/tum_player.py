@@ -1,0 +1,203 @@
+#!/usr/bin/python3
+"""Plays a TUM-layout RGB-D dataset (real TUM / ICL-NUIM or one written by
+simulate_dataset) into the SLAM nodelet's topics, in simulated time.
+
+Publishes /clock, the colour image (rgb8), the registered depth (32FC1, metres)
+and the camera info in `~camera_frame`, and the TF the nodelet reads: static
+base_footprint -> camera (the dataset's extrinsics.yaml `nominal_T_B_C`, else
+identity) and,
+when the dataset has odometry.txt, odom -> base_footprint at every sample.
+Without odometry.txt, run the nodelet with fusion_mode:=visual.
+
+Parameters (~): dataset (required, folder), rate (real-time factor, > 0,
+default 1.0), start_time_s (stamp offset when the dataset's stamps are
+small, default 0: the dataset's own stamps), loop (bool: replay from the
+start, time then goes backwards as with a looping rosbag), camera_frame,
+base_frame, odom_frame. Depth PNGs are converted to metres with the
+dataset's depth scale (intrinsics.txt, 7th number; TUM's 5000) and published
+as 32FC1.
+
+Single-threaded; exits when the dataset ends (unless ~loop)."""
+import os
+import sys
+import time
+
+import cv2
+import numpy as np
+import rospy
+import tf2_ros
+import yaml
+from geometry_msgs.msg import TransformStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image
+
+
+def fail(msg):
+    rospy.logfatal('tum_player: %s', msg)
+    sys.exit(2)
+
+
+def read_list(path):
+    """`timestamp path` lines of rgb.txt / depth.txt."""
+    out = []
+    with open(path) as f:
+        for n, line in enumerate(f, 1):
+            line = line.strip()
+            if not line or line.startswith('#'):
+                continue
+            parts = line.split()
+            if len(parts) < 2:
+                fail('%s line %d: expected "timestamp filename", got %r' % (path, n, line))
+            try:
+                out.append((float(parts[0]), parts[1]))
+            except ValueError:
+                fail('%s line %d: timestamp %r is not a number' % (path, n, parts[0]))
+    return out
+
+
+def read_intrinsics(path):
+    with open(path) as f:
+        for n, line in enumerate(f, 1):
+            line = line.strip()
+            if not line or line.startswith('#'):
+                continue
+            v = line.split()
+            if len(v) < 7:
+                fail('%s line %d: expected "width height fx fy cx cy depth_scale", got %r' % (path, n, line))
+            return int(v[0]), int(v[1]), float(v[2]), float(v[3]), float(v[4]), float(v[5]), float(v[6])
+    fail('%s: no data line' % path)
+
+
+def quat_from_rpy(r, p, y):
+    cr, sr, cp, sp, cy, sy = np.cos(r / 2), np.sin(r / 2), np.cos(p / 2), np.sin(p / 2), np.cos(y / 2), np.sin(y / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
+
+
+def transform(stamp, parent, child, xyz, q):
+    t = TransformStamped()
+    t.header.stamp = stamp
+    t.header.frame_id = parent
+    t.child_frame_id = child
+    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
+    (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+     t.transform.rotation.w) = q
+    return t
+
+
+def extrinsic(path):
+    """T_B_C of extrinsics.yaml's `nominal_T_B_C` block (simulate_dataset; keys
+    translation_m and quaternion_xyzw or rotation_xyzw); identity without the file."""
+    if not os.path.exists(path):
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    block = doc.get('nominal_T_B_C', doc) if isinstance(doc, dict) else None
+    try:
+        xyz = tuple(float(v) for v in block['translation_m'])
+        q = tuple(float(v) for v in block.get('quaternion_xyzw', block.get('rotation_xyzw')))
+        if len(xyz) != 3 or len(q) != 4:
+            raise ValueError('wrong lengths')
+    except (KeyError, TypeError, ValueError) as e:
+        fail('%s: expected a nominal_T_B_C block with translation_m [x, y, z] and quaternion_xyzw '
+             '[x, y, z, w] (%s)' % (path, e))
+    return xyz, q
+
+
+def main():
+    rospy.init_node('tum_player')
+    dataset = rospy.get_param('~dataset', '')
+    rate = float(rospy.get_param('~rate', 1.0))
+    loop = bool(rospy.get_param('~loop', False))
+    offset = float(rospy.get_param('~start_time_s', 0.0))
+    camera_frame = rospy.get_param('~camera_frame', 'camera_rgb_optical_frame')
+    base_frame = rospy.get_param('~base_frame', 'base_footprint')
+    odom_frame = rospy.get_param('~odom_frame', 'odom')
+    if not dataset or not os.path.isdir(dataset):
+        fail('~dataset must be a TUM-layout folder, got %r' % dataset)
+    if not rate > 0.0:
+        fail('~rate must be > 0, got %r' % rate)
+    rgb = read_list(os.path.join(dataset, 'rgb.txt'))
+    depth = read_list(os.path.join(dataset, 'depth.txt'))
+    w, h, fx, fy, cx, cy, scale = read_intrinsics(os.path.join(dataset, 'intrinsics.txt'))
+    odom = []
+    odo_path = os.path.join(dataset, 'odometry.txt')
+    if os.path.exists(odo_path):
+        with open(odo_path) as f:
+            for n, line in enumerate(f, 1):
+                if line.strip() and not line.startswith('#'):
+                    v = line.split()
+                    if len(v) != 4:
+                        fail('%s line %d: expected "timestamp x y yaw"' % (odo_path, n))
+                    odom.append(tuple(float(x) for x in v))
+    xyz, q = extrinsic(os.path.join(dataset, 'extrinsics.yaml'))
+    # One-to-one association: each depth with the nearest colour within 20 ms.
+    rgb_t = np.array([t for t, _ in rgb])
+    pairs = []
+    for t, dpath in depth:
+        i = int(np.argmin(np.abs(rgb_t - t)))
+        if abs(rgb_t[i] - t) <= 0.02:
+            pairs.append((t, rgb[i][1], dpath))
+    if not pairs:
+        fail('%s: no colour/depth pair within 20 ms' % dataset)
+    rospy.loginfo('tum_player: %d frames from %s at %.2fx real time%s', len(pairs), dataset, rate,
+                  ', with odometry' if odom else ' (no odometry.txt: use fusion_mode visual)')
+    clock_pub = rospy.Publisher('/clock', Clock, queue_size=10)
+    rgb_pub = rospy.Publisher('/camera/rgb/image_raw', Image, queue_size=5)
+    depth_pub = rospy.Publisher('/camera/depth_registered/image_raw', Image, queue_size=5)
+    info_pub = rospy.Publisher('/camera/rgb/camera_info', CameraInfo, queue_size=5)
+    static_tf = tf2_ros.StaticTransformBroadcaster()
+    tf_pub = tf2_ros.TransformBroadcaster()
+    info = CameraInfo()
+    info.width, info.height = w, h
+    info.distortion_model = 'plumb_bob'
+    info.D = [0.0] * 5
+    info.K = [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
+    info.R = [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
+    info.P = [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    info.header.frame_id = camera_frame
+    time.sleep(0.5)  # let subscribers connect
+    while not rospy.is_shutdown():
+        t0_data = min(pairs[0][0], odom[0][0] if odom else pairs[0][0])
+        clock_pub.publish(Clock(clock=rospy.Time.from_sec(t0_data + offset)))
+        static_tf.sendTransform(transform(rospy.Time.from_sec(t0_data + offset), base_frame, camera_frame, xyz, q))
+        wall0 = time.monotonic()
+        oi = 0
+        for t, rgb_file, depth_file in pairs:
+            # Odometry up to this frame (plus 50 ms so that lookups at the stamp succeed).
+            while oi < len(odom) and odom[oi][0] <= t + 0.05:
+                ot, x, y, yaw = odom[oi]
+                tf_pub.sendTransform(transform(rospy.Time.from_sec(ot + offset), odom_frame, base_frame,
+                                               (x, y, 0.0), quat_from_rpy(0.0, 0.0, yaw)))
+                oi += 1
+            due = wall0 + (t - t0_data) / rate
+            while time.monotonic() < due and not rospy.is_shutdown():
+                time.sleep(min(0.005, due - time.monotonic()) if due > time.monotonic() else 0)
+            if rospy.is_shutdown():
+                return
+            stamp = rospy.Time.from_sec(t + offset)
+            clock_pub.publish(Clock(clock=stamp))
+            colour = cv2.imread(os.path.join(dataset, rgb_file), cv2.IMREAD_COLOR)
+            d = cv2.imread(os.path.join(dataset, depth_file), cv2.IMREAD_ANYDEPTH)
+            if colour is None or d is None:
+                rospy.logerr_throttle(2.0, 'tum_player: cannot read %s or %s; frame skipped', rgb_file, depth_file)
+                continue
+            colour = cv2.cvtColor(colour, cv2.COLOR_BGR2RGB)
+            dm = (d.astype(np.float32) / scale)
+            img = Image(height=colour.shape[0], width=colour.shape[1], encoding='rgb8', step=colour.shape[1] * 3,
+                        data=colour.tobytes())
+            img.header.stamp, img.header.frame_id = stamp, camera_frame
+            dimg = Image(height=dm.shape[0], width=dm.shape[1], encoding='32FC1', step=dm.shape[1] * 4,
+                         data=dm.tobytes())
+            dimg.header.stamp, dimg.header.frame_id = stamp, camera_frame
+            info.header.stamp = stamp
+            rgb_pub.publish(img)
+            depth_pub.publish(dimg)
+            info_pub.publish(info)
+        if not loop:
+            break
+    rospy.loginfo('tum_player: done')
+
+
+if __name__ == '__main__':
+    main()

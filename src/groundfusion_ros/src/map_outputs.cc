@@ -1,0 +1,223 @@
+#include "groundfusion_ros/map_outputs.h"
+
+#include <sensor_msgs/PointField.h>
+#include <stdlib.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <system_error>
+
+#include "groundfusion_core/io/atomic_file.h"
+
+namespace groundfusion_ros {
+
+namespace gf = groundfusion;
+namespace fs = std::filesystem;
+
+namespace {
+
+void addField(sensor_msgs::PointCloud2* cloud, const std::string& name, uint32_t offset) {
+  sensor_msgs::PointField f;
+  f.name = name;
+  f.offset = offset;
+  f.datatype = sensor_msgs::PointField::FLOAT32;
+  f.count = 1;
+  cloud->fields.push_back(f);
+}
+
+template <typename T>
+void put(std::string* out, const T& v) {
+  out->append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+
+// Height colour map: blue (low) -> cyan -> green -> yellow -> red (high).
+std_msgs::ColorRGBA heightColour(double z, double z_low, double z_high) {
+  double t = z_high > z_low ? (z - z_low) / (z_high - z_low) : 0.5;
+  t = std::clamp(t, 0.0, 1.0);
+  std_msgs::ColorRGBA c;
+  c.a = 1.0f;
+  c.r = static_cast<float>(std::clamp(1.5 - std::abs(4.0 * t - 3.0), 0.0, 1.0));
+  c.g = static_cast<float>(std::clamp(1.5 - std::abs(4.0 * t - 2.0), 0.0, 1.0));
+  c.b = static_cast<float>(std::clamp(1.5 - std::abs(4.0 * t - 1.0), 0.0, 1.0));
+  return c;
+}
+
+}  // namespace
+
+sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& frame_id,
+                                       const ros::Time& stamp) {
+  sensor_msgs::PointCloud2 cloud;
+  cloud.header.frame_id = frame_id;
+  cloud.header.stamp = stamp;
+  addField(&cloud, "x", 0);
+  addField(&cloud, "y", 4);
+  addField(&cloud, "z", 8);
+  addField(&cloud, "rgb", 12);
+  addField(&cloud, "normal_x", 16);
+  addField(&cloud, "normal_y", 20);
+  addField(&cloud, "normal_z", 24);
+  cloud.point_step = 28;
+  cloud.height = 1;
+  cloud.width = static_cast<uint32_t>(s.positions_W.size());
+  cloud.row_step = cloud.point_step * cloud.width;
+  cloud.is_bigendian = false;
+  cloud.is_dense = true;
+  cloud.data.resize(static_cast<size_t>(cloud.row_step));
+  const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
+  const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
+  for (size_t i = 0; i < s.positions_W.size(); ++i) {
+    const Eigen::Vector3f p = R * s.positions_W[i] + t;
+    const Eigen::Vector3f n = R * s.normals_W[i];
+    const uint32_t rgb = (static_cast<uint32_t>(s.colours[i][0]) << 16) |
+                         (static_cast<uint32_t>(s.colours[i][1]) << 8) | s.colours[i][2];
+    float v[7] = {p.x(), p.y(), p.z(), 0.0f, n.x(), n.y(), n.z()};
+    std::memcpy(&v[3], &rgb, sizeof(float));
+    std::memcpy(&cloud.data[i * cloud.point_step], v, sizeof(v));
+  }
+  return cloud;
+}
+
+std::string formatPly(const MapSnapshot& s) {
+  std::ostringstream header;
+  header << "ply\nformat binary_little_endian 1.0\n"
+         << "comment groundfusion stable surfels in the ROS map frame\n"
+         << "element vertex " << s.positions_W.size() << "\n"
+         << "property float x\nproperty float y\nproperty float z\n"
+         << "property float nx\nproperty float ny\nproperty float nz\n"
+         << "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
+  std::string out = header.str();
+  out.reserve(out.size() + s.positions_W.size() * 27);
+  const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
+  const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
+  for (size_t i = 0; i < s.positions_W.size(); ++i) {
+    const Eigen::Vector3f p = R * s.positions_W[i] + t;
+    const Eigen::Vector3f n = R * s.normals_W[i];
+    for (int k = 0; k < 3; ++k) put(&out, p[k]);
+    for (int k = 0; k < 3; ++k) put(&out, n[k]);
+    for (int k = 0; k < 3; ++k) put(&out, s.colours[i][k]);
+  }
+  return out;
+}
+
+std::unique_ptr<octomap::OcTree> buildMapOctoMap(const MapSnapshot& s, const gf::OctoMapConfig& config,
+                                                 gf::OctoMapStats* stats) {
+  return gf::buildOctoMap(s.positions_W, s.keyframes, s.T_map_W, config, stats);
+}
+
+visualization_msgs::MarkerArray octomapMarkers(const octomap::OcTree& tree, const std::string& frame_id,
+                                               const ros::Time& stamp, double z_low_m, double z_high_m) {
+  std::map<unsigned, visualization_msgs::Marker> by_depth;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    visualization_msgs::Marker& m = by_depth[it.getDepth()];
+    if (m.points.empty()) {
+      m.header.frame_id = frame_id;
+      m.header.stamp = stamp;
+      m.ns = "occupied";
+      m.id = static_cast<int>(it.getDepth());
+      m.type = visualization_msgs::Marker::CUBE_LIST;
+      m.action = visualization_msgs::Marker::ADD;
+      m.pose.orientation.w = 1.0;
+      m.scale.x = m.scale.y = m.scale.z = it.getSize();
+      m.color.a = 1.0f;
+    }
+    geometry_msgs::Point p;
+    p.x = it.getX();
+    p.y = it.getY();
+    p.z = it.getZ();
+    m.points.push_back(p);
+    m.colors.push_back(heightColour(p.z, z_low_m, z_high_m));
+  }
+  visualization_msgs::MarkerArray array;
+  visualization_msgs::Marker clear;
+  clear.header.frame_id = frame_id;
+  clear.header.stamp = stamp;
+  clear.ns = "occupied";
+  clear.action = visualization_msgs::Marker::DELETEALL;
+  array.markers.push_back(clear);  // leaf sizes that vanished must not linger
+  for (auto& [depth, m] : by_depth) array.markers.push_back(std::move(m));
+  return array;
+}
+
+nav_msgs::OccupancyGrid toOccupancyGridMsg(const gf::OccupancyGrid2D& grid, const std::string& frame_id,
+                                           const ros::Time& stamp, double floor_z_m) {
+  nav_msgs::OccupancyGrid msg;
+  msg.header.frame_id = frame_id;
+  msg.header.stamp = stamp;
+  msg.info.map_load_time = stamp;
+  msg.info.resolution = static_cast<float>(grid.resolution_m);
+  msg.info.width = static_cast<uint32_t>(grid.width);
+  msg.info.height = static_cast<uint32_t>(grid.height);
+  msg.info.origin.position.x = grid.origin_x_m;
+  msg.info.origin.position.y = grid.origin_y_m;
+  msg.info.origin.position.z = floor_z_m;
+  msg.info.origin.orientation.w = 1.0;
+  msg.data = grid.data;
+  return msg;
+}
+
+SaveResult saveMapFiles(const std::string& directory, const MapSnapshot& s,
+                        const gf::OctoMapConfig& octomap_config,
+                        const gf::OccupancyGridConfig& grid_config) {
+  SaveResult result;
+  if (directory.empty()) {
+    result.message = "save_map: the request's directory is empty";
+    return result;
+  }
+  std::error_code ec;
+  const fs::path dir = fs::absolute(fs::path(directory), ec);
+  if (ec) {
+    result.message = "save_map: bad directory '" + directory + "': " + ec.message();
+    return result;
+  }
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    result.message = "save_map: cannot create directory " + dir.string() + ": " +
+                     (ec ? ec.message() : std::string("exists and is not a directory"));
+    return result;
+  }
+  std::string tmpl = (dir / ".groundfusion_save.XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) {
+    result.message = "save_map: cannot write to " + dir.string() + ": " + std::strerror(errno);
+    return result;
+  }
+  const fs::path tmp(tmpl);
+  const std::vector<std::string> names{"map.ply", "map.bt", "map.pgm", "map.yaml", "trajectory.txt"};
+  try {
+    gf::writeFileAtomically((tmp / "map.ply").string(), formatPly(s));
+    gf::OctoMapStats stats;
+    const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomap_config, &stats);
+    gf::writeOctoMapBinary(*tree, (tmp / "map.bt").string());
+    const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, grid_config);
+    gf::writeMapServerFiles(grid, (tmp / "map").string());
+    gf::writeTrajectoryTum((tmp / "trajectory.txt").string(), s.trajectory_map,
+                           "groundfusion camera poses T_map_C: timestamp tx ty tz qx qy qz qw");
+    for (const std::string& n : names) {
+      fs::rename(tmp / n, dir / n);  // same filesystem: atomic per file
+      result.files.push_back((dir / n).string());
+    }
+    fs::remove_all(tmp, ec);
+    std::ostringstream msg;
+    msg << "saved to " << dir.string() << ": " << s.positions_W.size() << " stable surfels, "
+        << stats.occupied_leaves << " occupied / " << stats.free_leaves << " free OctoMap leaves at "
+        << octomap_config.resolution_m << " m, grid " << grid.width << "x" << grid.height << ", "
+        << s.trajectory_map.size() << " poses";
+    result.success = true;
+    result.message = msg.str();
+  } catch (const std::exception& e) {
+    // Files already moved (a rename failing midway) are removed too: all or nothing.
+    for (const std::string& f : result.files) fs::remove(f, ec);
+    result.files.clear();
+    fs::remove_all(tmp, ec);
+    result.success = false;
+    result.message = std::string("save_map to ") + dir.string() + " failed: " + e.what();
+  }
+  return result;
+}
+
+}  // namespace groundfusion_ros

@@ -1,0 +1,172 @@
+// Map outputs from a synthetic snapshot: a wall of surfels seen by two keyframes.
+// Cloud layout and values, markers, the grid message, and the all-or-nothing save.
+#include "groundfusion_ros/map_outputs.h"
+
+#include <gtest/gtest.h>
+#include <stdlib.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace gf = groundfusion;
+namespace fs = std::filesystem;
+
+namespace groundfusion_ros {
+namespace {
+
+// Camera optical frame looking along +x of the map (z forward, x right, y down),
+// 1 m above the floor; a wall at x = 2 m from y = -1..1, z = 0..1.5; a floor.
+MapSnapshot makeSnapshot() {
+  MapSnapshot s;
+  // W = the map rotated by 90 deg about z and shifted: exercises T_map_W.
+  s.T_map_W = gf::SE3::fromXYYaw(0.5, -0.25, 0.3);
+  const gf::SE3 T_W_map = s.T_map_W.inverse();
+  for (double y = -1.0; y <= 1.0; y += 0.02) {
+    for (double z = 0.0; z <= 1.5; z += 0.02) {
+      const Eigen::Vector3d p_map(2.0, y, z);
+      s.positions_W.push_back((T_W_map * p_map).cast<float>());
+      s.normals_W.push_back((T_W_map.rotation() * Eigen::Vector3d(-1, 0, 0)).cast<float>());
+      s.colours.push_back({200, 100, 50});
+    }
+  }
+  gf::PinholeCamera cam;
+  cam.width = 160;
+  cam.height = 120;
+  cam.fx = cam.fy = 130.0;
+  cam.cx = 79.5;
+  cam.cy = 59.5;
+  Eigen::Matrix3d R_map_C;
+  R_map_C << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical z -> map x, x -> -y, y -> -z
+  for (double y0 : {-0.2, 0.2}) {
+    gf::KeyframeDepth kf;
+    const gf::SE3 T_map_C(R_map_C, Eigen::Vector3d(0.0, y0, 1.0));
+    kf.T_W_C = T_W_map * T_map_C;
+    kf.camera = cam;
+    kf.depth_m = cv::Mat(cam.height, cam.width, CV_32FC1, cv::Scalar(0.0f));
+    for (int v = 0; v < cam.height; ++v) {
+      for (int u = 0; u < cam.width; ++u) {
+        // Depth of the wall plane x = 2 along this pixel's ray (z = 2 in the optical frame).
+        const double zc = 2.0;
+        const double z_map = 1.0 - (v - cam.cy) / cam.fy * zc;
+        const double y_map = y0 - (u - cam.cx) / cam.fx * zc;
+        if (z_map >= 0.0 && z_map <= 1.5 && std::abs(y_map) <= 1.0) kf.depth_m.at<float>(v, u) = 2.0f;
+      }
+    }
+    s.keyframes.push_back(kf);
+    s.trajectory_map.push_back({10.0 + y0, T_map_C});
+  }
+  s.surfels_total = s.positions_W.size();
+  return s;
+}
+
+std::string makeTempDir() {
+  std::string t = (fs::temp_directory_path() / "map_outputs_test.XXXXXX").string();
+  EXPECT_NE(mkdtemp(t.data()), nullptr);
+  return t;
+}
+
+TEST(MapOutputsTest, PointCloudLayoutAndMapFrame) {
+  const MapSnapshot s = makeSnapshot();
+  const sensor_msgs::PointCloud2 c = toPointCloud2(s, "map", ros::Time(12.5));
+  ASSERT_EQ(c.width, s.positions_W.size());
+  ASSERT_EQ(c.point_step, 28u);
+  ASSERT_EQ(c.data.size(), 28u * c.width);
+  ASSERT_EQ(c.fields.size(), 7u);
+  EXPECT_EQ(c.fields[3].name, "rgb");
+  EXPECT_EQ(c.header.frame_id, "map");
+  float v[7];
+  std::memcpy(v, &c.data[0], sizeof(v));
+  EXPECT_NEAR(v[0], 2.0, 1e-4);  // back in the map frame: x = 2 m
+  EXPECT_NEAR(v[1], -1.0, 1e-4);
+  EXPECT_NEAR(v[4], -1.0, 1e-4);  // normal_x
+  uint32_t rgb;
+  std::memcpy(&rgb, &v[3], 4);
+  EXPECT_EQ(rgb, (200u << 16) | (100u << 8) | 50u);
+}
+
+TEST(MapOutputsTest, OctoMapMarkersAndGrid) {
+  const MapSnapshot s = makeSnapshot();
+  gf::OctoMapConfig oc;
+  oc.ray_step_px = 2;
+  gf::OctoMapStats stats;
+  const auto tree = buildMapOctoMap(s, oc, &stats);
+  ASSERT_GT(stats.occupied_leaves, 100u);
+  ASSERT_GT(stats.free_leaves, 100u);
+  // The wall is occupied at x = 2, in front of it free.
+  const octomap::OcTreeNode* wall = tree->search(2.01, 0.0, 0.7);
+  ASSERT_NE(wall, nullptr);
+  EXPECT_TRUE(tree->isNodeOccupied(wall));
+  const octomap::OcTreeNode* air = tree->search(1.0, 0.0, 1.0);
+  ASSERT_NE(air, nullptr);
+  EXPECT_FALSE(tree->isNodeOccupied(air));
+
+  const visualization_msgs::MarkerArray m = octomapMarkers(*tree, "map", ros::Time(1.0), 0.0, 1.5);
+  ASSERT_GE(m.markers.size(), 2u);
+  EXPECT_EQ(m.markers[0].action, visualization_msgs::Marker::DELETEALL);
+  size_t cubes = 0;
+  for (size_t i = 1; i < m.markers.size(); ++i) {
+    EXPECT_EQ(m.markers[i].type, visualization_msgs::Marker::CUBE_LIST);
+    EXPECT_EQ(m.markers[i].points.size(), m.markers[i].colors.size());
+    cubes += m.markers[i].points.size();
+  }
+  size_t occupied = 0;
+  for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) occupied += tree->isNodeOccupied(*it);
+  EXPECT_EQ(cubes, occupied);
+
+  gf::OccupancyGridConfig gc;
+  const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gc);
+  const nav_msgs::OccupancyGrid g = toOccupancyGridMsg(grid, "map", ros::Time(1.0), 0.0);
+  ASSERT_EQ(g.data.size(), static_cast<size_t>(g.info.width) * g.info.height);
+  auto cell = [&](double x, double y) {
+    const int cx = static_cast<int>(std::floor((x - g.info.origin.position.x) / g.info.resolution));
+    const int cy = static_cast<int>(std::floor((y - g.info.origin.position.y) / g.info.resolution));
+    return g.data[static_cast<size_t>(cy) * g.info.width + cx];
+  };
+  EXPECT_EQ(cell(2.01, 0.0), 100);
+  EXPECT_EQ(cell(1.2, 0.0), 0);
+}
+
+TEST(MapOutputsTest, SaveWritesAllFiles) {
+  const MapSnapshot s = makeSnapshot();
+  const std::string dir = makeTempDir() + "/new/maps";  // created on save
+  const SaveResult r = saveMapFiles(dir, s, gf::OctoMapConfig(), gf::OccupancyGridConfig());
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.files.size(), 5u);
+  for (const char* f : {"map.ply", "map.bt", "map.pgm", "map.yaml", "trajectory.txt"}) {
+    EXPECT_TRUE(fs::is_regular_file(fs::path(dir) / f)) << f;
+    EXPECT_GT(fs::file_size(fs::path(dir) / f), 0u) << f;
+  }
+  // Nothing else is left behind (the temporary folder is gone).
+  size_t entries = 0;
+  for (const auto& e : fs::directory_iterator(dir)) entries += e.is_regular_file() || e.is_directory();
+  EXPECT_EQ(entries, 5u);
+  const auto tree = gf::readOctoMapBinary(dir + "/map.bt");
+  EXPECT_TRUE(tree->isNodeOccupied(tree->search(2.01, 0.0, 0.7)));
+  std::ifstream ply(dir + "/map.ply");
+  std::string magic;
+  ply >> magic;
+  EXPECT_EQ(magic, "ply");
+  fs::remove_all(fs::path(dir).parent_path().parent_path());
+}
+
+TEST(MapOutputsTest, UnwritableDirectoryLeavesNothing) {
+  const MapSnapshot s = makeSnapshot();
+  const std::string base = makeTempDir();
+  // A regular file where a folder is expected: unwritable even for root.
+  std::ofstream(base + "/not_a_dir") << "x";
+  const SaveResult r = saveMapFiles(base + "/not_a_dir/maps", s, gf::OctoMapConfig(), gf::OccupancyGridConfig());
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.message.find("not_a_dir"), std::string::npos) << r.message;
+  EXPECT_TRUE(r.files.empty());
+  size_t entries = 0;
+  for (const auto& e : fs::recursive_directory_iterator(base)) entries += e.exists();
+  EXPECT_EQ(entries, 1u);  // only the file we made
+  const SaveResult e = saveMapFiles("", s, gf::OctoMapConfig(), gf::OccupancyGridConfig());
+  EXPECT_FALSE(e.success);
+  EXPECT_NE(e.message.find("empty"), std::string::npos);
+  fs::remove_all(base);
+}
+
+}  // namespace
+}  // namespace groundfusion_ros
