@@ -1,9 +1,10 @@
 # groundfusion: the two commands of the README, and the rest.
 #   make test   install Debian packages, build, run every gtest and rostest
+#   make demo   the simulated TurtleBot2 mapping office_loop, headless, with its accuracy
 #   make bench  benchmarks, results in bench/results/
 SHELL := /bin/bash
 
-.PHONY: all deps build test bench clean
+.PHONY: all deps build test demo bench clean
 
 all: build
 
@@ -15,6 +16,9 @@ build: deps
 
 test:
 	bash scripts/run_tests.sh
+
+demo:
+	bash scripts/demo.sh
 
 bench: build
 	bash bench/run_all.sh

@@ -15,7 +15,7 @@ PACKAGES=(
   libmessage-filters-dev python3-message-filters libimage-transport-dev image-transport-tools
   libcv-bridge-dev ros-sensor-msgs libsensor-msgs-dev python3-sensor-msgs ros-nav-msgs libnav-msgs-dev
   python3-nav-msgs ros-geometry-msgs libgeometry-msgs-dev python3-geometry-msgs ros-std-msgs
-  python3-std-msgs ros-std-srvs python3-std-srvs python3-rostopic python3-rosnode python3-rosservice
+  python3-std-msgs ros-std-srvs libstd-srvs-dev python3-std-srvs python3-rostopic python3-rosnode python3-rosservice
   python3-rosparam python3-rosmsg ros-visualization-msgs libvisualization-msgs-dev
   ros-diagnostic-msgs libdiagnostic-msgs-dev python3-diagnostic-msgs
   rviz librviz-dev liboctomap-dev octomap-tools libopenni2-dev libpcl-dev libpcl-conversions-dev

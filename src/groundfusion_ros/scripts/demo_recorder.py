@@ -13,8 +13,14 @@ health.csv, plus summary.json with the frame counts and the latency from image
 stamp to pose (median, 90th percentile). Then it shuts down (run it with
 required="true" so the launch ends with it).
 
+For rviz it also hangs the simulator's ground-truth tree under the SLAM map
+(static TF map -> gt_world): the map frame is the odom frame at the first
+frame, so map -> gt_world = (odom -> base) (gt_world -> gt_base)^-1 at the
+first ground-truth pose (~gt_alignment, default true; visualisation only).
+
 Parameters (~): out_dir (required), save_service (/slam/save_map), health_topic
-(/slam/health), still_s (3.0), settle_s (2.0), max_duration_s (300.0, simulated).
+(/slam/health), still_s (3.0), settle_s (2.0), max_duration_s (300.0, simulated),
+gt_alignment (true).
 """
 import json
 import math
@@ -24,7 +30,9 @@ import time
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import PoseStamped
+import tf2_ros
+from geometry_msgs.msg import PoseStamped, TransformStamped
+from nav_msgs.msg import Odometry
 from groundfusion_msgs.msg import TrackingHealth
 from groundfusion_msgs.srv import SaveMap
 from sensor_msgs.msg import CameraInfo
@@ -37,6 +45,32 @@ def write_atomic(path, text):
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def matrix(p, q):
+    x, y, z, w = q.x, q.y, q.z, q.w
+    T = np.eye(4)
+    T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    T[:3, 3] = [p.x, p.y, p.z]
+    return T
+
+
+def quaternion(R):
+    """(x, y, z, w) of a rotation matrix (Shepperd's method: stable for any angle)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s)
+    i = int(np.argmax([R[0, 0], R[1, 1], R[2, 2]]))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * math.sqrt(max(1e-12, 1.0 + R[i, i] - R[j, j] - R[k, k]))
+    q = [0.0, 0.0, 0.0, (R[k, j] - R[j, k]) / s]
+    q[i] = 0.25 * s
+    q[j] = (R[j, i] + R[i, j]) / s
+    q[k] = (R[k, i] + R[i, k]) / s
+    return tuple(q)
 
 
 class Recorder(object):
@@ -61,6 +95,31 @@ class Recorder(object):
         rospy.Subscriber(rospy.get_param('~health_topic', '/slam/health'), TrackingHealth, self.on_health,
                          queue_size=200)
         rospy.Subscriber('/camera/rgb/camera_info', CameraInfo, self.on_info, queue_size=1)
+        self.aligned = not rospy.get_param('~gt_alignment', True)
+        if not self.aligned:
+            self.tf_buffer = tf2_ros.Buffer()
+            self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+            self.static_tf = tf2_ros.StaticTransformBroadcaster()
+            rospy.Subscriber('/ground_truth/odom', Odometry, self.on_gt_odom, queue_size=5)
+
+    def on_gt_odom(self, msg):
+        if self.aligned:
+            return
+        try:
+            t = self.tf_buffer.lookup_transform('odom', 'base_footprint', msg.header.stamp, rospy.Duration(0.2))
+        except (tf2_ros.LookupException, tf2_ros.ExtrapolationException, tf2_ros.ConnectivityException):
+            return
+        T_ob = matrix(t.transform.translation, t.transform.rotation)
+        T_wb = matrix(msg.pose.pose.position, msg.pose.pose.orientation)
+        T_mw = T_ob @ np.linalg.inv(T_wb)  # map = odom at the start
+        out = TransformStamped()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id, out.child_frame_id = 'map', msg.header.frame_id or 'gt_world'
+        out.transform.translation.x, out.transform.translation.y, out.transform.translation.z = T_mw[:3, 3]
+        (out.transform.rotation.x, out.transform.rotation.y, out.transform.rotation.z,
+         out.transform.rotation.w) = quaternion(T_mw[:3, :3])
+        self.static_tf.sendTransform(out)
+        self.aligned = True
 
     def on_info(self, msg):
         with self.lock:

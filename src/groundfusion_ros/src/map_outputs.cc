@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <Eigen/Geometry>
 #include <sstream>
 #include <system_error>
 
@@ -161,6 +162,60 @@ nav_msgs::OccupancyGrid toOccupancyGridMsg(const gf::OccupancyGrid2D& grid, cons
   return msg;
 }
 
+FloorFit fitFloor(const MapSnapshot& s, double floor_z_m) {
+  FloorFit fit;
+  const Eigen::Matrix3d R = s.T_map_W.rotation();
+  const Eigen::Vector3d t = s.T_map_W.translation();
+  const double kMinCos = std::cos(15.0 * M_PI / 180.0);
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t i = 0; i < s.positions_W.size(); ++i) {
+    const Eigen::Vector3d n = R * s.normals_W[i].cast<double>();
+    if (n.z() < kMinCos) continue;
+    const Eigen::Vector3d p = R * s.positions_W[i].cast<double>() + t;
+    if (std::abs(p.z() - floor_z_m) < 0.2) pts.push_back(p);
+  }
+  // z = a x + b y + c, refitted on the inliers of the previous plane.
+  Eigen::Vector3d abc(0.0, 0.0, floor_z_m);
+  double gate = 0.2;
+  std::vector<Eigen::Vector3d> used;
+  for (int iter = 0; iter < 3; ++iter) {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    used.clear();
+    for (const Eigen::Vector3d& p : pts) {
+      if (std::abs(p.z() - (abc[0] * p.x() + abc[1] * p.y() + abc[2])) > gate) continue;
+      const Eigen::Vector3d r(p.x(), p.y(), 1.0);
+      A += r * r.transpose();
+      b += r * p.z();
+      used.push_back(p);
+    }
+    if (used.size() < 500) return fit;
+    abc = A.ldlt().solve(b);
+    gate = 0.03;
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : used) centroid += p;
+  centroid /= static_cast<double>(used.size());
+  const Eigen::Vector3d n = Eigen::Vector3d(-abc[0], -abc[1], 1.0).normalized();
+  fit.points = used.size();
+  fit.tilt_deg = std::acos(std::clamp(n.z(), -1.0, 1.0)) * 180.0 / M_PI;
+  fit.height_m = abc[0] * centroid.x() + abc[1] * centroid.y() + abc[2];
+  const Eigen::Matrix3d Rl = Eigen::Quaterniond::FromTwoVectors(n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  // Rotate about the floor centroid, then put the floor at floor_z_m.
+  const Eigen::Vector3d c_on_plane(centroid.x(), centroid.y(), fit.height_m);
+  Eigen::Vector3d tl = c_on_plane - Rl * c_on_plane;
+  tl.z() += floor_z_m - fit.height_m;
+  fit.T_level_map = gf::SE3(Rl, tl);
+  fit.ok = fit.tilt_deg < 5.0;
+  return fit;
+}
+
+MapSnapshot levelled(const MapSnapshot& s, const FloorFit& fit) {
+  MapSnapshot out = s;
+  if (fit.ok) out.T_map_W = fit.T_level_map * s.T_map_W;
+  return out;
+}
+
 SaveResult saveMapFiles(const std::string& directory, const MapSnapshot& s,
                         const gf::OctoMapConfig& octomap_config,
                         const gf::OccupancyGridConfig& grid_config) {
@@ -193,7 +248,10 @@ SaveResult saveMapFiles(const std::string& directory, const MapSnapshot& s,
     gf::OctoMapStats stats;
     const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomap_config, &stats);
     gf::writeOctoMapBinary(*tree, (tmp / "map.bt").string());
-    const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, grid_config);
+    const FloorFit floor = fitFloor(s, grid_config.floor_z_m);
+    const std::unique_ptr<octomap::OcTree> level_tree =
+        floor.ok ? buildMapOctoMap(levelled(s, floor), octomap_config) : nullptr;
+    const gf::OccupancyGrid2D grid = gf::projectToGrid(floor.ok ? *level_tree : *tree, grid_config);
     gf::writeMapServerFiles(grid, (tmp / "map").string());
     gf::writeTrajectoryTum((tmp / "trajectory.txt").string(), s.trajectory_map,
                            "groundfusion camera poses T_map_C: timestamp tx ty tz qx qy qz qw");
@@ -206,7 +264,10 @@ SaveResult saveMapFiles(const std::string& directory, const MapSnapshot& s,
     msg << "saved to " << dir.string() << ": " << s.positions_W.size() << " stable surfels, "
         << stats.occupied_leaves << " occupied / " << stats.free_leaves << " free OctoMap leaves at "
         << octomap_config.resolution_m << " m, grid " << grid.width << "x" << grid.height << ", "
-        << s.trajectory_map.size() << " poses";
+        << s.trajectory_map.size() << " poses; grid levelled on the floor: "
+        << (floor.ok ? "tilt " + std::to_string(floor.tilt_deg) + " deg from " + std::to_string(floor.points) +
+                           " floor surfels"
+                     : std::string("no (too little floor)"));
     result.success = true;
     result.message = msg.str();
   } catch (const std::exception& e) {

@@ -11,6 +11,7 @@
 
 #include <boost/bind/bind.hpp>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "groundfusion_core/camera/rgbd_frame.h"
@@ -30,6 +31,12 @@ SlamNodelet::~SlamNodelet() {
   rgb_sub_.unsubscribe();
   depth_sub_.unsubscribe();
   info_sub_.unsubscribe();
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    process_stop_ = true;
+  }
+  pending_cv_.notify_all();
+  if (process_thread_.joinable()) process_thread_.join();
   {
     std::lock_guard<std::mutex> lock(export_mutex_);
     export_stop_ = true;
@@ -105,6 +112,7 @@ void SlamNodelet::onInit() {
     pose_pub_ = pnh.advertise<geometry_msgs::PoseStamped>("pose", 10);
     path_pub_ = pnh.advertise<nav_msgs::Path>("path", 1, true);
     health_pub_ = pnh.advertise<groundfusion_msgs::TrackingHealth>("health", 10);
+    health_text_pub_ = pnh.advertise<visualization_msgs::Marker>("health_text", 2);
     cloud_pub_ = pnh.advertise<sensor_msgs::PointCloud2>("map_cloud", 1);
     markers_pub_ = pnh.advertise<visualization_msgs::MarkerArray>("octomap_markers", 1, true);
     grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>(config_.grid_topic, 1, true);
@@ -163,6 +171,7 @@ void SlamNodelet::onInit() {
       cloud_timer_ = nh.createTimer(ros::Duration(config_.map_publish_period_s), &SlamNodelet::publishMapCloud, this);
     }
     export_thread_ = std::thread(&SlamNodelet::exportLoop, this);
+    process_thread_ = std::thread(&SlamNodelet::processLoop, this);
     if (config_.octomap_period_s > 0.0) {
       octomap_timer_ = nh.createTimer(ros::Duration(config_.octomap_period_s), [this](const ros::TimerEvent&) {
         {
@@ -369,7 +378,7 @@ void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& probl
   }
   h.frames_in = static_cast<uint32_t>(frames_in_);
   h.frames_processed = static_cast<uint32_t>(frames_processed_);
-  h.frames_dropped = static_cast<uint32_t>(frames_dropped_);
+  h.frames_dropped = static_cast<uint32_t>(frames_dropped_.load());
   h.frames_rejected = static_cast<uint32_t>(frames_rejected_);
   h.failures = static_cast<uint32_t>(failures_base_ + (system_ ? system_->stats().failures : 0));
   h.recoveries = static_cast<uint32_t>(recoveries_base_ + (system_ ? system_->stats().recoveries : 0));
@@ -378,6 +387,30 @@ void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& probl
     h.surfels = ms.active + ms.inactive;
   }
   health_pub_.publish(h);
+  if (health_text_pub_.getNumSubscribers() > 0) {
+    visualization_msgs::Marker m;
+    m.header = h.header;
+    m.ns = "health";
+    m.type = visualization_msgs::Marker::TEXT_VIEW_FACING;
+    m.action = visualization_msgs::Marker::ADD;
+    const gf::SE3 T_map_C = T_map_W_ * last_result_.T_W_C;
+    m.pose.position.x = T_map_C.translation().x();
+    m.pose.position.y = T_map_C.translation().y();
+    m.pose.position.z = T_map_C.translation().z() + 0.4;
+    m.pose.orientation.w = 1.0;
+    m.scale.z = 0.12;
+    m.color.a = 1.0f;
+    const bool ok = problem.empty() && h.state == "tracking";
+    m.color.r = ok ? 0.6f : 1.0f;
+    m.color.g = ok ? 1.0f : 0.4f;
+    m.color.b = ok ? 0.6f : 0.3f;
+    char text[256];
+    std::snprintf(text, sizeof(text), "%s | %s a=%.2f d=%.3f | ICP inliers %.2f rmse %.1f mm | %.0f ms\n%u in, %u done, %u dropped, %u bad",
+                  h.state.c_str(), h.fusion_mode.c_str(), h.weight, h.distance, h.icp_inlier_ratio, h.icp_rmse_m * 1e3,
+                  h.processing_time_s * 1e3, h.frames_in, h.frames_processed, h.frames_dropped, h.frames_rejected);
+    m.text = problem.empty() ? text : "skipped: " + problem;
+    health_text_pub_.publish(m);
+  }
 }
 
 void SlamNodelet::logProblem(const ros::Time& stamp, const std::string& why) {
@@ -417,11 +450,32 @@ void SlamNodelet::checkInputs(const ros::WallTimerEvent&) {
 void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                           const sensor_msgs::ImageConstPtr& depth_msg,
                           const sensor_msgs::CameraInfoConstPtr& info_msg) {
-  std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
-  if (!lock.owns_lock()) {
-    ++frames_dropped_;  // still busy with the previous frame: stay real-time
-    return;
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    if (pending_) ++frames_dropped_;  // the waiting frame is replaced: stay real-time
+    pending_ = PendingFrame{rgb_msg, depth_msg, info_msg};
   }
+  pending_cv_.notify_one();
+}
+
+void SlamNodelet::processLoop() {
+  for (;;) {
+    PendingFrame f;
+    {
+      std::unique_lock<std::mutex> lock(pending_mutex_);
+      pending_cv_.wait(lock, [this] { return pending_.has_value() || process_stop_; });
+      if (process_stop_) return;
+      f = std::move(*pending_);
+      pending_.reset();
+    }
+    processFrame(f.rgb, f.depth, f.info);
+  }
+}
+
+void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
+                               const sensor_msgs::ImageConstPtr& depth_msg,
+                               const sensor_msgs::CameraInfoConstPtr& info_msg) {
+  std::unique_lock<std::mutex> lock(mutex_);
   ++frames_in_;
   const ros::Time stamp = depth_msg->header.stamp;
   {
@@ -566,7 +620,13 @@ void SlamNodelet::exportLoop() {
       if (s.positions_W.empty()) continue;
       const ros::WallTime t0 = ros::WallTime::now();
       gf::OctoMapStats stats;
-      const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomapConfig(), &stats);
+      // Levelled on the floor for the grid (see map_outputs.h); the markers use the same tree.
+      const FloorFit floor = fitFloor(s, config_.floor_z_m);
+      const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(levelled(s, floor), octomapConfig(), &stats);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        floor_ = floor;
+      }
       const ros::Time stamp = ros::Time::now();
       const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gridConfig());
       grid_pub_.publish(toOccupancyGridMsg(grid, config_.map_frame, stamp, config_.floor_z_m));
@@ -644,10 +704,11 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
       add(track, "failures", std::to_string(failures_base_ + system_->stats().failures));
       add(track, "recoveries", std::to_string(recoveries_base_ + system_->stats().recoveries));
       add(track, "keyframes", std::to_string(keyframes_.size()));
+      add(track, "floor_tilt_deg", floor_.ok ? std::to_string(floor_.tilt_deg) : "n/a (no floor fit yet)");
     }
     add(track, "frames_in", std::to_string(frames_in_));
     add(track, "frames_processed", std::to_string(frames_processed_));
-    add(track, "frames_dropped_busy", std::to_string(frames_dropped_));
+    add(track, "frames_dropped_busy", std::to_string(frames_dropped_.load()));
     add(track, "frames_rejected", std::to_string(frames_rejected_));
     if (!last_problem_.empty()) add(track, "last_problem", last_problem_);
   }

@@ -168,5 +168,43 @@ TEST(MapOutputsTest, UnwritableDirectoryLeavesNothing) {
   fs::remove_all(base);
 }
 
+TEST(MapOutputsTest, FloorFitLevelsATiltedFloor) {
+  // A floor tilted by 0.8 deg about x and 0.5 deg about y, 1 cm high, with a
+  // table top at 0.7 m that must not be taken for floor.
+  MapSnapshot s;
+  const double ax = 0.8 * M_PI / 180.0, ay = 0.5 * M_PI / 180.0;
+  const Eigen::Vector3d n = Eigen::Vector3d(-std::tan(ay), std::tan(ax), 1.0).normalized();
+  for (double x = -2.0; x <= 2.0; x += 0.05) {
+    for (double y = -2.0; y <= 2.0; y += 0.05) {
+      const double z = 0.01 + std::tan(ay) * x - std::tan(ax) * y;
+      s.positions_W.emplace_back(x, y, z);
+      s.normals_W.push_back(n.cast<float>());
+      s.colours.push_back({1, 2, 3});
+      if (std::abs(x) < 0.5 && std::abs(y) < 0.5) {
+        s.positions_W.emplace_back(x, y, 0.7);
+        s.normals_W.emplace_back(0.0f, 0.0f, 1.0f);
+        s.colours.push_back({1, 2, 3});
+      }
+    }
+  }
+  const FloorFit fit = fitFloor(s, 0.0);
+  ASSERT_TRUE(fit.ok);
+  EXPECT_NEAR(fit.tilt_deg, std::acos(n.z()) * 180.0 / M_PI, 1e-3);
+  EXPECT_GT(fit.points, 6000u);
+  const MapSnapshot l = levelled(s, fit);
+  for (const Eigen::Vector3d& p_map : {Eigen::Vector3d(-2.0, -2.0, 0.01 - 2 * std::tan(ay) + 2 * std::tan(ax)),
+                                      Eigen::Vector3d(2.0, 2.0, 0.01 + 2 * std::tan(ay) - 2 * std::tan(ax))}) {
+    EXPECT_NEAR((l.T_map_W * p_map).z(), 0.0, 1e-6);
+  }
+  // Too little floor: not ok, and levelled() leaves the frame alone.
+  MapSnapshot few = s;
+  few.positions_W.resize(100);
+  few.normals_W.resize(100);
+  few.colours.resize(100);
+  const FloorFit none = fitFloor(few, 0.0);
+  EXPECT_FALSE(none.ok);
+  EXPECT_TRUE(levelled(few, none).T_map_W.matrix().isApprox(few.T_map_W.matrix()));
+}
+
 }  // namespace
 }  // namespace groundfusion_ros

@@ -62,6 +62,25 @@ nav_msgs::OccupancyGrid toOccupancyGridMsg(const groundfusion::OccupancyGrid2D& 
                                            const std::string& frame_id, const ros::Time& stamp,
                                            double floor_z_m);
 
+/// The floor plane of the map: a least-squares plane through the stable
+/// surfels whose normal is within 15 deg of +z and that lie within 0.2 m of
+/// `floor_z_m` (map frame), refined twice on the points within 3 cm of it.
+struct FloorFit {
+  bool ok = false;          // enough floor (>= 500 surfels) and a tilt below 5 deg
+  size_t points = 0;        // surfels used in the final fit
+  double tilt_deg = 0.0;    // angle between the plane normal and +z
+  double height_m = 0.0;    // plane height at the floor points' centroid
+  groundfusion::SE3 T_level_map;  // maps the fitted floor onto z = floor_z_m
+};
+FloorFit fitFloor(const MapSnapshot& snapshot, double floor_z_m);
+
+/// The snapshot with its map frame levelled on the floor (T_level_map * T_map_W)
+/// when the fit is ok, else unchanged. Used for the 2D grid: a map tilted by a
+/// camera mount error (a degree is 7 cm at 4 m) would otherwise lift the far
+/// floor into the obstacle band. The horizontal shift this causes is below a
+/// centimetre for tilts under 1 deg.
+MapSnapshot levelled(const MapSnapshot& snapshot, const FloorFit& fit);
+
 struct SaveResult {
   bool success = false;
   std::string message;             // what was written, or what went wrong
@@ -69,7 +88,9 @@ struct SaveResult {
 };
 
 /// Writes map.ply, map.bt, map.pgm, map.yaml and trajectory.txt into
-/// `directory` (created if missing). The files go to a temporary folder inside
+/// `directory` (created if missing). map.ply, map.bt and trajectory.txt are in
+/// the map frame; map.pgm / map.yaml are projected from the floor-levelled
+/// OctoMap (fitFloor; the map frame itself when there is too little floor). The files go to a temporary folder inside
 /// `directory` first and are renamed into place only when all were written, so
 /// a failure (unwritable directory, disk full) leaves no partial file; the
 /// message then names the path and the system error. Never throws.

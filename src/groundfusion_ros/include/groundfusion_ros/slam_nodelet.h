@@ -6,7 +6,8 @@
 //              (odom_frame -> base_frame at each image stamp, waiting tf_wait_s)
 //  publishes   ~pose (geometry_msgs/PoseStamped, camera in map_frame), ~path
 //              (nav_msgs/Path, latched), ~health (groundfusion_msgs/TrackingHealth,
-//              every frame taken), ~map_cloud (sensor_msgs/PointCloud2, stable
+//              every frame taken), ~health_text (visualization_msgs/Marker, the
+//              health as text above the camera for rviz, while subscribed), ~map_cloud (sensor_msgs/PointCloud2, stable
 //              surfels, every map_publish_period_s while subscribed),
 //              ~octomap_markers (visualization_msgs/MarkerArray, latched),
 //              grid_topic (nav_msgs/OccupancyGrid, latched, default /map),
@@ -17,9 +18,11 @@
 // The map frame is the odom frame at the first processed frame (z up, floor
 // plane), so the map is gravity-aligned for the OctoMap and the 2D grid.
 //
-// Threading: the sync callback runs on a manager thread; a frame that arrives
-// while the previous one is still being processed is dropped (counted), so the
-// node never falls behind the camera. `mutex_` guards the system, keyframes and
+// Threading: the sync callback (a manager thread) only puts the frame into a
+// one-frame slot; a processing thread takes it from there. A frame that finds
+// the slot still full replaces the waiting one, which is counted as dropped,
+// so the node never falls behind the camera and the subscriber queues never
+// overflow silently. `mutex_` guards the system, keyframes and
 // statistics; the timers and services take it only to copy a MapSnapshot (a
 // few ms). The OctoMap, markers and grid are built from the snapshot on a
 // background thread at a lower CPU priority (nice +10), so heavy exports never
@@ -45,9 +48,11 @@
 
 #include <boost/thread/recursive_mutex.hpp>
 #include <condition_variable>
+#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -74,6 +79,9 @@ class SlamNodelet : public nodelet::Nodelet {
   void onInit() override;
   void onFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
                const sensor_msgs::CameraInfoConstPtr& info);
+  void processLoop();  // the processing thread
+  void processFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
+                    const sensor_msgs::CameraInfoConstPtr& info);
   void publishDiagnostics(const ros::TimerEvent&);
   void publishMapCloud(const ros::TimerEvent&);
   void exportLoop();  // the background OctoMap / grid thread
@@ -125,7 +133,20 @@ class SlamNodelet : public nodelet::Nodelet {
   groundfusion::SystemFrameResult last_result_;
   double last_latency_s_ = 0.0;
   std::vector<groundfusion::KeyframeDepth> keyframes_;
-  unsigned long frames_in_ = 0, frames_processed_ = 0, frames_dropped_ = 0, frames_rejected_ = 0;
+  FloorFit floor_;  // last floor fit of the exporter (diagnostics)
+  unsigned long frames_in_ = 0, frames_processed_ = 0, frames_rejected_ = 0;
+  std::atomic<unsigned long> frames_dropped_{0};
+
+  // The one-frame slot between the sync callback and the processing thread.
+  struct PendingFrame {
+    sensor_msgs::ImageConstPtr rgb, depth;
+    sensor_msgs::CameraInfoConstPtr info;
+  };
+  std::mutex pending_mutex_;
+  std::condition_variable pending_cv_;
+  std::optional<PendingFrame> pending_;
+  bool process_stop_ = false;
+  std::thread process_thread_;
   unsigned long failures_base_ = 0, recoveries_base_ = 0;  // from systems before a reset
 
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
@@ -135,7 +156,8 @@ class SlamNodelet : public nodelet::Nodelet {
   message_filters::Subscriber<sensor_msgs::CameraInfo> info_sub_;
   std::unique_ptr<message_filters::Synchronizer<ApproxPolicy>> approx_sync_;
   std::unique_ptr<message_filters::Synchronizer<ExactPolicy>> exact_sync_;
-  ros::Publisher pose_pub_, path_pub_, diagnostics_pub_, health_pub_, cloud_pub_, markers_pub_, grid_pub_;
+  ros::Publisher pose_pub_, path_pub_, diagnostics_pub_, health_pub_, health_text_pub_, cloud_pub_, markers_pub_,
+      grid_pub_;
   ros::ServiceServer save_srv_, reset_srv_, mode_srv_;
   nav_msgs::Path path_;
   ros::Timer diagnostics_timer_, cloud_timer_, octomap_timer_;

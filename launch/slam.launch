@@ -1,0 +1,31 @@
+<launch>
+  <!-- The groundfusion SLAM nodelet in a nodelet manager, all parameters from
+       config/ (slam.yaml for the node, tracking.yaml and fusion.yaml for the core).
+         roslaunch launch/slam.launch [fusion_mode:=adaptive] [manager:=slam_manager]
+           [start_manager:=false  (load into an existing manager, e.g. the camera's)]
+           [extrinsic_source:=tf | calibration/camera_to_base.yaml]
+           [shutdown_octomap_path:=/tmp/map.bt]
+       Topics, services and parameters: README.md, "groundfusion_ros/SlamNodelet". -->
+  <arg name="manager" default="slam_manager"/>
+  <arg name="start_manager" default="true"/>
+  <arg name="config" default="$(dirname)/../config/slam.yaml"/>
+  <arg name="tracking_config" default="$(dirname)/../config/tracking.yaml"/>
+  <arg name="fusion_config" default="$(dirname)/../config/fusion.yaml"/>
+  <arg name="fusion_mode" default="adaptive"/>
+  <arg name="extrinsic_source" default="tf"/>
+  <arg name="shutdown_octomap_path" default=""/>
+  <arg name="map_publish_period_s" default="1.0"/>
+
+  <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
+        output="screen"/>
+  <node pkg="nodelet" type="nodelet" name="slam" args="load groundfusion_ros/SlamNodelet $(arg manager)"
+        output="screen">
+    <rosparam command="load" file="$(arg config)"/>
+    <param name="tracking_config" value="$(arg tracking_config)"/>
+    <param name="fusion_config" value="$(arg fusion_config)"/>
+    <param name="fusion_mode" value="$(arg fusion_mode)"/>
+    <param name="extrinsic_source" value="$(arg extrinsic_source)"/>
+    <param name="shutdown_octomap_path" value="$(arg shutdown_octomap_path)"/>
+    <param name="map_publish_period_s" value="$(arg map_publish_period_s)"/>
+  </node>
+</launch>
