@@ -451,6 +451,10 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                           const sensor_msgs::ImageConstPtr& depth_msg,
                           const sensor_msgs::CameraInfoConstPtr& info_msg) {
   {
+    std::lock_guard<std::mutex> input_lock(input_mutex_);
+    synced_seen_ = ros::WallTime::now();  // here, not after processing: a slow frame is no missing input
+  }
+  {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     if (pending_) ++frames_dropped_;  // the waiting frame is replaced: stay real-time
     pending_ = PendingFrame{rgb_msg, depth_msg, info_msg};
@@ -478,10 +482,6 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   std::unique_lock<std::mutex> lock(mutex_);
   ++frames_in_;
   const ros::Time stamp = depth_msg->header.stamp;
-  {
-    std::lock_guard<std::mutex> input_lock(input_mutex_);
-    synced_seen_ = ros::WallTime::now();
-  }
   auto reject = [&](const std::string& why) {
     ++frames_rejected_;
     last_problem_ = why;
