@@ -16,13 +16,16 @@
   <arg name="shutdown_octomap_path" default=""/>
 
   <param name="/use_sim_time" value="true"/>
+  <!-- When the data ends the SLAM keeps running: save with
+       rosservice call /slam/save_map "directory: '/tmp/replay'", then Ctrl-C
+       (with shutdown_octomap_path the .bt is also written at exit). -->
   <node if="$(eval dataset != '')" pkg="groundfusion_ros" type="tum_player.py" name="tum_player"
-        output="screen" required="true">
+        output="screen">
     <param name="dataset" value="$(arg dataset)"/>
     <param name="rate" value="$(arg rate)"/>
     <param name="loop" value="$(arg loop)"/>
   </node>
-  <node if="$(eval bag != '')" pkg="rosbag" type="play" name="rosbag_play" output="screen" required="true"
+  <node if="$(eval bag != '')" pkg="rosbag" type="play" name="rosbag_play" output="screen"
         args="--clock --rate $(arg rate) $(arg bag)"/>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>

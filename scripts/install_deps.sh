@@ -20,7 +20,7 @@ PACKAGES=(
   ros-diagnostic-msgs libdiagnostic-msgs-dev python3-diagnostic-msgs
   rviz librviz-dev liboctomap-dev octomap-tools libopenni2-dev libpcl-dev libpcl-conversions-dev
   libopencv-dev libopencv-contrib-dev libeigen3-dev libceres-dev libyaml-cpp-dev
-  python3-numpy python3-yaml python3-matplotlib python3-venv
+  python3-numpy python3-yaml python3-matplotlib python3-pil python3-venv
   xvfb x11-apps imagemagick
 )
 

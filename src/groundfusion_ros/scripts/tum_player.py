@@ -22,11 +22,11 @@ import os
 import sys
 import time
 
-import cv2
 import numpy as np
 import rospy
 import tf2_ros
 import yaml
+from PIL import Image as PilImage  # python3-pil (a dependency of python3-matplotlib)
 from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
@@ -177,12 +177,17 @@ def main():
                 return
             stamp = rospy.Time.from_sec(t + offset)
             clock_pub.publish(Clock(clock=stamp))
-            colour = cv2.imread(os.path.join(dataset, rgb_file), cv2.IMREAD_COLOR)
-            d = cv2.imread(os.path.join(dataset, depth_file), cv2.IMREAD_ANYDEPTH)
-            if colour is None or d is None:
-                rospy.logerr_throttle(2.0, 'tum_player: cannot read %s or %s; frame skipped', rgb_file, depth_file)
+            try:
+                colour = np.ascontiguousarray(np.array(PilImage.open(os.path.join(dataset, rgb_file)).convert('RGB')))
+                d = np.array(PilImage.open(os.path.join(dataset, depth_file)))
+            except (OSError, ValueError) as e:
+                rospy.logerr_throttle(2.0, 'tum_player: cannot read %s or %s (%s); frame skipped', rgb_file,
+                                      depth_file, e)
                 continue
-            colour = cv2.cvtColor(colour, cv2.COLOR_BGR2RGB)
+            if d.ndim != 2 or d.shape != colour.shape[:2]:
+                rospy.logerr_throttle(2.0, 'tum_player: %s is %s, expected a 16-bit single-channel image of %dx%d; '
+                                      'frame skipped', depth_file, d.shape, colour.shape[1], colour.shape[0])
+                continue
             dm = (d.astype(np.float32) / scale)
             img = Image(height=colour.shape[0], width=colour.shape[1], encoding='rgb8', step=colour.shape[1] * 3,
                         data=colour.tobytes())

@@ -279,17 +279,35 @@ void SlamNodelet::resetMapLocked() {
   last_result_ = gf::SystemFrameResult();
 }
 
-bool SlamNodelet::lookupOdometry(const ros::Time& stamp, gf::SE3* T_O_B, std::string* error) {
+bool SlamNodelet::lookup(const std::string& target, const std::string& source, const ros::Time& stamp,
+                         double wait_s, gf::SE3* T, std::string* error) {
+  const ros::Time ros_deadline = ros::Time::now() + ros::Duration(wait_s);
+  const ros::WallTime wall_deadline = ros::WallTime::now() + ros::WallDuration(std::max(1.0, 10.0 * wait_s));
+  std::string why;
+  while (!tf_buffer_->canTransform(target, source, stamp, &why)) {
+    if (wait_s <= 0.0 || ros::Time::now() >= ros_deadline || ros::WallTime::now() >= wall_deadline || !ros::ok()) {
+      *error = "TF " + target + " -> " + source + " at " + std::to_string(stamp.toSec()) + ": " + why;
+      return false;
+    }
+    ros::WallDuration(0.002).sleep();
+    why.clear();
+  }
   try {
-    const geometry_msgs::TransformStamped t = tf_buffer_->lookupTransform(
-        config_.odom_frame, config_.base_frame, stamp, ros::Duration(config_.tf_wait_s));
-    *T_O_B = toSE3(t.transform);
+    *T = toSE3(tf_buffer_->lookupTransform(target, source, stamp).transform);
     return true;
   } catch (const tf2::TransformException& e) {
-    *error = std::string("no odometry (TF ") + config_.odom_frame + " -> " + config_.base_frame +
-             ") at the image stamp: " + e.what();
+    *error = "TF " + target + " -> " + source + ": " + e.what();
     return false;
   }
+}
+
+bool SlamNodelet::lookupOdometry(const ros::Time& stamp, gf::SE3* T_O_B, std::string* error) {
+  // The visual mode does not need odometry: use it (for map -> odom) only if it is there.
+  const double wait = system_config_.fusion.mode == gf::FusionMode::kVisual ? 0.0 : config_.tf_wait_s;
+  std::string err;
+  if (lookup(config_.odom_frame, config_.base_frame, stamp, wait, T_O_B, &err)) return true;
+  *error = "no odometry at the image stamp (" + err + ")";
+  return false;
 }
 
 bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::string& camera_frame,
@@ -310,12 +328,9 @@ bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::strin
     return false;
   }
   if (config_.extrinsic_source == "tf") {
-    try {
-      const geometry_msgs::TransformStamped t = tf_buffer_->lookupTransform(
-          config_.base_frame, camera_frame, stamp, ros::Duration(config_.tf_wait_s));
-      T_B_C_ = toSE3(t.transform);
-    } catch (const tf2::TransformException& e) {
-      last_problem_ = "no camera extrinsic (TF " + config_.base_frame + " -> " + camera_frame + "): " + e.what();
+    std::string err;
+    if (!lookup(config_.base_frame, camera_frame, stamp, config_.tf_wait_s, &T_B_C_, &err)) {
+      last_problem_ = "no camera extrinsic (" + err + ")";
       return false;
     }
   }

@@ -98,6 +98,11 @@ class SlamNodelet : public nodelet::Nodelet {
   bool ensureSystem(const groundfusion::PinholeCamera& camera, const std::string& camera_frame,
                     const ros::Time& stamp);
   bool lookupOdometry(const ros::Time& stamp, groundfusion::SE3* T_O_B, std::string* error);
+  /// target <- source at `stamp`, waiting up to `wait_s` of ROS time but never
+  /// more than max(1 s, 10 wait_s) of wall time: with /use_sim_time a clock that
+  /// stops (a player that ended) must not block the processing thread forever.
+  bool lookup(const std::string& target, const std::string& source, const ros::Time& stamp, double wait_s,
+              groundfusion::SE3* T, std::string* error);
   /// Drops the map, keyframes and path (caller holds mutex_); the next frame
   /// starts a new map at the current map -> odom correction.
   void resetMapLocked();
