@@ -2,6 +2,7 @@
 # `make bench`: every benchmark of the stack, results in bench/results/.
 #   - sim_render.md/.json   simulator renderer fps (issue 3)
 #   - tracking.md/.csv/.json dense pipeline vs OpenCV / Open3D peers (issue 4)
+#   - slam_latency.md/.json the nodelet with the live simulator: frames, latency (issue 6)
 #   - evo_crosscheck.txt    evaluate_trajectory against evo (issue 2)
 # The peers' Python packages (evo, open3d) go into a virtualenv under
 # build/bench_venv (PyPI), created on first use; GF_BENCH_NO_VENV=1 skips it
@@ -31,6 +32,9 @@ bash bench/sim/run_render_benchmark.sh || status=1
 
 echo "== dense tracking vs peers (bench/tracking/run.sh)"
 bash bench/tracking/run.sh bench/results || status=1
+
+echo "== SLAM nodelet with the live simulator in real time (bench/slam/run_latency.sh)"
+bash bench/slam/run_latency.sh bench/results || status=1
 
 echo "== evaluate_trajectory vs evo (bench/evo_crosscheck.sh)"
 set +e

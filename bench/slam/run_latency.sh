@@ -1,0 +1,61 @@
+#!/bin/bash
+# SLAM nodelet against the live simulator in real time (issue 6): frames in,
+# processed and dropped, latency from the image stamp to the published pose,
+# and the processing time per frame (median / 90th percentile), 2 cores.
+#
+#   bench/slam/run_latency.sh [OUT_DIR]     (default: bench/results)
+#
+# Runs scripts/demo.sh with the simulator asked for real time (GF_DEMO_RTF=1.0,
+# office_loop, adaptive fusion), without the install/build step (make bench has
+# built), in a scratch folder; writes OUT_DIR/slam_latency.md and .json.
+# Environment: GF_BENCH_WORK (scratch, default /tmp/groundfusion_bench_slam).
+set -eo pipefail
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+OUT="${1:-$REPO/bench/results}"
+WORK="${GF_BENCH_WORK:-${TMPDIR:-/tmp}/groundfusion_bench_slam}"
+mkdir -p "$OUT"
+OUT="$(cd "$OUT" && pwd)"
+load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
+GF_DEMO_RTF=1.0 GF_DEMO_SKIP_BUILD=1 bash "$REPO/scripts/demo.sh" "$WORK/demo" > "$WORK.log" 2>&1 || {
+  echo "slam latency bench: the demo failed; the end of $WORK.log:" >&2
+  tail -n 30 "$WORK.log" >&2
+  exit 1
+}
+load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
+/usr/bin/python3 - "$WORK/demo" "$OUT" "$load_before" "$load_after" <<'PY'
+import json, os, sys, time
+demo, out, lb, la = sys.argv[1:5]
+s = json.load(open(os.path.join(demo, "summary.json")))
+r = json.load(open(os.path.join(demo, "results.json"))) if os.path.exists(
+    os.path.join(demo, "results.json")) else {}
+row = {k: s.get(k) for k in ("frames_in", "frames_processed", "frames_dropped",
+                             "frames_rejected", "failures", "latency_median_s",
+                             "latency_p90_s", "processing_median_s", "processing_p90_s")}
+ate_cm = r.get("ate_rmse_cm")
+row.update({"ate_rmse_m": None if ate_cm is None else ate_cm / 100.0,
+            "octomap_precision": r.get("octomap_precision"),
+            "octomap_recall": r.get("octomap_recall"), "load_before": lb, "load_after": la,
+            "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+md = ["# SLAM nodelet with the live simulator (real time requested, 30 Hz, 2 cores)", "",
+      f"`bench/slam/run_latency.sh` on {row['date']}, load average {lb} before, {la} after. "
+      "The simulator and the SLAM share the two cores. Latency is in simulated time "
+      "(image stamp to pose published); processing is wall time per processed frame.", "",
+      "| frames synchronised | processed | dropped (busy) | rejected | tracking failures | "
+      "latency median / p90 ms | processing median / p90 ms | ATE cm |",
+      "|---|---|---|---|---|---|---|---|",
+      "| {} | {} | {} | {} | {} | {:.0f} / {:.0f} | {:.0f} / {:.0f} | {} |".format(
+          row["frames_in"] + row["frames_dropped"],
+          row["frames_processed"], row["frames_dropped"], row["frames_rejected"],
+          row["failures"], 1e3 * row["latency_median_s"], 1e3 * row["latency_p90_s"],
+          1e3 * row["processing_median_s"], 1e3 * row["processing_p90_s"],
+          "-" if row["ate_rmse_m"] is None else f"{100 * row['ate_rmse_m']:.2f}"), "",
+      "Keeping up with 30 Hz means dropped = 0; frames are dropped while the previous one is "
+      "still being processed (one-frame slot)."]
+for name, text in (("slam_latency.md", "\n".join(md) + "\n"),
+                   ("slam_latency.json", json.dumps(row, indent=1) + "\n")):
+    tmp = os.path.join(out, name + ".tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, os.path.join(out, name))
+print("\n".join(md))
+PY
