@@ -23,6 +23,7 @@ constexpr int32_t kNoSurfel = -1;
 constexpr int32_t kSkip = -2;
 constexpr int32_t kCovered = -3;
 constexpr int32_t kNoiseTail = -4;
+constexpr int32_t kUnknown = -5;  // runner-up not searched
 
 template <typename T>
 void compactVector(std::vector<T>& v, const std::vector<uint8_t>& keep) {
@@ -31,6 +32,29 @@ void compactVector(std::vector<T>& v, const std::vector<uint8_t>& keep) {
     if (keep[i]) v[j++] = v[i];
   }
   v.resize(j);
+}
+
+// Compacts array number a (0..15) of s.
+constexpr int kSurfelArrayFields = 16;
+void compactField(SurfelArray& s, int a, const std::vector<uint8_t>& keep) {
+  switch (a) {
+    case 0: compactVector(s.px, keep); break;
+    case 1: compactVector(s.py, keep); break;
+    case 2: compactVector(s.pz, keep); break;
+    case 3: compactVector(s.nx, keep); break;
+    case 4: compactVector(s.ny, keep); break;
+    case 5: compactVector(s.nz, keep); break;
+    case 6: compactVector(s.red, keep); break;
+    case 7: compactVector(s.green, keep); break;
+    case 8: compactVector(s.blue, keep); break;
+    case 9: compactVector(s.radius_m, keep); break;
+    case 10: compactVector(s.confidence, keep); break;
+    case 11: compactVector(s.first_seen_s, keep); break;
+    case 12: compactVector(s.last_seen_s, keep); break;
+    case 13: compactVector(s.first_frame, keep); break;
+    case 14: compactVector(s.last_frame, keep); break;
+    default: compactVector(s.anchor_frame, keep); break;
+  }
 }
 
 template <typename T>
@@ -75,6 +99,9 @@ void SurfelMapConfig::validate() const {
   if (max_splat_half_px < 0 || max_splat_half_px > 8) fail("max_splat_half_px must be in [0, 8]");
   if (!(render_surface_sigmas >= 0.0f)) fail("render_surface_sigmas must be >= 0");
   if (!(noise_tail_sigmas >= 0.0f)) fail("noise_tail_sigmas must be >= 0");
+  if (!(association_centre_accept_score >= 0.0f)) {
+    fail("association_centre_accept_score must be >= 0");
+  }
   if (!(min_splat_radius_px >= 0.0f)) fail("min_splat_radius_px must be >= 0");
 }
 
@@ -90,14 +117,9 @@ void SurfelArray::resize(size_t n) {
 }
 
 void SurfelArray::compact(const std::vector<uint8_t>& keep) {
-  for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &red, &green, &blue, &radius_m, &confidence}) {
-    compactVector(*v, keep);
-  }
-  compactVector(first_seen_s, keep);
-  compactVector(last_seen_s, keep);
-  compactVector(first_frame, keep);
-  compactVector(last_frame, keep);
-  compactVector(anchor_frame, keep);
+  // The arrays are independent: compact them on all threads.
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int a = 0; a < kSurfelArrayFields; ++a) compactField(*this, a, keep);
 }
 
 void SurfelArray::append(const SurfelArray& o, size_t i) {
@@ -139,7 +161,9 @@ size_t SurfelArray::bytesUsed() const {
          capacityBytes(first_frame) + capacityBytes(last_frame) + capacityBytes(anchor_frame);
 }
 
-SurfelMap::SurfelMap(const SurfelMapConfig& config) : config_(config) { config_.validate(); }
+SurfelMap::SurfelMap(const SurfelMapConfig& config) : config_(config) {
+  config_.validate();
+}
 
 void SurfelMap::clear() {
   active_.clear();
@@ -233,6 +257,10 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   Measurement* meas = fs.meas.data();
   int32_t* ref_px = fs.ref_px.data();
   float* best_score = fs.best_score.data();
+  fs.second.resize(npix);
+  fs.second_score.resize(npix);
+  int32_t* second = fs.second.data();
+  float* second_score = fs.second_score.data();
   if (claims_.size() < active_.size()) claims_.resize(active_.size(), ~uint64_t(0));
   if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
   const uint32_t stamp = ++taken_stamp_;
@@ -241,13 +269,17 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   const int rw = rcam.width, rh = rcam.height;
   const size_t n_active = active_.size();
   const float near_miss_sigmas = config_.noise_tail_sigmas;
+  const float centre_accept = config_.association_centre_accept_score;
   // Best surfel for pixel `pix` among the index map's 3x3 neighbourhood of
   // (ur, vr): compatible normal, within the noise along the normal, and
   // nearest to the pixel's ray; with `check_taken`, surfels taken in round 1
   // are skipped. Returns kCovered if no surfel qualifies but one passes the
   // normal and lateral tests within noise_tail_sigmas along the normal: the
   // measurement is then the tail of the depth noise about that surfel.
-  auto search = [&](int pix, int ur, int vr, bool check_taken, float* score_out) {
+  // With second_out (round 1), the runner-up is also returned (kNoSurfel:
+  // none; kUnknown: the centre was accepted without searching the 3x3).
+  auto search = [&](int pix, int ur, int vr, bool check_taken, float* score_out,
+                    int32_t* second_out, float* second_score_out) {
     const Measurement& m = meas[pix];
     const float zm = m.depth_m;
     const float sig = depthSigma(zm);
@@ -261,8 +293,40 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     const float xg = sig * f_mean / (4.0f * zm);
     const float cos_assoc =
         xg >= x_clamp ? cos_clamp : (cos_gate - xg * sin_gate) / std::sqrt(1.0f + xg * xg);
+    // Gates of surfel si: 0 fails, 1 noise tail (beyond the association
+    // gate, within noise_tail_sigmas), 2 passes with *score set to the
+    // lateral distance to the ray over the radius, squared (ranking by the
+    // distance along the normal would let noisy surfels attract like-signed
+    // noise).
+    auto gate = [&](int32_t si, float* score) -> int {
+      const HotSurfel& hs = hot[si];
+      if (hs.n[0] * m.n[0] + hs.n[1] * m.n[1] + hs.n[2] * m.n[2] < cos_assoc) return 0;
+      const float dx = m.p[0] - hs.p[0], dy = m.p[1] - hs.p[1], dz = m.p[2] - hs.p[2];
+      const float dn = hs.n[0] * dx + hs.n[1] * dy + hs.n[2] * dz;
+      const float adn = std::fabs(dn);
+      if (adn > max_dn_tail) return 0;
+      const float lat2 = dx * dx + dy * dy + dz * dz - dn * dn;
+      const float rs = std::max(hs.radius_m, m.radius_m);
+      if (lat2 > 4.0f * rs * rs) return 0;
+      if (adn > max_dn) return 1;
+      *score = lat2 / (rs * rs);
+      return 2;
+    };
+    if (second_out != nullptr && centre_accept > 0.0f) {
+      // Most pixels move < 1 px between frames: a surfel at the pixel
+      // itself that passes every gate close to the ray is taken as is.
+      const int32_t si = association->index.ptr<int32_t>(vr)[ur];
+      float score;
+      if (si >= 0 && si < static_cast<int32_t>(n_active) && gate(si, &score) == 2 &&
+          score < centre_accept) {
+        *score_out = score;
+        *second_out = kUnknown;
+        return si;
+      }
+    }
     float best_score_local = std::numeric_limits<float>::max();
-    int32_t best = kNoSurfel;
+    float second_score_local = std::numeric_limits<float>::max();
+    int32_t best = kNoSurfel, second = kNoSurfel;
     bool near_miss = false;
     for (int yy = vr - 1; yy <= vr + 1; ++yy) {
       if (yy < 0 || yy >= rh) continue;
@@ -272,29 +336,29 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
         const int32_t si = idx[xx];
         if (si < 0 || si >= static_cast<int32_t>(n_active)) continue;
         if (check_taken && taken[si] == stamp) continue;
-        const HotSurfel& hs = hot[si];
-        if (hs.n[0] * m.n[0] + hs.n[1] * m.n[1] + hs.n[2] * m.n[2] < cos_assoc) continue;
-        const float dx = m.p[0] - hs.p[0], dy = m.p[1] - hs.p[1], dz = m.p[2] - hs.p[2];
-        const float dn = hs.n[0] * dx + hs.n[1] * dy + hs.n[2] * dz;
-        const float adn = std::fabs(dn);
-        if (adn > max_dn_tail) continue;
-        const float lat2 = dx * dx + dy * dy + dz * dz - dn * dn;
-        const float rs = std::max(hs.radius_m, m.radius_m);
-        if (lat2 > 4.0f * rs * rs) continue;
-        if (adn > max_dn) {
+        float score;
+        const int g = gate(si, &score);
+        if (g == 0) continue;
+        if (g == 1) {
           near_miss = true;
           continue;
         }
-        // Lateral distance to the ray only: ranking by the distance along
-        // the normal would let noisy surfels attract like-signed noise.
-        const float score = lat2 / (rs * rs);
         if (score < best_score_local) {
+          second_score_local = best_score_local;
+          second = best;
           best_score_local = score;
           best = si;
+        } else if (score < second_score_local) {
+          second_score_local = score;
+          second = si;
         }
       }
     }
     *score_out = best_score_local;
+    if (second_out != nullptr) {
+      *second_out = second;
+      *second_score_out = second_score_local;
+    }
     return best < 0 && near_miss ? kCovered : best;
   };
   // Claims surfel s for pixel pix: the lowest (score, pixel) wins, whatever
@@ -345,7 +409,8 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       const int ur = static_cast<int>(fastRound(rcam.fx * pr.x() / pr.z() + rcam.cx));
       const int vr = static_cast<int>(fastRound(rcam.fy * pr.y() / pr.z() + rcam.cy));
       if (ur < 0 || vr < 0 || ur >= rw || vr >= rh) continue;
-      const int32_t best = search(pix, ur, vr, false, &best_score[pix]);
+      const int32_t best =
+          search(pix, ur, vr, false, &best_score[pix], &second[pix], &second_score[pix]);
       if (best == kCovered) {
         assoc[pix] = kNoiseTail;
         continue;
@@ -376,8 +441,20 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
 #pragma omp parallel for schedule(static)
     for (int pix = 0; pix < npix; ++pix) {
       if (assoc[pix] != kCovered) continue;
-      const int ur = ref_px[pix] % rw, vr = ref_px[pix] / rw;
-      const int32_t best = search(pix, ur, vr, true, &best_score[pix]);
+      // Round 2 finds the best untaken candidate of the same gates: none if
+      // round 1 had no runner-up, the runner-up itself if it is untaken
+      // (the round-1 candidate is taken); otherwise search again.
+      const int32_t runner_up = second[pix];
+      int32_t best;
+      if (runner_up == kNoSurfel) {
+        best = kNoSurfel;
+      } else if (runner_up >= 0 && taken[runner_up] != stamp) {
+        best = runner_up;
+        best_score[pix] = second_score[pix];
+      } else {
+        const int ur = ref_px[pix] % rw, vr = ref_px[pix] / rw;
+        best = search(pix, ur, vr, true, &best_score[pix], nullptr, nullptr);
+      }
       ref_px[pix] = -1;
       if (best < 0) continue;
       ref_px[pix] = -2 - best;  // remember the round-2 candidate
@@ -420,20 +497,14 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
         hs.n[2] = nz / len;
       }
       hs.radius_m = (c * hs.radius_m + a * m.radius_m) * inv;
-      active_.px[si] = hs.p[0];
-      active_.py[si] = hs.p[1];
-      active_.pz[si] = hs.p[2];
-      active_.nx[si] = hs.n[0];
-      active_.ny[si] = hs.n[1];
-      active_.nz[si] = hs.n[2];
-      active_.radius_m[si] = hs.radius_m;
+      // Position, normal, radius and confidence reach active_ in
+      // maintain()'s sequential pass (random writes to 8 arrays avoided).
       const uint8_t* col = colour + static_cast<size_t>(pix) * 3;
       active_.red[si] = (c * active_.red[si] + a * col[0]) * inv;
       active_.green[si] = (c * active_.green[si] + a * col[1]) * inv;
       active_.blue[si] = (c * active_.blue[si] + a * col[2]) * inv;
     }
     hs.confidence = c + a;
-    active_.confidence[si] = c + a;
     active_.last_seen_s[si] = timestamp_s;
     active_.last_frame[si] = frame_index;
     ++fused;
@@ -531,6 +602,18 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   int outliers = 0, free_space = 0, inactive = 0;
 #pragma omp parallel for schedule(static) reduction(+ : outliers, free_space, inactive)
   for (size_t i = 0; i < n; ++i) {
+    if (active_.last_frame[i] == frame_index) {
+      // Fused or created now: copy the geometry fuse() wrote to hot_ only.
+      const HotSurfel& hs = hot_[i];
+      active_.px[i] = hs.p[0];
+      active_.py[i] = hs.p[1];
+      active_.pz[i] = hs.p[2];
+      active_.nx[i] = hs.n[0];
+      active_.ny[i] = hs.n[1];
+      active_.nz[i] = hs.n[2];
+      active_.radius_m[i] = hs.radius_m;
+      active_.confidence[i] = hs.confidence;
+    }
     const bool stable = active_.confidence[i] >= config_.confidence_stable;
     if (!stable && frame_index - active_.first_frame[i] > config_.unstable_timeout_frames) {
       action[i] = kOutlier;
@@ -588,9 +671,17 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   }
   std::vector<uint8_t> keep(n);
   for (size_t i = 0; i < n; ++i) keep[i] = action[i] == kKeep;
-  active_.compact(keep);
-  compactVector(hot_, keep);
-  claims_.assign(active_.size(), ~uint64_t(0));
+  // The 16 arrays of active_ and the hot mirror, on all threads.
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int a = 0; a <= kSurfelArrayFields; ++a) {
+    if (a == 0) {
+      compactVector(hot_, keep);  // the largest first
+    } else {
+      compactField(active_, a - 1, keep);
+    }
+  }
+  // fuse() resets every claim it made: all entries are unclaimed.
+  claims_.resize(active_.size());
 }
 
 void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {

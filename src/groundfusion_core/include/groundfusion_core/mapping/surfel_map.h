@@ -69,6 +69,11 @@ struct SurfelMapConfig {
   /// but fewer fused measurements: the prediction test then has one pixel at
   /// 6 sigma (a surfel from the noise tail), so it stays on by default.
   bool association_second_round = true;
+  /// Round 1 takes the surfel at the pixel's own index-map pixel without
+  /// searching the 3x3 neighbourhood when it passes every gate with a
+  /// lateral score (lateral distance / radius, squared) below this. 0: always
+  /// search the 3x3.
+  float association_centre_accept_score = 0.0f;
   /// A measurement beyond association_sigmas but within this many sigmas of
   /// a surfel that passes the normal and lateral tests is the tail of the
   /// depth noise about it: it is neither fused nor made a new surfel (which
@@ -174,6 +179,9 @@ class SurfelMap {
     const float d = z - 0.4f;
     return config_.depth_noise_a_m + config_.depth_noise_b_per_m * d * d;
   }
+  // Also completes fuse()'s write-back: copies hot_'s position, normal,
+  // radius and confidence of the surfels fused or created this frame to
+  // active_ (fuse() writes those fields to hot_ only).
   void maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
                 int frame_index, FusionStats* stats);
 
@@ -209,6 +217,8 @@ class SurfelMap {
     std::vector<int32_t> assoc, ref_px;
     std::vector<Measurement> meas;
     std::vector<float> best_score;
+    std::vector<int32_t> second;     // round-1 runner-up (kNoSurfel: none)
+    std::vector<float> second_score;
   };
 
   SurfelMapConfig config_;
