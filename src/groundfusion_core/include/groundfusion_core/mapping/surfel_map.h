@@ -72,8 +72,10 @@ struct SurfelMapConfig {
   /// Round 1 takes the surfel at the pixel's own index-map pixel without
   /// searching the 3x3 neighbourhood when it passes every gate with a
   /// lateral score (lateral distance / radius, squared) below this. 0: always
-  /// search the 3x3.
-  float association_centre_accept_score = 0.0f;
+  /// search the 3x3 (office 300 ATE 0.068 cm, drift 0.188 %, TUM 0.425 cm);
+  /// 0.5: ATE 0.071 cm, drift 0.201 %, TUM 0.422 cm, more pixels fused, round
+  /// 1 ~20 % fewer CPU samples; 1.0: prediction test has a pixel at 5.8 sigma.
+  float association_centre_accept_score = 0.5f;
   /// A measurement beyond association_sigmas but within this many sigmas of
   /// a surfel that passes the normal and lateral tests is the tail of the
   /// depth noise about it: it is neither fused nor made a new surfel (which
