@@ -460,17 +460,12 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       ref_px[pix] = -2 - best;  // remember the round-2 candidate
       claim(pix, best, best_score[pix]);
     }
-#pragma omp parallel for schedule(static)
-    for (int pix = 0; pix < npix; ++pix) {
-      if (assoc[pix] != kCovered || ref_px[pix] >= -1) continue;
-      const int32_t si = -2 - ref_px[pix];
-      if (static_cast<uint32_t>(claims_[si] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
-        assoc[pix] = si;
-      }
-    }
   }
 
-  // Pass 2: fuse the winners (each surfel is written by exactly one pixel).
+  // Pass 2: resolve round 2 and fuse the winners (each surfel is written by
+  // exactly one pixel), resetting the claims of this frame: a winner resets
+  // its own surfel's claim after reading it; a round-2 loser of the same
+  // surfel reads either the winner's key or the reset value, neither its own.
   const cv::Mat rgb_c = rgb.isContinuous() ? rgb : rgb.clone();
   const uint8_t* colour = rgb_c.ptr<uint8_t>(0);
   const float ratio = config_.max_fuse_radius_ratio;
@@ -478,10 +473,19 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   HotSurfel* hotw = hot_.data();
 #pragma omp parallel for schedule(static) reduction(+ : fused, covered, noise_tail)
   for (int pix = 0; pix < npix; ++pix) {
-    const int32_t si = assoc[pix];
+    int32_t si = assoc[pix];
+    if (si == kCovered && ref_px[pix] < -1) {
+      const int32_t cand = -2 - ref_px[pix];
+      const uint64_t key = __atomic_load_n(&claims_[cand], __ATOMIC_RELAXED);
+      if (static_cast<uint32_t>(key & 0xffffffffu) == static_cast<uint32_t>(pix)) {
+        si = cand;
+        assoc[pix] = si;
+      }
+    }
     if (si == kCovered) ++covered;
     if (si == kNoiseTail) ++noise_tail;
     if (si < 0) continue;
+    __atomic_store_n(&claims_[si], ~uint64_t(0), __ATOMIC_RELAXED);
     const Measurement& m = meas[pix];
     HotSurfel& hs = hotw[si];
     const float c = hs.confidence, a = m.weight;
@@ -512,12 +516,6 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   stats.fused = fused;
   stats.covered = covered;
   stats.noise_tail = noise_tail;
-  // Reset the claims of this frame.
-#pragma omp parallel for schedule(static)
-  for (int pix = 0; pix < npix; ++pix) {
-    const int32_t si = assoc[pix];
-    if (si >= 0) claims_[si] = ~uint64_t(0);
-  }
 
   // Pass 3: new surfels for unmatched pixels, in pixel order.
   std::vector<int32_t> row_count(h + 1, 0);
