@@ -56,6 +56,7 @@ map:
   association_max_angle_deg: 30.0
   max_fuse_radius_ratio: 1.5
   association_second_round: true  # losers of a claim try untaken neighbours (off: fusion ~35 % cheaper)
+  association_centre_accept_score: 0.5  # the index map's own surfel is taken without the 3x3 search below this score (0: off)
   noise_tail_sigmas: 6.0        # beyond the gate but within this of a surfel: noise, neither fused nor new
   free_space_sigmas: 6.0
   free_space_min_margin_m: 0.03

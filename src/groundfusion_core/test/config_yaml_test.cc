@@ -35,6 +35,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_EQ(c.map.max_splat_half_px, d.map.max_splat_half_px);
   EXPECT_EQ(c.map.association_second_round, d.map.association_second_round);
   EXPECT_FLOAT_EQ(c.map.noise_tail_sigmas, d.map.noise_tail_sigmas);
+  EXPECT_FLOAT_EQ(c.map.association_centre_accept_score, d.map.association_centre_accept_score);
   EXPECT_FLOAT_EQ(c.map.render_surface_sigmas, d.map.render_surface_sigmas);
   EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, d.map.min_splat_radius_px);
   EXPECT_EQ(c.bilateral_filter, d.bilateral_filter);

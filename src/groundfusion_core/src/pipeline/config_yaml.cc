@@ -168,6 +168,7 @@ DenseSlamConfig parseNode(const YAML::Node& root, const std::string& source,
     s.readFloat("association_max_angle_deg", &m.association_max_angle_deg);
     s.readFloat("max_fuse_radius_ratio", &m.max_fuse_radius_ratio);
     s.readBool("association_second_round", &m.association_second_round);
+    s.readFloat("association_centre_accept_score", &m.association_centre_accept_score);
     s.readFloat("noise_tail_sigmas", &m.noise_tail_sigmas);
     s.readFloat("free_space_sigmas", &m.free_space_sigmas);
     s.readFloat("free_space_min_margin_m", &m.free_space_min_margin_m);
