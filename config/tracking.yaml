@@ -12,12 +12,13 @@ pipeline:
   bilateral_sigma_space_px: 3.0
   min_valid_pixels: 2000        # frames with less valid depth are rejected
   normal_level: 1               # finer levels' normals from this pyramid level (0 = own)
+  fusion_level: 1               # fuse this pyramid level (1: 2x2-averaged raw depth, 4x fewer surfels; 0: every pixel)
 
 tracker:
   num_levels: 3                 # 640x480, 320x240, 160x120
-  iterations_per_level: [4, 6, 10]   # finest level first
+  iterations_per_level: [3, 4, 8]   # finest level first
   level0_stride: 2              # finest level: every n-th pixel in x and y (system scaled by n^2)
-  level0_final_full: true       # with a stride: the last finest-level iteration uses all pixels
+  level0_final_full: false      # with a stride: the last finest-level iteration uses all pixels
   w_rgb: 0.1                    # E = E_icp + w_rgb * E_rgb (metres vs intensity in [0, 1])
   robust_kernel: huber          # huber | none
   huber_icp_m: 0.01

@@ -40,6 +40,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, d.map.min_splat_radius_px);
   EXPECT_EQ(c.bilateral_filter, d.bilateral_filter);
   EXPECT_EQ(c.normal_level, d.normal_level);
+  EXPECT_EQ(c.fusion_level, d.fusion_level);
   EXPECT_EQ(c.tracker.icp_noise_weighting, d.tracker.icp_noise_weighting);
   EXPECT_DOUBLE_EQ(c.tracker.huber_rgb, d.tracker.huber_rgb);
   EXPECT_DOUBLE_EQ(c.tracker.max_rgb_residual, d.tracker.max_rgb_residual);

@@ -118,6 +118,7 @@ DenseSlamConfig parseNode(const YAML::Node& root, const std::string& source,
     s.readFloat("bilateral_sigma_space_px", &c.bilateral_sigma_space_px);
     s.readInt("min_valid_pixels", &c.min_valid_pixels);
     s.readInt("normal_level", &c.normal_level);
+    s.readInt("fusion_level", &c.fusion_level);
     s.checkUnknown();
   }
   {

@@ -51,6 +51,9 @@ void DenseSlamConfig::validate() const {
   if (normal_level < 0 || normal_level >= tracker.num_levels) {
     fail("normal_level must be in [0, num_levels - 1]");
   }
+  if (fusion_level < 0 || fusion_level >= tracker.num_levels) {
+    fail("fusion_level must be in [0, num_levels - 1]");
+  }
   const int coarse = 1 << (tracker.num_levels - 1);
   if (camera.width / coarse < 8 || camera.height / coarse < 8) {
     fail("camera too small for " + std::to_string(tracker.num_levels) + " pyramid levels");
@@ -207,9 +210,21 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   // 4. Fusion (raw depth vertices, filtered normals) and the next prediction.
   if (options.fuse) {
     const auto t0 = Clock::now();
-    const cv::Mat raw_vertices = config_.bilateral_filter ? depthToVertexMap(depth, cam)
-                                                          : tf.vertices[0];
-    res.fusion = map_.fuse(raw_vertices, tf.normals[0], frame.rgb, cam, pose, frame.timestamp_s,
+    // Raw (unfiltered) depth at the fusion level, with the filtered normals
+    // and the colour of that level.
+    const int fl = config_.fusion_level;
+    const PinholeCamera fcam = cam.level(fl);
+    cv::Mat raw_vertices = tf.vertices[fl];  // the raw depth's pyramid without the filter
+    if (config_.bilateral_filter) {
+      cv::Mat fdepth = depth;
+      for (int l = 0; l < fl; ++l) fdepth = downsampleDepth(fdepth);
+      raw_vertices = depthToVertexMap(fdepth, fcam);
+    }
+    cv::Mat frgb = frame.rgb;
+    if (fl > 0) {
+      cv::resize(frame.rgb, frgb, cv::Size(fcam.width, fcam.height), 0, 0, cv::INTER_AREA);
+    }
+    res.fusion = map_.fuse(raw_vertices, tf.normals[fl], frgb, fcam, pose, frame.timestamp_s,
                            frame_index, frame_index > 0 ? &prediction_ : nullptr);
     res.times.fusion_ms = msSince(t0);
   }

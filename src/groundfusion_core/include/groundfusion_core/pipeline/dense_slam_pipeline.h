@@ -42,6 +42,12 @@ struct DenseSlamConfig {
   float bilateral_sigma_space_px = 3.0f;
   int min_valid_pixels = 2000;        // frames with less valid depth are rejected
   int normal_level = 1;  // normals of finer levels taken from this pyramid level
+  /// Pyramid level whose measurements are fused into the map: 0 fuses every
+  /// pixel of the input; 1 fuses the 2x2-averaged raw depth (a quarter of the
+  /// pixels, surfels twice as wide, half the noise each): the map has about
+  /// 4 times fewer surfels, fusion and map upkeep are ~4 times cheaper, and
+  /// the prediction is still rendered at the camera's full resolution.
+  int fusion_level = 1;
 
   /// Throws std::invalid_argument naming the first bad field (including the
   /// tracker's, the map's and the camera's).

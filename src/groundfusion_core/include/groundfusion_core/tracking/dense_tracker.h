@@ -42,7 +42,7 @@ struct DenseTrackerConfig {
   static constexpr int kMaxLevels = 5;
   int num_levels = 3;
   /// Gauss-Newton iterations per level, index 0 = finest (640x480) level.
-  std::vector<int> iterations_per_level = {4, 6, 10};
+  std::vector<int> iterations_per_level = {3, 4, 8};
   /// The finest level evaluates every level0_stride-th pixel in x and y (1 =
   /// all). Its system is scaled by level0_stride^2 so that H, b (and what a
   /// TrackingHook sees) keep the magnitude of the full-resolution system; the
@@ -52,7 +52,7 @@ struct DenseTrackerConfig {
   /// iterations_per_level-th, or the one after a strided step met the
   /// convergence test) evaluates all pixels, so the final step and the health
   /// are full resolution.
-  bool level0_final_full = true;
+  bool level0_final_full = false;
   /// Weight of the photometric term; 0 disables it (ICP only).
   double w_rgb = 0.1;
   RobustKernel robust_kernel = RobustKernel::kHuber;
