@@ -14,25 +14,9 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
-# The hot loops (tracker reduction, fusion, prediction) are written for the
-# compiler to vectorise: build for the CPU that runs them (AVX2/FMA where the
-# machine has them). AVX-512 is left out (GCC 12 warns inside Eigen's AVX-512
-# code, and it gains nothing here). Eigen's alignment stays at SSE's 16 bytes,
-# as in the ROS packages and PCL, which are compiled without these flags: with
-# AVX it would be 32, and the Eigen members of the core's types (and Eigen's
-# aligned heap blocks) would differ between the core and its users. Turn the option
-# off for binaries that must run on another CPU than the one that built them.
-option(GF_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" ON)
-if(GF_NATIVE_ARCH)
-  include(CheckCXXCompilerFlag)
-  check_cxx_compiler_flag("-march=native" GF_HAVE_MARCH_NATIVE)
-  if(GF_HAVE_MARCH_NATIVE)
-    add_compile_options(-march=native -DEIGEN_MAX_ALIGN_BYTES=16)
-    if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-      add_compile_options(-mno-avx512f)
-    endif()
-  endif()
-endif()
+# -march=native (AVX2/FMA), Eigen alignment kept at 16 B: see the file.
+include(cmake/groundfusion_native_arch.cmake)
+gf_native_arch()
 # sqrt/exp without errno: no library call in the inner loops (NaN/inf unchanged).
 add_compile_options(-fno-math-errno)
 
@@ -57,6 +41,7 @@ catkin_package(
   INCLUDE_DIRS include ${EIGEN3_INCLUDE_DIR} ${OCTOMAP_INCLUDE_DIRS}
   LIBRARIES ${GF_CORE_LIBS}
   DEPENDS OpenCV OCTOMAP
+  CFG_EXTRAS groundfusion_native_arch.cmake
 )
 
 # The real data lives in ../shared/data beside the repository (resolved through

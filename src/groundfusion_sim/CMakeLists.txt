@@ -20,6 +20,8 @@ add_compile_options(-Wall -Wextra)
 add_compile_options(-fno-semantic-interposition)
 # sqrt() etc. without the errno branch (results unchanged, deterministic).
 add_compile_options(-fno-math-errno)
+# For the build machine's CPU, as the core (groundfusion_core's CFG_EXTRAS).
+gf_native_arch()
 
 catkin_package(
   INCLUDE_DIRS include
