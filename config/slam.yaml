@@ -28,6 +28,13 @@ weight_max: 1.0
 # (true) or tracked visually with a warning (false).
 require_odometry: true
 
+# Real time: a frame that starts processing more than track_only_backlog_s after it
+# arrived (the previous one took longer than the camera period) is tracked but not
+# fused nor rendered, so that tracking keeps up with the camera; at most
+# max_track_only_frames in a row. <= 0: every frame is fused (frames may be dropped).
+track_only_backlog_s: 0.010
+max_track_only_frames: 3
+
 # Publishing periods (<= 0 disables): the map cloud (~map_cloud, only while
 # subscribed) and /diagnostics.
 map_publish_period_s: 1.0

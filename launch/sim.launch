@@ -23,6 +23,8 @@
     <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
     <param name="duration_s" value="$(arg duration_s)"/>
     <param name="depth_encoding" value="$(arg depth_encoding)"/>
+    <!-- The renderer's OpenMP threads sleep between frames (the SLAM shares the cores). -->
+    <env name="OMP_WAIT_POLICY" value="passive"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>

@@ -16,8 +16,12 @@
   <arg name="shutdown_octomap_path" default=""/>
   <arg name="map_publish_period_s" default="1.0"/>
 
+  <!-- OpenMP threads sleep between parallel regions instead of spinning: the
+       camera driver (or the simulator) needs the same two cores. -->
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
-        output="screen"/>
+        output="screen">
+    <env name="OMP_WAIT_POLICY" value="passive"/>
+  </node>
   <node pkg="nodelet" type="nodelet" name="slam" args="load groundfusion_ros/SlamNodelet $(arg manager)"
         output="screen">
     <rosparam command="load" file="$(arg config)"/>

@@ -28,9 +28,10 @@ demo, out, lb, la = sys.argv[1:5]
 s = json.load(open(os.path.join(demo, "summary.json")))
 r = json.load(open(os.path.join(demo, "results.json"))) if os.path.exists(
     os.path.join(demo, "results.json")) else {}
-row = {k: s.get(k) for k in ("frames_in", "frames_processed", "frames_dropped",
-                             "frames_rejected", "failures", "latency_median_s",
-                             "latency_p90_s", "processing_median_s", "processing_p90_s")}
+row = {k: s.get(k) for k in ("frames_in", "frames_processed", "frames_track_only",
+                             "frames_dropped", "frames_rejected", "failures", "latency_median_s",
+                             "latency_p90_s", "processing_median_s", "processing_p90_s",
+                             "processing_fused_median_s", "processing_track_only_median_s")}
 ate_cm = r.get("ate_rmse_cm")
 row.update({"ate_rmse_m": None if ate_cm is None else ate_cm / 100.0,
             "octomap_precision": r.get("octomap_precision"),
@@ -40,17 +41,26 @@ md = ["# SLAM nodelet with the live simulator (real time requested, 30 Hz, 2 cor
       f"`bench/slam/run_latency.sh` on {row['date']}, load average {lb} before, {la} after. "
       "The simulator and the SLAM share the two cores. Latency is in simulated time "
       "(image stamp to pose published); processing is wall time per processed frame.", "",
-      "| frames synchronised | processed | dropped (busy) | rejected | tracking failures | "
-      "latency median / p90 ms | processing median / p90 ms | ATE cm |",
-      "|---|---|---|---|---|---|---|---|",
-      "| {} | {} | {} | {} | {} | {:.0f} / {:.0f} | {:.0f} / {:.0f} | {} |".format(
+      "| frames synchronised | processed (tracked) | of them fused | dropped (busy) | rejected | "
+      "tracking failures | latency median / p90 ms | processing median / p90 ms | ATE cm |",
+      "|---|---|---|---|---|---|---|---|---|",
+      "| {} | {} | {} | {} | {} | {} | {:.0f} / {:.0f} | {:.0f} / {:.0f} | {} |".format(
           row["frames_in"] + row["frames_dropped"],
-          row["frames_processed"], row["frames_dropped"], row["frames_rejected"],
+          row["frames_processed"], row["frames_processed"] - (row["frames_track_only"] or 0),
+          row["frames_dropped"], row["frames_rejected"],
           row["failures"], 1e3 * row["latency_median_s"], 1e3 * row["latency_p90_s"],
           1e3 * row["processing_median_s"], 1e3 * row["processing_p90_s"],
           "-" if row["ate_rmse_m"] is None else f"{100 * row['ate_rmse_m']:.2f}"), "",
-      "Keeping up with 30 Hz means dropped = 0; frames are dropped while the previous one is "
-      "still being processed (one-frame slot)."]
+      "Keeping up with 30 Hz means dropped = 0; a frame is dropped when it arrives while "
+      "another still waits (one-frame slot). A frame that starts more than "
+      "track_only_backlog_s after it arrived is tracked but not fused (config/slam.yaml), "
+      "so that tracking keeps up; the map is fused from the other frames.",
+      "",
+      "Processing median: fused frames {} ms, tracked-only frames {} ms.".format(
+          "-" if row["processing_fused_median_s"] is None else
+          "%.0f" % (1e3 * row["processing_fused_median_s"]),
+          "-" if row["processing_track_only_median_s"] is None else
+          "%.0f" % (1e3 * row["processing_track_only_median_s"]))]
 for name, text in (("slam_latency.md", "\n".join(md) + "\n"),
                    ("slam_latency.json", json.dumps(row, indent=1) + "\n")):
     tmp = os.path.join(out, name + ".tmp")

@@ -113,6 +113,41 @@ TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
   EXPECT_GT(ate_odometry, 0.0);
 }
 
+TEST_F(SlamSystemTest, TrackOnlyFramesLeaveTheMapAndReferenceAndStayAccurate) {
+  // A caller behind real time tracks every other frame only: those frames are
+  // neither fused nor rendered (map untouched), the next frame is tracked
+  // against the older reference, and the poses stay as accurate as when every
+  // frame updates the map. Adaptive fusion: the odometry motion must be taken
+  // from the reference frame's time, not the skipped frame's.
+  auto run = [&](bool skip) {
+    SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
+    next_odo_t_ = 0.0;
+    for (int i = 0; i < 30; ++i) {
+      const double t = i / 30.0;
+      feedOdometry(s, t + 0.03);
+      const bool update = !skip || i % 2 == 0;
+      const size_t surfels_before = s.map().active().size();
+      const uint64_t generation_before = s.map().generation();
+      const SystemFrameResult r = s.processFrame(frameAt(t), update);
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+      EXPECT_EQ(r.fused, update) << i;
+      if (!update) {
+        EXPECT_TRUE(r.frame.tracked) << i;
+        EXPECT_EQ(s.map().active().size(), surfels_before) << i;
+        EXPECT_EQ(s.map().generation(), generation_before) << i;
+      }
+    }
+    EXPECT_EQ(s.stats().failures, 0);
+    EXPECT_EQ(s.stats().frames_track_only, skip ? 15 : 0);
+    return ateOf(s);
+  };
+  const double ate_every = run(false);
+  const double ate_skip = run(true);
+  std::printf("ATE every frame fused %.2f mm, every other frame track-only %.2f mm\n",
+              ate_every * 1e3, ate_skip * 1e3);
+  EXPECT_LT(ate_skip, 1.5 * ate_every + 0.001);
+}
+
 TEST_F(SlamSystemTest, OdometryModePlacesFramesOnOdometry) {
   SlamSystem s(systemConfig(FusionMode::kOdometry), extrinsic());
   for (int i = 0; i < 10; ++i) {

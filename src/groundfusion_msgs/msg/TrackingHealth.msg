@@ -16,7 +16,8 @@ float64 latency_s                # image stamp -> pose published (ROS time)
 
 # Counters since start-up (or the last reset).
 uint32 frames_in                 # synchronised frames taken for processing
-uint32 frames_processed
+uint32 frames_processed          # tracked (fused or track-only)
+uint32 frames_track_only         # tracked but not fused: processing was behind real time
 uint32 frames_dropped            # arrived while the previous frame was processed
 uint32 frames_rejected           # bad input, skipped (map unchanged)
 uint32 failures                  # transitions into lost

@@ -148,7 +148,8 @@ class Recorder(object):
             self.health.append((msg.header.stamp.to_sec(), msg.state, msg.fusion_mode, msg.weight, msg.distance,
                                 msg.icp_inlier_ratio, msg.icp_rmse_m, int(msg.fused), msg.processing_time_s,
                                 msg.latency_s, msg.frames_in, msg.frames_processed, msg.frames_dropped,
-                                msg.frames_rejected, msg.failures, msg.recoveries, msg.surfels, msg.problem))
+                                msg.frames_rejected, msg.failures, msg.recoveries, msg.surfels, msg.frames_track_only,
+                                msg.problem))
 
     def drive_done(self):
         with self.lock:
@@ -175,7 +176,7 @@ class Recorder(object):
             write_atomic(os.path.join(self.out_dir, 'camera.txt'), '%d %d %.9g %.9g %.9g %.9g\n' % camera)
         cols = ('stamp state fusion_mode weight distance icp_inlier_ratio icp_rmse_m fused processing_time_s '
                 'latency_s frames_in frames_processed frames_dropped frames_rejected failures recoveries surfels '
-                'problem').split()
+                'frames_track_only problem').split()
         write_atomic(os.path.join(self.out_dir, 'health.csv'),
                      ','.join(cols) + '\n' + ''.join(','.join(str(v).replace(',', ';') for v in r) + '\n'
                                                      for r in health))
@@ -183,16 +184,20 @@ class Recorder(object):
         last = health[-1] if health else None
         lat = np.array([r[9] for r in ok]) if ok else np.zeros(0)
         proc = np.array([r[8] for r in ok]) if ok else np.zeros(0)
+        proc_fused = np.array([r[8] for r in ok if r[7]])
+        proc_track = np.array([r[8] for r in ok if not r[7]])
         summary = {
             'save_success': bool(res.success), 'save_message': res.message, 'files': list(res.files),
             'frames_in': last[10] if last else 0, 'frames_processed': last[11] if last else 0,
             'frames_dropped': last[12] if last else 0, 'frames_rejected': last[13] if last else 0,
             'failures': last[14] if last else 0, 'recoveries': last[15] if last else 0,
-            'surfels': last[16] if last else 0,
+            'surfels': last[16] if last else 0, 'frames_track_only': last[17] if last else 0,
             'latency_median_s': float(np.median(lat)) if lat.size else None,
             'latency_p90_s': float(np.percentile(lat, 90)) if lat.size else None,
             'processing_median_s': float(np.median(proc)) if proc.size else None,
             'processing_p90_s': float(np.percentile(proc, 90)) if proc.size else None,
+            'processing_fused_median_s': float(np.median(proc_fused)) if proc_fused.size else None,
+            'processing_track_only_median_s': float(np.median(proc_track)) if proc_track.size else None,
             'ground_truth_poses': len(gt),
         }
         write_atomic(os.path.join(self.out_dir, 'summary.json'), json.dumps(summary, indent=2) + '\n')

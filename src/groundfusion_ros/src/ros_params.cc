@@ -100,6 +100,12 @@ void SlamNodeConfig::validate() const {
     invalid("max_sync_dt_s", str(max_sync_dt_s), "must be > 0");
   }
   if (!(tf_wait_s >= 0.0) || !std::isfinite(tf_wait_s)) invalid("tf_wait_s", str(tf_wait_s), "must be >= 0");
+  if (!std::isfinite(track_only_backlog_s)) {
+    invalid("track_only_backlog_s", str(track_only_backlog_s), "must be finite (<= 0 disables)");
+  }
+  if (max_track_only_frames < 1) {
+    invalid("max_track_only_frames", str(max_track_only_frames), "must be >= 1");
+  }
   if (extrinsic_source.empty()) {
     invalid("extrinsic_source", "''", "must be 'tf' or the path of a calibration YAML file");
   }
@@ -169,6 +175,8 @@ std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() c
           {"map_publish_period_s", str(map_publish_period_s)},
           {"diagnostics_period_s", str(diagnostics_period_s)},
           {"require_odometry", str(require_odometry)},
+          {"track_only_backlog_s", str(track_only_backlog_s)},
+          {"max_track_only_frames", str(max_track_only_frames)},
           {"octomap_period_s", str(octomap_period_s)},
           {"octomap_resolution_m", str(octomap_resolution_m)},
           {"octomap_max_range_m", str(octomap_max_range_m)},
@@ -207,6 +215,8 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   r.get("map_publish_period_s", c.map_publish_period_s);
   r.get("diagnostics_period_s", c.diagnostics_period_s);
   r.get("require_odometry", c.require_odometry);
+  r.get("track_only_backlog_s", c.track_only_backlog_s);
+  r.get("max_track_only_frames", c.max_track_only_frames);
   r.get("octomap_period_s", c.octomap_period_s);
   r.get("octomap_resolution_m", c.octomap_resolution_m);
   r.get("octomap_max_range_m", c.octomap_max_range_m);

@@ -277,6 +277,7 @@ void SlamNodelet::resetMapLocked() {
   path_.poses.clear();
   last_stamp_ = ros::Time();
   last_result_ = gf::SystemFrameResult();
+  track_only_run_ = 0;
 }
 
 bool SlamNodelet::lookup(const std::string& target, const std::string& source, const ros::Time& stamp,
@@ -394,6 +395,7 @@ void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& probl
   h.frames_in = static_cast<uint32_t>(frames_in_);
   h.frames_processed = static_cast<uint32_t>(frames_processed_);
   h.frames_dropped = static_cast<uint32_t>(frames_dropped_.load());
+  h.frames_track_only = static_cast<uint32_t>(frames_track_only_);
   h.frames_rejected = static_cast<uint32_t>(frames_rejected_);
   h.failures = static_cast<uint32_t>(failures_base_ + (system_ ? system_->stats().failures : 0));
   h.recoveries = static_cast<uint32_t>(recoveries_base_ + (system_ ? system_->stats().recoveries : 0));
@@ -420,9 +422,10 @@ void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& probl
     m.color.g = ok ? 1.0f : 0.4f;
     m.color.b = ok ? 0.6f : 0.3f;
     char text[256];
-    std::snprintf(text, sizeof(text), "%s | %s a=%.2f d=%.3f | ICP inliers %.2f rmse %.1f mm | %.0f ms\n%u in, %u done, %u dropped, %u bad",
+    std::snprintf(text, sizeof(text), "%s | %s a=%.2f d=%.3f | ICP inliers %.2f rmse %.1f mm | %.0f ms\n%u in, %u done (%u track-only), %u dropped, %u bad",
                   h.state.c_str(), h.fusion_mode.c_str(), h.weight, h.distance, h.icp_inlier_ratio, h.icp_rmse_m * 1e3,
-                  h.processing_time_s * 1e3, h.frames_in, h.frames_processed, h.frames_dropped, h.frames_rejected);
+                  h.processing_time_s * 1e3, h.frames_in, h.frames_processed, h.frames_track_only, h.frames_dropped,
+                  h.frames_rejected);
     m.text = problem.empty() ? text : "skipped: " + problem;
     health_text_pub_.publish(m);
   }
@@ -472,7 +475,7 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     if (pending_) ++frames_dropped_;  // the waiting frame is replaced: stay real-time
-    pending_ = PendingFrame{rgb_msg, depth_msg, info_msg};
+    pending_ = PendingFrame{rgb_msg, depth_msg, info_msg, ros::WallTime::now()};
   }
   pending_cv_.notify_one();
 }
@@ -487,13 +490,20 @@ void SlamNodelet::processLoop() {
       f = std::move(*pending_);
       pending_.reset();
     }
-    processFrame(f.rgb, f.depth, f.info);
+    // Behind real time (this frame waited for the previous one): track it
+    // only, so that the next frame starts on time; the map is updated again
+    // by the next frame that is not late, or after max_track_only_frames.
+    const double backlog_s = (ros::WallTime::now() - f.arrived).toSec();
+    const bool update_map = config_.track_only_backlog_s <= 0.0 ||
+                            backlog_s <= config_.track_only_backlog_s ||
+                            track_only_run_ >= config_.max_track_only_frames;
+    processFrame(f.rgb, f.depth, f.info, update_map);
   }
 }
 
 void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                                const sensor_msgs::ImageConstPtr& depth_msg,
-                               const sensor_msgs::CameraInfoConstPtr& info_msg) {
+                               const sensor_msgs::CameraInfoConstPtr& info_msg, bool update_map) {
   std::unique_lock<std::mutex> lock(mutex_);
   ++frames_in_;
   const ros::Time stamp = depth_msg->header.stamp;
@@ -549,13 +559,19 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
 
   gf::SystemFrameResult r;
   try {
-    r = system_->processFrame(gf::makeFrame(stamp.toSec(), rgb, depth));
+    r = system_->processFrame(gf::makeFrame(stamp.toSec(), rgb, depth), update_map);
   } catch (const std::exception& e) {
     return reject(std::string("processing failed: ") + e.what());
   }
   if (r.frame.rejected()) return reject(r.frame.message);
   for (const std::string& e : r.events) NODELET_WARN_THROTTLE(1.0, "%s", e.c_str());
   ++frames_processed_;
+  if (update_map) {
+    track_only_run_ = 0;
+  } else {
+    ++track_only_run_;
+    ++frames_track_only_;
+  }
   last_stamp_ = stamp;
   last_result_ = r;
   if (r.fused) maybeAddKeyframe(r.T_W_C, depth);
@@ -724,6 +740,7 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
     add(track, "frames_in", std::to_string(frames_in_));
     add(track, "frames_processed", std::to_string(frames_processed_));
     add(track, "frames_dropped_busy", std::to_string(frames_dropped_.load()));
+    add(track, "frames_track_only", std::to_string(frames_track_only_));
     add(track, "frames_rejected", std::to_string(frames_rejected_));
     if (!last_problem_.empty()) add(track, "last_problem", last_problem_);
   }

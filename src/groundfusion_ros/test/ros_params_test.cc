@@ -90,6 +90,16 @@ TEST(RosParamsTest, InvalidValuesRefused) {
     nh.setParam("sync_queue_size", 0);
     EXPECT_THROW(loadSlamNodeConfig(nh), ParameterError);
   }
+  {
+    ros::NodeHandle nh = freshNamespace("track_only_run");
+    nh.setParam("max_track_only_frames", 0);
+    try {
+      loadSlamNodeConfig(nh);
+      ADD_FAILURE() << "max_track_only_frames = 0 accepted";
+    } catch (const ParameterError& e) {
+      EXPECT_NE(std::string(e.what()).find("max_track_only_frames"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

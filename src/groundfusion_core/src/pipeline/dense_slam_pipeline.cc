@@ -228,7 +228,7 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
                            frame_index, frame_index > 0 ? &prediction_ : nullptr);
     res.times.fusion_ms = msSince(t0);
   }
-  {
+  if (options.fuse || options.render || reference_.empty()) {
     const auto t0 = Clock::now();
     prediction_ = map_.predict(cam, pose);
     prediction_.frame_index = frame_index;

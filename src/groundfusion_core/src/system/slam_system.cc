@@ -191,10 +191,11 @@ bool SlamSystem::odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_o
   return true;
 }
 
-SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame) {
+SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
   SystemFrameResult out;
   const FusionMode mode = hook_.config().mode;
   const bool first = state_ == TrackingState::kInitializing;
+  if (first) update_map = true;
 
   // 1. Odometry motion since the reference frame.
   SE3 T_odo, T_odo_base;
@@ -219,7 +220,8 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame) {
   const SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
   DenseSlamPipeline::ProcessOptions options;
   options.track = !(mode == FusionMode::kOdometry && have_odo);
-  options.fuse = first || state_ == TrackingState::kTracking;
+  options.fuse = update_map && (first || state_ == TrackingState::kTracking);
+  options.render = update_map;
   FrameResult fr = pipeline_->process(frame, &guess, have_odo ? &hook_ : nullptr, options);
   out.fusion = hook_.record();
   if (fr.rejected()) {
@@ -279,8 +281,12 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame) {
   // next frame is tracked from there (the pipeline keeps the last good
   // reference otherwise).
   if (!vision_ok && !first) pipeline_->renderReference(out.T_W_C);
-  reference_pose_ = out.T_W_C;  // the pipeline's prediction is rendered there
-  reference_time_s_ = frame.timestamp_s;
+  if (update_map || !vision_ok) {
+    reference_pose_ = out.T_W_C;  // the pipeline's prediction is rendered there
+    reference_time_s_ = frame.timestamp_s;
+  } else {
+    ++stats_.frames_track_only;  // the reference stays that of an earlier frame
+  }
   if (have_odo) {
     const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
     if (q.ok() && camera_odometry_.hasOrigin()) out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);

@@ -49,6 +49,14 @@ struct SlamNodeConfig {
   // Odometry: in a fused mode (all but `visual`), a frame without odometry at its
   // stamp is skipped with an error (true) or tracked visually with a warning (false).
   bool require_odometry = true;
+  // Real time: a frame whose processing starts more than track_only_backlog_s
+  // after it arrived (the previous frame took longer than the camera period) is
+  // tracked only, not fused into the map nor rendered, so that tracking keeps up
+  // with the camera; at most max_track_only_frames in a row, then a frame updates
+  // the map whatever the backlog. track_only_backlog_s <= 0: every frame is fused
+  // (a frame that arrives while another waits replaces it: dropped).
+  double track_only_backlog_s = 0.010;
+  int max_track_only_frames = 3;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics

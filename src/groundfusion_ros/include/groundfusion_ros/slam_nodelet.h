@@ -80,8 +80,9 @@ class SlamNodelet : public nodelet::Nodelet {
   void onFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
                const sensor_msgs::CameraInfoConstPtr& info);
   void processLoop();  // the processing thread
+  // update_map = false: tracked only (see track_only_backlog_s).
   void processFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
-                    const sensor_msgs::CameraInfoConstPtr& info);
+                    const sensor_msgs::CameraInfoConstPtr& info, bool update_map);
   void publishDiagnostics(const ros::TimerEvent&);
   void publishMapCloud(const ros::TimerEvent&);
   void exportLoop();  // the background OctoMap / grid thread
@@ -141,11 +142,14 @@ class SlamNodelet : public nodelet::Nodelet {
   FloorFit floor_;  // last floor fit of the exporter (diagnostics)
   unsigned long frames_in_ = 0, frames_processed_ = 0, frames_rejected_ = 0;
   std::atomic<unsigned long> frames_dropped_{0};
+  unsigned long frames_track_only_ = 0;  // tracked, not fused (behind real time)
+  int track_only_run_ = 0;               // consecutive track-only frames
 
   // The one-frame slot between the sync callback and the processing thread.
   struct PendingFrame {
     sensor_msgs::ImageConstPtr rgb, depth;
     sensor_msgs::CameraInfoConstPtr info;
+    ros::WallTime arrived;  // when the synchroniser delivered it
   };
   std::mutex pending_mutex_;
   std::condition_variable pending_cv_;

@@ -102,6 +102,11 @@ struct DenseSlamProcessOptions {
   bool track = true;  // false: place the frame at the initial guess, untracked
   bool fuse = true;   // false: leave the map unchanged (the map is still
                       // rendered at the frame's pose for the next frame)
+  /// With fuse = false only: false also skips the rendering, so the next
+  /// frame is tracked against the same reference (the prediction of an
+  /// earlier frame, at its pose): tracking only, for a caller that is behind
+  /// real time. Ignored when the frame is fused (the map must be re-rendered).
+  bool render = true;
 };
 
 /// Step 2 of process(): the preprocessed images of one frame.

@@ -78,6 +78,7 @@ struct SlamSystemStats {
   int recoveries = 0;        // transitions back to kTracking
   int odometry_unavailable = 0;  // frames without usable odometry (in a fused mode)
   int odometry_events = 0;   // jumps, time resets, invalid samples
+  int frames_track_only = 0; // tracked but, at the caller's request, not fused or rendered
 };
 
 class SlamSystem {
@@ -88,7 +89,11 @@ class SlamSystem {
   /// Adds an odometry sample; problems are counted and returned.
   OdometryInsertResult addOdometry(const OdometrySample& sample);
   /// Processes one frame (see the file comment). Never throws on bad frames.
-  SystemFrameResult processFrame(const RgbdFrame& frame);
+  /// update_map = false tracks the frame only (for a caller behind real
+  /// time): it is neither fused nor rendered, and the next frame is tracked
+  /// against the same reference; the first frame, and a frame after which
+  /// tracking is lost (re-rendered at the carried pose), update it anyway.
+  SystemFrameResult processFrame(const RgbdFrame& frame, bool update_map = true);
 
   void setFusionConfig(const FusionConfig& fusion);
   const FusionConfig& fusionConfig() const { return hook_.config(); }
