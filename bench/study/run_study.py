@@ -22,10 +22,11 @@ Definitions (also written into the table's header):
   lost track    a run "loses tracking" when its largest position error exceeds
                 10 cm, or (visual mode) any frame failed: the pose can no longer be
                 trusted there.
-  map mean/p90  distance of each stable map point to the nearest true surface point
-                (world_points.ply), the map placed in the world by the first
-                estimated pose put on its true pose (drift included); points
-                beyond 10 cm are counted separately (beyond %).
+  map mean/p90  distance of each stable map point to the true surface (along the
+                normal of its nearest sample in world_points.ply, sampled every
+                1 cm: evaluate_map --truth-spacing), the map placed in the world
+                by the first estimated pose put on its true pose (drift
+                included); points beyond 10 cm are counted separately (beyond %).
   table         95th minus 5th percentile of the mapped heights on the table top,
                 5 cm inside its edges, within 10 cm of its height (paper Fig. 2).
 """

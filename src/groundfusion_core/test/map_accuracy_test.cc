@@ -132,6 +132,61 @@ TEST(MapAccuracyTest, DistancesToAPlaneAndOutliers) {
   EXPECT_THROW(evaluateMapAccuracy(map, index, 0.0), std::invalid_argument);
 }
 
+TEST(MapAccuracyTest, SurfaceDistanceRemovesTheSamplingFloorButNotEdges) {
+  // Truth: the plane z = 0 on [0, 1]^2 sampled every 10 mm with normals +z.
+  // Map: points at random positions over it, 3 mm above; plus points 5 cm
+  // beyond its edge (x = 1.05) on the plane's height.
+  const float s = 0.01f;
+  std::vector<Eigen::Vector3f> truth, normals;
+  for (int i = 0; i <= 100; ++i) {
+    for (int j = 0; j <= 100; ++j) {
+      truth.emplace_back(i * s, j * s, 0.0f);
+      normals.emplace_back(0.0f, 0.0f, 1.0f);
+    }
+  }
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.05f, 0.95f);
+  std::vector<Eigen::Vector3f> on, off;
+  for (int k = 0; k < 2000; ++k) on.emplace_back(u(rng), u(rng), 0.003f);
+  for (int k = 0; k < 100; ++k) off.emplace_back(1.05f, u(rng), 0.0f);
+  const NearestPointIndex index(truth, 0.1f);
+  // Point to nearest sample: the lattice adds ~0.38 s in the plane.
+  const MapAccuracy pts = evaluateMapAccuracy(on, index, 0.1);
+  EXPECT_GT(pts.mean_m, 0.004);
+  // Point to surface: exactly the 3 mm.
+  const MapAccuracy surf = evaluateMapAccuracy(on, index, 0.1, &normals, s);
+  EXPECT_NEAR(surf.mean_m, 0.003, 1e-6);
+  EXPECT_NEAR(surf.p90_m, 0.003, 1e-6);
+  // Past the edge the distance to the last sample is kept (5 cm, not 0).
+  const MapAccuracy edge = evaluateMapAccuracy(off, index, 0.1, &normals, s);
+  EXPECT_NEAR(edge.mean_m, 0.05, 0.002);
+  // Mismatched normals / spacing are refused.
+  normals.pop_back();
+  EXPECT_THROW(evaluateMapAccuracy(on, index, 0.1, &normals, s), std::invalid_argument);
+  normals.emplace_back(0.0f, 0.0f, 1.0f);
+  EXPECT_THROW(evaluateMapAccuracy(on, index, 0.1, &normals, 0.0), std::invalid_argument);
+}
+
+TEST(MapAccuracyTest, ReadsNormalsAndNamesTheirAbsence) {
+  TempDir dir;
+  std::ofstream(dir.file("n.ply"))
+      << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+      << "property float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
+      << "end_header\n1 2 3 0 0 1\n4 5 6 1 0 0\n";
+  std::vector<Eigen::Vector3f> n;
+  const auto p = readPlyPoints(dir.file("n.ply"), &n);
+  ASSERT_EQ(n.size(), 2u);
+  EXPECT_EQ(p[1], Eigen::Vector3f(4, 5, 6));
+  EXPECT_EQ(n[1], Eigen::Vector3f(1, 0, 0));
+  writeBinaryPly(dir.file("b.ply"), {{1, 2, 3}});
+  try {
+    readPlyPoints(dir.file("b.ply"), &n);
+    ADD_FAILURE() << "no error for a PLY without normals";
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("nx, ny or nz"), std::string::npos) << e.what();
+  }
+}
+
 TEST(MapAccuracyTest, TableTopThicknessOfANoisyTop) {
   // A 1.6 x 0.8 m top at 0.74 m, yawed 30 deg; heights with sigma 1 cm: the
   // 5-95 % spread of a Gaussian is 3.29 sigma. Points off the top (floor,

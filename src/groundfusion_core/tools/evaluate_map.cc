@@ -5,8 +5,10 @@
 // gets, drift included; well defined even for a straight path, where a
 // least-squares alignment leaves the roll about the path free), or with
 // --align se3 by the SE(3) Umeyama alignment of the estimated trajectory onto
-// the ground truth (the ATE's). Then every map point's distance to the
-// nearest true surface point is measured; table tops given with --table
+// the ground truth (the ATE's). Then every map point's distance to the true
+// surface is measured (along the normal of its nearest true sample, which
+// needs TRUTH.ply's normals and sampling spacing; --truth-spacing 0: to the
+// nearest sample itself); table tops given with --table
 // also get their mapped thickness (the paper's Fig. 2).
 //
 //   evaluate_map MAP.ply TRUTH.ply --gt GT.txt --est EST.txt
@@ -45,6 +47,9 @@ constexpr char kUsage[] =
     "  --identity        the map is already in the truth's frame\n"
     "  --max-distance M  points farther than M from every true point are counted as\n"
     "                    'beyond' and left out of the statistics (default 0.10 m)\n"
+    "  --truth-spacing M the truth's sampling spacing (default 0.01 m, the simulator's):\n"
+    "                    distances are to the true surface, along the nearest sample's\n"
+    "                    normal (TRUTH.ply needs nx ny nz); 0: to the nearest sample\n"
     "  --table NAME,CX,CY,SX,SY,YAW_DEG,H  a horizontal table top (centre, size, yaw, top\n"
     "                    height, metres / degrees, z up): report its mapped thickness\n"
     "  --table-margin M  shrink each top by M on every side (default 0.05 m)\n"
@@ -88,6 +93,7 @@ struct Options {
   bool identity = false;
   bool align_se3 = false;
   double max_distance_m = 0.10;
+  double truth_spacing_m = 0.01;  // 0: point-to-point distances
   double table_margin_m = 0.05, table_band_m = 0.10;
   std::vector<gf::TableTop> tables;
 };
@@ -117,6 +123,9 @@ Options parseArgs(int argc, char** argv) {
     } else if (a == "--max-distance") {
       o.max_distance_m = parseNumber(a, value());
       if (!(o.max_distance_m > 0.0)) throw UsageError("--max-distance must be > 0");
+    } else if (a == "--truth-spacing") {
+      o.truth_spacing_m = parseNumber(a, value());
+      if (!(o.truth_spacing_m >= 0.0)) throw UsageError("--truth-spacing must be >= 0");
     } else if (a == "--table") {
       o.tables.push_back(parseTable(value()));
     } else if (a == "--table-margin") {
@@ -149,7 +158,10 @@ Options parseArgs(int argc, char** argv) {
 
 int run(const Options& o) {
   std::vector<Eigen::Vector3f> map = gf::readPlyPoints(o.map_path);
-  const std::vector<Eigen::Vector3f> truth = gf::readPlyPoints(o.truth_path);
+  std::vector<Eigen::Vector3f> truth_normals;
+  const bool to_surface = o.truth_spacing_m > 0.0;
+  const std::vector<Eigen::Vector3f> truth =
+      gf::readPlyPoints(o.truth_path, to_surface ? &truth_normals : nullptr);
   if (map.empty()) throw gf::DatasetError(o.map_path, "no vertices");
   if (truth.empty()) throw gf::DatasetError(o.truth_path, "no vertices");
   gf::Sim3Transform A;
@@ -172,23 +184,27 @@ int run(const Options& o) {
     for (Eigen::Vector3f& p : map) p = R * p + t;
   }
   const gf::NearestPointIndex index(truth, static_cast<float>(o.max_distance_m));
-  const gf::MapAccuracy acc = gf::evaluateMapAccuracy(map, index, o.max_distance_m);
+  const gf::MapAccuracy acc =
+      gf::evaluateMapAccuracy(map, index, o.max_distance_m, to_surface ? &truth_normals : nullptr,
+                              o.truth_spacing_m);
   std::printf("map          %s: %zu points (%s)\n", o.map_path.c_str(), map.size(),
               o.identity    ? "as given"
               : o.align_se3 ? "moved by the SE(3) alignment of EST onto GT"
                             : "moved by EST's first pose onto GT's");
   std::printf("truth        %s: %zu points\n", o.truth_path.c_str(), truth.size());
   std::printf("distance     mean %.2f mm, median %.2f mm, p90 %.2f mm, rms %.2f mm "
-              "(%zu points within %.0f mm)\n",
+              "(%zu points within %.0f mm; %s)\n",
               acc.mean_m * 1e3, acc.median_m * 1e3, acc.p90_m * 1e3, acc.rms_m * 1e3,
-              acc.points - acc.beyond, o.max_distance_m * 1e3);
+              acc.points - acc.beyond, o.max_distance_m * 1e3,
+              to_surface ? "to the true surface" : "to the nearest true sample");
   std::printf("beyond       %zu points (%.2f %%) farther than %.0f mm from every true point\n",
               acc.beyond, 100.0 * acc.beyondFraction(), o.max_distance_m * 1e3);
   std::ostringstream js;
   js.precision(9);
   js << "{\n  \"map\": \"" << o.map_path << "\",\n  \"map_points\": " << acc.points
      << ",\n  \"truth_points\": " << truth.size() << ",\n  \"max_distance_m\": "
-     << o.max_distance_m << ",\n  \"beyond\": " << acc.beyond
+     << o.max_distance_m << ",\n  \"truth_spacing_m\": " << o.truth_spacing_m
+     << ",\n  \"beyond\": " << acc.beyond
      << ",\n  \"mean_m\": " << acc.mean_m << ",\n  \"median_m\": " << acc.median_m
      << ",\n  \"p90_m\": " << acc.p90_m << ",\n  \"rms_m\": " << acc.rms_m
      << ",\n  \"tables\": [";

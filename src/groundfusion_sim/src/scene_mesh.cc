@@ -226,22 +226,28 @@ void addShelf(const Shelf& s, SceneMesh* mesh) {
   const int mat = mesh->materialId(s.material);
   const int mats[6] = {mat, mat, mat, mat, mat, mat};
   const double W = s.size_m.x(), D = s.size_m.y(), H = s.size_m.z(), b = s.board_thickness_m;
+  // Each part is a solid for the ground truth's hidden-face test (a book's
+  // bottom on its board is hidden, its spine is not), not an obstacle.
   auto local = [&](const Eigen::Vector3d& c, const Eigen::Vector3d& half, const int* m,
-                   bool solid) { addBox(mesh, o + R * c, R, half, m, solid, false, s.name); };
-  // The whole shelf is one obstacle; the parts are not separate solids.
+                   bool solid) {
+    addBox(mesh, o + R * c, R, half, m, solid, false, s.name);
+    if (solid) mesh->solids.back().obstacle = false;
+  };
+  // The whole shelf is one obstacle for the robot; it hides nothing (open front).
   Solid whole;
+  whole.hides_surfaces = false;
   whole.center = o + R * Eigen::Vector3d(0, 0, H / 2);
   whole.R = R;
   whole.half = Eigen::Vector3d(W / 2, D / 2, H / 2);
   whole.name = s.name;
   // Sides, back, boards.
-  local(Eigen::Vector3d(-W / 2 + b / 2, 0, H / 2), Eigen::Vector3d(b / 2, D / 2, H / 2), mats, false);
-  local(Eigen::Vector3d(W / 2 - b / 2, 0, H / 2), Eigen::Vector3d(b / 2, D / 2, H / 2), mats, false);
-  local(Eigen::Vector3d(0, D / 2 - 0.005, H / 2), Eigen::Vector3d(W / 2 - b, 0.005, H / 2), mats, false);
+  local(Eigen::Vector3d(-W / 2 + b / 2, 0, H / 2), Eigen::Vector3d(b / 2, D / 2, H / 2), mats, true);
+  local(Eigen::Vector3d(W / 2 - b / 2, 0, H / 2), Eigen::Vector3d(b / 2, D / 2, H / 2), mats, true);
+  local(Eigen::Vector3d(0, D / 2 - 0.005, H / 2), Eigen::Vector3d(W / 2 - b, 0.005, H / 2), mats, true);
   const double pitch = (H - b) / s.levels;
   for (int i = 0; i <= s.levels; ++i) {
     local(Eigen::Vector3d(0, -0.005, i * pitch + b / 2), Eigen::Vector3d(W / 2 - b, D / 2 - 0.005, b / 2),
-          mats, false);
+          mats, true);
   }
   if (s.books) {
     std::uint64_t h = hashKey(s.seed, 0xb00c5, static_cast<std::uint64_t>(W * 1000));
@@ -266,7 +272,7 @@ void addShelf(const Shelf& s, SceneMesh* mesh) {
         const int bmats[6] = {bm, bm, bm, bm, bm, bm};
         // Book spine at the shelf's front (-y).
         local(Eigen::Vector3d(x + bw / 2, -D / 2 + 0.015 + bd / 2, z0 + bh / 2),
-              Eigen::Vector3d(bw / 2, bd / 2, bh / 2), bmats, false);
+              Eigen::Vector3d(bw / 2, bd / 2, bh / 2), bmats, true);
         x += bw + 0.002;
       }
     }

@@ -16,10 +16,15 @@ namespace groundfusion {
 namespace sim {
 namespace {
 
-// Uniform 2D grid over the solids' footprints for the hidden-point test.
+// Uniform 2D grid over the footprints of the solids that hide the faces
+// inside them (Solid::hides_surfaces), for the hidden-point test.
 class SolidGrid {
  public:
-  explicit SolidGrid(const std::vector<Solid>& solids) : solids_(solids) {
+  explicit SolidGrid(const std::vector<Solid>& all) {
+    for (const Solid& s : all) {
+      if (s.hides_surfaces) solids_.push_back(s);
+    }
+    const std::vector<Solid>& solids = solids_;
     lo_ = Eigen::Vector2d::Constant(1e18);
     hi_ = Eigen::Vector2d::Constant(-1e18);
     std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> boxes;
@@ -68,7 +73,7 @@ class SolidGrid {
   static constexpr double kCell = 0.5;
   int cellX(double x) const { return std::clamp(static_cast<int>((x - lo_.x()) / kCell), 0, nx_ - 1); }
   int cellY(double y) const { return std::clamp(static_cast<int>((y - lo_.y()) / kCell), 0, ny_ - 1); }
-  const std::vector<Solid>& solids_;
+  std::vector<Solid> solids_;
   Eigen::Vector2d lo_, hi_;
   int nx_, ny_;
   std::vector<std::vector<int>> cells_;

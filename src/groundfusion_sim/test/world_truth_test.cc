@@ -62,6 +62,32 @@ TEST(WorldTruthTest, ContactFacesAreHidden) {
   }
 }
 
+TEST(WorldTruthTest, ShelfBooksAndBoardsAreVisibleAndTheShelfIsOneObstacle) {
+  // A shelf is one obstacle for the robot, but its front is open: the books'
+  // spines and the boards' front edges are seen by the camera and must be in
+  // the truth (they were once hidden by the shelf's bounding box).
+  TempDir tmp;
+  const SceneMesh mesh = buildStaticScene(room(
+      tmp, "shelves:\n  - {name: sh, position_m: [2.5, 2.0], size_m: [1.2, 0.35, 1.6], levels: 4,"
+           " material: grey, seed: 3}\n"));
+  int obstacles = 0;
+  for (const Solid& s : mesh.solids) obstacles += s.obstacle && s.name == "sh";
+  EXPECT_EQ(obstacles, 1);
+  const double sp = 0.01;
+  const auto pts = sampleWorldSurface(mesh, sp);
+  const float spine_y = 2.0f - 0.175f + 0.015f;  // books stand 1.5 cm behind the front
+  size_t spines = 0;
+  for (const auto& p : pts) {
+    const Eigen::Vector3f& q = p.position_m;
+    if (std::abs(q.x() - 2.5f) > 0.6f || q.z() > 1.6f) continue;
+    if (std::abs(q.y() - spine_y) < 1e-3f && p.normal.y() < -0.99f) ++spines;
+  }
+  // 4 levels of books, ~0.17-0.32 m tall, over ~80 % of the 1.1 m inner width.
+  const double spine_area = spines * sp * sp;
+  EXPECT_GT(spine_area, 4 * 0.17 * 1.1 * 0.6) << spines;
+  EXPECT_LT(spine_area, 4 * 0.35 * 1.2) << spines;
+}
+
 TEST(WorldTruthTest, OccupancyRoundTripsAndLiesOnSurfaces) {
   TempDir tmp;
   const SceneMesh mesh = buildStaticScene(room(tmp));

@@ -59,7 +59,8 @@ double percentile(std::vector<double>* v, double q) {
 
 }  // namespace
 
-std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path) {
+std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path,
+                                           std::vector<Eigen::Vector3f>* normals) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw DatasetError(path, "cannot open");
   std::string line;
@@ -69,8 +70,10 @@ std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path) {
   bool binary = false, ascii = false, in_vertex = false, seen_vertex = false;
   size_t count = 0;
   int stride = 0, line_no = 1;
-  int offset[3] = {-1, -1, -1}, column[3] = {-1, -1, -1};
-  PlyType type[3] = {PlyType::kFloat32, PlyType::kFloat32, PlyType::kFloat32};
+  // x, y, z, nx, ny, nz
+  int offset[6] = {-1, -1, -1, -1, -1, -1}, column[6] = {-1, -1, -1, -1, -1, -1};
+  PlyType type[6] = {PlyType::kFloat32, PlyType::kFloat32, PlyType::kFloat32,
+                     PlyType::kFloat32, PlyType::kFloat32, PlyType::kFloat32};
   int n_props = 0;
   bool after_vertex_element = false;
   while (std::getline(f, line)) {
@@ -113,7 +116,13 @@ std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path) {
       if (!parsePlyType(t, &pt, &bytes)) {
         throw DatasetError(path, line_no, "unknown property type '" + t + "'");
       }
-      const int axis = name == "x" ? 0 : name == "y" ? 1 : name == "z" ? 2 : -1;
+      const int axis = name == "x"    ? 0
+                       : name == "y"  ? 1
+                       : name == "z"  ? 2
+                       : name == "nx" ? 3
+                       : name == "ny" ? 4
+                       : name == "nz" ? 5
+                                      : -1;
       if (axis >= 0) {
         offset[axis] = stride;
         column[axis] = n_props;
@@ -128,6 +137,13 @@ std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path) {
   if (!seen_vertex) throw DatasetError(path, "no vertex element");
   if (offset[0] < 0 || offset[1] < 0 || offset[2] < 0) {
     throw DatasetError(path, "vertex element lacks x, y or z");
+  }
+  if (normals != nullptr && (offset[3] < 0 || offset[4] < 0 || offset[5] < 0)) {
+    throw DatasetError(path, "vertex element lacks nx, ny or nz (normals needed)");
+  }
+  if (normals != nullptr) {
+    normals->clear();
+    normals->reserve(count);
   }
   std::vector<Eigen::Vector3f> pts;
   pts.reserve(count);
@@ -144,6 +160,11 @@ std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path) {
       pts.emplace_back(static_cast<float>(readBinary(rec + offset[0], type[0])),
                        static_cast<float>(readBinary(rec + offset[1], type[1])),
                        static_cast<float>(readBinary(rec + offset[2], type[2])));
+      if (normals != nullptr) {
+        normals->emplace_back(static_cast<float>(readBinary(rec + offset[3], type[3])),
+                              static_cast<float>(readBinary(rec + offset[4], type[4])),
+                              static_cast<float>(readBinary(rec + offset[5], type[5])));
+      }
     }
   } else {
     std::vector<double> vals(n_props);
@@ -156,6 +177,11 @@ std::vector<Eigen::Vector3f> readPlyPoints(const std::string& path) {
       }
       pts.emplace_back(static_cast<float>(vals[column[0]]), static_cast<float>(vals[column[1]]),
                        static_cast<float>(vals[column[2]]));
+      if (normals != nullptr) {
+        normals->emplace_back(static_cast<float>(vals[column[3]]),
+                              static_cast<float>(vals[column[4]]),
+                              static_cast<float>(vals[column[5]]));
+      }
     }
   }
   return pts;
@@ -170,7 +196,7 @@ uint64_t NearestPointIndex::key(int x, int y, int z) {
 }
 
 NearestPointIndex::NearestPointIndex(const std::vector<Eigen::Vector3f>& points, float cell_m)
-    : cell_(cell_m), inv_cell_(1.0f / cell_m) {
+    : input_(points), input_size_(points.size()), cell_(cell_m), inv_cell_(1.0f / cell_m) {
   if (!(cell_m > 0.0f)) throw std::invalid_argument("NearestPointIndex: cell_m must be > 0");
   std::vector<std::pair<uint64_t, uint32_t>> keyed;
   keyed.reserve(points.size());
@@ -184,21 +210,29 @@ NearestPointIndex::NearestPointIndex(const std::vector<Eigen::Vector3f>& points,
   }
   std::sort(keyed.begin(), keyed.end());
   points_.reserve(keyed.size());
+  original_.reserve(keyed.size());
   for (size_t i = 0; i < keyed.size(); ++i) {
     if (i == 0 || keyed[i].first != keyed[i - 1].first) {
       cells_[keyed[i].first] = {static_cast<uint32_t>(i), static_cast<uint32_t>(i)};
     }
     points_.push_back(points[keyed[i].second]);
+    original_.push_back(keyed[i].second);
     ++cells_[keyed[i].first].second;
   }
 }
 
 float NearestPointIndex::nearestDistance(const Eigen::Vector3f& q) const {
+  float d;
+  nearest(q, &d);
+  return d;
+}
+
+int64_t NearestPointIndex::nearest(const Eigen::Vector3f& q, float* distance) const {
   const int cx = static_cast<int>(std::floor(q.x() * inv_cell_));
   const int cy = static_cast<int>(std::floor(q.y() * inv_cell_));
   const int cz = static_cast<int>(std::floor(q.z() * inv_cell_));
   float best2 = cell_ * cell_;
-  bool found = false;
+  int64_t best = -1;
   for (int dx = -1; dx <= 1; ++dx) {
     for (int dy = -1; dy <= 1; ++dy) {
       for (int dz = -1; dz <= 1; ++dz) {
@@ -208,17 +242,20 @@ float NearestPointIndex::nearestDistance(const Eigen::Vector3f& q) const {
           const float d2 = (points_[i] - q).squaredNorm();
           if (d2 <= best2) {
             best2 = d2;
-            found = true;
+            best = original_[i];
           }
         }
       }
     }
   }
-  return found ? std::sqrt(best2) : std::numeric_limits<float>::infinity();
+  *distance = best >= 0 ? std::sqrt(best2) : std::numeric_limits<float>::infinity();
+  return best;
 }
 
 MapAccuracy evaluateMapAccuracy(const std::vector<Eigen::Vector3f>& map_points,
-                                const NearestPointIndex& truth, double max_distance_m) {
+                                const NearestPointIndex& truth, double max_distance_m,
+                                const std::vector<Eigen::Vector3f>* truth_normals,
+                                double spacing_m) {
   if (truth.size() == 0) throw std::invalid_argument("evaluateMapAccuracy: no true points");
   if (!(max_distance_m > 0.0)) {
     throw std::invalid_argument("evaluateMapAccuracy: max_distance_m must be > 0");
@@ -226,10 +263,29 @@ MapAccuracy evaluateMapAccuracy(const std::vector<Eigen::Vector3f>& map_points,
   if (max_distance_m > truth.cellSize() + 1e-9) {
     throw std::invalid_argument("evaluateMapAccuracy: max_distance_m exceeds the index's cell");
   }
+  const bool to_surface = truth_normals != nullptr;
+  if (to_surface && truth_normals->size() != truth.inputSize()) {
+    throw std::invalid_argument("evaluateMapAccuracy: " + std::to_string(truth_normals->size()) +
+                                " normals for " + std::to_string(truth.inputSize()) +
+                                " true points");
+  }
+  if (to_surface && !(spacing_m > 0.0)) {
+    throw std::invalid_argument("evaluateMapAccuracy: spacing_m must be > 0 with normals");
+  }
+  const double max_lateral2 = 0.75 * spacing_m * 0.75 * spacing_m;
   std::vector<double> d(map_points.size());
 #pragma omp parallel for schedule(static)
   for (size_t i = 0; i < map_points.size(); ++i) {
-    d[i] = truth.nearestDistance(map_points[i]);
+    float dist;
+    const int64_t q = truth.nearest(map_points[i], &dist);
+    d[i] = dist;
+    if (!to_surface || q < 0) continue;
+    const Eigen::Vector3f& n = (*truth_normals)[q];
+    const float nn = n.norm();
+    if (!(nn > 0.5f)) continue;  // no usable normal: the point distance
+    const double along = std::abs(n.dot(map_points[i] - truth.point(q)) / nn);
+    const double lateral2 = double(dist) * dist - along * along;
+    if (lateral2 <= max_lateral2) d[i] = along;
   }
   MapAccuracy r;
   r.points = map_points.size();

@@ -51,6 +51,10 @@ struct Solid {
   Eigen::Vector3d half{0.5, 0.5, 0.5};              // box half extents
   double radius = 0.0;                              // cylinder (axis = z, height 2 half.z)
   bool obstacle = true;                             // blocks the robot (not floor/ceiling)
+  /// The ground truth treats faces inside it as hidden (contact faces). False
+  /// for an open piece of furniture's bounding box (a shelf: an obstacle, but
+  /// its boards and books are seen); its parts are then solids of their own.
+  bool hides_surfaces = true;
   std::string name;
 
   bool contains(const Eigen::Vector3d& p, double margin = 0.0) const;
