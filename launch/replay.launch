@@ -4,7 +4,7 @@
        (a TUM-layout folder: real TUM / ICL-NUIM, or simulate_dataset's output with
        odometry.txt and extrinsics.yaml, then fusion_mode:=adaptive works), or
          roslaunch launch/replay.launch bag:=/path/to/file.bag [rate:=1.0] [fusion_mode:=adaptive]
-       (rosbag play with clock; the bag must hold the camera topics and /tf with
+       (rosbag play with clock, once the nodelet subscribes; the bag must hold the camera topics and /tf with
        odom -> base_footprint and the camera mount).
        Without odometry (real TUM data) use fusion_mode:=visual. -->
   <arg name="dataset" default=""/>
@@ -26,7 +26,7 @@
     <param name="loop" value="$(arg loop)"/>
   </node>
   <node if="$(eval bag != '')" pkg="rosbag" type="play" name="rosbag_play" output="screen"
-        args="--clock --rate $(arg rate) $(arg bag)"/>
+        args="--clock --wait-for-subscribers --rate $(arg rate) $(arg bag)"/>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>
     <arg name="shutdown_octomap_path" value="$(arg shutdown_octomap_path)"/>

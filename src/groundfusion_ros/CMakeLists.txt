@@ -79,4 +79,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/slam_sim.test DEPENDENCIES groundfusion_slam_nodelet evaluate_octomap)
   # Bad input on every topic, services, dynamic_reconfigure, the standalone node.
   add_rostest(test/slam_bad_input.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
+  # launch/replay.launch with a rosbag written by tum_player.py --to-bag.
+  add_rostest(test/replay_bag.test DEPENDENCIES groundfusion_slam_nodelet)
 endif()

@@ -17,7 +17,17 @@ base_frame, odom_frame. Depth PNGs are converted to metres with the
 dataset's depth scale (intrinsics.txt, 7th number; TUM's 5000) and published
 as 32FC1.
 
-Single-threaded; exits when the dataset ends (unless ~loop)."""
+Single-threaded; exits when the dataset ends (unless ~loop).
+
+Without a ROS master, the same data can be written into a rosbag for
+replay.launch (bag:=...):
+    tum_player.py --to-bag DATASET OUT.bag [--start-time-s S] [--camera-frame F] [--base-frame F]
+                  [--odom-frame F]
+(/camera/... topics, /tf with odom -> base_footprint, latched /tf_static with the
+camera mount; stamps moved by --start-time-s, e.g. 100 for the simulator's stamps
+that start at 0, which ROS time treats as unset; written to OUT.bag.tmp, then
+renamed)."""
+import argparse
 import os
 import sys
 import time
@@ -33,7 +43,10 @@ from sensor_msgs.msg import CameraInfo, Image
 
 
 def fail(msg):
-    rospy.logfatal('tum_player: %s', msg)
+    if rospy.core.is_initialized():
+        rospy.logfatal('tum_player: %s', msg)
+    else:
+        sys.stderr.write('tum_player: %s\n' % msg)
     sys.exit(2)
 
 
@@ -104,7 +117,123 @@ def extrinsic(path):
     return xyz, q
 
 
-def main():
+class Dataset:
+    """A TUM-layout folder: colour/depth pairs, intrinsics, odometry, mount."""
+
+    def __init__(self, dataset):
+        if not dataset or not os.path.isdir(dataset):
+            fail('the dataset must be a TUM-layout folder, got %r' % dataset)
+        self.path = dataset
+        rgb = read_list(os.path.join(dataset, 'rgb.txt'))
+        depth = read_list(os.path.join(dataset, 'depth.txt'))
+        self.w, self.h, self.fx, self.fy, self.cx, self.cy, self.scale = read_intrinsics(
+            os.path.join(dataset, 'intrinsics.txt'))
+        self.odom = []
+        odo_path = os.path.join(dataset, 'odometry.txt')
+        if os.path.exists(odo_path):
+            with open(odo_path) as f:
+                for n, line in enumerate(f, 1):
+                    if line.strip() and not line.startswith('#'):
+                        v = line.split()
+                        if len(v) != 4:
+                            fail('%s line %d: expected "timestamp x y yaw"' % (odo_path, n))
+                        self.odom.append(tuple(float(x) for x in v))
+        self.xyz, self.q = extrinsic(os.path.join(dataset, 'extrinsics.yaml'))
+        # One-to-one association: each depth with the nearest colour within 20 ms.
+        rgb_t = np.array([t for t, _ in rgb])
+        self.pairs = []
+        for t, dpath in depth:
+            i = int(np.argmin(np.abs(rgb_t - t)))
+            if abs(rgb_t[i] - t) <= 0.02:
+                self.pairs.append((t, rgb[i][1], dpath))
+        if not self.pairs:
+            fail('%s: no colour/depth pair within 20 ms' % dataset)
+        self.t0 = min(self.pairs[0][0], self.odom[0][0] if self.odom else self.pairs[0][0])
+
+    def camera_info(self, camera_frame):
+        info = CameraInfo()
+        info.width, info.height = self.w, self.h
+        info.distortion_model = 'plumb_bob'
+        info.D = [0.0] * 5
+        info.K = [self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0]
+        info.R = [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
+        info.P = [self.fx, 0.0, self.cx, 0.0, 0.0, self.fy, self.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+        info.header.frame_id = camera_frame
+        return info
+
+    def events(self, offset, camera_frame, base_frame, odom_frame, log_error):
+        """(stamp, kind, payload) in time order: ('odom', TransformStamped) for each
+        odometry sample up to 50 ms past a frame (so that lookups at its stamp
+        succeed), then ('frame', (colour Image, depth Image, CameraInfo))."""
+        info = self.camera_info(camera_frame)
+        oi = 0
+        for t, rgb_file, depth_file in self.pairs:
+            while oi < len(self.odom) and self.odom[oi][0] <= t + 0.05:
+                ot, x, y, yaw = self.odom[oi]
+                st = rospy.Time.from_sec(ot + offset)
+                yield st, 'odom', transform(st, odom_frame, base_frame, (x, y, 0.0), quat_from_rpy(0.0, 0.0, yaw))
+                oi += 1
+            stamp = rospy.Time.from_sec(t + offset)
+            try:
+                colour = np.ascontiguousarray(np.array(PilImage.open(os.path.join(self.path, rgb_file)).convert('RGB')))
+                d = np.array(PilImage.open(os.path.join(self.path, depth_file)))
+            except (OSError, ValueError) as e:
+                log_error('cannot read %s or %s (%s); frame skipped' % (rgb_file, depth_file, e))
+                continue
+            if d.ndim != 2 or d.shape != colour.shape[:2]:
+                log_error('%s is %s, expected a 16-bit single-channel image of %dx%d; frame skipped'
+                          % (depth_file, d.shape, colour.shape[1], colour.shape[0]))
+                continue
+            dm = (d.astype(np.float32) / self.scale)
+            img = Image(height=colour.shape[0], width=colour.shape[1], encoding='rgb8', step=colour.shape[1] * 3,
+                        data=colour.tobytes())
+            img.header.stamp, img.header.frame_id = stamp, camera_frame
+            dimg = Image(height=dm.shape[0], width=dm.shape[1], encoding='32FC1', step=dm.shape[1] * 4,
+                         data=dm.tobytes())
+            dimg.header.stamp, dimg.header.frame_id = stamp, camera_frame
+            info.header.stamp = stamp
+            yield stamp, 'frame', (img, dimg, info)
+
+
+RGB_TOPIC, DEPTH_TOPIC, INFO_TOPIC = ('/camera/rgb/image_raw', '/camera/depth_registered/image_raw',
+                                      '/camera/rgb/camera_info')
+
+
+def write_bag(dataset, out, offset, camera_frame, base_frame, odom_frame):
+    """The dataset as a rosbag at its own stamps (see the module comment)."""
+    import rosbag  # python3-rosbag; only this mode needs it
+    from tf2_msgs.msg import TFMessage
+    ds = Dataset(dataset)
+    tmp = out + '.tmp'
+    frames = 0
+    try:
+        with rosbag.Bag(tmp, 'w') as bag:
+            st0 = rospy.Time.from_sec(ds.t0 + offset)
+            mount = TFMessage([transform(st0, base_frame, camera_frame, ds.xyz, ds.q)])
+            bag.write('/tf_static', mount, st0,
+                      connection_header={'topic': '/tf_static', 'type': mount._type, 'md5sum': mount._md5sum,
+                                         'message_definition': mount._full_text, 'latching': '1'})
+            errors = []
+            for stamp, kind, payload in ds.events(offset, camera_frame, base_frame, odom_frame, errors.append):
+                if kind == 'odom':
+                    bag.write('/tf', TFMessage([payload]), stamp)
+                else:
+                    img, dimg, info = payload
+                    bag.write(RGB_TOPIC, img, stamp)
+                    bag.write(DEPTH_TOPIC, dimg, stamp)
+                    bag.write(INFO_TOPIC, info, stamp)
+                    frames += 1
+            for e in errors:
+                sys.stderr.write('tum_player: %s\n' % e)
+        os.replace(tmp, out)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    print('tum_player: wrote %d frames and %d odometry samples of %s to %s' % (frames, len(ds.odom), dataset, out))
+
+
+def play():
     rospy.init_node('tum_player')
     dataset = rospy.get_param('~dataset', '')
     rate = float(rospy.get_param('~rate', 1.0))
@@ -113,95 +242,55 @@ def main():
     camera_frame = rospy.get_param('~camera_frame', 'camera_rgb_optical_frame')
     base_frame = rospy.get_param('~base_frame', 'base_footprint')
     odom_frame = rospy.get_param('~odom_frame', 'odom')
-    if not dataset or not os.path.isdir(dataset):
-        fail('~dataset must be a TUM-layout folder, got %r' % dataset)
     if not rate > 0.0:
         fail('~rate must be > 0, got %r' % rate)
-    rgb = read_list(os.path.join(dataset, 'rgb.txt'))
-    depth = read_list(os.path.join(dataset, 'depth.txt'))
-    w, h, fx, fy, cx, cy, scale = read_intrinsics(os.path.join(dataset, 'intrinsics.txt'))
-    odom = []
-    odo_path = os.path.join(dataset, 'odometry.txt')
-    if os.path.exists(odo_path):
-        with open(odo_path) as f:
-            for n, line in enumerate(f, 1):
-                if line.strip() and not line.startswith('#'):
-                    v = line.split()
-                    if len(v) != 4:
-                        fail('%s line %d: expected "timestamp x y yaw"' % (odo_path, n))
-                    odom.append(tuple(float(x) for x in v))
-    xyz, q = extrinsic(os.path.join(dataset, 'extrinsics.yaml'))
-    # One-to-one association: each depth with the nearest colour within 20 ms.
-    rgb_t = np.array([t for t, _ in rgb])
-    pairs = []
-    for t, dpath in depth:
-        i = int(np.argmin(np.abs(rgb_t - t)))
-        if abs(rgb_t[i] - t) <= 0.02:
-            pairs.append((t, rgb[i][1], dpath))
-    if not pairs:
-        fail('%s: no colour/depth pair within 20 ms' % dataset)
-    rospy.loginfo('tum_player: %d frames from %s at %.2fx real time%s', len(pairs), dataset, rate,
-                  ', with odometry' if odom else ' (no odometry.txt: use fusion_mode visual)')
+    ds = Dataset(dataset)
+    rospy.loginfo('tum_player: %d frames from %s at %.2fx real time%s', len(ds.pairs), dataset, rate,
+                  ', with odometry' if ds.odom else ' (no odometry.txt: use fusion_mode visual)')
     clock_pub = rospy.Publisher('/clock', Clock, queue_size=10)
-    rgb_pub = rospy.Publisher('/camera/rgb/image_raw', Image, queue_size=5)
-    depth_pub = rospy.Publisher('/camera/depth_registered/image_raw', Image, queue_size=5)
-    info_pub = rospy.Publisher('/camera/rgb/camera_info', CameraInfo, queue_size=5)
+    rgb_pub = rospy.Publisher(RGB_TOPIC, Image, queue_size=5)
+    depth_pub = rospy.Publisher(DEPTH_TOPIC, Image, queue_size=5)
+    info_pub = rospy.Publisher(INFO_TOPIC, CameraInfo, queue_size=5)
     static_tf = tf2_ros.StaticTransformBroadcaster()
     tf_pub = tf2_ros.TransformBroadcaster()
-    info = CameraInfo()
-    info.width, info.height = w, h
-    info.distortion_model = 'plumb_bob'
-    info.D = [0.0] * 5
-    info.K = [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
-    info.R = [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
-    info.P = [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-    info.header.frame_id = camera_frame
     time.sleep(0.5)  # let subscribers connect
     while not rospy.is_shutdown():
-        t0_data = min(pairs[0][0], odom[0][0] if odom else pairs[0][0])
-        clock_pub.publish(Clock(clock=rospy.Time.from_sec(t0_data + offset)))
-        static_tf.sendTransform(transform(rospy.Time.from_sec(t0_data + offset), base_frame, camera_frame, xyz, q))
+        clock_pub.publish(Clock(clock=rospy.Time.from_sec(ds.t0 + offset)))
+        static_tf.sendTransform(transform(rospy.Time.from_sec(ds.t0 + offset), base_frame, camera_frame,
+                                          ds.xyz, ds.q))
         wall0 = time.monotonic()
-        oi = 0
-        for t, rgb_file, depth_file in pairs:
-            # Odometry up to this frame (plus 50 ms so that lookups at the stamp succeed).
-            while oi < len(odom) and odom[oi][0] <= t + 0.05:
-                ot, x, y, yaw = odom[oi]
-                tf_pub.sendTransform(transform(rospy.Time.from_sec(ot + offset), odom_frame, base_frame,
-                                               (x, y, 0.0), quat_from_rpy(0.0, 0.0, yaw)))
-                oi += 1
-            due = wall0 + (t - t0_data) / rate
+        for stamp, kind, payload in ds.events(offset, camera_frame, base_frame, odom_frame,
+                                              lambda m: rospy.logerr_throttle(2.0, 'tum_player: ' + m)):
+            if kind == 'odom':
+                tf_pub.sendTransform(payload)
+                continue
+            due = wall0 + (stamp.to_sec() - offset - ds.t0) / rate
             while time.monotonic() < due and not rospy.is_shutdown():
                 time.sleep(min(0.005, due - time.monotonic()) if due > time.monotonic() else 0)
             if rospy.is_shutdown():
                 return
-            stamp = rospy.Time.from_sec(t + offset)
             clock_pub.publish(Clock(clock=stamp))
-            try:
-                colour = np.ascontiguousarray(np.array(PilImage.open(os.path.join(dataset, rgb_file)).convert('RGB')))
-                d = np.array(PilImage.open(os.path.join(dataset, depth_file)))
-            except (OSError, ValueError) as e:
-                rospy.logerr_throttle(2.0, 'tum_player: cannot read %s or %s (%s); frame skipped', rgb_file,
-                                      depth_file, e)
-                continue
-            if d.ndim != 2 or d.shape != colour.shape[:2]:
-                rospy.logerr_throttle(2.0, 'tum_player: %s is %s, expected a 16-bit single-channel image of %dx%d; '
-                                      'frame skipped', depth_file, d.shape, colour.shape[1], colour.shape[0])
-                continue
-            dm = (d.astype(np.float32) / scale)
-            img = Image(height=colour.shape[0], width=colour.shape[1], encoding='rgb8', step=colour.shape[1] * 3,
-                        data=colour.tobytes())
-            img.header.stamp, img.header.frame_id = stamp, camera_frame
-            dimg = Image(height=dm.shape[0], width=dm.shape[1], encoding='32FC1', step=dm.shape[1] * 4,
-                         data=dm.tobytes())
-            dimg.header.stamp, dimg.header.frame_id = stamp, camera_frame
-            info.header.stamp = stamp
+            img, dimg, info = payload
             rgb_pub.publish(img)
             depth_pub.publish(dimg)
             info_pub.publish(info)
         if not loop:
             break
     rospy.loginfo('tum_player: done')
+
+
+def main():
+    if '--to-bag' in sys.argv:
+        ap = argparse.ArgumentParser(description='Write a TUM-layout dataset into a rosbag.')
+        ap.add_argument('--to-bag', nargs=2, metavar=('DATASET', 'OUT_BAG'), required=True)
+        ap.add_argument('--start-time-s', type=float, default=0.0)
+        ap.add_argument('--camera-frame', default='camera_rgb_optical_frame')
+        ap.add_argument('--base-frame', default='base_footprint')
+        ap.add_argument('--odom-frame', default='odom')
+        a = ap.parse_args()
+        write_bag(a.to_bag[0], a.to_bag[1], a.start_time_s, a.camera_frame, a.base_frame, a.odom_frame)
+    else:
+        play()
 
 
 if __name__ == '__main__':
