@@ -24,9 +24,10 @@ replay.launch (bag:=...):
     tum_player.py --to-bag DATASET OUT.bag [--start-time-s S] [--camera-frame F] [--base-frame F]
                   [--odom-frame F]
 (/camera/... topics, /tf with odom -> base_footprint, latched /tf_static with the
-camera mount; stamps moved by --start-time-s, e.g. 100 for the simulator's stamps
-that start at 0, which ROS time treats as unset; written to OUT.bag.tmp, then
-renamed)."""
+camera mount; stamps moved by --start-time-s; written to OUT.bag.tmp, then
+renamed). In both modes, stamps that would start below 1 s (the simulator's
+start at 0, which ROS time treats as unset) are moved by 100 s more, with a
+warning."""
 import argparse
 import os
 import sys
@@ -150,6 +151,15 @@ class Dataset:
             fail('%s: no colour/depth pair within 20 ms' % dataset)
         self.t0 = min(self.pairs[0][0], self.odom[0][0] if self.odom else self.pairs[0][0])
 
+    def usable_offset(self, offset, warn):
+        """ROS time 0 means 'unset' (and sim time is inactive before the first
+        non-zero /clock): stamps that would start below 1 s are moved by 100 s."""
+        if self.t0 + offset < 1.0:
+            warn('tum_player: the stamps of %s start at %.3f s; moved by %.0f s more (ROS treats time 0 as unset; '
+                 'set the start time to choose the offset)' % (self.path, self.t0 + offset, 100.0))
+            return offset + 100.0
+        return offset
+
     def camera_info(self, camera_frame):
         info = CameraInfo()
         info.width, info.height = self.w, self.h
@@ -204,6 +214,7 @@ def write_bag(dataset, out, offset, camera_frame, base_frame, odom_frame):
     import rosbag  # python3-rosbag; only this mode needs it
     from tf2_msgs.msg import TFMessage
     ds = Dataset(dataset)
+    offset = ds.usable_offset(offset, lambda m: sys.stderr.write(m + '\n'))
     tmp = out + '.tmp'
     frames = 0
     try:
@@ -245,6 +256,7 @@ def play():
     if not rate > 0.0:
         fail('~rate must be > 0, got %r' % rate)
     ds = Dataset(dataset)
+    offset = ds.usable_offset(offset, rospy.logwarn)
     rospy.loginfo('tum_player: %d frames from %s at %.2fx real time%s', len(ds.pairs), dataset, rate,
                   ', with odometry' if ds.odom else ' (no odometry.txt: use fusion_mode visual)')
     clock_pub = rospy.Publisher('/clock', Clock, queue_size=10)
