@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <vector>
 #include <opencv2/imgproc.hpp>
 
 namespace groundfusion {
@@ -73,6 +75,61 @@ TEST(PinholeCameraTest, DepthDownsamplingIgnoresInvalidAndEdges) {
   // Odd sizes round up.
   EXPECT_EQ(downsampleDepth(cv::Mat(5, 7, CV_32FC1, cv::Scalar(1.0f))).cols, 4);
   EXPECT_THROW(downsampleDepth(cv::Mat(4, 4, CV_16UC1)), std::invalid_argument);
+}
+
+// Every output pixel equals the plain per-block rule (the implementation
+// takes 8 blocks at a time): random depth with holes, NaN, +-inf, negative
+// values and depth edges, on sizes whose blocks do not fill the SIMD width.
+TEST(PinholeCameraTest, DepthDownsamplingMatchesThePerBlockRuleOnRandomDepth) {
+  cv::RNG rng(12345);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  for (const cv::Size size : {cv::Size(640, 480), cv::Size(37, 23), cv::Size(18, 3),
+                              cv::Size(1, 1), cv::Size(15, 2)}) {
+    cv::Mat d(size, CV_32FC1);
+    for (int y = 0; y < d.rows; ++y) {
+      for (int x = 0; x < d.cols; ++x) {
+        const int kind = rng.uniform(0, 10);
+        float z = rng.uniform(0.5f, 0.56f) + (kind == 1 ? 1.0f : 0.0f);  // 1: an edge
+        if (kind == 2) z = 0.0f;
+        if (kind == 3) z = nan;
+        if (kind == 4) z = rng.uniform(0, 2) ? inf : -inf;
+        if (kind == 5) z = -0.5f;
+        d.at<float>(y, x) = z;
+      }
+    }
+    const float max_diff = 0.03f;
+    const cv::Mat h = downsampleDepth(d, max_diff);
+    ASSERT_EQ(h.cols, (size.width + 1) / 2);
+    ASSERT_EQ(h.rows, (size.height + 1) / 2);
+    int mismatches = 0;
+    for (int y = 0; y < h.rows; ++y) {
+      for (int x = 0; x < h.cols; ++x) {
+        std::vector<float> z;
+        for (int dy = 0; dy < 2; ++dy) {
+          for (int dx = 0; dx < 2; ++dx) {
+            const int yy = 2 * y + dy, xx = 2 * x + dx;
+            if (yy < d.rows && xx < d.cols) z.push_back(d.at<float>(yy, xx));
+          }
+        }
+        float ref = inf;
+        for (float v : z) {
+          if (v > 0.0f && std::isfinite(v)) ref = std::min(ref, v);
+        }
+        float sum = 0.0f;
+        int n = 0;
+        for (float v : z) {
+          if (v > 0.0f && std::isfinite(v) && v - ref <= max_diff) {
+            sum += v;
+            ++n;
+          }
+        }
+        const float expected = n > 0 ? sum / n : 0.0f;
+        mismatches += h.at<float>(y, x) != expected;
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << size.width << "x" << size.height;
+  }
 }
 
 TEST(PinholeCameraTest, IntensityPyramidIsGaussianSmoothed) {

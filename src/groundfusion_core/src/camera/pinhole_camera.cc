@@ -1,5 +1,6 @@
 #include "groundfusion_core/camera/pinhole_camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
@@ -80,6 +81,43 @@ inline float blockDepth(const float* z, int n, float max_diff_m) {
   }
   return cnt > 0 ? sum / cnt : 0.0f;
 }
+// Full 2x2 blocks of one output row, 8 at a time (GCC/Clang vector
+// extension): the same arithmetic as blockDepth (invalid = +inf for the
+// minimum and 0 in the sum, summed in sample order); returns the number of
+// output pixels written (a multiple of 8, at most n).
+typedef float v8f __attribute__((vector_size(32)));
+typedef float v8f_unaligned __attribute__((vector_size(32), aligned(4)));
+typedef int v8i __attribute__((vector_size(32)));
+
+inline int downsampleDepthRow8(const float* r0, const float* r1, int n, float max_diff_m,
+                               float* o) {
+  const v8i even = {0, 2, 4, 6, 8, 10, 12, 14}, odd = {1, 3, 5, 7, 9, 11, 13, 15};
+  const float inf = std::numeric_limits<float>::infinity();
+  const float fmax = std::numeric_limits<float>::max();
+  const v8f vinf = v8f{} + inf, vfmax = v8f{} + fmax, vdiff = v8f{} + max_diff_m;
+  const v8f zero = v8f{}, one = v8f{} + 1.0f;
+  int x = 0;
+  for (; x + 8 <= n; x += 8) {
+    const v8f p0 = *reinterpret_cast<const v8f_unaligned*>(r0 + 2 * x);
+    const v8f p1 = *reinterpret_cast<const v8f_unaligned*>(r0 + 2 * x + 8);
+    const v8f q0 = *reinterpret_cast<const v8f_unaligned*>(r1 + 2 * x);
+    const v8f q1 = *reinterpret_cast<const v8f_unaligned*>(r1 + 2 * x + 8);
+    const v8f a = __builtin_shuffle(p0, p1, even), b = __builtin_shuffle(p0, p1, odd);
+    const v8f c = __builtin_shuffle(q0, q1, even), d = __builtin_shuffle(q0, q1, odd);
+    const v8i oa = (a > zero) & (a <= vfmax), ob = (b > zero) & (b <= vfmax);
+    const v8i oc = (c > zero) & (c <= vfmax), od = (d > zero) & (d <= vfmax);
+    const v8f ma = oa ? a : vinf, mb = ob ? b : vinf, mc = oc ? c : vinf, md = od ? d : vinf;
+    const v8f mab = mb < ma ? mb : ma, mcd = md < mc ? md : mc;
+    const v8f ref = mcd < mab ? mcd : mab;
+    const v8i ua = oa & (a - ref <= vdiff), ub = ob & (b - ref <= vdiff);
+    const v8i uc = oc & (c - ref <= vdiff), ud = od & (d - ref <= vdiff);
+    const v8f sum = (((ua ? a : zero) + (ub ? b : zero)) + (uc ? c : zero)) + (ud ? d : zero);
+    const v8f cnt = ((ua ? one : zero) + (ub ? one : zero)) + ((uc ? one : zero) + (ud ? one : zero));
+    // cnt = 0 only with sum = 0.
+    *reinterpret_cast<v8f_unaligned*>(o + x) = sum / (cnt < one ? one : cnt);
+  }
+  return x;
+}
 }  // namespace
 
 cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
@@ -92,7 +130,10 @@ cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
     const float* r0 = depth.ptr<float>(2 * y);
     const bool has_r1 = 2 * y + 1 < depth.rows;
     const float* r1 = has_r1 ? depth.ptr<float>(2 * y + 1) : r0;
-    for (int x = 0; x < w; ++x) {
+    // Full 2x2 blocks 8 at a time, then the rest (and an odd last column /
+    // row) one by one.
+    const int done = has_r1 ? downsampleDepthRow8(r0, r1, depth.cols / 2, max_diff_m, o) : 0;
+    for (int x = done; x < w; ++x) {
       const int xx = 2 * x;
       const bool has_c1 = xx + 1 < depth.cols;
       float z[4];
