@@ -328,8 +328,9 @@ ReferenceSystem referenceSystem(const TrackingFrame& frame, const PredictionLeve
       const Eigen::Vector3d pd = p.cast<double>();
       const double jx = gx * fx / pd.z(), jy = gy * fy / pd.z();
       const Eigen::Vector3d JT(jx, jy, -(jx * pd.x() + jy * pd.y()) / pd.z());
-      Vector6d J;
-      J << JT, pd.cross(JT);
+      const Eigen::Vector3d Jw = pd.cross(JT);
+      Vector6d J;  // (not a comma initialiser: GCC 12 -Warray-bounds false positive with AVX)
+      J << JT.x(), JT.y(), JT.z(), Jw.x(), Jw.y(), Jw.z();
       const double w = huber ? huberWeight(d_rgb, r) : 1.0;
       H_rgb += w * J * J.transpose();
       b_rgb -= w * J * double(r);
@@ -438,6 +439,58 @@ TEST(DenseTrackerTest, Level0StrideTwoStillRecoversKnownMotion) {
     EXPECT_GT(f.health.icp_inliers, cam.width * cam.height / 4);
     c.level0_final_full = false;
   }
+}
+
+// The packed photometric records match the separate images, and levels
+// built by hand without them (the tracker derives them) track identically.
+TEST(DenseTrackerTest, PhotometricRecordsMatchTheImagesAndAreDerivedWhenMissing) {
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::room();
+  const SE3 T_W_R = poseFrom({0.05, -0.02, 0.1}, {0.01, -0.02, 0.015});
+  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0, 0.0005, 0.001, 7);
+  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  int footprints = 0, holes = 0;
+  for (const PredictionLevel& lv : pyr) {
+    ASSERT_EQ(lv.photometric.type(), CV_32FC4);
+    ASSERT_EQ(lv.photometric.size(), lv.vertices.size());
+    const cv::Mat derived = packPhotometric(lv);
+    EXPECT_EQ(cv::norm(derived, lv.photometric, cv::NORM_INF), 0.0);
+    const int w = lv.vertices.cols, h = lv.vertices.rows;
+    auto valid = [&](int y, int x) { return !std::isnan(lv.vertices.at<cv::Vec3f>(y, x)[2]); };
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const cv::Vec4f p = lv.photometric.at<cv::Vec4f>(y, x);
+        ASSERT_EQ(p[0], lv.intensity.at<float>(y, x));
+        ASSERT_EQ(p[1], lv.grad_x.at<float>(y, x));
+        ASSERT_EQ(p[2], lv.grad_y.at<float>(y, x));
+        const bool q = x + 1 < w && y + 1 < h && valid(y, x) && valid(y, x + 1) &&
+                       valid(y + 1, x) && valid(y + 1, x + 1);
+        ASSERT_EQ(p[3], q ? 1.0f : 0.0f) << x << "," << y;
+        footprints += q;
+        holes += !q;
+      }
+    }
+  }
+  EXPECT_GT(footprints, 100000);
+  EXPECT_GT(holes, 1000);  // borders and the occlusion edges of the room
+
+  const SE3 T_W_C = T_W_R * poseFrom({0.02, 0.01, -0.015}, {0.02, -0.01, 0.03});
+  const TrackingFrame cur = trackingFrame(scene.render(cam, T_W_C, 1.0, 0.0005, 0.001, 11), cam, 3);
+  std::vector<PredictionLevel> bare = pyr;
+  for (PredictionLevel& lv : bare) lv.photometric = cv::Mat();
+  DenseTracker tracker{DenseTrackerConfig()};
+  const TrackingResult a = tracker.track(cur, pyr, T_W_R, T_W_R);
+  const TrackingResult b = tracker.track(cur, bare, T_W_R, T_W_R);
+  ASSERT_TRUE(a.ok()) << a.message;
+  ASSERT_TRUE(b.ok()) << b.message;
+  EXPECT_EQ((a.T_W_C.matrix() - b.T_W_C.matrix()).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(a.health.rgb_inliers, b.health.rgb_inliers);
+  EXPECT_GT(a.health.rgb_inliers, 1000);
+  // A hand-made level without gradients: reported, not thrown.
+  bare[1].grad_x = cv::Mat();
+  const TrackingResult c = tracker.track(cur, bare, T_W_R, T_W_R);
+  EXPECT_EQ(c.status, TrackingStatus::kNoPrediction);
+  EXPECT_NE(c.message.find("grad_x"), std::string::npos) << c.message;
 }
 
 TEST(DenseTrackerTest, ConfigValidationNamesTheField) {

@@ -162,6 +162,11 @@ constexpr int kLanes = 8;
 // in the portable ABI).
 #define GF_LOAD8(p) (*reinterpret_cast<const v8f_unaligned*>(p))
 
+// Four float lanes: one record of PredictionLevel::photometric.
+typedef float v4f __attribute__((vector_size(16)));
+typedef float v4f_unaligned __attribute__((vector_size(16), aligned(4)));
+#define GF_LOAD4(p) (*reinterpret_cast<const v4f_unaligned*>(p))
+
 // Sum of the lanes in a fixed order.
 inline float laneSum(const v8f& v) {
   return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
@@ -307,8 +312,8 @@ DenseTracker::DenseTracker(const DenseTrackerConfig& config) : config_(config) {
 }
 
 DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
-                                               const PredictionLevel& ref, int level,
-                                               const SE3& T_R_C, bool use_rgb,
+                                               const PredictionLevel& ref, const cv::Mat& photo,
+                                               int level, const SE3& T_R_C, bool use_rgb,
                                                int stride) const {
   const cv::Mat& cur_v = frame.vertices[level];
   const cv::Mat& cur_n = frame.normals[level];
@@ -384,23 +389,18 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
         if (!(u >= 0.0f && v >= 0.0f)) continue;
         const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
         if (x0 + 1 >= rw || y0 + 1 >= rh) continue;
-        const cv::Vec3f* rv0 = ref.vertices.ptr<cv::Vec3f>(y0);
-        const cv::Vec3f* rv1 = ref.vertices.ptr<cv::Vec3f>(y0 + 1);
-        if (!validVertex(rv0[x0]) || !validVertex(rv0[x0 + 1]) || !validVertex(rv1[x0]) ||
-            !validVertex(rv1[x0 + 1])) {
-          continue;
-        }
+        // One record per footprint pixel: (intensity, gx, gy, footprint valid).
+        const float* P0 = photo.ptr<float>(y0) + 4 * x0;
+        if (P0[3] == 0.0f) continue;
+        const float* P1 = photo.ptr<float>(y0 + 1) + 4 * x0;
         const float ax = u - x0, ay = v - y0;
         const float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay,
                     w11 = ax * ay;
-        auto bil = [&](const cv::Mat& m) {
-          const float* r0 = m.ptr<float>(y0);
-          const float* r1 = m.ptr<float>(y0 + 1);
-          return w00 * r0[x0] + w10 * r0[x0 + 1] + w01 * r1[x0] + w11 * r1[x0 + 1];
-        };
-        const float gx = bil(ref.grad_x), gy = bil(ref.grad_y);
+        const v4f bil = w00 * GF_LOAD4(P0) + w10 * GF_LOAD4(P0 + 4) + w01 * GF_LOAD4(P1) +
+                        w11 * GF_LOAD4(P1 + 4);
+        const float gx = bil[1], gy = bil[2];
         if (gx * gx + gy * gy < min_g2) continue;
-        const float r = bil(ref.intensity) - I[x];
+        const float r = bil[0] - I[x];
         if (std::fabs(r) > max_rgb) continue;
         const float jx = gx * fx * iz, jy = gy * fy * iz;
         const Eigen::Vector3f JT(jx, jy, -(jx * p.x() + jy * p.y()) * iz);
@@ -463,6 +463,25 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
     }
   }
   const bool use_rgb = config_.w_rgb > 0.0;
+  // The photometric records of each level (derived when the caller built the
+  // levels by hand).
+  std::vector<cv::Mat> photo(levels);
+  if (use_rgb) {
+    for (int l = 0; l < levels; ++l) {
+      const cv::Mat& p = reference[l].photometric;
+      if (p.type() == CV_32FC4 && p.size() == reference[l].vertices.size()) {
+        photo[l] = p;
+        continue;
+      }
+      try {
+        photo[l] = packPhotometric(reference[l]);
+      } catch (const std::invalid_argument& e) {
+        result.status = TrackingStatus::kNoPrediction;
+        result.message = "reference level " + std::to_string(l) + ": " + e.what();
+        return result;
+      }
+    }
+  }
   SE3 T_R_C = result.T_R_C;
   TrackingIteration info;
   info.T_W_R = T_W_R;
@@ -484,7 +503,8 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
     for (; it < max_it; ++it) {
       if (final_full && it == max_it - 1) final_pass = true;
       const int stride = strided && !final_pass ? config_.level0_stride : 1;
-      System s = buildSystem(frame, reference[level], level, T_R_C, use_rgb, stride);
+      System s = buildSystem(frame, reference[level], photo[level], level, T_R_C, use_rgb,
+                             stride);
       if (level == 0) {
         last = s;
         have_last = true;

@@ -10,37 +10,50 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-void require(const cv::Mat& m, int type, const cv::Size& size, const char* what) {
+void require(const cv::Mat& m, int type, const cv::Size& size, const char* what,
+             const char* function = "buildPredictionPyramid") {
   if (m.empty() || m.type() != type || m.size() != size) {
-    throw std::invalid_argument(std::string("buildPredictionPyramid: ") + what +
+    throw std::invalid_argument(std::string(function) + ": " + what +
                                 " must be a non-empty image of type " + std::to_string(type) +
                                 " and size " + std::to_string(size.width) + "x" +
                                 std::to_string(size.height));
   }
 }
 
-// Central-difference gradients where both neighbours carry a surface.
+// Central-difference gradients where both neighbours carry a surface, and
+// the packed photometric records (intensity, gx, gy, 2x2 footprint valid).
 void computeGradients(const cv::Mat& intensity, const cv::Mat& vertices, cv::Mat* gx,
-                      cv::Mat* gy) {
-  *gx = cv::Mat::zeros(intensity.size(), CV_32FC1);
-  *gy = cv::Mat::zeros(intensity.size(), CV_32FC1);
+                      cv::Mat* gy, cv::Mat* photometric) {
   const int w = intensity.cols, h = intensity.rows;
+  gx->create(h, w, CV_32FC1);
+  gy->create(h, w, CV_32FC1);
+  photometric->create(h, w, CV_32FC4);
 #pragma omp parallel for schedule(static)
-  for (int y = 1; y < h - 1; ++y) {
+  for (int y = 0; y < h; ++y) {
     const float* I = intensity.ptr<float>(y);
-    const float* Iu = intensity.ptr<float>(y - 1);
-    const float* Id = intensity.ptr<float>(y + 1);
     const cv::Vec3f* V = vertices.ptr<cv::Vec3f>(y);
-    const cv::Vec3f* Vu = vertices.ptr<cv::Vec3f>(y - 1);
-    const cv::Vec3f* Vd = vertices.ptr<cv::Vec3f>(y + 1);
     float* ox = gx->ptr<float>(y);
     float* oy = gy->ptr<float>(y);
-    for (int x = 1; x < w - 1; ++x) {
-      if (std::isnan(V[x][2])) continue;
-      if (!std::isnan(V[x - 1][2]) && !std::isnan(V[x + 1][2])) {
-        ox[x] = 0.5f * (I[x + 1] - I[x - 1]);
+    cv::Vec4f* op = photometric->ptr<cv::Vec4f>(y);
+    const bool inner_row = y >= 1 && y < h - 1;
+    const float* Iu = intensity.ptr<float>(inner_row ? y - 1 : y);
+    const float* Id = intensity.ptr<float>(inner_row ? y + 1 : y);
+    const cv::Vec3f* Vu = vertices.ptr<cv::Vec3f>(inner_row ? y - 1 : y);
+    const cv::Vec3f* Vd = vertices.ptr<cv::Vec3f>(y + 1 < h ? y + 1 : y);
+    for (int x = 0; x < w; ++x) {
+      float gxv = 0.0f, gyv = 0.0f;
+      const bool c = !std::isnan(V[x][2]);
+      if (inner_row && x >= 1 && x < w - 1 && c) {
+        if (!std::isnan(V[x - 1][2]) && !std::isnan(V[x + 1][2])) {
+          gxv = 0.5f * (I[x + 1] - I[x - 1]);
+        }
+        if (!std::isnan(Vu[x][2]) && !std::isnan(Vd[x][2])) gyv = 0.5f * (Id[x] - Iu[x]);
       }
-      if (!std::isnan(Vu[x][2]) && !std::isnan(Vd[x][2])) oy[x] = 0.5f * (Id[x] - Iu[x]);
+      ox[x] = gxv;
+      oy[x] = gyv;
+      const bool q = c && x + 1 < w && y + 1 < h && !std::isnan(V[x + 1][2]) &&
+                     !std::isnan(Vd[x][2]) && !std::isnan(Vd[x + 1][2]);
+      op[x] = cv::Vec4f(I[x], gxv, gyv, q ? 1.0f : 0.0f);
     }
   }
 }
@@ -119,8 +132,35 @@ std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& predi
     }
     depth = coarse;
   }
-  for (auto& lv : pyr) computeGradients(lv.intensity, lv.vertices, &lv.grad_x, &lv.grad_y);
+  for (auto& lv : pyr) {
+    computeGradients(lv.intensity, lv.vertices, &lv.grad_x, &lv.grad_y, &lv.photometric);
+  }
   return pyr;
+}
+
+cv::Mat packPhotometric(const PredictionLevel& level) {
+  const cv::Size size = level.vertices.size();
+  require(level.vertices, CV_32FC3, size, "vertices", "packPhotometric");
+  require(level.intensity, CV_32FC1, size, "intensity", "packPhotometric");
+  require(level.grad_x, CV_32FC1, size, "grad_x", "packPhotometric");
+  require(level.grad_y, CV_32FC1, size, "grad_y", "packPhotometric");
+  const int w = size.width, h = size.height;
+  cv::Mat out(h, w, CV_32FC4);
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < h; ++y) {
+    const float* I = level.intensity.ptr<float>(y);
+    const float* gx = level.grad_x.ptr<float>(y);
+    const float* gy = level.grad_y.ptr<float>(y);
+    const cv::Vec3f* V = level.vertices.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* Vd = level.vertices.ptr<cv::Vec3f>(y + 1 < h ? y + 1 : y);
+    cv::Vec4f* o = out.ptr<cv::Vec4f>(y);
+    for (int x = 0; x < w; ++x) {
+      const bool q = x + 1 < w && y + 1 < h && !std::isnan(V[x][2]) && !std::isnan(V[x + 1][2]) &&
+                     !std::isnan(Vd[x][2]) && !std::isnan(Vd[x + 1][2]);
+      o[x] = cv::Vec4f(I[x], gx[x], gy[x], q ? 1.0f : 0.0f);
+    }
+  }
+  return out;
 }
 
 }  // namespace groundfusion

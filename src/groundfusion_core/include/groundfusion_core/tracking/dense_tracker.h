@@ -204,8 +204,10 @@ class DenseTracker {
 
  private:
   struct System;
-  System buildSystem(const TrackingFrame& frame, const PredictionLevel& ref, int level,
-                     const SE3& T_R_C, bool use_rgb, int stride) const;
+  // `photo`: the level's photometric records (PredictionLevel::photometric);
+  // unused when use_rgb is false.
+  System buildSystem(const TrackingFrame& frame, const PredictionLevel& ref, const cv::Mat& photo,
+                     int level, const SE3& T_R_C, bool use_rgb, int stride) const;
 
   DenseTrackerConfig config_;
 };

@@ -25,7 +25,18 @@ struct PredictionLevel {
   cv::Mat intensity;  // CV_32FC1 in [0, 1]; meaningful where vertices are valid
   cv::Mat grad_x;     // CV_32FC1 d(intensity)/du per pixel, 0 where unknown
   cv::Mat grad_y;     // CV_32FC1 d(intensity)/dv per pixel, 0 where unknown
+  /// CV_32FC4 (intensity, grad_x, grad_y, q) per pixel, the photometric
+  /// term's bilinear footprint in one record: q = 1 when this pixel and its
+  /// right, lower and lower-right neighbours all have a vertex, else 0 (0 in
+  /// the last row and column). Filled by buildPredictionPyramid; when empty
+  /// (a hand-made level) the tracker derives it with packPhotometric().
+  cv::Mat photometric;
 };
+
+/// The `photometric` record image of a level from its intensity, gradients
+/// and vertices (see PredictionLevel). Throws std::invalid_argument on
+/// missing or mismatched images.
+cv::Mat packPhotometric(const PredictionLevel& level);
 
 struct ModelPrediction {
   PinholeCamera camera;   // full-resolution camera the prediction was rendered for
