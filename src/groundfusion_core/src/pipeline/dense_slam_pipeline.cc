@@ -102,7 +102,12 @@ PreprocessedFrame DenseSlamPipeline::preprocess(const RgbdFrame& frame,
     cv::bilateralFilter(depth, filtered, config.bilateral_diameter_px,
                         config.bilateral_sigma_depth_m, config.bilateral_sigma_space_px);
     // Keep holes as holes (the filter spreads valid depth into them).
-    filtered.setTo(0.0f, depth == 0.0f);
+#pragma omp parallel for schedule(static)
+    for (int y = 0; y < depth.rows; ++y) {
+      const float* in = depth.ptr<float>(y);
+      float* out = filtered.ptr<float>(y);
+      for (int x = 0; x < depth.cols; ++x) out[x] = in[x] == 0.0f ? 0.0f : out[x];
+    }
   }
   pre.tracking = buildTrackingFrame(filtered.empty() ? depth : filtered, intensity,
                                     config.camera, config.tracker.num_levels, cv::Mat(),

@@ -136,7 +136,13 @@ TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
     }
     f.normals[l] = nout;
   }
-  f.valid_pixels = cv::countNonZero(depth > 0.0f);
+  int valid = 0;
+#pragma omp parallel for schedule(static) reduction(+ : valid)
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* d = depth.ptr<float>(y);
+    for (int x = 0; x < depth.cols; ++x) valid += d[x] > 0.0f;
+  }
+  f.valid_pixels = valid;
   return f;
 }
 
