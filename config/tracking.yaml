@@ -16,8 +16,8 @@ pipeline:
 
 tracker:
   num_levels: 3                 # 640x480, 320x240, 160x120
-  iterations_per_level: [3, 3, 8]   # finest level first ([3, 4, 8]: same ATE, 1 more level-1 pass)
-  level0_stride: 2              # finest level: every n-th pixel in x and y (system scaled by n^2)
+  iterations_per_level: [4, 3, 8]   # finest level first (with level0_stride 3; see doc/run_dataset.md)
+  level0_stride: 3              # finest level: every n-th pixel in x and y (system scaled by n^2)
   level0_final_full: false      # with a stride: the last finest-level iteration uses all pixels
   w_rgb: 0.1                    # E = E_icp + w_rgb * E_rgb (metres vs intensity in [0, 1])
   robust_kernel: huber          # huber | none

@@ -42,12 +42,12 @@ struct DenseTrackerConfig {
   static constexpr int kMaxLevels = 5;
   int num_levels = 3;
   /// Gauss-Newton iterations per level, index 0 = finest (640x480) level.
-  std::vector<int> iterations_per_level = {3, 4, 8};
+  std::vector<int> iterations_per_level = {4, 3, 8};
   /// The finest level evaluates every level0_stride-th pixel in x and y (1 =
   /// all). Its system is scaled by level0_stride^2 so that H, b (and what a
   /// TrackingHook sees) keep the magnitude of the full-resolution system; the
   /// inlier counts and ratios (hook, health) refer to the evaluated pixels.
-  int level0_stride = 2;
+  int level0_stride = 3;
   /// With level0_stride > 1: the finest level's last iteration (its
   /// iterations_per_level-th, or the one after a strided step met the
   /// convergence test) evaluates all pixels, so the final step and the health
