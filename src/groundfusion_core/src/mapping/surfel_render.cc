@@ -105,8 +105,6 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   const float min_r_px = config_.min_splat_radius_px;
   // Depth band behind the nearest centre that belongs to the same surface.
   auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
-  // A plane intersection this close to the centre's depth is trusted.
-  auto tolerance = [&](float z) { return 0.005f + 3.0f * depthSigma(z); };
 
   RenderScratch& s = render_scratch_;
   s.depth_key.assign(npix, kEmpty);
@@ -149,137 +147,234 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     atomicMin(cb + pix, confidenceKey(conf[i], static_cast<uint32_t>(i)));
   }
 
-  // The chosen centre of each pixel in camera coordinates.
-  s.centres.resize(npix);
-  s.centre_z.resize(npix);
-  s.centre_half.resize(npix);
-  CentreRecord* centres = s.centres.data();
-  float* centre_z = s.centre_z.data();
-  int8_t* centre_half = s.centre_half.data();
-  s.centre_conf.resize(npix);
-  float* centre_conf = s.centre_conf.data();
-#pragma omp parallel for schedule(static)
-  for (size_t pix = 0; pix < npix; ++pix) {
-    const uint64_t key = cb[pix];
-    if (key == kEmpty) {
-      centre_z[pix] = inf;
-      centre_half[pix] = -1;
-      centre_conf[pix] = -1.0f;
-      continue;
+  // The chosen centre of each pixel in camera coordinates, on the padded
+  // grid (the padding is laid out once per image size and never written).
+  const int P = hmax, W = w + 2 * P;
+  const size_t ngrid = static_cast<size_t>(W) * (h + 2 * P);
+  if (s.width != w || s.height != h || s.pad != P) {
+    for (auto* a : {&s.z, &s.limit, &s.half, &s.px, &s.py, &s.nx, &s.ny, &s.nz, &s.np, &s.radius2,
+                    &s.confidence, &s.intensity}) {
+      a->assign(ngrid, 0.0f);
     }
-    const uint32_t i = static_cast<uint32_t>(key & 0xffffffffu);
-    CentreRecord& c = centres[pix];
-    const HotSurfel& hs = hot_[i];
-    const Eigen::Vector3f p = R * Eigen::Vector3f(hs.p[0], hs.p[1], hs.p[2]) + t;
-    const Eigen::Vector3f nn = R * Eigen::Vector3f(hs.n[0], hs.n[1], hs.n[2]);
-    c.p[0] = p.x(); c.p[1] = p.y(); c.p[2] = p.z();
-    c.n[0] = nn.x(); c.n[1] = nn.y(); c.n[2] = nn.z();
-    // Discs at least min_splat_radius_px wide, so that the chosen centres
-    // (about one per pixel, anywhere within it) leave no gaps.
-    c.radius_m = std::max(hs.radius_m, min_r_px * p.z() / afx);
-    c.radius2 = c.radius_m * c.radius_m;
-    c.np = c.n[0] * c.p[0] + c.n[1] * c.p[1] + c.n[2] * c.p[2];
-    c.confidence = hs.confidence;
-    c.intensity =
-        (0.299f * active_.red[i] + 0.587f * active_.green[i] + 0.114f * active_.blue[i]) / 255.0f;
-    c.index = static_cast<int32_t>(i);
-    centre_z[pix] = p.z();
-    centre_conf[pix] = c.confidence;
-    const float r_px = c.radius_m * afx / p.z();
-    centre_half[pix] = static_cast<int8_t>(std::min(hmax, static_cast<int>(std::ceil(r_px - 0.5f))));
+    s.index.assign(ngrid, -1);
+    std::fill(s.z.begin(), s.z.end(), inf);
+    std::fill(s.limit.begin(), s.limit.end(), inf);
+    std::fill(s.half.begin(), s.half.end(), -1.0f);
+    s.width = w;
+    s.height = h;
+    s.pad = P;
   }
-
-  // Pass 3 (per pixel): splats of the neighbouring centres, then the output.
-  int valid = 0;
-#pragma omp parallel for schedule(dynamic, 8) reduction(+ : valid)
+  float* __restrict__ gz = s.z.data();
+  float* __restrict__ glimit = s.limit.data();
+  float* __restrict__ ghalf = s.half.data();
+  float* __restrict__ gpx = s.px.data();
+  float* __restrict__ gpy = s.py.data();
+  float* __restrict__ gnx = s.nx.data();
+  float* __restrict__ gny = s.ny.data();
+  float* __restrict__ gnz = s.nz.data();
+  float* __restrict__ gnp = s.np.data();
+  float* __restrict__ gr2 = s.radius2.data();
+  float* __restrict__ gconf = s.confidence.data();
+  float* __restrict__ gint = s.intensity.data();
+  int32_t* __restrict__ gidx = s.index.data();
+  const HotSurfel* hot = hot_.data();
+  const float *red = active_.red.data(), *green = active_.green.data(),
+              *blue = active_.blue.data();
+#pragma omp parallel for schedule(static)
   for (int v = 0; v < h; ++v) {
-    cv::Vec3f* V = pred.vertices.ptr<cv::Vec3f>(v);
-    cv::Vec3f* N = pred.normals.ptr<cv::Vec3f>(v);
-    float* I = pred.intensity.ptr<float>(v);
-    float* D = pred.depth.ptr<float>(v);
-    int32_t* X = pred.index.ptr<int32_t>(v);
-    const float ry = (v - cy) * ify;
-    const int v0 = std::max(0, v - hmax), v1 = std::min(h - 1, v + hmax);
-    struct Candidate {
-      float z;
-      int32_t pix;
-    };
-    Candidate cand[(2 * 8 + 1) * (2 * 8 + 1)];
+    const size_t row = static_cast<size_t>(v) * w;
+    const size_t grow = static_cast<size_t>(v + P) * W + P;
     for (int u = 0; u < w; ++u) {
-      const size_t pix = static_cast<size_t>(v) * w + u;
-      X[u] = centre_z[pix] < inf ? centres[pix].index : -1;
-      const float rx = (u - cx) * ifx;
-      const float ray2 = rx * rx + ry * ry + 1.0f;
-      // The discs covering the pixel: its own centre's and its neighbours'.
-      // With a centre of its own, only the neighbours clearly in front of it
-      // (a nearer surface) or more confident than it can change the result.
-      const float za = centre_z[pix];
-      const float zlimit = za < inf && centre_conf[pix] >= c_stable ? za - band(za) : inf;
-      int nc = 0;
-      float zbest = inf;
-      const int u0 = std::max(0, u - hmax), u1 = std::min(w - 1, u + hmax);
-      for (int vv = v0; vv <= v1; ++vv) {
-        const int dy = std::abs(vv - v);
-        const size_t row = static_cast<size_t>(vv) * w;
-        for (int uu = u0; uu <= u1; ++uu) {
-          const size_t q = row + uu;
-          const int half = centre_half[q];  // -1: no centre
-          if (q != pix && !(centre_z[q] < zlimit)) continue;  // also skips empty ones
-          if (std::max(dy, std::abs(uu - u)) > half) continue;
-          const CentreRecord& c = centres[q];
-          // Ray (rx, ry, 1) meets the surfel plane at depth z = n.p / n.ray.
-          const float denom = c.n[0] * rx + c.n[1] * ry + c.n[2];
-          // |denom| > 0.2 |ray|, squared (no sqrt in the inner loop).
-          const bool facing = denom * denom > 0.04f * ray2;
-          float z = facing ? c.np / denom : 0.0f;
-          if (q == pix) {
-            // The pixel's own centre: its plane if that is near the centre's
-            // depth, else the centre's depth.
-            if (!(facing && z > min_z && std::fabs(z - c.p[2]) < tolerance(c.p[2]))) z = c.p[2];
-          } else {
-            if (!facing || !(z > min_z)) continue;
-            const float dx = rx * z - c.p[0], dyy = ry * z - c.p[1], dz = z - c.p[2];
-            if (dx * dx + dyy * dyy + dz * dz > c.radius2) continue;
-          }
-          cand[nc++] = {z, static_cast<int32_t>(q)};
-          zbest = std::min(zbest, z);
-        }
-      }
-      const CentreRecord* src = nullptr;
-      float z = 0.0f;
-      if (nc > 0) {
-        // The most confident disc on the nearest surface.
-        const float zcut = zbest + band(zbest);
-        uint64_t best = kEmpty;
-        for (int k = 0; k < nc; ++k) {
-          if (cand[k].z > zcut) continue;
-          const CentreRecord& c = centres[cand[k].pix];
-          const uint64_t key = confidenceKey(c.confidence, static_cast<uint32_t>(c.index));
-          if (key < best) {
-            best = key;
-            src = &c;
-            z = cand[k].z;
-          }
-        }
-      }
-      if (src == nullptr) {
-        V[u] = cv::Vec3f(nan, nan, nan);
-        N[u] = cv::Vec3f(nan, nan, nan);
-        D[u] = 0.0f;
-        I[u] = 0.0f;
+      const uint64_t key = cb[row + u];
+      const size_t g = grow + u;
+      if (key == kEmpty) {
+        gz[g] = inf;
+        glimit[g] = inf;
         continue;
       }
-      float n0 = src->n[0], n1 = src->n[1], n2 = src->n[2];
-      if (n0 * rx + n1 * ry + n2 > 0.0f) {  // face the camera
-        n0 = -n0;
-        n1 = -n1;
-        n2 = -n2;
+      const uint32_t i = static_cast<uint32_t>(key & 0xffffffffu);
+      const HotSurfel& hs = hot[i];
+      const Eigen::Vector3f p = R * Eigen::Vector3f(hs.p[0], hs.p[1], hs.p[2]) + t;
+      const Eigen::Vector3f nn = R * Eigen::Vector3f(hs.n[0], hs.n[1], hs.n[2]);
+      // Discs at least min_splat_radius_px wide, so that the chosen centres
+      // (about one per pixel, anywhere within it) leave no gaps.
+      const float radius_m = std::max(hs.radius_m, min_r_px * p.z() / afx);
+      const float r_px = radius_m * afx / p.z();
+      gz[g] = p.z();
+      ghalf[g] = static_cast<float>(std::min(hmax, static_cast<int>(std::ceil(r_px - 0.5f))));
+      gpx[g] = p.x();
+      gpy[g] = p.y();
+      gnx[g] = nn.x();
+      gny[g] = nn.y();
+      gnz[g] = nn.z();
+      gnp[g] = nn.x() * p.x() + nn.y() * p.y() + nn.z() * p.z();
+      gr2[g] = radius_m * radius_m;
+      gconf[g] = std::max(hs.confidence, 0.0f);
+      glimit[g] = hs.confidence >= c_stable ? p.z() - band(p.z()) : inf;
+      gint[g] = (0.299f * red[i] + 0.587f * green[i] + 0.114f * blue[i]) / 255.0f;
+      gidx[g] = static_cast<int32_t>(i);
+    }
+  }
+
+  // Pass 3 (per pixel, vectorised along each row): the discs covering the
+  // pixel are its own centre's and those of its neighbours within their
+  // footprint. Sweep A evaluates every (neighbour offset, pixel) pair once
+  // and keeps the depth of each covering disc (+inf: does not cover) and the
+  // nearest; sweep B chooses the most confident disc on the nearest surface.
+  const int K = (2 * P + 1) * (2 * P + 1);  // offsets, k = 0 is the pixel itself
+  std::vector<ptrdiff_t> offset(K);
+  std::vector<float> dist(K);
+  {
+    int k = 1;
+    offset[0] = 0;
+    dist[0] = 0.0f;
+    for (int dv = -P; dv <= P; ++dv) {
+      for (int du = -P; du <= P; ++du) {
+        if (dv == 0 && du == 0) continue;
+        offset[k] = static_cast<ptrdiff_t>(dv) * W + du;
+        dist[k] = static_cast<float>(std::max(std::abs(dv), std::abs(du)));
+        ++k;
       }
-      V[u] = cv::Vec3f(rx * z, ry * z, z);
-      N[u] = cv::Vec3f(n0, n1, n2);
-      D[u] = z;
-      I[u] = src->intensity;
-      ++valid;
+    }
+  }
+  std::vector<float> ray_x(w);
+  for (int u = 0; u < w; ++u) ray_x[u] = (u - cx) * ifx;
+  const float* __restrict__ rxs = ray_x.data();
+  const float noise_a = config_.depth_noise_a_m, noise_b = config_.depth_noise_b_per_m;
+  int valid = 0;
+#pragma omp parallel reduction(+ : valid)
+  {
+    std::vector<float> zbuf(static_cast<size_t>(K) * w), zbest_row(w), bz_row(w);
+    std::vector<int32_t> bk_row(w);
+    float* __restrict__ zk_all = zbuf.data();
+    float* __restrict__ zbest = zbest_row.data();
+    float* __restrict__ bzr = bz_row.data();
+    int32_t* __restrict__ bkr = bk_row.data();
+#pragma omp for schedule(dynamic, 8)
+    for (int v = 0; v < h; ++v) {
+      const float ry = (v - cy) * ify;
+      const size_t base = static_cast<size_t>(v + P) * W + P;
+      const float* __restrict__ z0 = gz + base;
+      const float* __restrict__ zlim = glimit + base;
+      // Sweep A, the pixel's own centre: its plane if that is near the
+      // centre's depth, else the centre's depth. With a stable centre of its
+      // own, only neighbours clearly in front of it (nearer than `limit`, a
+      // nearer surface) can change the result.
+      {
+        float* __restrict__ zk = zk_all;
+        const float *__restrict__ nx0 = gnx + base, *__restrict__ ny0 = gny + base,
+                    *__restrict__ nz0 = gnz + base, *__restrict__ np0 = gnp + base;
+#pragma omp simd
+        for (int u = 0; u < w; ++u) {
+          const float rx = rxs[u];
+          const float ray2 = rx * rx + ry * ry + 1.0f;
+          // za = +inf (no centre) gives zk = +inf without a test.
+          const float za = z0[u];
+          const float denom = nx0[u] * rx + ny0[u] * ry + nz0[u];
+          const bool facing = denom * denom > 0.04f * ray2;
+          const float zp = np0[u] / denom;
+          const float da = za - 0.4f;
+          const float sig = noise_a + noise_b * da * da;
+          const float tol = 0.005f + 3.0f * sig;
+          const bool plane = facing & (zp > min_z) & (zp - za < tol) & (za - zp < tol);
+          const float zkv = plane ? zp : za;
+          zk[u] = zkv;
+          zbest[u] = zkv;
+        }
+      }
+      // Sweep A, the neighbours: ray (rx, ry, 1) meets the disc's plane at
+      // depth z = n.p / n.ray; |n.ray| > 0.2 |ray| (squared) and within the
+      // radius of the centre.
+      for (int k = 1; k < K; ++k) {
+        const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k];
+        const float d = dist[k];
+        const float *__restrict__ zq = gz + o, *__restrict__ hq = ghalf + o,
+                    *__restrict__ xq = gpx + o, *__restrict__ yq = gpy + o,
+                    *__restrict__ nxq = gnx + o, *__restrict__ nyq = gny + o,
+                    *__restrict__ nzq = gnz + o, *__restrict__ npq = gnp + o,
+                    *__restrict__ r2q = gr2 + o;
+        float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w;
+#pragma omp simd
+        for (int u = 0; u < w; ++u) {
+          const float rx = rxs[u];
+          const float ray2 = rx * rx + ry * ry + 1.0f;
+          const float denom = nxq[u] * rx + nyq[u] * ry + nzq[u];
+          const float z = npq[u] / denom;
+          const float dx = rx * z - xq[u], dy = ry * z - yq[u], dz = z - zq[u];
+          const bool ok = (zq[u] < zlim[u]) & (hq[u] >= d) & (denom * denom > 0.04f * ray2) &
+                          (z > min_z) & (dx * dx + dy * dy + dz * dz <= r2q[u]);
+          zk[u] = ok ? z : inf;
+          zbest[u] = std::min(zbest[u], zk[u]);
+        }
+      }
+      // Sweep B: of the discs on the nearest surface (within band() behind
+      // the nearest), the most confident (ties: the lower index).
+      {
+        float bconf_row[1024];
+        int32_t bidx_row[1024];
+        for (int u0 = 0; u0 < w; u0 += 1024) {
+          const int nu = std::min(1024, w - u0);
+#pragma omp simd
+          for (int j = 0; j < nu; ++j) {
+            bconf_row[j] = -1.0f;
+            bidx_row[j] = 0;
+            bkr[u0 + j] = 0;
+            bzr[u0 + j] = inf;
+          }
+          for (int k = 0; k < K; ++k) {
+            const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k] + u0;
+            const float* __restrict__ cq = gconf + o;
+            const int32_t* __restrict__ iq = gidx + o;
+            const float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w + u0;
+            const float* __restrict__ zb = zbest + u0;
+#pragma omp simd
+            for (int j = 0; j < nu; ++j) {
+              const float zn = zb[j];
+              const float dn = zn - 0.4f;
+              const float zcut = zn + (0.005f + band_sigmas * (noise_a + noise_b * dn * dn));
+              const float c = cq[j];
+              const int32_t i = iq[j];
+              const bool better = (zk[j] <= zcut) & (zk[j] < inf) &
+                                  ((c > bconf_row[j]) | ((c == bconf_row[j]) & (i < bidx_row[j])));
+              bconf_row[j] = better ? c : bconf_row[j];
+              bidx_row[j] = better ? i : bidx_row[j];
+              bzr[u0 + j] = better ? zk[j] : bzr[u0 + j];
+              bkr[u0 + j] = better ? k : bkr[u0 + j];
+            }
+          }
+        }
+      }
+      // Output.
+      cv::Vec3f* V = pred.vertices.ptr<cv::Vec3f>(v);
+      cv::Vec3f* N = pred.normals.ptr<cv::Vec3f>(v);
+      float* I = pred.intensity.ptr<float>(v);
+      float* D = pred.depth.ptr<float>(v);
+      int32_t* X = pred.index.ptr<int32_t>(v);
+      const int32_t* idx0 = gidx + base;
+      for (int u = 0; u < w; ++u) {
+        X[u] = z0[u] < inf ? idx0[u] : -1;
+        const float z = bzr[u];
+        if (!(z < inf)) {
+          V[u] = cv::Vec3f(nan, nan, nan);
+          N[u] = cv::Vec3f(nan, nan, nan);
+          D[u] = 0.0f;
+          I[u] = 0.0f;
+          continue;
+        }
+        const size_t q = base + offset[bkr[u]] + u;
+        const float rx = rxs[u];
+        float n0 = gnx[q], n1 = gny[q], n2 = gnz[q];
+        if (n0 * rx + n1 * ry + n2 > 0.0f) {  // face the camera
+          n0 = -n0;
+          n1 = -n1;
+          n2 = -n2;
+        }
+        V[u] = cv::Vec3f(rx * z, ry * z, z);
+        N[u] = cv::Vec3f(n0, n1, n2);
+        D[u] = z;
+        I[u] = gint[q];
+        ++valid;
+      }
     }
   }
   pred.valid_pixels = valid;

@@ -188,19 +188,24 @@ class SurfelMap {
                 int frame_index, FusionStats* stats);
 
   // Scratch of predict(), kept between calls to avoid reallocation.
-  struct CentreRecord {  // the surfel chosen at a pixel, camera coordinates
-    float p[3], n[3];
-    float np, radius_m, radius2, confidence, intensity;  // np = n . p
-    int32_t index;
-  };
   struct RenderScratch {
     std::vector<uint64_t> depth_key, choice;  // per pixel
     std::vector<int32_t> proj_pix;            // per surfel, -1 = not in view
     std::vector<float> proj_z;                // per surfel
-    std::vector<CentreRecord> centres;        // per pixel
-    std::vector<float> centre_z;              // per pixel, +inf = no centre
-    std::vector<float> centre_conf;           // per pixel, -1 = no centre
-    std::vector<int8_t> centre_half;          // per pixel, splat half footprint
+    // The chosen centre of each pixel (camera coordinates), structure of
+    // arrays on a grid padded by `pad` pixels on every side (the padding
+    // never has a centre), so that pass 3 reads its neighbours without
+    // bounds checks and with contiguous vector loads.
+    int width = 0, height = 0, pad = -1;  // image size and padding the grid is laid out for
+    std::vector<float> z;                 // centre depth, +inf = no centre
+    std::vector<float> limit;             // stable centre: z - surface band; else +inf
+    std::vector<float> half;              // splat half footprint, pixels
+    std::vector<float> px, py;            // centre x, y (z above)
+    std::vector<float> nx, ny, nz, np;    // normal and n . p
+    std::vector<float> radius2;           // disc radius squared, metres^2
+    std::vector<float> confidence;        // clamped to >= 0
+    std::vector<float> intensity;         // [0, 1]
+    std::vector<int32_t> index;           // active surfel index
   };
 
   // Hot geometry of the active surfels, a packed mirror of active_ (same
