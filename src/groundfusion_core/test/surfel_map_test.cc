@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -10,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "groundfusion_core/tracking/dense_tracker.h"
+#include "groundfusion_core/camera/pinhole_camera.h"
 #include "synthetic_scene.h"
 
 namespace groundfusion {
@@ -23,13 +25,35 @@ struct Prepared {
 };
 
 // Vertices from the (noisy) depth, normals from a smoothed copy taken from
-// pyramid level `normal_level`, as the pipeline does with its defaults.
-Prepared prepare(const RgbdFrame& f, const PinholeCamera& cam, int normal_level = 1) {
+// pyramid level `normal_level`, as the pipeline does with its defaults. With
+// fusion_level 1 (the pipeline's default), the vertices are those of the
+// 2x2-downsampled raw depth and the normals those of pyramid level 1, for
+// the camera cam.level(1); `rgb` is then the colour resized to that level.
+struct PreparedLevel {
+  cv::Mat vertices, normals, rgb;
+  PinholeCamera camera;
+};
+PreparedLevel prepareLevel(const RgbdFrame& f, const PinholeCamera& cam, int fusion_level,
+                           int normal_level = 1) {
   cv::Mat smooth;
   cv::bilateralFilter(f.depth, smooth, 5, 0.03, 3.0);
   smooth.setTo(0.0f, f.depth == 0.0f);
   const TrackingFrame tf = buildTrackingFrame(smooth, f.intensity, cam, 3, cv::Mat(), normal_level);
-  return {depthToVertexMap(f.depth, cam), tf.normals[0]};
+  PreparedLevel p;
+  p.camera = cam.level(fusion_level);
+  cv::Mat depth = f.depth;
+  for (int l = 0; l < fusion_level; ++l) depth = downsampleDepth(depth);
+  p.vertices = depthToVertexMap(depth, p.camera);
+  p.normals = tf.normals[fusion_level];
+  p.rgb = f.rgb;
+  if (fusion_level > 0) {
+    cv::resize(f.rgb, p.rgb, cv::Size(p.camera.width, p.camera.height), 0, 0, cv::INTER_AREA);
+  }
+  return p;
+}
+Prepared prepare(const RgbdFrame& f, const PinholeCamera& cam, int normal_level = 1) {
+  const PreparedLevel p = prepareLevel(f, cam, 0, normal_level);
+  return {p.vertices, p.normals};
 }
 
 double stddev(const std::vector<double>& v) {
@@ -88,63 +112,84 @@ TEST(SurfelMapTest, FusedNoisyPlaneIsFlatterThanItsInput) {
   EXPECT_LT(out * 3.0, in);
 }
 
-TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
-  const PinholeCamera cam;
-  const SyntheticScene scene = SyntheticScene::room();
-  SurfelMap map{SurfelMapConfig()};
-  const double sa = 0.001, sb = 0.0015;  // sigma(z) = 1 mm + 1.5 mm * z^2
-  ModelPrediction pred;
-  const int frames = 12;
-  auto pose = [](double s) {
-    return poseFrom({0.06 * s, -0.02 * s, 0.05 * s}, {0.0, 0.06 * s, 0.01 * s});
-  };
-  for (int i = 0; i < frames; ++i) {
-    const SE3 T_W_C = pose(double(i) / (frames - 1));
-    const RgbdFrame f = scene.render(cam, T_W_C, i / 30.0, sa, sb, 7 + i);
-    const Prepared p = prepare(f, cam);
-    map.fuse(p.vertices, p.normals, f.rgb, cam, T_W_C, i / 30.0, i, i > 0 ? &pred : nullptr);
-    pred = map.predict(cam, T_W_C);
-  }
-  const SE3 T_W_V = pose(0.45);  // a view between the fused ones
-  const ModelPrediction view = map.predict(cam, T_W_V);
+// Accuracy and coverage of a prediction against the direct rendering of the
+// true scene (noise sigma(z) = sa + sb z^2 of one raw frame).
+struct PredictionCheck {
+  int covered = 0, holes = 0, bad = 0, truth = 0;
+  double rms_ratio = 0.0, worst_ratio = 0.0;
+};
+
+// "Where the map has surface": a pixel whose cell on the grid of
+// `surface_camera` (the camera the map was fused at; full resolution or a
+// pyramid level of it) is within 1 cell of the projection of an active
+// surfel centre (computed here, independently of the renderer). Pixels near
+// depth edges and on surfaces seen at grazing incidence are not checked.
+PredictionCheck checkPrediction(const SurfelMap& map, const SyntheticScene& scene,
+                                const PinholeCamera& cam, const PinholeCamera& surface_camera,
+                                const SE3& T_W_V, const ModelPrediction& view, double sa,
+                                double sb) {
   const RgbdFrame truth = scene.render(cam, T_W_V, 1.0);
-  int covered = 0, holes = 0, checked = 0, bad = 0;
-  double sq = 0.0, worst_ratio = 0.0;
+  const int scale = cam.width / surface_camera.width;
+  PredictionCheck r;
+  double sq = 0.0;
   // Surfaces seen at grazing incidence are not fused by design
   // (min_view_cosine): they are not "where the map has surface".
   const cv::Mat true_v = depthToVertexMap(truth.depth, cam);
   const cv::Mat true_n = vertexToNormalMap(true_v, 0.05f);
   const float min_cos = map.config().min_view_cosine + 0.1f;
-  // Where the map has surface: a pixel within 1 px of the projection of an
-  // active surfel centre (computed here, independently of the renderer).
-  cv::Mat has_surface(cam.height, cam.width, CV_8UC1, cv::Scalar(0));
+  const PinholeCamera& sc = surface_camera;
+  cv::Mat has_surface(sc.height, sc.width, CV_8UC1, cv::Scalar(0));
   {
     const SE3 T_V_W = T_W_V.inverse();
     const SurfelArray& a = map.active();
     for (size_t i = 0; i < a.size(); ++i) {
       const Eigen::Vector3d pc = T_V_W * Eigen::Vector3d(a.px[i], a.py[i], a.pz[i]);
       if (pc.z() < 0.1) continue;
-      const Eigen::Vector2d uv = cam.project(pc);
+      const Eigen::Vector2d uv = sc.project(pc);
       const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
       for (int dv = -1; dv <= 1; ++dv) {
         for (int du = -1; du <= 1; ++du) {
-          if (u + du >= 0 && v + dv >= 0 && u + du < cam.width && v + dv < cam.height) {
+          if (u + du >= 0 && v + dv >= 0 && u + du < sc.width && v + dv < sc.height) {
             has_surface.at<uint8_t>(v + dv, u + du) = 1;
           }
         }
       }
     }
   }
-  const int m = std::max(2, map.config().max_splat_half_px);
+  // Debugging (GF_DEBUG_HOLES): the active centres near a pixel.
+  auto printNear = [&](int x, int y, float zt) {
+    const SE3 T_V_W = T_W_V.inverse();
+    const SurfelArray& a = map.active();
+    std::vector<std::pair<double, size_t>> near;
+    for (size_t i = 0; i < a.size(); ++i) {
+      const Eigen::Vector3d pc = T_V_W * Eigen::Vector3d(a.px[i], a.py[i], a.pz[i]);
+      if (pc.z() < 0.1) continue;
+      const Eigen::Vector2d uv = cam.project(pc);
+      const double d = std::hypot(uv.x() - x, uv.y() - y);
+      if (d < 3.0 && pc.z() < 3.7) near.push_back({d, i});
+    }
+    std::sort(near.begin(), near.end());
+    std::printf("near %d,%d z %.3f:", x, y, zt);
+    for (size_t k = 0; k < std::min<size_t>(4, near.size()); ++k) {
+      const size_t i = near[k].second;
+      const Eigen::Vector3d pc = T_V_W * Eigen::Vector3d(a.px[i], a.py[i], a.pz[i]);
+      const Eigen::Vector2d uv = cam.project(pc);
+      std::printf(" [d %.2f at %.1f,%.1f r %.2f px c %.2f z %.3f]", near[k].first, uv.x(), uv.y(),
+          a.radius_m[i] * cam.fx / pc.z(), a.confidence[i], pc.z());
+    }
+    std::printf("\n");
+  };
+  const int m = std::max(2, map.config().max_splat_half_px) * scale;
   for (int y = m; y < cam.height - m; ++y) {
     for (int x = m; x < cam.width - m; ++x) {
       const float zt = truth.depth.at<float>(y, x);
       if (!(zt > 0.0f) || zt > map.config().max_depth_m) continue;
       const cv::Vec3f tn = true_n.at<cv::Vec3f>(y, x), tv = true_v.at<cv::Vec3f>(y, x);
       if (std::isnan(tn[2]) || std::fabs(tn.dot(tv)) < min_cos * std::sqrt(tv.dot(tv))) continue;
-      // Pixels within 2 px (or a larger splat radius, max_splat_half_px) of
-      // a depth discontinuity are excluded: a splat of the nearer surface,
-      // and the normals of the smoothed depth, legitimately overlap there.
+      // Pixels within 2 px (or a larger splat radius, max_splat_half_px; in
+      // pixels of the fused level) of a depth discontinuity are excluded: a
+      // splat of the nearer surface, and the normals of the smoothed depth,
+      // legitimately overlap there.
       bool edge = false;
       for (int dy = -m; dy <= m && !edge; ++dy) {
         for (int dx = -m; dx <= m; ++dx) {
@@ -155,21 +200,33 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
         }
       }
       if (edge) continue;
+      ++r.truth;
       const float zp = view.depth.at<float>(y, x);
       if (!(zp > 0.0f)) {
-        if (has_surface.at<uint8_t>(y, x)) ++holes;
+        if (has_surface.at<uint8_t>(y / scale, x / scale)) {
+          ++r.holes;
+          if (std::getenv("GF_DEBUG_HOLES") && r.holes < 25) {
+            printNear(x, y, zt);
+          }
+        }
         continue;
       }
-      ++covered;
+      ++r.covered;
       const double sigma = sa + sb * zt * zt;
       const double err = std::fabs(zp - zt);
       sq += err * err / (sigma * sigma);
-      worst_ratio = std::max(worst_ratio, err / sigma);
-      ++checked;
-      if (err > 3.0 * sigma) ++bad;
+      r.worst_ratio = std::max(r.worst_ratio, err / sigma);
+      if (err > 3.0 * sigma) {
+        ++r.bad;
+        if (std::getenv("GF_DEBUG_HOLES")) {
+          std::printf("bad %d,%d true z %.4f predicted %.4f (%.1f sigma), index %d\n", x, y, zt, zp,
+                      err / sigma, view.index.at<int32_t>(y, x));
+          printNear(x, y, zt);
+        }
+      }
     }
   }
-  const double rms_ratio = std::sqrt(sq / checked);
+  r.rms_ratio = std::sqrt(sq / std::max(1, r.covered));
   if (std::getenv("GF_DEBUG_DIR")) {
     cv::Mat err(cam.height, cam.width, CV_8UC1, cv::Scalar(0));
     for (int y = 0; y < cam.height; ++y) {
@@ -181,27 +238,19 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
         err.at<uint8_t>(y, x) = static_cast<uint8_t>(std::min(200.0, 40.0 * std::fabs(zp - zt) / sg));
       }
     }
-    cv::imwrite(std::string(std::getenv("GF_DEBUG_DIR")) + "/pred_err.png", err);
+    cv::imwrite(std::string(std::getenv("GF_DEBUG_DIR")) + "/pred_err_" +
+                    std::to_string(surface_camera.width) + ".png", err);
   }
-  std::printf("prediction: %d covered, %d holes, error rms %.3f sigma, worst %.2f sigma, %d > 3 "
-              "sigma\n",
-              covered, holes, rms_ratio, worst_ratio, bad);
-  // Holes where the map has surface: measured 9 of 283k covered pixels
-  // (pixels next to depth edges and grazing surfaces where the 1 px
-  // neighbourhood test is loose).
-  EXPECT_LT(holes, covered / 5000);
-  // Within the depth noise, and better than a single raw frame (rms 1 sigma,
-  // 0.27 % beyond 3 sigma): measured rms 0.49 sigma, worst 2.4 sigma. Every
-  // covered pixel must be within 3 sigma of the single-frame noise. (Before
-  // the confidence-aware rendering 1.2 % were beyond it, worst 6 sigma: the
-  // single-measurement surfels fusion creates from the noise tail showed
-  // through, and through gaps between the discs of the fused surface.)
-  EXPECT_LT(rms_ratio, 0.6);
-  EXPECT_EQ(bad, 0);
-  EXPECT_LT(worst_ratio, 3.0);
-  // Index, vertices and normals are consistent with the depth.
-  for (int y = 0; y < cam.height; y += 7) {
-    for (int x = 0; x < cam.width; x += 7) {
+  std::printf("prediction (fused at %dx%d): %d of %d checked pixels covered, %d holes, error rms "
+              "%.3f sigma, worst %.2f sigma, %d > 3 sigma\n",
+              sc.width, sc.height, r.covered, r.truth, r.holes, r.rms_ratio, r.worst_ratio, r.bad);
+  return r;
+}
+
+// Index, vertices and normals are consistent with the depth.
+void expectConsistentPrediction(const ModelPrediction& view, const SurfelMap& map) {
+  for (int y = 0; y < view.depth.rows; y += 7) {
+    for (int x = 0; x < view.depth.cols; x += 7) {
       const float z = view.depth.at<float>(y, x);
       const int idx = view.index.at<int32_t>(y, x);
       EXPECT_LT(idx, static_cast<int>(map.active().size()));
@@ -213,6 +262,78 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
       }
     }
   }
+}
+
+// Fuses 12 noisy frames of the room along a short path at pyramid level
+// `fusion_level` (associating with the full-resolution prediction, as the
+// pipeline does) and returns the map.
+SurfelMap fuseRoom(const PinholeCamera& cam, int fusion_level, double sa, double sb,
+                   SE3 (*pose)(double)) {
+  const SyntheticScene scene = SyntheticScene::room();
+  SurfelMap map{SurfelMapConfig()};
+  ModelPrediction pred;
+  const int frames = 12;
+  for (int i = 0; i < frames; ++i) {
+    const SE3 T_W_C = pose(double(i) / (frames - 1));
+    const RgbdFrame f = scene.render(cam, T_W_C, i / 30.0, sa, sb, 7 + i);
+    const PreparedLevel p = prepareLevel(f, cam, fusion_level);
+    map.fuse(p.vertices, p.normals, p.rgb, p.camera, T_W_C, i / 30.0, i, i > 0 ? &pred : nullptr);
+    pred = map.predict(cam, T_W_C);
+  }
+  return map;
+}
+
+SE3 roomPath(double s) {
+  return poseFrom({0.06 * s, -0.02 * s, 0.05 * s}, {0.0, 0.06 * s, 0.01 * s});
+}
+
+TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
+  const PinholeCamera cam;
+  const double sa = 0.001, sb = 0.0015;  // sigma(z) = 1 mm + 1.5 mm * z^2
+  const SurfelMap map = fuseRoom(cam, 0, sa, sb, roomPath);
+  const SE3 T_W_V = roomPath(0.45);  // a view between the fused ones
+  const ModelPrediction view = map.predict(cam, T_W_V);
+  const PredictionCheck r =
+      checkPrediction(map, SyntheticScene::room(), cam, cam, T_W_V, view, sa, sb);
+  // Holes where the map has surface: measured 9 of 283k covered pixels
+  // (pixels next to depth edges and grazing surfaces where the 1 px
+  // neighbourhood test is loose).
+  EXPECT_LT(r.holes, r.covered / 5000);
+  // Within the depth noise, and better than a single raw frame (rms 1 sigma,
+  // 0.27 % beyond 3 sigma): measured rms 0.49 sigma, worst 2.4 sigma. Every
+  // covered pixel must be within 3 sigma of the single-frame noise. (Before
+  // the confidence-aware rendering 1.2 % were beyond it, worst 6 sigma: the
+  // single-measurement surfels fusion creates from the noise tail showed
+  // through, and through gaps between the discs of the fused surface.)
+  EXPECT_LT(r.rms_ratio, 0.6);
+  EXPECT_EQ(r.bad, 0);
+  EXPECT_LT(r.worst_ratio, 3.0);
+  expectConsistentPrediction(view, map);
+}
+
+TEST(SurfelMapTest, HalfResolutionFusionPredictsFullResolutionWithoutHoles) {
+  // As the pipeline runs (fusion_level 1): the map fuses the 2x2-downsampled
+  // raw depth at 320x240 (surfels ~2 px apart at 640x480) and predict()
+  // renders at 640x480, where ~3 of 4 pixels have no centre of their own and
+  // are filled by the discs of their neighbours.
+  const PinholeCamera cam;
+  const double sa = 0.001, sb = 0.0015;
+  const SurfelMap map = fuseRoom(cam, 1, sa, sb, roomPath);
+  const SE3 T_W_V = roomPath(0.45);
+  const ModelPrediction view = map.predict(cam, T_W_V);
+  const PredictionCheck r =
+      checkPrediction(map, SyntheticScene::room(), cam, cam.level(1), T_W_V, view, sa, sb);
+  // Measured: all 273498 checked pixels covered (0 holes; before the
+  // hole_fill_half_px fallback 294 holes where a pixel's nearest centres
+  // were 2 px away), error rms 0.17 sigma, worst 1.6 sigma (before the
+  // isolated unstable centres were hidden: one pixel at 6.2 sigma, a
+  // single-measurement surfel 13 cm in front of the wall at 3.8 m).
+  EXPECT_EQ(r.holes, 0);
+  EXPECT_GT(r.covered, r.truth * 0.999);
+  EXPECT_EQ(r.bad, 0);
+  EXPECT_LT(r.worst_ratio, 3.0);
+  EXPECT_LT(r.rms_ratio, 0.3);
+  expectConsistentPrediction(view, map);
 }
 
 TEST(SurfelMapTest, FusionAveragesAndUnstableOutliersAreRemoved) {

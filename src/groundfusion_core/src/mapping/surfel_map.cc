@@ -97,6 +97,7 @@ void SurfelMapConfig::validate() const {
   if (!(free_space_min_margin_m >= 0.0f)) fail("free_space_min_margin_m must be >= 0");
   if (!(free_space_penalty >= 0.0f)) fail("free_space_penalty must be >= 0");
   if (max_splat_half_px < 0 || max_splat_half_px > 8) fail("max_splat_half_px must be in [0, 8]");
+  if (hole_fill_half_px < 0 || hole_fill_half_px > 8) fail("hole_fill_half_px must be in [0, 8]");
   if (!(render_surface_sigmas >= 0.0f)) fail("render_surface_sigmas must be >= 0");
   if (!(noise_tail_sigmas >= 0.0f)) fail("noise_tail_sigmas must be >= 0");
   if (!(association_centre_accept_score >= 0.0f)) {

@@ -19,6 +19,14 @@
 // it), and of the discs on that surface the most confident is rendered. (A
 // pixel with a stable centre of its own keeps it unless a nearer surface
 // covers it: only the neighbours clearly in front are evaluated there.)
+// A pixel that no disc within max_splat_half_px covers takes the discs of
+// the centres up to hole_fill_half_px away (fusion at half resolution puts
+// the centres ~2 px apart). Before pass 3, unstable centres floating alone
+// in front of a surface (single measurements from the far tail of the depth
+// noise) are removed from the centre grid.
+// The chosen centres are kept as a structure of arrays on a padded pixel
+// grid, so that pass 3 runs along each row with contiguous vector loads and
+// no bounds checks; it evaluates every (pixel, neighbour offset) pair once.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -43,22 +51,19 @@ inline uint32_t floatBits(float z) {
   std::memcpy(&bits, &z, sizeof(bits));
   return bits;
 }
-// Keys ordered by (non-negative) depth, then index.
-inline uint64_t packKey(float z, uint32_t i) {
-  return (static_cast<uint64_t>(floatBits(z)) << 32) | i;
-}
-inline float keyDepth(uint64_t key) {
-  const uint32_t zbits = static_cast<uint32_t>(key >> 32);
+// The bits of non-negative floats order as the floats.
+inline float bitsFloat(uint32_t bits) {
   float z;
-  std::memcpy(&z, &zbits, sizeof(z));
+  std::memcpy(&z, &bits, sizeof(z));
   return z;
 }
 // Keys ordered by decreasing (non-negative) confidence, then index.
 inline uint64_t confidenceKey(float confidence, uint32_t i) {
   return (static_cast<uint64_t>(~floatBits(std::max(confidence, 0.0f))) << 32) | i;
 }
-inline void atomicMin(uint64_t* slot, uint64_t key) {
-  uint64_t cur = __atomic_load_n(slot, __ATOMIC_RELAXED);
+template <typename T>
+inline void atomicMin(T* slot, T key) {
+  T cur = __atomic_load_n(slot, __ATOMIC_RELAXED);
   while (key < cur &&
          !__atomic_compare_exchange_n(slot, &cur, key, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
   }
@@ -107,11 +112,11 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
 
   RenderScratch& s = render_scratch_;
-  s.depth_key.assign(npix, kEmpty);
+  s.depth_bits.assign(npix, ~uint32_t(0));
   s.choice.assign(npix, kEmpty);
   s.proj_pix.resize(n);
   s.proj_z.resize(n);
-  uint64_t* zb = s.depth_key.data();
+  uint32_t* zb = s.depth_bits.data();
   uint64_t* cb = s.choice.data();
   int32_t* proj_pix = s.proj_pix.data();
   float* proj_z = s.proj_z.data();
@@ -134,7 +139,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     const int32_t pix = v * w + u;
     proj_pix[i] = pix;
     proj_z[i] = z;
-    atomicMin(zb + pix, packKey(z, static_cast<uint32_t>(i)));
+    atomicMin(zb + pix, floatBits(z));
   }
 
   // Pass 2: the most confident centre on each pixel's nearest surface.
@@ -142,14 +147,15 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   for (size_t i = 0; i < n; ++i) {
     const int32_t pix = proj_pix[i];
     if (pix < 0) continue;
-    const float zmin = keyDepth(zb[pix]);
+    const float zmin = bitsFloat(zb[pix]);
     if (proj_z[i] > zmin + band(zmin)) continue;
-    atomicMin(cb + pix, confidenceKey(conf[i], static_cast<uint32_t>(i)));
+    atomicMin<uint64_t>(cb + pix, confidenceKey(conf[i], static_cast<uint32_t>(i)));
   }
 
   // The chosen centre of each pixel in camera coordinates, on the padded
   // grid (the padding is laid out once per image size and never written).
-  const int P = hmax, W = w + 2 * P;
+  const int hfill = std::max(hmax, config_.hole_fill_half_px);
+  const int P = hfill, W = w + 2 * P;
   const size_t ngrid = static_cast<size_t>(W) * (h + 2 * P);
   if (s.width != w || s.height != h || s.pad != P) {
     for (auto* a : {&s.z, &s.limit, &s.half, &s.px, &s.py, &s.nx, &s.ny, &s.nz, &s.np, &s.radius2,
@@ -201,7 +207,9 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
       const float radius_m = std::max(hs.radius_m, min_r_px * p.z() / afx);
       const float r_px = radius_m * afx / p.z();
       gz[g] = p.z();
-      ghalf[g] = static_cast<float>(std::min(hmax, static_cast<int>(std::ceil(r_px - 0.5f))));
+      // (Capped at the fallback's footprint; for the distances within
+      // max_splat_half_px, half >= d is the same test as with hmax's cap.)
+      ghalf[g] = static_cast<float>(std::min(hfill, static_cast<int>(std::ceil(r_px - 0.5f))));
       gpx[g] = p.x();
       gpy[g] = p.y();
       gnx[g] = nn.x();
@@ -216,24 +224,75 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     }
   }
 
+  // Unstable centres floating alone in front of a surface (no other centre
+  // within hole_fill_half_px within 5 mm + 3 depth-noise sigmas of their
+  // depth, some farther behind) are not
+  // rendered: a single measurement in the tail of the depth noise (beyond
+  // noise_tail_sigmas of the surface) would otherwise be drawn as a disc in
+  // front of the fused surface. Fusion removes them once they are seen
+  // through; the prediction of the frame that created one must not show it.
+  {
+    std::vector<size_t> drops;
+#pragma omp parallel
+    {
+      std::vector<size_t> local;
+#pragma omp for schedule(static) nowait
+      for (int v = 0; v < h; ++v) {
+        const size_t grow = static_cast<size_t>(v + P) * W + P;
+        for (int u = 0; u < w; ++u) {
+          const size_t g = grow + u;
+          const float za = gz[g];
+          if (!(za < inf) || gconf[g] >= c_stable) continue;
+          const float b = 0.005f + 3.0f * depthSigma(za);
+          bool supported = false, behind = false;
+          for (int dv = -hfill; dv <= hfill && !supported; ++dv) {
+            const float* zrow = gz + static_cast<ptrdiff_t>(g) + static_cast<ptrdiff_t>(dv) * W;
+            for (int du = -hfill; du <= hfill; ++du) {
+              const float zq = zrow[du];
+              if ((dv == 0 && du == 0) || !(zq < inf)) continue;
+              if (zq - za <= b && za - zq <= b) {
+                supported = true;
+                break;
+              }
+              behind |= zq > za + b;
+            }
+          }
+          if (!supported && behind) local.push_back(g);
+        }
+      }
+#pragma omp critical
+      drops.insert(drops.end(), local.begin(), local.end());
+    }
+    for (const size_t g : drops) {
+      gz[g] = inf;
+      glimit[g] = inf;
+    }
+  }
+
   // Pass 3 (per pixel, vectorised along each row): the discs covering the
   // pixel are its own centre's and those of its neighbours within their
   // footprint. Sweep A evaluates every (neighbour offset, pixel) pair once
   // and keeps the depth of each covering disc (+inf: does not cover) and the
   // nearest; sweep B chooses the most confident disc on the nearest surface.
-  const int K = (2 * P + 1) * (2 * P + 1);  // offsets, k = 0 is the pixel itself
-  std::vector<ptrdiff_t> offset(K);
-  std::vector<float> dist(K);
+  // Offsets within max_splat_half_px (k < K, k = 0 is the pixel itself),
+  // then the fallback's ring (K <= k < K_fill).
+  const int K = (2 * hmax + 1) * (2 * hmax + 1);
+  const int K_fill = (2 * hfill + 1) * (2 * hfill + 1);
+  std::vector<ptrdiff_t> offset(K_fill);
+  std::vector<float> dist(K_fill);
   {
     int k = 1;
     offset[0] = 0;
     dist[0] = 0.0f;
-    for (int dv = -P; dv <= P; ++dv) {
-      for (int du = -P; du <= P; ++du) {
-        if (dv == 0 && du == 0) continue;
-        offset[k] = static_cast<ptrdiff_t>(dv) * W + du;
-        dist[k] = static_cast<float>(std::max(std::abs(dv), std::abs(du)));
-        ++k;
+    for (int ring = 1; ring <= 2; ++ring) {
+      for (int dv = -hfill; dv <= hfill; ++dv) {
+        for (int du = -hfill; du <= hfill; ++du) {
+          const int d = std::max(std::abs(dv), std::abs(du));
+          if (d == 0 || (ring == 1) != (d <= hmax)) continue;
+          offset[k] = static_cast<ptrdiff_t>(dv) * W + du;
+          dist[k] = static_cast<float>(d);
+          ++k;
+        }
       }
     }
   }
@@ -340,6 +399,49 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
               bidx_row[j] = better ? i : bidx_row[j];
               bzr[u0 + j] = better ? zk[j] : bzr[u0 + j];
               bkr[u0 + j] = better ? k : bkr[u0 + j];
+            }
+          }
+        }
+      }
+      // Fallback for the pixels no disc within max_splat_half_px covers:
+      // the discs of the centres in the ring up to hole_fill_half_px, with
+      // the same tests and choice.
+      if (K_fill > K) {
+        for (int u = 0; u < w; ++u) {
+          if (bzr[u] < inf) continue;
+          const float rx = rxs[u];
+          const float ray2 = rx * rx + ry * ry + 1.0f;
+          float zb = inf;
+          for (int k = K; k < K_fill; ++k) {
+            const size_t q = base + offset[k] + u;
+            const float denom = gnx[q] * rx + gny[q] * ry + gnz[q];
+            const float z = gnp[q] / denom;
+            const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - gz[q];
+            if (gz[q] < inf && ghalf[q] >= dist[k] && denom * denom > 0.04f * ray2 && z > min_z &&
+                dx * dx + dy * dy + dz * dz <= gr2[q]) {
+              zb = std::min(zb, z);
+            }
+          }
+          if (!(zb < inf)) continue;
+          const float zcut = zb + band(zb);
+          float bconf = -1.0f;
+          int32_t bidx = 0;
+          for (int k = K; k < K_fill; ++k) {
+            const size_t q = base + offset[k] + u;
+            const float denom = gnx[q] * rx + gny[q] * ry + gnz[q];
+            const float z = gnp[q] / denom;
+            const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - gz[q];
+            if (!(gz[q] < inf && ghalf[q] >= dist[k] && denom * denom > 0.04f * ray2 &&
+                  z > min_z && dx * dx + dy * dy + dz * dz <= gr2[q] && z <= zcut)) {
+              continue;
+            }
+            const float c = gconf[q];
+            const int32_t i = gidx[q];
+            if (c > bconf || (c == bconf && i < bidx)) {
+              bconf = c;
+              bidx = i;
+              bzr[u] = z;
+              bkr[u] = k;
             }
           }
         }

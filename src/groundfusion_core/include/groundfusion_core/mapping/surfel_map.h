@@ -85,6 +85,12 @@ struct SurfelMapConfig {
   float free_space_min_margin_m = 0.03f;
   float free_space_penalty = 1.0f;     // confidence removed from a stable violator
   int max_splat_half_px = 1;           // splat footprint cap, (2h+1)^2 pixels
+  /// predict(): a pixel that no disc within max_splat_half_px covers takes
+  /// the discs of centres up to this many pixels away (footprint cap of that
+  /// fallback). Fusion at half resolution puts centres ~2 px apart, many on
+  /// pixel boundaries, so that a pixel's nearest centre can be 2 pixels away
+  /// in the index grid. <= max_splat_half_px disables; at most 8.
+  int hole_fill_half_px = 2;
   bool render_unstable = true;         // unstable surfels also rendered in predict()
   /// predict(): surfels within 5 mm + this many depth-noise sigmas behind the
   /// nearest one at a pixel are one surface, of which the most confident is
@@ -189,7 +195,8 @@ class SurfelMap {
 
   // Scratch of predict(), kept between calls to avoid reallocation.
   struct RenderScratch {
-    std::vector<uint64_t> depth_key, choice;  // per pixel
+    std::vector<uint32_t> depth_bits;         // per pixel: nearest centre depth's float bits
+    std::vector<uint64_t> choice;             // per pixel: confidence key of the chosen centre
     std::vector<int32_t> proj_pix;            // per surfel, -1 = not in view
     std::vector<float> proj_z;                // per surfel
     // The chosen centre of each pixel (camera coordinates), structure of
