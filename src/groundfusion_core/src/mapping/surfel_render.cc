@@ -367,39 +367,47 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
         }
       }
       // Sweep B: of the discs on the nearest surface (within band() behind
-      // the nearest), the most confident (ties: the lower index).
+      // the nearest), the most confident (ties: the lower index). Pixels
+      // without a disc (zbest = +inf) choose garbage that is not used.
       {
+        float* __restrict__ zcut = bzr;  // the cut, then the chosen depth
+#pragma omp simd
+        for (int u = 0; u < w; ++u) {
+          const float zn = zbest[u];
+          const float dn = zn - 0.4f;
+          zcut[u] = zn + (0.005f + band_sigmas * (noise_a + noise_b * dn * dn));
+        }
         float bconf_row[1024];
-        int32_t bidx_row[1024];
+        int32_t bidx_row[1024], bk_row[1024];
         for (int u0 = 0; u0 < w; u0 += 1024) {
           const int nu = std::min(1024, w - u0);
 #pragma omp simd
           for (int j = 0; j < nu; ++j) {
             bconf_row[j] = -1.0f;
             bidx_row[j] = 0;
-            bkr[u0 + j] = 0;
-            bzr[u0 + j] = inf;
+            bk_row[j] = 0;
           }
+          const float* __restrict__ zc = zcut + u0;
           for (int k = 0; k < K; ++k) {
             const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k] + u0;
             const float* __restrict__ cq = gconf + o;
             const int32_t* __restrict__ iq = gidx + o;
             const float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w + u0;
-            const float* __restrict__ zb = zbest + u0;
 #pragma omp simd
             for (int j = 0; j < nu; ++j) {
-              const float zn = zb[j];
-              const float dn = zn - 0.4f;
-              const float zcut = zn + (0.005f + band_sigmas * (noise_a + noise_b * dn * dn));
               const float c = cq[j];
               const int32_t i = iq[j];
-              const bool better = (zk[j] <= zcut) & (zk[j] < inf) &
+              const bool better = (zk[j] <= zc[j]) &
                                   ((c > bconf_row[j]) | ((c == bconf_row[j]) & (i < bidx_row[j])));
               bconf_row[j] = better ? c : bconf_row[j];
               bidx_row[j] = better ? i : bidx_row[j];
-              bzr[u0 + j] = better ? zk[j] : bzr[u0 + j];
-              bkr[u0 + j] = better ? k : bkr[u0 + j];
+              bk_row[j] = better ? k : bk_row[j];
             }
+          }
+          for (int j = 0; j < nu; ++j) {
+            const int u = u0 + j;
+            bkr[u] = bk_row[j];
+            bzr[u] = zbest[u] < inf ? zk_all[static_cast<size_t>(bk_row[j]) * w + u] : inf;
           }
         }
       }
@@ -407,41 +415,43 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
       // the discs of the centres in the ring up to hole_fill_half_px, with
       // the same tests and choice.
       if (K_fill > K) {
+        struct Candidate {
+          float z;
+          int k;
+        };
+        Candidate cand[(2 * 8 + 1) * (2 * 8 + 1)];
         for (int u = 0; u < w; ++u) {
           if (bzr[u] < inf) continue;
           const float rx = rxs[u];
           const float ray2 = rx * rx + ry * ry + 1.0f;
           float zb = inf;
+          int nc = 0;
           for (int k = K; k < K_fill; ++k) {
             const size_t q = base + offset[k] + u;
+            const float zq = gz[q];
+            if (!(zq < inf) || ghalf[q] < dist[k]) continue;
             const float denom = gnx[q] * rx + gny[q] * ry + gnz[q];
             const float z = gnp[q] / denom;
-            const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - gz[q];
-            if (gz[q] < inf && ghalf[q] >= dist[k] && denom * denom > 0.04f * ray2 && z > min_z &&
-                dx * dx + dy * dy + dz * dz <= gr2[q]) {
+            const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - zq;
+            if (denom * denom > 0.04f * ray2 && z > min_z && dx * dx + dy * dy + dz * dz <= gr2[q]) {
+              cand[nc++] = {z, k};
               zb = std::min(zb, z);
             }
           }
-          if (!(zb < inf)) continue;
+          if (nc == 0) continue;
           const float zcut = zb + band(zb);
           float bconf = -1.0f;
           int32_t bidx = 0;
-          for (int k = K; k < K_fill; ++k) {
-            const size_t q = base + offset[k] + u;
-            const float denom = gnx[q] * rx + gny[q] * ry + gnz[q];
-            const float z = gnp[q] / denom;
-            const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - gz[q];
-            if (!(gz[q] < inf && ghalf[q] >= dist[k] && denom * denom > 0.04f * ray2 &&
-                  z > min_z && dx * dx + dy * dy + dz * dz <= gr2[q] && z <= zcut)) {
-              continue;
-            }
+          for (int j = 0; j < nc; ++j) {
+            if (cand[j].z > zcut) continue;
+            const size_t q = base + offset[cand[j].k] + u;
             const float c = gconf[q];
             const int32_t i = gidx[q];
             if (c > bconf || (c == bconf && i < bidx)) {
               bconf = c;
               bidx = i;
-              bzr[u] = z;
-              bkr[u] = k;
+              bzr[u] = cand[j].z;
+              bkr[u] = cand[j].k;
             }
           }
         }
