@@ -85,6 +85,12 @@ struct SurfelMapConfig {
   float free_space_min_margin_m = 0.03f;
   float free_space_penalty = 1.0f;     // confidence removed from a stable violator
   int max_splat_half_px = 1;           // splat footprint cap, (2h+1)^2 pixels
+  /// predict(): a pixel that no disc within max_splat_half_px covers takes
+  /// the discs of centres up to this many pixels away (footprint cap of that
+  /// fallback). Fusion at half resolution puts centres ~2 px apart, many on
+  /// pixel boundaries, so that a pixel's nearest centre can be 2 pixels away
+  /// in the index grid. <= max_splat_half_px disables; at most 8.
+  int hole_fill_half_px = 2;
   bool render_unstable = true;         // unstable surfels also rendered in predict()
   /// predict(): surfels within 5 mm + this many depth-noise sigmas behind the
   /// nearest one at a pixel are one surface, of which the most confident is
@@ -188,19 +194,25 @@ class SurfelMap {
                 int frame_index, FusionStats* stats);
 
   // Scratch of predict(), kept between calls to avoid reallocation.
-  struct CentreRecord {  // the surfel chosen at a pixel, camera coordinates
-    float p[3], n[3];
-    float np, radius_m, radius2, confidence, intensity;  // np = n . p
-    int32_t index;
-  };
   struct RenderScratch {
-    std::vector<uint64_t> depth_key, choice;  // per pixel
+    std::vector<uint32_t> depth_bits;         // per pixel: nearest centre depth's float bits
+    std::vector<uint64_t> choice;             // per pixel: confidence key of the chosen centre
     std::vector<int32_t> proj_pix;            // per surfel, -1 = not in view
     std::vector<float> proj_z;                // per surfel
-    std::vector<CentreRecord> centres;        // per pixel
-    std::vector<float> centre_z;              // per pixel, +inf = no centre
-    std::vector<float> centre_conf;           // per pixel, -1 = no centre
-    std::vector<int8_t> centre_half;          // per pixel, splat half footprint
+    // The chosen centre of each pixel (camera coordinates), structure of
+    // arrays on a grid padded by `pad` pixels on every side (the padding
+    // never has a centre), so that pass 3 reads its neighbours without
+    // bounds checks and with contiguous vector loads.
+    int width = 0, height = 0, pad = -1;  // image size and padding the grid is laid out for
+    std::vector<float> z;                 // centre depth, +inf = no centre
+    std::vector<float> limit;             // stable centre: z - surface band; else +inf
+    std::vector<float> half;              // splat half footprint, pixels
+    std::vector<float> px, py;            // centre x, y (z above)
+    std::vector<float> nx, ny, nz, np;    // normal and n . p
+    std::vector<float> radius2;           // disc radius squared, metres^2
+    std::vector<float> confidence;        // clamped to >= 0
+    std::vector<float> intensity;         // [0, 1]
+    std::vector<int32_t> index;           // active surfel index
   };
 
   // Hot geometry of the active surfels, a packed mirror of active_ (same
