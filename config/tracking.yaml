@@ -63,6 +63,7 @@ map:
   free_space_min_margin_m: 0.03
   free_space_penalty: 1.0
   max_splat_half_px: 1          # footprint cap (2h+1)^2 px; 1: office ATE 0.067 cm vs 0.072 cm at 2, prediction ~40 % cheaper
+  hole_fill_half_px: 2          # predict: a pixel no disc covers takes the discs of centres up to this far (half-resolution fusion leaves 2 px gaps)
   render_unstable: true
   render_surface_sigmas: 6.0    # predict: surfels within 5 mm + this many sigmas behind the nearest are one surface (most confident wins)
   min_splat_radius_px: 1.5      # predict: disc radius floor (fills the gaps between centres)

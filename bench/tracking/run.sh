@@ -25,10 +25,16 @@ DEVEL="${GF_DEVEL:-$REPO/devel}"
 DATA="${GROUNDFUSION_DATA:-$REPO/../shared/data}"
 PY="${GF_OPEN3D_PYTHON:-/usr/bin/python3}"
 export OMP_NUM_THREADS=2
-# Passive waiting: on a machine shared with other jobs, spinning OpenMP
-# threads steal the cores the other thread needs (measured 735 -> 250 ms per
-# frame under a load of 4). Override with OMP_WAIT_POLICY=active.
-export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-passive}"
+# OpenMP threads spin briefly between the pipeline's parallel regions, then
+# sleep: GOMP_SPINCOUNT=100000 (~0.1 ms). Fully passive waiting costs a
+# futex wake-up per region (office 300 back to back on a quiet machine:
+# 38.1 / 43.5 ms passive, 32.4 ms with the short spin); long spinning (the
+# libgomp default, or active) steals the cores from other jobs on a shared
+# machine (measured 735 -> 250 ms per frame under a load of 4 with passive).
+# Override with OMP_WAIT_POLICY / GOMP_SPINCOUNT.
+if [ -z "${OMP_WAIT_POLICY:-}" ]; then
+  export GOMP_SPINCOUNT="${GOMP_SPINCOUNT:-100000}"
+fi
 export PATH="/usr/bin:$PATH" PYENV_VERSION=system
 
 mkdir -p "$OUT"

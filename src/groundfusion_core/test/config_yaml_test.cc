@@ -33,6 +33,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_FLOAT_EQ(c.map.free_space_min_margin_m, d.map.free_space_min_margin_m);
   EXPECT_EQ(c.map.render_unstable, d.map.render_unstable);
   EXPECT_EQ(c.map.max_splat_half_px, d.map.max_splat_half_px);
+  EXPECT_EQ(c.map.hole_fill_half_px, d.map.hole_fill_half_px);
   EXPECT_EQ(c.map.association_second_round, d.map.association_second_round);
   EXPECT_FLOAT_EQ(c.map.noise_tail_sigmas, d.map.noise_tail_sigmas);
   EXPECT_FLOAT_EQ(c.map.association_centre_accept_score, d.map.association_centre_accept_score);

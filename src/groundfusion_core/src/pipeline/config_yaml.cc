@@ -175,6 +175,7 @@ DenseSlamConfig parseNode(const YAML::Node& root, const std::string& source,
     s.readFloat("free_space_min_margin_m", &m.free_space_min_margin_m);
     s.readFloat("free_space_penalty", &m.free_space_penalty);
     s.readInt("max_splat_half_px", &m.max_splat_half_px);
+    s.readInt("hole_fill_half_px", &m.hole_fill_half_px);
     s.readBool("render_unstable", &m.render_unstable);
     s.readFloat("render_surface_sigmas", &m.render_surface_sigmas);
     s.readFloat("min_splat_radius_px", &m.min_splat_radius_px);
