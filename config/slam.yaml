@@ -34,6 +34,8 @@ require_odometry: true
 # max_track_only_frames in a row. <= 0: every frame is fused (frames may be dropped).
 track_only_backlog_s: 0.010
 max_track_only_frames: 3
+# Frames waiting for processing; a frame arriving at a full queue drops the oldest.
+max_queued_frames: 1
 
 # Publishing periods (<= 0 disables): the map cloud (~map_cloud, only while
 # subscribed) and /diagnostics.

@@ -106,6 +106,9 @@ void SlamNodeConfig::validate() const {
   if (max_track_only_frames < 1) {
     invalid("max_track_only_frames", str(max_track_only_frames), "must be >= 1");
   }
+  if (max_queued_frames < 1 || max_queued_frames > 30) {
+    invalid("max_queued_frames", str(max_queued_frames), "must be in [1, 30]");
+  }
   if (extrinsic_source.empty()) {
     invalid("extrinsic_source", "''", "must be 'tf' or the path of a calibration YAML file");
   }
@@ -177,6 +180,7 @@ std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() c
           {"require_odometry", str(require_odometry)},
           {"track_only_backlog_s", str(track_only_backlog_s)},
           {"max_track_only_frames", str(max_track_only_frames)},
+          {"max_queued_frames", str(max_queued_frames)},
           {"octomap_period_s", str(octomap_period_s)},
           {"octomap_resolution_m", str(octomap_resolution_m)},
           {"octomap_max_range_m", str(octomap_max_range_m)},
@@ -217,6 +221,7 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   r.get("require_odometry", c.require_odometry);
   r.get("track_only_backlog_s", c.track_only_backlog_s);
   r.get("max_track_only_frames", c.max_track_only_frames);
+  r.get("max_queued_frames", c.max_queued_frames);
   r.get("octomap_period_s", c.octomap_period_s);
   r.get("octomap_resolution_m", c.octomap_resolution_m);
   r.get("octomap_max_range_m", c.octomap_max_range_m);

@@ -474,8 +474,13 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
   }
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
-    if (pending_) ++frames_dropped_;  // the waiting frame is replaced: stay real-time
-    pending_ = PendingFrame{rgb_msg, depth_msg, info_msg, ros::WallTime::now()};
+    // Full queue: the oldest waiting frame is dropped, so the nodelet never
+    // falls further behind the camera than the queue.
+    while (static_cast<int>(pending_.size()) >= config_.max_queued_frames) {
+      pending_.pop_front();
+      ++frames_dropped_;
+    }
+    pending_.push_back(PendingFrame{rgb_msg, depth_msg, info_msg, ros::WallTime::now()});
   }
   pending_cv_.notify_one();
 }
@@ -485,10 +490,10 @@ void SlamNodelet::processLoop() {
     PendingFrame f;
     {
       std::unique_lock<std::mutex> lock(pending_mutex_);
-      pending_cv_.wait(lock, [this] { return pending_.has_value() || process_stop_; });
+      pending_cv_.wait(lock, [this] { return !pending_.empty() || process_stop_; });
       if (process_stop_) return;
-      f = std::move(*pending_);
-      pending_.reset();
+      f = std::move(pending_.front());
+      pending_.pop_front();
     }
     // Behind real time (this frame waited for the previous one): track it
     // only, so that the next frame starts on time; the map is updated again

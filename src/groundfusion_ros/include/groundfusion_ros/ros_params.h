@@ -57,6 +57,9 @@ struct SlamNodeConfig {
   // (a frame that arrives while another waits replaces it: dropped).
   double track_only_backlog_s = 0.010;
   int max_track_only_frames = 3;
+  // Frames waiting for the processing thread; a frame arriving at a full queue
+  // drops the oldest one (counted in frames_dropped).
+  int max_queued_frames = 1;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics

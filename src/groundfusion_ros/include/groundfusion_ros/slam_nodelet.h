@@ -19,10 +19,11 @@
 // plane), so the map is gravity-aligned for the OctoMap and the 2D grid.
 //
 // Threading: the sync callback (a manager thread) only puts the frame into a
-// one-frame slot; a processing thread takes it from there. A frame that finds
-// the slot still full replaces the waiting one, which is counted as dropped,
-// so the node never falls behind the camera and the subscriber queues never
-// overflow silently. `mutex_` guards the system, keyframes and
+// queue of max_queued_frames; a processing thread takes them from there,
+// tracking only (not fusing) a frame that waited longer than
+// track_only_backlog_s. A frame that finds the queue full drops the oldest
+// waiting one (counted), so the node never falls further behind the camera
+// than the queue and the subscriber queues never overflow silently. `mutex_` guards the system, keyframes and
 // statistics; the timers and services take it only to copy a MapSnapshot (a
 // few ms). The OctoMap, markers and grid are built from the snapshot on a
 // background thread at a lower CPU priority (nice +10), so heavy exports never
@@ -47,8 +48,9 @@
 #include <tf2_ros/transform_listener.h>
 
 #include <boost/thread/recursive_mutex.hpp>
-#include <condition_variable>
 #include <atomic>
+#include <condition_variable>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -153,7 +155,7 @@ class SlamNodelet : public nodelet::Nodelet {
   };
   std::mutex pending_mutex_;
   std::condition_variable pending_cv_;
-  std::optional<PendingFrame> pending_;
+  std::deque<PendingFrame> pending_;  // at most config_.max_queued_frames, oldest first
   bool process_stop_ = false;
   std::thread process_thread_;
   unsigned long failures_base_ = 0, recoveries_base_ = 0;  // from systems before a reset
