@@ -3,12 +3,12 @@
        simulated time, the SLAM nodelet maps it, and the demo recorder saves the
        map and the ground truth into out_dir when the drive is over, then ends the
        launch. `make demo` runs it headless and evaluates the result.
-         roslaunch launch/demo.launch [scenario:=office_loop] [realtime_factor:=0.25]
+         roslaunch launch/demo.launch [scenario:=office_loop] [realtime_factor:=1.0]
            [rviz:=true] [out_dir:=/tmp/groundfusion_demo] [record:=true]
-       realtime_factor < 1 slows the simulator down so that the SLAM (about 150 ms
-       per frame on 2 cores today) processes more of the 30 Hz frames. -->
+       realtime_factor < 1 slows the simulator down so that the SLAM (sharing the
+       two cores with it) fuses more of the 30 Hz frames. -->
   <arg name="scenario" default="office_loop"/>
-  <arg name="realtime_factor" default="0.25"/>
+  <arg name="realtime_factor" default="1.0"/>
   <arg name="rviz" default="false"/>
   <arg name="record" default="true"/>
   <arg name="out_dir" default="/tmp/groundfusion_demo"/>

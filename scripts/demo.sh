@@ -6,13 +6,14 @@
 # and dropped, and where the outputs are.
 #   bash scripts/demo.sh [OUT_DIR]     (default /tmp/groundfusion_demo)
 # Environment: GF_DEMO_SCENARIO (office_loop), GF_DEMO_RTF (simulator real-time
-# factor, 0.25: the SLAM takes ~150 ms per frame on 2 cores, so at 1.0 it would
-# drop most of the 30 Hz frames), GF_DEMO_SKIP_BUILD=1 to skip install + build.
+# factor, 1.0: real time; the SLAM tracks most frames and fuses about half,
+# dropping the rest, see README; < 1 slows the simulator so that more frames are
+# fused), GF_DEMO_SKIP_BUILD=1 to skip install + build.
 set -eo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-/tmp/groundfusion_demo}"
 scenario="${GF_DEMO_SCENARIO:-office_loop}"
-rtf="${GF_DEMO_RTF:-0.25}"
+rtf="${GF_DEMO_RTF:-1.0}"
 if [ "${GF_DEMO_SKIP_BUILD:-0}" != 1 ]; then
   bash scripts/install_deps.sh
   bash scripts/build.sh
