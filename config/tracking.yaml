@@ -19,6 +19,7 @@ tracker:
   iterations_per_level: [4, 3, 8]   # finest level first (with level0_stride 3; see doc/run_dataset.md)
   level0_stride: 3              # finest level: every n-th pixel in x and y (system scaled by n^2)
   level0_final_full: false      # with a stride: the last finest-level iteration uses all pixels
+  level1_stride: 2              # second level (320x240): every n-th pixel in x and y
   w_rgb: 0.1                    # E = E_icp + w_rgb * E_rgb (metres vs intensity in [0, 1])
   robust_kernel: huber          # huber | none
   huber_icp_m: 0.01

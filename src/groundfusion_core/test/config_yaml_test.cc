@@ -23,6 +23,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_EQ(c.tracker.iterations_per_level, d.tracker.iterations_per_level);
   EXPECT_EQ(c.tracker.level0_stride, d.tracker.level0_stride);
   EXPECT_EQ(c.tracker.level0_final_full, d.tracker.level0_final_full);
+  EXPECT_EQ(c.tracker.level1_stride, d.tracker.level1_stride);
   EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.1);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kHuber);
   EXPECT_DOUBLE_EQ(c.tracker.huber_icp_m, d.tracker.huber_icp_m);
@@ -53,13 +54,14 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
 TEST(ConfigYamlTest, ReadsValuesAndKeepsDefaultsForMissingKeys) {
   const DenseSlamConfig c = parseDenseSlamConfig(
       "tracker:\n  w_rgb: 0.0\n  robust_kernel: none\n  num_levels: 2\n"
-      "  iterations_per_level: [3, 4]\n  level0_stride: 2\nmap:\n  max_surfels: 1000\n"
+      "  iterations_per_level: [3, 4]\n  level0_stride: 2\n  level1_stride: 3\nmap:\n  max_surfels: 1000\n"
       "  association_second_round: false\n  min_splat_radius_px: 2.0\n",
       "test.yaml");
   EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.0);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kNone);
   EXPECT_EQ(c.tracker.iterations_per_level, (std::vector<int>{3, 4}));
   EXPECT_EQ(c.tracker.level0_stride, 2);
+  EXPECT_EQ(c.tracker.level1_stride, 3);
   EXPECT_EQ(c.map.max_surfels, 1000);
   EXPECT_FALSE(c.map.association_second_round);
   EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, 2.0f);
@@ -100,6 +102,8 @@ TEST(ConfigYamlTest, ValuesRejectedByValidationNameTheField) {
   EXPECT_NE(e.find("iterations_per_level"), std::string::npos) << e;
   const std::string e1 = errorOf("tracker:\n  level0_stride: 0\n");
   EXPECT_NE(e1.find("level0_stride"), std::string::npos) << e1;
+  const std::string e1b = errorOf("tracker:\n  level1_stride: 5\n");
+  EXPECT_NE(e1b.find("level1_stride"), std::string::npos) << e1b;
   const std::string e2 = errorOf("map:\n  max_depth_m: 0.1\n");
   EXPECT_NE(e2.find("max_depth_m"), std::string::npos) << e2;
   EXPECT_THROW(loadDenseSlamConfig("/nonexistent/tracking.yaml"), std::runtime_error);

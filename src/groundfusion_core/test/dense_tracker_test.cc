@@ -380,7 +380,8 @@ void expectSystemsMatchReference(const DenseTrackerConfig& c) {
   for (const SystemRecorder::Entry& e : rec.entries) {
     levels_seen |= 1 << e.level;
     strides_seen |= 1 << e.stride;
-    EXPECT_TRUE(e.stride == 1 || (e.level == 0 && e.stride == c.level0_stride));
+    EXPECT_TRUE(e.stride == 1 || (e.level == 0 && e.stride == c.level0_stride) ||
+                (e.level == 1 && e.stride == c.level1_stride));
     const ReferenceSystem s = referenceSystem(cur, pyr[e.level], e.level, e.T_R_C, c, e.stride);
     EXPECT_EQ(e.icp_inliers, s.n_icp) << "level " << e.level;
     EXPECT_EQ(e.rgb_inliers, s.n_rgb) << "level " << e.level;
@@ -391,7 +392,8 @@ void expectSystemsMatchReference(const DenseTrackerConfig& c) {
     EXPECT_LT(b_err, 1e-6) << "level " << e.level;
   }
   EXPECT_EQ(levels_seen, 7);
-  EXPECT_EQ(strides_seen, (1 << 1) | (1 << c.level0_stride));
+  // Level 2 is always evaluated at every pixel (stride 1).
+  EXPECT_EQ(strides_seen, (1 << 1) | (1 << c.level1_stride) | (1 << c.level0_stride));
 }
 
 TEST(DenseTrackerTest, NormalEquationsMatchAStraightforwardAccumulation) {
@@ -406,6 +408,10 @@ TEST(DenseTrackerTest, NormalEquationsMatchAStraightforwardAccumulation) {
   expectSystemsMatchReference(c);
   c.level0_stride = 3;
   c.level0_final_full = false;
+  expectSystemsMatchReference(c);
+  c.level1_stride = 1;  // the second level at full resolution
+  expectSystemsMatchReference(c);
+  c.level1_stride = 3;
   expectSystemsMatchReference(c);
 }
 

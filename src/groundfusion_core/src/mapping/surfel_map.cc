@@ -374,7 +374,9 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     }
   };
   int measurements = 0;
-#pragma omp parallel for schedule(static) reduction(+ : measurements)
+  // (Dynamic schedules: the work per row or surfel depends on the scene;
+  // every result below is independent of the order.)
+#pragma omp parallel for schedule(dynamic, 4) reduction(+ : measurements)
   for (int y = 0; y < h; ++y) {
     const cv::Vec3f* V = vertices.ptr<cv::Vec3f>(y);
     const cv::Vec3f* N = normals.ptr<cv::Vec3f>(y);
@@ -472,7 +474,7 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   const float ratio = config_.max_fuse_radius_ratio;
   int fused = 0, covered = 0, noise_tail = 0;
   HotSurfel* hotw = hot_.data();
-#pragma omp parallel for schedule(static) reduction(+ : fused, covered, noise_tail)
+#pragma omp parallel for schedule(dynamic, 2048) reduction(+ : fused, covered, noise_tail)
   for (int pix = 0; pix < npix; ++pix) {
     int32_t si = assoc[pix];
     if (si == kCovered && ref_px[pix] < -1) {
@@ -599,7 +601,9 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   const float fx = float(camera.fx), fy = float(camera.fy), cx = float(camera.cx),
               cy = float(camera.cy);
   int outliers = 0, free_space = 0, inactive = 0;
-#pragma omp parallel for schedule(static) reduction(+ : outliers, free_space, inactive)
+  // Dynamic: the recently created surfels (in view, the expensive ones)
+  // are all at the end of the arrays.
+#pragma omp parallel for schedule(dynamic, 4096) reduction(+ : outliers, free_space, inactive)
   for (size_t i = 0; i < n; ++i) {
     if (active_.last_frame[i] == frame_index) {
       // Fused or created now: copy the geometry fuse() wrote to hot_ only.

@@ -112,8 +112,17 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
 
   RenderScratch& s = render_scratch_;
-  s.depth_bits.assign(npix, ~uint32_t(0));
-  s.choice.assign(npix, kEmpty);
+  s.depth_bits.resize(npix);
+  s.choice.resize(npix);
+  {
+    uint32_t* zb0 = s.depth_bits.data();
+    uint64_t* cb0 = s.choice.data();
+#pragma omp parallel for schedule(static)
+    for (size_t i = 0; i < npix; ++i) {
+      zb0[i] = ~uint32_t(0);
+      cb0[i] = kEmpty;
+    }
+  }
   s.proj_pix.resize(n);
   s.proj_z.resize(n);
   uint32_t* zb = s.depth_bits.data();
@@ -124,8 +133,10 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   const float* conf = active_.confidence.data();
 
   // Pass 1: transform and project every rendered surfel once; z-buffer the
-  // centres.
-#pragma omp parallel for schedule(static)
+  // centres. (Dynamic schedules here and below: the work per surfel or row
+  // depends on where the surface is; every result is independent of the
+  // order.)
+#pragma omp parallel for schedule(dynamic, 4096)
   for (size_t i = 0; i < n; ++i) {
     proj_pix[i] = -1;
     if (!unstable && conf[i] < c_stable) continue;
@@ -143,7 +154,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   }
 
   // Pass 2: the most confident centre on each pixel's nearest surface.
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 4096)
   for (size_t i = 0; i < n; ++i) {
     const int32_t pix = proj_pix[i];
     if (pix < 0) continue;
@@ -186,7 +197,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   const HotSurfel* hot = hot_.data();
   const float *red = active_.red.data(), *green = active_.green.data(),
               *blue = active_.blue.data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 8)
   for (int v = 0; v < h; ++v) {
     const size_t row = static_cast<size_t>(v) * w;
     const size_t grow = static_cast<size_t>(v + P) * W + P;
@@ -236,7 +247,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
 #pragma omp parallel
     {
       std::vector<size_t> local;
-#pragma omp for schedule(static) nowait
+#pragma omp for schedule(dynamic, 8) nowait
       for (int v = 0; v < h; ++v) {
         const size_t grow = static_cast<size_t>(v + P) * W + P;
         for (int u = 0; u < w; ++u) {

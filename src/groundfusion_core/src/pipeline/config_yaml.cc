@@ -128,6 +128,7 @@ DenseSlamConfig parseNode(const YAML::Node& root, const std::string& source,
     s.readIntList("iterations_per_level", &t.iterations_per_level);
     s.readInt("level0_stride", &t.level0_stride);
     s.readBool("level0_final_full", &t.level0_final_full);
+    s.readInt("level1_stride", &t.level1_stride);
     s.readDouble("w_rgb", &t.w_rgb);
     s.readKernel("robust_kernel", &t.robust_kernel);
     s.readDouble("huber_icp_m", &t.huber_icp_m);

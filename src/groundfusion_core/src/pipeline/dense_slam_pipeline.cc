@@ -121,9 +121,9 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   FrameResult res;
   res.timestamp_s = frame.timestamp_s;
   res.T_W_C = T_W_C_guess ? *T_W_C_guess : last_pose_;
-  res.map = map_.stats();
   const PinholeCamera& cam = config_.camera;
   auto reject = [&](FrameStatus status, const std::string& msg) {
+    res.map = map_.stats();
     res.status = status;
     res.message = msg;
     res.times.total_ms = msSince(t_start);
@@ -206,6 +206,7 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
       last_timestamp_s_ = frame.timestamp_s;
       trajectory_.push_back({frame.timestamp_s, pose, false});
       last_pose_ = pose;
+      res.map = map_.stats();
       res.times.total_ms = msSince(t_start);
       return res;
     }

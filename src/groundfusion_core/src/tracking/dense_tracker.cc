@@ -29,6 +29,9 @@ void DenseTrackerConfig::validate() const {
   if (level0_stride < 1 || level0_stride > 4) {
     fail("level0_stride must be in [1, 4], got " + std::to_string(level0_stride));
   }
+  if (level1_stride < 1 || level1_stride > 4) {
+    fail("level1_stride must be in [1, 4], got " + std::to_string(level1_stride));
+  }
   if (!(w_rgb >= 0.0)) fail("w_rgb must be >= 0");
   if (!(huber_icp_m > 0.0)) fail("huber_icp_m must be > 0");
   if (!(huber_rgb > 0.0)) fail("huber_rgb must be > 0");
@@ -48,18 +51,24 @@ void DenseTrackerConfig::validate() const {
     fail("weak_eigenvalue_ratio must be in (0, 1)");
   }
   if (min_inliers < 6) fail("min_inliers must be >= 6");
-  if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) fail("min_inlier_ratio must be in [0, 1]");
+  if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0))
+    fail("min_inlier_ratio must be in [0, 1]");
   if (!(max_motion_translation_m > 0.0)) fail("max_motion_translation_m must be > 0");
   if (!(max_motion_rotation_rad > 0.0)) fail("max_motion_rotation_rad must be > 0");
 }
 
 const char* toString(TrackingStatus status) {
   switch (status) {
-    case TrackingStatus::kOk: return "ok";
-    case TrackingStatus::kNoPrediction: return "no_prediction";
-    case TrackingStatus::kTooFewInliers: return "too_few_inliers";
-    case TrackingStatus::kDegenerate: return "degenerate";
-    case TrackingStatus::kExcessiveMotion: return "excessive_motion";
+    case TrackingStatus::kOk:
+      return "ok";
+    case TrackingStatus::kNoPrediction:
+      return "no_prediction";
+    case TrackingStatus::kTooFewInliers:
+      return "too_few_inliers";
+    case TrackingStatus::kDegenerate:
+      return "degenerate";
+    case TrackingStatus::kExcessiveMotion:
+      return "excessive_motion";
   }
   return "unknown";
 }
@@ -84,12 +93,11 @@ TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
   }
   if (depth.cols != camera.width || depth.rows != camera.height ||
       intensity.size() != depth.size()) {
-    throw std::invalid_argument("buildTrackingFrame: depth " + std::to_string(depth.cols) + "x" +
-                                std::to_string(depth.rows) + ", intensity " +
-                                std::to_string(intensity.cols) + "x" +
-                                std::to_string(intensity.rows) + " and camera " +
-                                std::to_string(camera.width) + "x" +
-                                std::to_string(camera.height) + " must agree");
+    throw std::invalid_argument(
+        "buildTrackingFrame: depth " + std::to_string(depth.cols) + "x" +
+        std::to_string(depth.rows) + ", intensity " + std::to_string(intensity.cols) + "x" +
+        std::to_string(intensity.rows) + " and camera " + std::to_string(camera.width) + "x" +
+        std::to_string(camera.height) + " must agree");
   }
   const cv::Mat& nd = normal_depth.empty() ? depth : normal_depth;
   if (nd.size() != depth.size() || nd.type() != CV_32FC1) {
@@ -343,87 +351,93 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   const float noise_b = static_cast<float>(config_.depth_noise_b_per_m);
   const float sigma_1m = noise_a + noise_b * 0.36f;
 
-  const int nthreads = omp_get_max_threads();
-  std::vector<Accumulator> acc_icp(nthreads), acc_rgb(nthreads);
-#pragma omp parallel num_threads(nthreads)
+  // Rows are summed in fixed blocks handed out dynamically (the valid pixels
+  // are unevenly spread over the image: a static split leaves one thread
+  // waiting), then the blocks are reduced in order: the result does not
+  // depend on the number of threads or on which thread summed a block.
+  const int rows = (cur_v.rows + stride - 1) / stride;
+  constexpr int kBlockRows = 4;
+  const int nblocks = (rows + kBlockRows - 1) / kBlockRows;
+  std::vector<Accumulator> acc_icp(nblocks), acc_rgb(nblocks);
+#pragma omp parallel
   {
-    const int tid = omp_get_thread_num();
-    Accumulator ai, ar;
     TermBuffer ri(cur_v.cols), rr(cur_v.cols);
-    const int rows = (cur_v.rows + stride - 1) / stride;
-#pragma omp for schedule(static)
-    for (int yi = 0; yi < rows; ++yi) {
-      const int y = yi * stride;
-      const cv::Vec3f* V = cur_v.ptr<cv::Vec3f>(y);
-      const cv::Vec3f* N = cur_n.ptr<cv::Vec3f>(y);
-      const float* I = cur_i.ptr<float>(y);
-      for (int x = 0; x < cur_v.cols; x += stride) {
-        const cv::Vec3f& vc = V[x];
-        if (!validVertex(vc)) continue;
-        const Eigen::Vector3f p = R * Eigen::Vector3f(vc[0], vc[1], vc[2]) + t;
-        if (p.z() <= 1e-3f) continue;
-        const float iz = 1.0f / p.z();
-        const float u = fx * p.x() * iz + cx, v = fy * p.y() * iz + cy;
-        if (!(u > -0.5f && v > -0.5f && u < rw - 0.5f && v < rh - 0.5f)) continue;
-        const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
-        const cv::Vec3f& rv = ref.vertices.at<cv::Vec3f>(vi, ui);
-        if (!validVertex(rv)) continue;
-        // Point-to-plane ICP.
-        const cv::Vec3f& nc = N[x];
-        if (validVertex(nc)) {
-          const cv::Vec3f& rn = ref.normals.at<cv::Vec3f>(vi, ui);
-          const Eigen::Vector3f n(rn[0], rn[1], rn[2]);
-          const Eigen::Vector3f d = p - Eigen::Vector3f(rv[0], rv[1], rv[2]);
-          const Eigen::Vector3f nc_r = R * Eigen::Vector3f(nc[0], nc[1], nc[2]);
-          if (!std::isnan(rn[2]) && d.squaredNorm() <= max_d2 && n.dot(nc_r) >= cos_max) {
-            float k = 1.0f;
-            if (noise_weighting) {
-              const float dz = vc[2] - 0.4f;
-              k = sigma_1m / (noise_a + noise_b * dz * dz);
+#pragma omp for schedule(dynamic, 1)
+    for (int blk = 0; blk < nblocks; ++blk) {
+      Accumulator& ai = acc_icp[blk];
+      Accumulator& ar = acc_rgb[blk];
+      const int yi_end = std::min(rows, (blk + 1) * kBlockRows);
+      for (int yi = blk * kBlockRows; yi < yi_end; ++yi) {
+        const int y = yi * stride;
+        const cv::Vec3f* V = cur_v.ptr<cv::Vec3f>(y);
+        const cv::Vec3f* N = cur_n.ptr<cv::Vec3f>(y);
+        const float* I = cur_i.ptr<float>(y);
+        for (int x = 0; x < cur_v.cols; x += stride) {
+          const cv::Vec3f& vc = V[x];
+          if (!validVertex(vc)) continue;
+          const Eigen::Vector3f p = R * Eigen::Vector3f(vc[0], vc[1], vc[2]) + t;
+          if (p.z() <= 1e-3f) continue;
+          const float iz = 1.0f / p.z();
+          const float u = fx * p.x() * iz + cx, v = fy * p.y() * iz + cy;
+          if (!(u > -0.5f && v > -0.5f && u < rw - 0.5f && v < rh - 0.5f)) continue;
+          const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
+          const cv::Vec3f& rv = ref.vertices.at<cv::Vec3f>(vi, ui);
+          if (!validVertex(rv)) continue;
+          // Point-to-plane ICP.
+          const cv::Vec3f& nc = N[x];
+          if (validVertex(nc)) {
+            const cv::Vec3f& rn = ref.normals.at<cv::Vec3f>(vi, ui);
+            const Eigen::Vector3f n(rn[0], rn[1], rn[2]);
+            const Eigen::Vector3f d = p - Eigen::Vector3f(rv[0], rv[1], rv[2]);
+            const Eigen::Vector3f nc_r = R * Eigen::Vector3f(nc[0], nc[1], nc[2]);
+            if (!std::isnan(rn[2]) && d.squaredNorm() <= max_d2 && n.dot(nc_r) >= cos_max) {
+              float k = 1.0f;
+              if (noise_weighting) {
+                const float dz = vc[2] - 0.4f;
+                k = sigma_1m / (noise_a + noise_b * dz * dz);
+              }
+              const float r = k * n.dot(d);
+              const Eigen::Vector3f pxn = k * p.cross(n);
+              const Eigen::Vector3f kn = k * n;
+              const float J[6] = {kn.x(), kn.y(), kn.z(), pxn.x(), pxn.y(), pxn.z()};
+              float w, rho;
+              robust(huber, d_icp, r, &w, &rho);
+              ri.push(J, r, w, rho, k * k);
             }
-            const float r = k * n.dot(d);
-            const Eigen::Vector3f pxn = k * p.cross(n);
-            const Eigen::Vector3f kn = k * n;
-            const float J[6] = {kn.x(), kn.y(), kn.z(), pxn.x(), pxn.y(), pxn.z()};
-            float w, rho;
-            robust(huber, d_icp, r, &w, &rho);
-            ri.push(J, r, w, rho, k * k);
           }
+          // Photometric term: bilinear predicted intensity at the warped pixel.
+          if (!use_rgb || std::fabs(p.z() - rv[2]) > rgb_dz) continue;
+          if (!(u >= 0.0f && v >= 0.0f)) continue;
+          const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+          if (x0 + 1 >= rw || y0 + 1 >= rh) continue;
+          // One record per footprint pixel: (intensity, gx, gy, footprint valid).
+          const float* P0 = photo.ptr<float>(y0) + 4 * x0;
+          if (P0[3] == 0.0f) continue;
+          const float* P1 = photo.ptr<float>(y0 + 1) + 4 * x0;
+          const float ax = u - x0, ay = v - y0;
+          const float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay,
+                      w11 = ax * ay;
+          const v4f bil = w00 * GF_LOAD4(P0) + w10 * GF_LOAD4(P0 + 4) + w01 * GF_LOAD4(P1) +
+                          w11 * GF_LOAD4(P1 + 4);
+          const float gx = bil[1], gy = bil[2];
+          if (gx * gx + gy * gy < min_g2) continue;
+          const float r = bil[0] - I[x];
+          if (std::fabs(r) > max_rgb) continue;
+          const float jx = gx * fx * iz, jy = gy * fy * iz;
+          const Eigen::Vector3f JT(jx, jy, -(jx * p.x() + jy * p.y()) * iz);
+          const Eigen::Vector3f Jw = p.cross(JT);
+          const float J[6] = {JT.x(), JT.y(), JT.z(), Jw.x(), Jw.y(), Jw.z()};
+          float w, rho;
+          robust(huber, d_rgb, r, &w, &rho);
+          rr.push(J, r, w, rho);
         }
-        // Photometric term: bilinear predicted intensity at the warped pixel.
-        if (!use_rgb || std::fabs(p.z() - rv[2]) > rgb_dz) continue;
-        if (!(u >= 0.0f && v >= 0.0f)) continue;
-        const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
-        if (x0 + 1 >= rw || y0 + 1 >= rh) continue;
-        // One record per footprint pixel: (intensity, gx, gy, footprint valid).
-        const float* P0 = photo.ptr<float>(y0) + 4 * x0;
-        if (P0[3] == 0.0f) continue;
-        const float* P1 = photo.ptr<float>(y0 + 1) + 4 * x0;
-        const float ax = u - x0, ay = v - y0;
-        const float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay,
-                    w11 = ax * ay;
-        const v4f bil = w00 * GF_LOAD4(P0) + w10 * GF_LOAD4(P0 + 4) + w01 * GF_LOAD4(P1) +
-                        w11 * GF_LOAD4(P1 + 4);
-        const float gx = bil[1], gy = bil[2];
-        if (gx * gx + gy * gy < min_g2) continue;
-        const float r = bil[0] - I[x];
-        if (std::fabs(r) > max_rgb) continue;
-        const float jx = gx * fx * iz, jy = gy * fy * iz;
-        const Eigen::Vector3f JT(jx, jy, -(jx * p.x() + jy * p.y()) * iz);
-        const Eigen::Vector3f Jw = p.cross(JT);
-        const float J[6] = {JT.x(), JT.y(), JT.z(), Jw.x(), Jw.y(), Jw.z()};
-        float w, rho;
-        robust(huber, d_rgb, r, &w, &rho);
-        rr.push(J, r, w, rho);
+        ri.flushInto(&ai);
+        rr.flushInto(&ar);
       }
-      ri.flushInto(&ai);
-      rr.flushInto(&ar);
     }
-    acc_icp[tid] = ai;
-    acc_rgb[tid] = ar;
   }
   Accumulator icp, rgb;
-  for (int i = 0; i < nthreads; ++i) {
+  for (int i = 0; i < nblocks; ++i) {
     icp.merge(acc_icp[i]);
     rgb.merge(acc_rgb[i]);
   }
@@ -446,9 +460,8 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
 }
 
 TrackingResult DenseTracker::track(const TrackingFrame& frame,
-                                   const std::vector<PredictionLevel>& reference,
-                                   const SE3& T_W_R, const SE3& T_W_C_guess,
-                                   TrackingHook* hook) const {
+                                   const std::vector<PredictionLevel>& reference, const SE3& T_W_R,
+                                   const SE3& T_W_C_guess, TrackingHook* hook) const {
   TrackingResult result;
   result.T_W_C = T_W_C_guess;
   result.T_R_C = T_W_R.inverse() * T_W_C_guess;
@@ -508,9 +521,10 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
     bool final_pass = false;
     for (; it < max_it; ++it) {
       if (final_full && it == max_it - 1) final_pass = true;
-      const int stride = strided && !final_pass ? config_.level0_stride : 1;
-      System s = buildSystem(frame, reference[level], photo[level], level, T_R_C, use_rgb,
-                             stride);
+      const int stride = strided && !final_pass ? config_.level0_stride
+                         : level == 1           ? config_.level1_stride
+                                                : 1;
+      System s = buildSystem(frame, reference[level], photo[level], level, T_R_C, use_rgb, stride);
       if (level == 0) {
         last = s;
         have_last = true;
@@ -598,8 +612,8 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   const double dt = T_R_C.translation().norm(), dr = T_R_C.angle();
   if (degenerate || !have_last) {
     result.status = TrackingStatus::kDegenerate;
-    msg << "normal equations could not be solved at level 0 (" << h.icp_inliers
-        << " ICP inliers, " << h.rgb_inliers << " photometric)";
+    msg << "normal equations could not be solved at level 0 (" << h.icp_inliers << " ICP inliers, "
+        << h.rgb_inliers << " photometric)";
   } else if (h.icp_inliers < config_.min_inliers || h.icp_inlier_ratio < config_.min_inlier_ratio) {
     result.status = TrackingStatus::kTooFewInliers;
     msg << h.icp_inliers << " ICP inliers (ratio " << h.icp_inlier_ratio << "), need "
@@ -607,8 +621,7 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   } else if (dt > config_.max_motion_translation_m || dr > config_.max_motion_rotation_rad) {
     result.status = TrackingStatus::kExcessiveMotion;
     msg << "motion of " << dt << " m / " << dr << " rad from the reference exceeds "
-        << config_.max_motion_translation_m << " m / " << config_.max_motion_rotation_rad
-        << " rad";
+        << config_.max_motion_translation_m << " m / " << config_.max_motion_rotation_rad << " rad";
   } else {
     result.status = TrackingStatus::kOk;
     msg << "ok";

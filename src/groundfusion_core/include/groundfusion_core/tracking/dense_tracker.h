@@ -53,6 +53,10 @@ struct DenseTrackerConfig {
   /// convergence test) evaluates all pixels, so the final step and the health
   /// are full resolution.
   bool level0_final_full = false;
+  /// The second level (320x240) evaluates every level1_stride-th pixel in x
+  /// and y (1 = all), scaled by level1_stride^2 like level0_stride. 2: the
+  /// tracker ~1.5x faster, office_loop ATE 0.342 vs 0.336 cm, TUM unchanged.
+  int level1_stride = 2;
   /// Weight of the photometric term; 0 disables it (ICP only).
   double w_rgb = 0.1;
   RobustKernel robust_kernel = RobustKernel::kHuber;
