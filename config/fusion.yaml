@@ -9,6 +9,8 @@ fusion:
   fixed_weight: 0.5       # a in the fixed mode
   weight_min: 0.0         # a_min
   weight_max: 1.0         # a_max
+  weak_weight: 1.0        # adaptive: a >= this while the visual system is degenerate (0: the paper's weight only)
+  weak_eigenvalue_ratio: 1.0e-3  # degenerate: an eigenvalue of the visual H below this times the largest
   # tight mode: odometry noise of one frame's base motion (1 sigma) and the
   # base's planar constraint; the prior is scaled by visual_sigma_m^2.
   odo_sigma_translation_m: 0.002

@@ -57,6 +57,53 @@ TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
   EXPECT_NEAR(fusionWeight(c, 0.05), 1.0 - std::exp(-0.5), 1e-15);
 }
 
+// Beyond the paper: a degenerate visual system (a blank wall) makes vision
+// slide slowly, so d alone stays small; the adaptive weight then takes at
+// least weak_weight from odometry. Other modes ignore the test.
+TEST(OdometryFusionTest, AdaptiveWeightTakesOdometryWhileTheVisualSystemIsDegenerate) {
+  Matrix6d well = Matrix6d::Identity();
+  well(0, 0) = 50.0;
+  Matrix6d weak = Matrix6d::Identity();
+  weak(1, 1) = 1e-5;  // ty unconstrained: a wall parallel to the motion
+  EXPECT_FALSE(isDegenerateSystem(well, 1e-3));
+  EXPECT_TRUE(isDegenerateSystem(weak, 1e-3));
+  EXPECT_TRUE(isDegenerateSystem(Matrix6d::Zero(), 1e-3));
+  EXPECT_FALSE(isDegenerateSystem(weak, 1e-6));
+
+  FusionConfig c;
+  c.mode = FusionMode::kAdaptive;
+  const SE3 T_odo = motion(0.007, 0.013);
+  const double d_agree = frobeniusDistance(motion(0.0068, 0.0128), T_odo);
+  EXPECT_LT(fusionWeight(c, d_agree, false), 0.01);
+  EXPECT_EQ(fusionWeight(c, d_agree, true), 1.0);
+  c.weak_weight = 0.6;
+  EXPECT_EQ(fusionWeight(c, d_agree, true), 0.6);
+  EXPECT_EQ(fusionWeight(c, 0.5, true), 1.0);  // disagreement still saturates
+  c.weak_weight = 0.0;                          // the paper's weight alone
+  EXPECT_EQ(fusionWeight(c, d_agree, true), fusionWeight(c, d_agree, false));
+  c.mode = FusionMode::kFixed;
+  EXPECT_EQ(fusionWeight(c, d_agree, true), c.fixed_weight);
+  c.mode = FusionMode::kVisual;
+  EXPECT_EQ(fusionWeight(c, d_agree, true), 0.0);
+
+  // The hook tests the system of each iteration.
+  FusionConfig h;
+  h.mode = FusionMode::kAdaptive;
+  OdometryFusionHook hook(h);
+  hook.setOdometryMotion(T_odo, SE3(), SE3());
+  TrackingIteration it;
+  const SE3 T_vis = motion(0.0068, 0.0128);
+  it.H = well;
+  const SE3 kept = hook.afterUpdate(it, T_vis);
+  EXPECT_LT((kept.inverse() * T_vis).log().norm(), 1e-3);
+  EXPECT_EQ(hook.record().degenerate_iterations, 0);
+  it.H = weak;
+  const SE3 taken = hook.afterUpdate(it, T_vis);
+  EXPECT_LT((taken.inverse() * T_odo).log().norm(), 1e-12);
+  EXPECT_EQ(hook.record().degenerate_iterations, 1);
+  EXPECT_EQ(hook.record().weight, 1.0);
+}
+
 TEST(OdometryFusionTest, FusionIsGeodesicOnSE3) {
   const SE3 T_vis = motion(0.10, 0.0);
   const SE3 T_odo = motion(0.00, 0.2);

@@ -245,6 +245,8 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   SlamSystemConfig c;
   loadFusionConfig(GF_CONFIG_DIR "/fusion.yaml", &c);
   EXPECT_NO_THROW(c.validate());
+  EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
+  EXPECT_EQ(c.fusion.weak_eigenvalue_ratio, FusionConfig().weak_eigenvalue_ratio);
   const std::string path = "/tmp/gf_fusion_config_test_" + std::to_string(getpid()) + ".yaml";
   std::ofstream(path) << "fusion:\n  mode: adaptive\n  balanse_scale: 3\n";
   try {
@@ -258,6 +260,13 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "fusion:\n  mode: sideways\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::ofstream(path) << "fusion:\n  weak_weight: 1.5\n";
+  try {
+    loadFusionConfig(path, &c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("weak_weight"), std::string::npos) << e.what();
+  }
   std::remove(path.c_str());
 }
 

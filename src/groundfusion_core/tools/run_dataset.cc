@@ -154,7 +154,7 @@ std::string csvHeader() {
          "final_error,min_eigenvalue,condition_number,weak_axes,iterations_l0,iterations_l1,"
          "iterations_l2,total_iterations,converged,fused,created,removed_outliers,"
          "removed_free_space,moved_inactive,surfels_active,surfels_inactive,surfels_stable,"
-         "memory_mb,state,odometry_used,fusion_weight,fusion_distance\n";
+         "memory_mb,state,odometry_used,fusion_weight,fusion_distance,fusion_degenerate_iterations\n";
 }
 
 std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) {
@@ -163,7 +163,7 @@ std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) 
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d\n",
       i, r.timestamp_s, toString(r.status), r.tracked ? toString(r.tracking.status) : "first",
       r.times.preprocess_ms, r.times.tracking_ms, r.times.fusion_ms, r.times.prediction_ms,
       r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio, h.rgb_inliers, h.icp_rmse_m,
@@ -173,7 +173,8 @@ std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) 
       r.fusion.fused, r.fusion.created, r.fusion.removed_outliers, r.fusion.removed_free_space,
       r.fusion.moved_inactive, r.map.active, r.map.inactive, r.map.stable_active,
       r.map.memory_bytes / 1048576.0, sr ? toString(sr->state) : "-", sr && sr->odometry_used ? 1 : 0,
-      sr ? sr->fusion.weight : 0.0, sr ? sr->fusion.distance : 0.0);
+      sr ? sr->fusion.weight : 0.0, sr ? sr->fusion.distance : 0.0,
+      sr ? sr->fusion.degenerate_iterations : 0);
   return buf;
 }
 

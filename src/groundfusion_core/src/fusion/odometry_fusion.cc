@@ -1,5 +1,6 @@
 #include "groundfusion_core/fusion/odometry_fusion.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -8,11 +9,16 @@ namespace groundfusion {
 
 const char* toString(FusionMode mode) {
   switch (mode) {
-    case FusionMode::kVisual: return "visual";
-    case FusionMode::kOdometry: return "odometry";
-    case FusionMode::kFixed: return "fixed";
-    case FusionMode::kAdaptive: return "adaptive";
-    case FusionMode::kTight: return "tight";
+    case FusionMode::kVisual:
+      return "visual";
+    case FusionMode::kOdometry:
+      return "odometry";
+    case FusionMode::kFixed:
+      return "fixed";
+    case FusionMode::kAdaptive:
+      return "adaptive";
+    case FusionMode::kTight:
+      return "tight";
   }
   return "unknown";
 }
@@ -33,27 +39,34 @@ const char* toString(WeightFunction f) {
 WeightFunction weightFunctionFromString(const std::string& name) {
   if (name == "linear") return WeightFunction::kLinear;
   if (name == "exponential") return WeightFunction::kExponential;
-  throw std::invalid_argument("unknown weight function '" + name + "' (expected linear or exponential)");
+  throw std::invalid_argument("unknown weight function '" + name +
+                              "' (expected linear or exponential)");
 }
 
 void FusionConfig::validate() const {
   auto fail = [](const std::string& what) { throw std::invalid_argument("FusionConfig: " + what); };
   auto in01 = [&](double v, const char* name) {
-    if (!(v >= 0.0 && v <= 1.0)) fail(std::string(name) + " must be in [0, 1], got " + std::to_string(v));
+    if (!(v >= 0.0 && v <= 1.0))
+      fail(std::string(name) + " must be in [0, 1], got " + std::to_string(v));
   };
   if (!(balance_scale >= 0.0) || !std::isfinite(balance_scale)) fail("balance_scale must be >= 0");
   in01(fixed_weight, "fixed_weight");
   in01(weight_min, "weight_min");
   in01(weight_max, "weight_max");
+  in01(weak_weight, "weak_weight");
+  if (!(weak_eigenvalue_ratio > 0.0 && weak_eigenvalue_ratio < 1.0)) {
+    fail("weak_eigenvalue_ratio must be in (0, 1), got " + std::to_string(weak_eigenvalue_ratio));
+  }
   if (weight_min > weight_max) {
     fail("weight_min (" + std::to_string(weight_min) + ") must not exceed weight_max (" +
          std::to_string(weight_max) + ")");
   }
-  for (auto [v, name] : {std::pair<double, const char*>{odo_sigma_translation_m, "odo_sigma_translation_m"},
-                         {odo_sigma_yaw_rad, "odo_sigma_yaw_rad"},
-                         {planar_sigma_z_m, "planar_sigma_z_m"},
-                         {planar_sigma_roll_pitch_rad, "planar_sigma_roll_pitch_rad"},
-                         {visual_sigma_m, "visual_sigma_m"}}) {
+  for (auto [v, name] :
+       {std::pair<double, const char*>{odo_sigma_translation_m, "odo_sigma_translation_m"},
+        {odo_sigma_yaw_rad, "odo_sigma_yaw_rad"},
+        {planar_sigma_z_m, "planar_sigma_z_m"},
+        {planar_sigma_roll_pitch_rad, "planar_sigma_roll_pitch_rad"},
+        {visual_sigma_m, "visual_sigma_m"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) fail(std::string(name) + " must be > 0");
   }
   if (!(odo_sigma_translation_per_m >= 0.0)) fail("odo_sigma_translation_per_m must be >= 0");
@@ -62,7 +75,13 @@ void FusionConfig::validate() const {
 
 double frobeniusDistance(const SE3& a, const SE3& b) { return (a.matrix() - b.matrix()).norm(); }
 
-double fusionWeight(const FusionConfig& c, double d) {
+bool isDegenerateSystem(const Matrix6d& H, double ratio) {
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> es(H, Eigen::EigenvaluesOnly);
+  const Vector6d& ev = es.eigenvalues();  // ascending
+  return !(ev(5) > 0.0) || !(ev(0) >= ratio * ev(5));
+}
+
+double fusionWeight(const FusionConfig& c, double d, bool degenerate) {
   switch (c.mode) {
     case FusionMode::kVisual:
     case FusionMode::kTight:
@@ -73,7 +92,8 @@ double fusionWeight(const FusionConfig& c, double d) {
       return c.fixed_weight;
     case FusionMode::kAdaptive: {
       const double x = c.balance_scale * d;
-      const double a = c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x);
+      double a = c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x);
+      if (degenerate) a = std::max(a, c.weak_weight);
       return std::clamp(a, c.weight_min, c.weight_max);
     }
   }
@@ -117,7 +137,8 @@ void OdometryFusionHook::resetRecord() {
   record_.mode = config_.mode;
 }
 
-void OdometryFusionHook::setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base, const SE3& T_B_C) {
+void OdometryFusionHook::setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base,
+                                           const SE3& T_B_C) {
   T_odo_ = T_odo;
   has_odometry_ = true;
   prior_information_ = config_.mode == FusionMode::kTight
@@ -126,8 +147,8 @@ void OdometryFusionHook::setOdometryMotion(const SE3& T_odo, const SE3& T_odo_ba
   resetRecord();
 }
 
-void OdometryFusionHook::augmentSystem(const TrackingIteration& /*it*/, const SE3& T_R_C, Matrix6d* H,
-                                       Vector6d* b) {
+void OdometryFusionHook::augmentSystem(const TrackingIteration& /*it*/, const SE3& T_R_C,
+                                       Matrix6d* H, Vector6d* b) {
   if (!has_odometry_ || config_.mode != FusionMode::kTight) return;
   // r(xi) = log(exp(xi) T_R_C T_odo^-1) ~ r0 + xi for the small r0 of one frame.
   const Vector6d r0 = (T_R_C * T_odo_.inverse()).log();
@@ -137,12 +158,15 @@ void OdometryFusionHook::augmentSystem(const TrackingIteration& /*it*/, const SE
   ++record_.iterations;
 }
 
-SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& /*it*/, const SE3& T_R_C_vis) {
+SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& it, const SE3& T_R_C_vis) {
   if (!has_odometry_ || config_.mode == FusionMode::kTight || config_.mode == FusionMode::kVisual) {
     return T_R_C_vis;
   }
   const double d = frobeniusDistance(T_R_C_vis, T_odo_);
-  const double a = fusionWeight(config_, d);
+  const bool degenerate = config_.mode == FusionMode::kAdaptive && config_.weak_weight > 0.0 &&
+                          isDegenerateSystem(it.H, config_.weak_eigenvalue_ratio);
+  if (degenerate) ++record_.degenerate_iterations;
+  const double a = fusionWeight(config_, d, degenerate);
   record_.distance = d;
   record_.weight = a;
   record_.max_weight = std::max(record_.max_weight, a);

@@ -10,10 +10,14 @@ namespace groundfusion {
 
 const char* toString(TrackingState state) {
   switch (state) {
-    case TrackingState::kInitializing: return "initializing";
-    case TrackingState::kTracking: return "tracking";
-    case TrackingState::kLost: return "lost";
-    case TrackingState::kRecovering: return "recovering";
+    case TrackingState::kInitializing:
+      return "initializing";
+    case TrackingState::kTracking:
+      return "tracking";
+    case TrackingState::kLost:
+      return "lost";
+    case TrackingState::kRecovering:
+      return "recovering";
   }
   return "unknown";
 }
@@ -70,14 +74,15 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
     throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML (" +
                              e.msg + ")");
   }
-  if (!root.IsMap()) throw std::runtime_error(path + ": expected a mapping with fusion: / odometry:");
+  if (!root.IsMap())
+    throw std::runtime_error(path + ": expected a mapping with fusion: / odometry:");
   checkKeys(path, root, "", {"fusion", "odometry", "recovery"});
   if (const YAML::Node f = root["fusion"]) {
     checkKeys(path, f, "fusion.",
               {"mode", "weight_function", "balance_scale", "fixed_weight", "weight_min",
-               "weight_max", "odo_sigma_translation_m", "odo_sigma_translation_per_m",
-               "odo_sigma_yaw_rad", "odo_sigma_yaw_per_rad", "planar_sigma_z_m",
-               "planar_sigma_roll_pitch_rad", "visual_sigma_m"});
+               "weight_max", "weak_weight", "weak_eigenvalue_ratio", "odo_sigma_translation_m",
+               "odo_sigma_translation_per_m", "odo_sigma_yaw_rad", "odo_sigma_yaw_per_rad",
+               "planar_sigma_z_m", "planar_sigma_roll_pitch_rad", "visual_sigma_m"});
     FusionConfig& c = config->fusion;
     if (f["mode"]) {
       std::string m;
@@ -101,12 +106,16 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
     readKey(path, f, "fusion.", "fixed_weight", &c.fixed_weight, "a number");
     readKey(path, f, "fusion.", "weight_min", &c.weight_min, "a number");
     readKey(path, f, "fusion.", "weight_max", &c.weight_max, "a number");
+    readKey(path, f, "fusion.", "weak_weight", &c.weak_weight, "a number");
+    readKey(path, f, "fusion.", "weak_eigenvalue_ratio", &c.weak_eigenvalue_ratio, "a number");
     readKey(path, f, "fusion.", "odo_sigma_translation_m", &c.odo_sigma_translation_m, "a number");
-    readKey(path, f, "fusion.", "odo_sigma_translation_per_m", &c.odo_sigma_translation_per_m, "a number");
+    readKey(path, f, "fusion.", "odo_sigma_translation_per_m", &c.odo_sigma_translation_per_m,
+            "a number");
     readKey(path, f, "fusion.", "odo_sigma_yaw_rad", &c.odo_sigma_yaw_rad, "a number");
     readKey(path, f, "fusion.", "odo_sigma_yaw_per_rad", &c.odo_sigma_yaw_per_rad, "a number");
     readKey(path, f, "fusion.", "planar_sigma_z_m", &c.planar_sigma_z_m, "a number");
-    readKey(path, f, "fusion.", "planar_sigma_roll_pitch_rad", &c.planar_sigma_roll_pitch_rad, "a number");
+    readKey(path, f, "fusion.", "planar_sigma_roll_pitch_rad", &c.planar_sigma_roll_pitch_rad,
+            "a number");
     readKey(path, f, "fusion.", "visual_sigma_m", &c.visual_sigma_m, "a number");
     try {
       c.validate();
@@ -119,7 +128,8 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
               {"max_interpolation_gap_s", "max_extrapolation_s", "max_speed_mps",
                "max_yaw_rate_radps", "time_jump_back_s", "buffer_length_s"});
     OdometryBufferConfig& c = config->odometry;
-    readKey(path, o, "odometry.", "max_interpolation_gap_s", &c.max_interpolation_gap_s, "a number");
+    readKey(path, o, "odometry.", "max_interpolation_gap_s", &c.max_interpolation_gap_s,
+            "a number");
     readKey(path, o, "odometry.", "max_extrapolation_s", &c.max_extrapolation_s, "a number");
     readKey(path, o, "odometry.", "max_speed_mps", &c.max_speed_mps, "a number");
     readKey(path, o, "odometry.", "max_yaw_rate_radps", &c.max_yaw_rate_radps, "a number");
@@ -133,7 +143,8 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
   }
   if (const YAML::Node r = root["recovery"]) {
     checkKeys(path, r, "recovery.", {"recover_after_frames"});
-    readKey(path, r, "recovery.", "recover_after_frames", &config->recover_after_frames, "an integer");
+    readKey(path, r, "recovery.", "recover_after_frames", &config->recover_after_frames,
+            "an integer");
     if (config->recover_after_frames < 1) {
       yamlFail(path, r, "recovery.recover_after_frames", "must be >= 1");
     }
@@ -141,10 +152,7 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
 }
 
 SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)
-    : config_(config),
-      odometry_(config.odometry),
-      camera_odometry_(T_B_C),
-      hook_(config.fusion) {
+    : config_(config), odometry_(config.odometry), camera_odometry_(T_B_C), hook_(config.fusion) {
   config_.validate();
   pipeline_ = std::make_unique<DenseSlamPipeline>(config_.slam);
 }
@@ -229,7 +237,8 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
     out.frame = fr;
     out.state = state_;
     out.T_W_C = pipeline_->lastPose();
-    out.events.push_back(std::string("frame rejected (") + toString(fr.status) + "): " + fr.message);
+    out.events.push_back(std::string("frame rejected (") + toString(fr.status) +
+                         "): " + fr.message);
     return out;
   }
   ++stats_.frames;
@@ -248,8 +257,9 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
         if (!vision_ok) {
           state_ = TrackingState::kLost;
           ++stats_.failures;
-          out.events.push_back(std::string("tracking lost: ") + fr.message +
-                               (have_odo ? "; carrying the pose on odometry" : "; keeping the last pose"));
+          out.events.push_back(
+              std::string("tracking lost: ") + fr.message +
+              (have_odo ? "; carrying the pose on odometry" : "; keeping the last pose"));
         }
         break;
       case TrackingState::kLost:
@@ -289,7 +299,8 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   }
   if (have_odo) {
     const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
-    if (q.ok() && camera_odometry_.hasOrigin()) out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
+    if (q.ok() && camera_odometry_.hasOrigin())
+      out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
   }
   out.state = state_;
   out.frame = fr;

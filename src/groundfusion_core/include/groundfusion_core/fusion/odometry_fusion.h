@@ -10,7 +10,10 @@
 //   visual   a = 0 (odometry ignored, also as initial guess)
 //   odometry a = 1 (odometry only)
 //   fixed    a = fixed_weight
-//   adaptive a from the disagreement d (the paper)
+//   adaptive a from the disagreement d (the paper), and at least weak_weight
+//            while the visual system of the iteration is degenerate (beyond
+//            the paper: a blank wall lets vision slide slowly and
+//            consistently, so d stays small while the error accumulates)
 //   tight    no interpolation: the odometry motion enters the Gauss-Newton
 //            system as a prior residual r = log(T_R_C * T_odo^-1) with the
 //            odometry covariance and the base's planar constraint (no roll,
@@ -47,10 +50,16 @@ struct FusionConfig {
   double fixed_weight = 0.5;    // a in the fixed mode
   double weight_min = 0.0;      // a_min
   double weight_max = 1.0;      // a_max
+  // Adaptive mode: while the visual normal equations of an iteration have an
+  // eigenvalue below weak_eigenvalue_ratio times the largest (the tracker's
+  // weak-direction test), a is at least weak_weight. 0 gives the paper's
+  // weight alone.
+  double weak_weight = 1.0;
+  double weak_eigenvalue_ratio = 1e-3;
   // Tight mode: odometry noise of the base motion between two frames (1 sigma),
   // growing with the distance and angle travelled, plus a floor.
-  double odo_sigma_translation_m = 0.002;      // floor per frame
-  double odo_sigma_translation_per_m = 0.02;   // fraction of the distance driven
+  double odo_sigma_translation_m = 0.002;     // floor per frame
+  double odo_sigma_translation_per_m = 0.02;  // fraction of the distance driven
   double odo_sigma_yaw_rad = 0.002;
   double odo_sigma_yaw_per_rad = 0.02;
   // Planar constraint of the base (height, roll, pitch do not change).
@@ -66,8 +75,13 @@ struct FusionConfig {
 
 /// ||A - B||_F of the 4x4 matrices.
 double frobeniusDistance(const SE3& a, const SE3& b);
-/// The weight a for a disagreement d under the config's mode and weight function.
-double fusionWeight(const FusionConfig& config, double d);
+/// The weight a for a disagreement d under the config's mode and weight
+/// function; `degenerate`: the visual system is weakly constrained (adaptive
+/// mode: a >= weak_weight).
+double fusionWeight(const FusionConfig& config, double d, bool degenerate = false);
+/// True when H has an eigenvalue below ratio times its largest (or is not
+/// positive): some direction is weakly constrained.
+bool isDegenerateSystem(const Matrix6d& H, double ratio);
 /// T_vis * exp(a * log(T_vis^-1 * T_odo)).
 SE3 fusePoses(const SE3& T_vis, const SE3& T_odo, double a);
 
@@ -75,15 +89,15 @@ SE3 fusePoses(const SE3& T_vis, const SE3& T_odo, double a);
 /// T_R_C, (v, w) order): information matrix of the camera motion for a base
 /// motion T_odo_base (odom frame deltas) and extrinsic T_B_C, scaled to the
 /// visual system (visual_sigma_m^2).
-Matrix6d tightPriorInformation(const FusionConfig& config, const SE3& T_B_C,
-                               const SE3& T_odo_base);
+Matrix6d tightPriorInformation(const FusionConfig& config, const SE3& T_B_C, const SE3& T_odo_base);
 
 /// Per-frame record of what the fusion did (the health signals of DESIGN.md 2.4).
 struct FusionRecord {
   FusionMode mode = FusionMode::kAdaptive;
-  double weight = 0.0;      // a of the last iteration (tight: 0)
-  double distance = 0.0;    // d of the last iteration
-  double max_weight = 0.0;  // largest a over the iterations
+  double weight = 0.0;            // a of the last iteration (tight: 0)
+  double distance = 0.0;          // d of the last iteration
+  double max_weight = 0.0;        // largest a over the iterations
+  int degenerate_iterations = 0;  // adaptive: iterations whose visual system was degenerate
   int iterations = 0;
 };
 
