@@ -33,9 +33,9 @@ require_odometry: true
 # fused nor rendered, so that tracking keeps up with the camera; at most
 # max_track_only_frames in a row. <= 0: every frame is fused (frames may be dropped).
 track_only_backlog_s: 0.010
-max_track_only_frames: 3
+max_track_only_frames: 8
 # Frames waiting for processing; a frame arriving at a full queue drops the oldest.
-max_queued_frames: 1
+max_queued_frames: 6
 
 # Publishing periods (<= 0 disables): the map cloud (~map_cloud, only while
 # subscribed) and /diagnostics.

@@ -375,6 +375,37 @@ TEST(SurfelMapTest, FusionAveragesAndUnstableOutliersAreRemoved) {
   EXPECT_GT(st.stable_active, first * 8 / 10);
 }
 
+// Frames that are tracked but not fused (the ROS nodelet behind real time)
+// leave gaps in the frame indices the map sees: the unstable timeout and the
+// active window count fused frames, not frame indices.
+TEST(SurfelMapTest, TimeoutsCountFusedFramesNotFrameIndices) {
+  const PinholeCamera cam;
+  const SyntheticScene wall = SyntheticScene::plane({0, 0, -1}, -2.0);
+  SurfelMapConfig c;
+  c.unstable_timeout_frames = 3;
+  c.confidence_stable = 1e9f;  // never stable: every surfel is subject to the timeout
+  c.active_window_frames = 2;
+  SurfelMap map(c);
+  const RgbdFrame f = wall.render(cam, SE3(), 0.0);
+  const Prepared p = prepare(f, cam);
+  map.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 0.0, 0, nullptr);
+  const size_t first = map.active().size();
+  ASSERT_GT(first, 250000u);
+  // Fused every 10th frame: 3 more fusions are within the timeout (the old
+  // frame-index rule removed everything at the second one).
+  for (int k = 1; k <= 3; ++k) {
+    const ModelPrediction pred = map.predict(cam, SE3());
+    const FusionStats s = map.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), k, 10 * k, &pred);
+    EXPECT_EQ(s.removed_outliers, 0) << "fusion " << k;
+    EXPECT_EQ(s.moved_inactive, 0) << "fusion " << k;
+  }
+  EXPECT_GT(map.active().size(), first * 95 / 100);
+  // The fourth one later: the surfels created at the first are timed out.
+  const ModelPrediction pred = map.predict(cam, SE3());
+  const FusionStats s = map.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 4.0, 40, &pred);
+  EXPECT_GT(s.removed_outliers, static_cast<int>(first * 9 / 10));
+}
+
 TEST(SurfelMapTest, SurfelsSeenThroughAreRemoved) {
   const PinholeCamera cam;
   SurfelMap map{SurfelMapConfig()};

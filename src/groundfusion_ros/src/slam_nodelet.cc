@@ -5,6 +5,8 @@
 #include <geometry_msgs/TransformStamped.h>
 #include <groundfusion_msgs/TrackingHealth.h>
 #include <pluginlib/class_list_macros.hpp>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -509,7 +511,9 @@ void SlamNodelet::processLoop() {
 void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                                const sensor_msgs::ImageConstPtr& depth_msg,
                                const sensor_msgs::CameraInfoConstPtr& info_msg, bool update_map) {
+  const ros::WallTime w_start = ros::WallTime::now();
   std::unique_lock<std::mutex> lock(mutex_);
+  const ros::WallTime w_locked = ros::WallTime::now();
   ++frames_in_;
   const ros::Time stamp = depth_msg->header.stamp;
   auto reject = [&](const std::string& why) {
@@ -562,6 +566,7 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
     NODELET_WARN_THROTTLE(5.0, "%s; tracking visually", err.c_str());
   }
 
+  const ros::WallTime w_odometry = ros::WallTime::now();
   gf::SystemFrameResult r;
   try {
     r = system_->processFrame(gf::makeFrame(stamp.toSec(), rgb, depth), update_map);
@@ -603,6 +608,15 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
     tf_broadcaster_.sendTransform(tf);
   }
   publishHealth(stamp, "");
+  const ros::WallTime w_end = ros::WallTime::now();
+  if ((w_end - w_start).toSec() > 0.1) {
+    NODELET_WARN_THROTTLE(5.0,
+                 "slow frame: %.1f ms (waiting for the map lock %.1f, conversion + odometry %.1f, "
+                 "pipeline %.1f, publishing %.1f)",
+                 (w_end - w_start).toSec() * 1e3, (w_locked - w_start).toSec() * 1e3,
+                 (w_odometry - w_locked).toSec() * 1e3, r.frame.times.total_ms,
+                 (w_end - w_odometry).toSec() * 1e3 - r.frame.times.total_ms);
+  }
 }
 
 MapSnapshot SlamNodelet::takeSnapshot(bool with_surfels) {
@@ -642,8 +656,15 @@ void SlamNodelet::publishMapCloud(const ros::TimerEvent&) {
 }
 
 void SlamNodelet::exportLoop() {
-  // Below the tracking thread: the OctoMap build may take a second or more.
-  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  // The OctoMap build takes seconds of CPU on a large map; at nice 10 it
+  // still took enough of the two cores, every octomap_period_s, for the
+  // tracking thread to drop frames (office_loop in real time: 94 dropped vs
+  // 2 without the periodic build). The build runs in a short-lived worker
+  // under SCHED_IDLE (only on otherwise idle CPU time; nice 19 where that is
+  // refused). This thread keeps its normal priority for what holds the
+  // tracking thread's mutex (the snapshot, the floor), since an
+  // idle-priority holder would stall tracking (priority inversion), and an
+  // unprivileged thread cannot raise its priority again.
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(export_mutex_);
@@ -656,18 +677,35 @@ void SlamNodelet::exportLoop() {
       if (s.positions_W.empty()) continue;
       const ros::WallTime t0 = ros::WallTime::now();
       gf::OctoMapStats stats;
-      // Levelled on the floor for the grid (see map_outputs.h); the markers use the same tree.
-      const FloorFit floor = fitFloor(s, config_.floor_z_m);
-      const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(levelled(s, floor), octomapConfig(), &stats);
+      FloorFit floor;
+      std::exception_ptr failure;
+      // The build, the messages and their serialisation (the publishers are
+      // latched: roscpp serialises at publish time) all at idle priority.
+      std::thread worker([&] {
+        sched_param idle{};
+        if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &idle) != 0) {
+          setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+        }
+        try {
+          // Levelled on the floor for the grid (see map_outputs.h); the markers use the same tree.
+          floor = fitFloor(s, config_.floor_z_m);
+          const std::unique_ptr<octomap::OcTree> tree =
+              buildMapOctoMap(levelled(s, floor), octomapConfig(), &stats);
+          const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gridConfig());
+          const ros::Time stamp = ros::Time::now();
+          grid_pub_.publish(toOccupancyGridMsg(grid, config_.map_frame, stamp, config_.floor_z_m));
+          markers_pub_.publish(octomapMarkers(*tree, config_.map_frame, stamp, config_.floor_z_m,
+                                              config_.floor_z_m + config_.max_obstacle_height_m));
+        } catch (...) {
+          failure = std::current_exception();
+        }
+      });
+      worker.join();
+      if (failure) std::rethrow_exception(failure);
       {
         std::lock_guard<std::mutex> lock(mutex_);
         floor_ = floor;
       }
-      const ros::Time stamp = ros::Time::now();
-      const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gridConfig());
-      grid_pub_.publish(toOccupancyGridMsg(grid, config_.map_frame, stamp, config_.floor_z_m));
-      markers_pub_.publish(octomapMarkers(*tree, config_.map_frame, stamp, config_.floor_z_m,
-                                          config_.floor_z_m + config_.max_obstacle_height_m));
       NODELET_DEBUG("OctoMap: %zu occupied / %zu free leaves from %zu surfels and %zu keyframes in %.2f s",
                     stats.occupied_leaves, stats.free_leaves, stats.surfels_used, s.keyframes.size(),
                     (ros::WallTime::now() - t0).toSec());

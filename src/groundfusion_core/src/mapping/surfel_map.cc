@@ -175,6 +175,7 @@ void SurfelMap::clear() {
   taken_.clear();
   ++generation_;
   last_frame_index_ = -1;
+  recent_fused_frames_.clear();
 }
 
 SurfelMapStats SurfelMap::stats() const {
@@ -584,6 +585,10 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   claims_.resize(active_.size(), ~uint64_t(0));
   frame_poses_[frame_index] = T_W_C;
   last_frame_index_ = frame_index;
+  recent_fused_frames_.push_back(frame_index);
+  const size_t keep_fused =
+      static_cast<size_t>(std::max(config_.unstable_timeout_frames, config_.active_window_frames)) + 1;
+  while (recent_fused_frames_.size() > keep_fused) recent_fused_frames_.pop_front();
   maintain(vertices, camera, T_W_C, frame_index, &stats);
   ++generation_;
   return stats;
@@ -601,6 +606,16 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   const float fx = float(camera.fx), fy = float(camera.fy), cx = float(camera.cx),
               cy = float(camera.cy);
   int outliers = 0, free_space = 0, inactive = 0;
+  // Ages in fused frames: "more than T fused frames ago" is "before the
+  // frame index of the fused frame T back" (surfels are created and seen
+  // only in fused frames); with every frame fused this is frame_index - f > T.
+  auto before_fused = [&](int T) {
+    const size_t k = recent_fused_frames_.size();
+    return static_cast<size_t>(T) < k ? recent_fused_frames_[k - 1 - T]
+                                      : std::numeric_limits<int>::min();
+  };
+  const int unstable_cut = before_fused(config_.unstable_timeout_frames);
+  const int window_cut = before_fused(config_.active_window_frames);
   // Dynamic: the recently created surfels (in view, the expensive ones)
   // are all at the end of the arrays.
 #pragma omp parallel for schedule(dynamic, 4096) reduction(+ : outliers, free_space, inactive)
@@ -618,12 +633,12 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
       active_.confidence[i] = hs.confidence;
     }
     const bool stable = active_.confidence[i] >= config_.confidence_stable;
-    if (!stable && frame_index - active_.first_frame[i] > config_.unstable_timeout_frames) {
+    if (!stable && active_.first_frame[i] < unstable_cut) {
       action[i] = kOutlier;
       ++outliers;
       continue;
     }
-    if (frame_index - active_.last_frame[i] > config_.active_window_frames) {
+    if (active_.last_frame[i] < window_cut) {
       action[i] = kInactive;
       ++inactive;
       continue;

@@ -56,10 +56,11 @@ struct SlamNodeConfig {
   // the map whatever the backlog. track_only_backlog_s <= 0: every frame is fused
   // (a frame that arrives while another waits replaces it: dropped).
   double track_only_backlog_s = 0.010;
-  int max_track_only_frames = 3;
+  int max_track_only_frames = 8;
   // Frames waiting for the processing thread; a frame arriving at a full queue
-  // drops the oldest one (counted in frames_dropped).
-  int max_queued_frames = 1;
+  // drops the oldest one (counted in frames_dropped). Six absorb the bursts in
+  // which frames arrive on a loaded machine; the track-only frames drain them.
+  int max_queued_frames = 6;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics

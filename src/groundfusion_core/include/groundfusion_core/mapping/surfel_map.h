@@ -31,6 +31,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <opencv2/core.hpp>
 #include <string>
@@ -45,6 +46,8 @@ namespace groundfusion {
 struct SurfelMapConfig {
   int max_surfels = 4000000;          // active + inactive capacity
   float confidence_stable = 4.0f;     // surfels below this are unstable
+  // Both counted in fused frames (frames tracked without fusing, as the ROS
+  // nodelet does when it falls behind, do not age the map).
   int unstable_timeout_frames = 20;   // unconfirmed unstable surfels removed after this
   int active_window_frames = 200;     // unseen longer than this -> inactive storage
   float min_depth_m = 0.3f;           // fusion depth range
@@ -249,6 +252,9 @@ class SurfelMap {
   PinholeCamera weight_lut_camera_;
   uint64_t generation_ = 1;
   int last_frame_index_ = -1;
+  // Frame indices of the most recent fused frames (newest last), enough for
+  // the unstable timeout and the active window.
+  std::deque<int> recent_fused_frames_;
 };
 
 }  // namespace groundfusion
