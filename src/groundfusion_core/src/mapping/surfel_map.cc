@@ -563,17 +563,11 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       }
       hs.radius_m = m.radius_m;
       hs.confidence = m.weight;
-      active_.px[si] = m.p[0];
-      active_.py[si] = m.p[1];
-      active_.pz[si] = m.p[2];
-      active_.nx[si] = m.n[0];
-      active_.ny[si] = m.n[1];
-      active_.nz[si] = m.n[2];
+      // Position, normal, radius and confidence reach active_ in maintain(),
+      // which copies hot_ of every surfel fused or created in this frame.
       active_.red[si] = col[0];
       active_.green[si] = col[1];
       active_.blue[si] = col[2];
-      active_.radius_m[si] = m.radius_m;
-      active_.confidence[si] = m.weight;
       active_.first_seen_s[si] = timestamp_s;
       active_.last_seen_s[si] = timestamp_s;
       active_.first_frame[si] = frame_index;
