@@ -51,8 +51,8 @@ md = ["# SLAM nodelet with the live simulator (real time requested, 30 Hz, 2 cor
           row["failures"], 1e3 * row["latency_median_s"], 1e3 * row["latency_p90_s"],
           1e3 * row["processing_median_s"], 1e3 * row["processing_p90_s"],
           "-" if row["ate_rmse_m"] is None else f"{100 * row['ate_rmse_m']:.2f}"), "",
-      "Keeping up with 30 Hz means dropped = 0; a frame is dropped when it arrives while "
-      "another still waits (one-frame slot). A frame that starts more than "
+      "Keeping up with 30 Hz means dropped = 0; a frame is dropped when it arrives at a "
+      "full queue (max_queued_frames waiting). A frame that starts more than "
       "track_only_backlog_s after it arrived is tracked but not fused (config/slam.yaml), "
       "so that tracking keeps up; the map is fused from the other frames.",
       "",

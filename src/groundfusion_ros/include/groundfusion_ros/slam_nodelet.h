@@ -147,7 +147,7 @@ class SlamNodelet : public nodelet::Nodelet {
   unsigned long frames_track_only_ = 0;  // tracked, not fused (behind real time)
   int track_only_run_ = 0;               // consecutive track-only frames
 
-  // The one-frame slot between the sync callback and the processing thread.
+  // The queue (max_queued_frames) between the sync callback and the processing thread.
   struct PendingFrame {
     sensor_msgs::ImageConstPtr rgb, depth;
     sensor_msgs::CameraInfoConstPtr info;
