@@ -678,9 +678,13 @@ void SlamNodelet::exportLoop() {
       const ros::WallTime t0 = ros::WallTime::now();
       gf::OctoMapStats stats;
       FloorFit floor;
+      nav_msgs::OccupancyGrid grid_msg;
+      visualization_msgs::MarkerArray markers;
       std::exception_ptr failure;
-      // The build, the messages and their serialisation (the publishers are
-      // latched: roscpp serialises at publish time) all at idle priority.
+      // The build and the messages at idle priority. Publishing stays here at
+      // normal priority: roscpp serialises a latched message inside publish()
+      // while holding its process-wide topic lock, which the tracking thread
+      // needs for its own messages.
       std::thread worker([&] {
         sched_param idle{};
         if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &idle) != 0) {
@@ -691,11 +695,11 @@ void SlamNodelet::exportLoop() {
           floor = fitFloor(s, config_.floor_z_m);
           const std::unique_ptr<octomap::OcTree> tree =
               buildMapOctoMap(levelled(s, floor), octomapConfig(), &stats);
-          const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gridConfig());
           const ros::Time stamp = ros::Time::now();
-          grid_pub_.publish(toOccupancyGridMsg(grid, config_.map_frame, stamp, config_.floor_z_m));
-          markers_pub_.publish(octomapMarkers(*tree, config_.map_frame, stamp, config_.floor_z_m,
-                                              config_.floor_z_m + config_.max_obstacle_height_m));
+          grid_msg = toOccupancyGridMsg(gf::projectToGrid(*tree, gridConfig()), config_.map_frame,
+                                        stamp, config_.floor_z_m);
+          markers = octomapMarkers(*tree, config_.map_frame, stamp, config_.floor_z_m,
+                                   config_.floor_z_m + config_.max_obstacle_height_m);
         } catch (...) {
           failure = std::current_exception();
         }
@@ -706,6 +710,8 @@ void SlamNodelet::exportLoop() {
         std::lock_guard<std::mutex> lock(mutex_);
         floor_ = floor;
       }
+      grid_pub_.publish(grid_msg);
+      markers_pub_.publish(markers);
       NODELET_DEBUG("OctoMap: %zu occupied / %zu free leaves from %zu surfels and %zu keyframes in %.2f s",
                     stats.occupied_leaves, stats.free_leaves, stats.surfels_used, s.keyframes.size(),
                     (ros::WallTime::now() - t0).toSec());
