@@ -35,6 +35,7 @@ TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
   FusionConfig c;
   c.mode = FusionMode::kAdaptive;
   c.balance_scale = 10.0;
+  c.weight_min = 0.0;  // the paper's weight alone (the shipped a_min is 0.5, tested below)
   // Agreement within a few mm / mrad: small weight (visual accuracy is kept).
   const SE3 T_odo = motion(0.007, 0.013);
   const double d_agree = frobeniusDistance(motion(0.0068, 0.0128), T_odo);
@@ -57,6 +58,25 @@ TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
   EXPECT_NEAR(fusionWeight(c, 0.05), 1.0 - std::exp(-0.5), 1e-15);
 }
 
+// The shipped parameters (FusionConfig's defaults = config/fusion.yaml): when
+// the two motions agree within the frame-to-frame noise (d ~ 0.5 mm) the
+// weight is the floor a_min = 0.5, the blend of two estimates of similar
+// accuracy; a disagreement beyond the noise takes more from odometry, and a
+// clear one (a few mm in one frame: a pedestrian, a dropped frame) all of it.
+TEST(OdometryFusionTest, ShippedAdaptiveWeightBlendsAtAgreementAndTakesOdometryOnDisagreement) {
+  FusionConfig c;
+  c.mode = FusionMode::kAdaptive;
+  EXPECT_EQ(c.weight_min, 0.5);
+  const SE3 T_odo = motion(0.007, 0.013);
+  const double d_noise = frobeniusDistance(motion(0.0075, 0.013), T_odo);  // 0.5 mm
+  EXPECT_EQ(fusionWeight(c, d_noise), 0.5);
+  const double d_beyond = frobeniusDistance(motion(0.007 + 0.75 / c.balance_scale, 0.013), T_odo);
+  EXPECT_NEAR(fusionWeight(c, d_beyond), 0.75, 1e-9);
+  const double d_clear = frobeniusDistance(motion(0.007 + 2.0 / c.balance_scale, 0.013), T_odo);
+  EXPECT_EQ(fusionWeight(c, d_clear), 1.0);
+  EXPECT_LT(fusionWeight(c, d_noise), fusionWeight(c, d_beyond));
+}
+
 // Beyond the paper: a degenerate visual system (a blank wall) makes vision
 // slide slowly, so d alone stays small; the adaptive weight then takes at
 // least weak_weight from odometry. Other modes ignore the test.
@@ -72,6 +92,8 @@ TEST(OdometryFusionTest, AdaptiveWeightTakesOdometryWhileTheVisualSystemIsDegene
 
   FusionConfig c;
   c.mode = FusionMode::kAdaptive;
+  c.balance_scale = 10.0;
+  c.weight_min = 0.0;  // the paper's weight: small at agreement
   const SE3 T_odo = motion(0.007, 0.013);
   const double d_agree = frobeniusDistance(motion(0.0068, 0.0128), T_odo);
   EXPECT_LT(fusionWeight(c, d_agree, false), 0.01);

@@ -84,8 +84,13 @@ class SlamSystemTest : public ::testing::Test {
 
 TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
   // The same frames tracked visually, with adaptive fusion and on odometry.
-  auto run = [&](FusionMode mode, double* max_weight) {
-    SlamSystem s(systemConfig(mode), extrinsic());
+  auto run = [&](FusionMode mode, double* max_weight, bool paper_weight = false) {
+    SlamSystemConfig config = systemConfig(mode);
+    if (paper_weight) {  // a = s d alone, with a small s
+      config.fusion.weight_min = 0.0;
+      config.fusion.balance_scale = 10.0;
+    }
+    SlamSystem s(config, extrinsic());
     next_odo_t_ = 0.0;
     for (int i = 0; i < 30; ++i) {
       const double t = i / 30.0;
@@ -100,17 +105,23 @@ TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
     EXPECT_EQ(s.stats().failures, 0);
     return ateOf(s);
   };
-  double w_visual = 0.0, w_adaptive = 0.0, w_odometry = 0.0;
+  double w_visual = 0.0, w_adaptive = 0.0, w_paper = 0.0, w_odometry = 0.0;
   const double ate_visual = run(FusionMode::kVisual, &w_visual);
   const double ate_adaptive = run(FusionMode::kAdaptive, &w_adaptive);
+  const double ate_paper = run(FusionMode::kAdaptive, &w_paper, true);
   const double ate_odometry = run(FusionMode::kOdometry, &w_odometry);
-  std::printf("ATE visual %.2f mm, adaptive %.2f mm (max weight %.3f), odometry %.2f mm\n",
-              ate_visual * 1e3, ate_adaptive * 1e3, w_adaptive, ate_odometry * 1e3);
-  // A 3 % odometry error is a few mm per frame: the weight stays small and the
-  // result is the visual one, not pulled towards the odometry.
-  EXPECT_LT(w_adaptive, 0.2);
+  std::printf("ATE visual %.2f mm, adaptive %.2f mm (max weight %.3f), adaptive with a = 10 d %.2f mm "
+              "(max weight %.3f), odometry %.2f mm\n",
+              ate_visual * 1e3, ate_adaptive * 1e3, w_adaptive, ate_paper * 1e3, w_paper, ate_odometry * 1e3);
+  // A 3 % odometry error is a fraction of a mm per frame: no disagreement is
+  // seen (the weight stays small with a = 10 d and at its floor, the
+  // half-and-half blend, with the shipped a_min), and the result is not pulled
+  // towards the odometry's drift.
+  EXPECT_LT(w_paper, 0.2);
+  EXPECT_LE(w_adaptive, FusionConfig().weight_min + 0.05);
+  EXPECT_LT(ate_paper, ate_visual * 1.2 + 0.001);
   EXPECT_LT(ate_adaptive, ate_visual * 1.2 + 0.001);
-  EXPECT_GT(ate_odometry, 0.0);
+  EXPECT_LT(ate_adaptive, 0.5 * ate_odometry);
 }
 
 TEST_F(SlamSystemTest, TrackOnlyFramesLeaveTheMapAndReferenceAndStayAccurate) {

@@ -35,9 +35,9 @@ struct SlamNodeConfig {
   std::string extrinsic_source = "tf";
   // Fusion of odometry with the visual estimate (see DESIGN.md 2.4).
   std::string fusion_mode = "adaptive";  // visual | odometry | fixed | adaptive | tight
-  double balance_scale = 10.0;           // s in a = clamp(s * d, a_min, a_max), as config/fusion.yaml
+  double balance_scale = 200.0;          // s in a = clamp(s * d, a_min, a_max), as config/fusion.yaml
   double fixed_weight = 0.5;             // a in the `fixed` mode
-  double weight_min = 0.0;
+  double weight_min = 0.5;
   double weight_max = 1.0;
   // Inputs (colour, registered depth, camera info), remappable by parameter.
   std::string rgb_topic = "/camera/rgb/image_raw";

@@ -46,9 +46,16 @@ const char* toString(WeightFunction f);
 struct FusionConfig {
   FusionMode mode = FusionMode::kAdaptive;
   WeightFunction weight_function = WeightFunction::kLinear;
-  double balance_scale = 10.0;  // s, per unit of Frobenius distance
-  double fixed_weight = 0.5;    // a in the fixed mode
-  double weight_min = 0.0;      // a_min
+  // s and a_min as shipped (config/fusion.yaml), from bench/results/fusion_study.md:
+  // the per-frame odometry of the TurtleBot2 base is about as accurate as the
+  // visual motion (RPE per frame on office_loop 0.16 mm / 0.015 deg vs 0.32 mm /
+  // 0.011 deg), so agreeing motions are blended half and half (a_min = 0.5);
+  // d grows above the noise (~0.5 mm) when vision is disturbed, and from
+  // d = 2.5 mm the weight rises to 1 at d = 5 mm (s = 200). The paper's
+  // weight alone: a_min = 0.
+  double balance_scale = 200.0;  // s, per unit of Frobenius distance
+  double fixed_weight = 0.5;     // a in the fixed mode
+  double weight_min = 0.5;       // a_min
   double weight_max = 1.0;      // a_max
   // Adaptive mode: while the visual normal equations of an iteration have an
   // eigenvalue below weak_eigenvalue_ratio times the largest (the tracker's
