@@ -35,7 +35,8 @@ TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
   FusionConfig c;
   c.mode = FusionMode::kAdaptive;
   c.balance_scale = 10.0;
-  c.weight_min = 0.0;  // the paper's weight alone (the shipped a_min is 0.5, tested below)
+  c.weight_min = 0.0;  // the paper's weight alone (the shipped bounds are tested below)
+  c.weight_max = 1.0;
   // Agreement within a few mm / mrad: small weight (visual accuracy is kept).
   const SE3 T_odo = motion(0.007, 0.013);
   const double d_agree = frobeniusDistance(motion(0.0068, 0.0128), T_odo);
@@ -62,7 +63,9 @@ TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
 // the two motions agree within the frame-to-frame noise (d ~ 0.5 mm) the
 // weight is the floor a_min = 0.5, the blend of two estimates of similar
 // accuracy; a disagreement beyond the noise takes more from odometry, and a
-// clear one (a few mm in one frame: a pedestrian, a dropped frame) all of it.
+// clear one (a few mm in one frame: a pedestrian, a dropped frame) a_max =
+// 0.8, never all of it: d also measures the drift from the map, which only
+// the visual part corrects. A degenerate visual system takes weak_weight = 1.
 TEST(OdometryFusionTest, ShippedAdaptiveWeightBlendsAtAgreementAndTakesOdometryOnDisagreement) {
   FusionConfig c;
   c.mode = FusionMode::kAdaptive;
@@ -73,8 +76,10 @@ TEST(OdometryFusionTest, ShippedAdaptiveWeightBlendsAtAgreementAndTakesOdometryO
   const double d_beyond = frobeniusDistance(motion(0.007 + 0.75 / c.balance_scale, 0.013), T_odo);
   EXPECT_NEAR(fusionWeight(c, d_beyond), 0.75, 1e-9);
   const double d_clear = frobeniusDistance(motion(0.007 + 2.0 / c.balance_scale, 0.013), T_odo);
-  EXPECT_EQ(fusionWeight(c, d_clear), 1.0);
+  EXPECT_EQ(fusionWeight(c, d_clear), 0.8);
   EXPECT_LT(fusionWeight(c, d_noise), fusionWeight(c, d_beyond));
+  EXPECT_EQ(fusionWeight(c, d_noise, true), 1.0);  // weak_weight is not capped by a_max
+  EXPECT_EQ(fusionWeight(c, d_clear, true), 1.0);
 }
 
 // Beyond the paper: a degenerate visual system (a blank wall) makes vision
@@ -94,6 +99,7 @@ TEST(OdometryFusionTest, AdaptiveWeightTakesOdometryWhileTheVisualSystemIsDegene
   c.mode = FusionMode::kAdaptive;
   c.balance_scale = 10.0;
   c.weight_min = 0.0;  // the paper's weight: small at agreement
+  c.weight_max = 1.0;
   const SE3 T_odo = motion(0.007, 0.013);
   const double d_agree = frobeniusDistance(motion(0.0068, 0.0128), T_odo);
   EXPECT_LT(fusionWeight(c, d_agree, false), 0.01);

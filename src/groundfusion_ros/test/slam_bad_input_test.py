@@ -265,7 +265,7 @@ class BadInputTest(unittest.TestCase):
         self.assertEqual(cfg['fusion_mode'], 'fixed')
         self.assertEqual(self.good_frames(1).fusion_mode, 'fixed')
         cfg = client.update_configuration({'weight_min': 0.9, 'weight_max': 0.1})
-        self.assertEqual((cfg['weight_min'], cfg['weight_max']), (0.5, 1.0))
+        self.assertEqual((cfg['weight_min'], cfg['weight_max']), (0.5, 0.8))
         self.assertTrue(self.logged('weight_min'))
 
         # Reset: the map and trajectory restart from the next frame (identical

@@ -92,9 +92,11 @@ double fusionWeight(const FusionConfig& c, double d, bool degenerate) {
       return c.fixed_weight;
     case FusionMode::kAdaptive: {
       const double x = c.balance_scale * d;
-      double a = c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x);
-      if (degenerate) a = std::max(a, c.weak_weight);
-      return std::clamp(a, c.weight_min, c.weight_max);
+      const double a = std::clamp(c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x),
+                                  c.weight_min, c.weight_max);
+      // weak_weight is not capped by weight_max: where the images do not
+      // constrain the motion, vision has no correction to make.
+      return degenerate ? std::max(a, c.weak_weight) : a;
     }
   }
   return 0.0;

@@ -38,7 +38,7 @@ struct SlamNodeConfig {
   double balance_scale = 200.0;          // s in a = clamp(s * d, a_min, a_max), as config/fusion.yaml
   double fixed_weight = 0.5;             // a in the `fixed` mode
   double weight_min = 0.5;
-  double weight_max = 1.0;
+  double weight_max = 0.8;
   // Inputs (colour, registered depth, camera info), remappable by parameter.
   std::string rgb_topic = "/camera/rgb/image_raw";
   std::string depth_topic = "/camera/depth_registered/image_raw";

@@ -51,15 +51,19 @@ struct FusionConfig {
   // visual motion (RPE per frame on office_loop 0.16 mm / 0.015 deg vs 0.32 mm /
   // 0.011 deg), so agreeing motions are blended half and half (a_min = 0.5);
   // d grows above the noise (~0.5 mm) when vision is disturbed, and from
-  // d = 2.5 mm the weight rises to 1 at d = 5 mm (s = 200). The paper's
-  // weight alone: a_min = 0.
+  // d = 2.5 mm the weight rises to a_max at d = 4 mm (s = 200). a_max < 1
+  // keeps part of the visual correction: d also measures how far the pose has
+  // drifted from the map, so a = 1 would refuse the correction that lowers d
+  // and the pose would run away on odometry (seen in the live demo with
+  // a_max = 1: d ~ 8 mm, a = 1 on 76 % of the frames, ATE 1.0 cm).
+  // The paper's weight alone: a_min = 0, a_max = 1.
   double balance_scale = 200.0;  // s, per unit of Frobenius distance
   double fixed_weight = 0.5;     // a in the fixed mode
   double weight_min = 0.5;       // a_min
-  double weight_max = 1.0;      // a_max
+  double weight_max = 0.8;       // a_max
   // Adaptive mode: while the visual normal equations of an iteration have an
   // eigenvalue below weak_eigenvalue_ratio times the largest (the tracker's
-  // weak-direction test), a is at least weak_weight. 0 gives the paper's
+  // weak-direction test), a is at least weak_weight (not capped by a_max). 0 gives the paper's
   // weight alone.
   double weak_weight = 1.0;
   double weak_eigenvalue_ratio = 1e-3;
