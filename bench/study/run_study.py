@@ -318,12 +318,56 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
     return path
 
 
+def merge_reports(args):
+    """The report of several studies' fusion_study.json, in scenario order."""
+    results, seeds_of, pngs, versions = {}, {}, {}, []
+    for path in args.merge:
+        try:
+            with open(path) as f:
+                rows = json.load(f)
+        except (OSError, ValueError) as e:
+            sys.exit(f"run_study: cannot read {path}: {e}")
+        src = os.path.dirname(os.path.abspath(path))
+        md = os.path.join(src, "fusion_study.md")
+        if os.path.exists(md):
+            with open(md) as f:
+                head = f.read(2000)
+            if "; code " in head:
+                versions.append(head.split("; code ")[1].split(")")[0])
+        for r in rows:
+            key = (r["scenario"], r["seed"], r["mode"])
+            if key in results:
+                sys.exit(f"run_study: {key} is in two of the merged studies")
+            results[key] = {k: v for k, v in r.items() if k not in ("scenario", "seed", "mode")}
+            seeds_of.setdefault(r["scenario"], [])
+            if r["seed"] not in seeds_of[r["scenario"]]:
+                seeds_of[r["scenario"]].append(r["seed"])
+        for sc in ALL_SCENARIOS:
+            png = os.path.join(src, f"fusion_study_{sc}.png")
+            if os.path.exists(png) and sc not in pngs:
+                os.makedirs(args.out, exist_ok=True)
+                if os.path.abspath(os.path.dirname(png)) != os.path.abspath(args.out):
+                    shutil.copyfile(png, os.path.join(args.out, os.path.basename(png)))
+                pngs[sc] = os.path.basename(png)
+    for sc in seeds_of:
+        seeds_of[sc].sort()
+    # The code of the merged studies, as their reports say (not this checkout's).
+    args.code_version = " / ".join(sorted(set(versions))) if versions else "unknown"
+    scenarios = [s for s in ALL_SCENARIOS if s in seeds_of]
+    modes = [m for m in MODES if any(k[2] == m for k in results)]
+    os.makedirs(args.out, exist_ok=True)
+    path = write_report(args.out, results, scenarios, modes, seeds_of, pngs, args)
+    log(f"wrote {path} from {len(results)} runs of {len(args.merge)} studies")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", default=",".join(ALL_SCENARIOS))
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--seeds", type=int, default=2,
                     help="seeds per scenario: the scenario's own, then +1, +2, ...")
+    ap.add_argument("--seed-offset", type=int, default=0,
+                    help="start at the scenario's own seed + this (to split a study into passes)")
     ap.add_argument("--max-frames", type=int, default=0, help="limit each run (0: all)")
     ap.add_argument("--work", default=os.path.join(os.environ.get("TMPDIR", "/tmp"),
                                                    "groundfusion_study"))
@@ -332,8 +376,14 @@ def main():
     ap.add_argument("--keep-datasets", action="store_true",
                     help="keep the rendered datasets (about 1.3 GB per minute of driving)")
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--merge", metavar="JSON", nargs="+",
+                    help="no runs: write the report into --out from the fusion_study.json of "
+                         "earlier studies (e.g. two run side by side on disjoint scenarios); the "
+                         "plots already in their folders are copied")
     args = ap.parse_args()
     args.code_version = code_version()  # once: the tree may change during hours of runs
+    if args.merge:
+        return merge_reports(args)
     scenarios = [s for s in args.scenarios.split(",") if s]
     modes = [m for m in args.modes.split(",") if m]
     for s in scenarios:
@@ -344,6 +394,8 @@ def main():
             sys.exit(f"run_study: unknown mode '{m}' (one of {', '.join(MODES)})")
     if args.seeds < 1:
         sys.exit("run_study: --seeds must be >= 1")
+    if args.seed_offset < 0:
+        sys.exit("run_study: --seed-offset must be >= 0")
     os.makedirs(args.work, exist_ok=True)
     os.makedirs(args.out, exist_ok=True)
     # The parameter files are copied once: edits during a study of hours must
@@ -363,7 +415,7 @@ def main():
         scen_yaml = os.path.join(REPO, "config", "scenarios", sc + ".yaml")
         with open(scen_yaml) as f:
             base_seed = int(yaml.safe_load(f).get("seed", 1))
-        seeds_of[sc] = [base_seed + k for k in range(args.seeds)]
+        seeds_of[sc] = [base_seed + args.seed_offset + k for k in range(args.seeds)]
         for seed in seeds_of[sc]:
             tag = f"{sc}_s{seed}" + (f"_f{args.max_frames}" if args.max_frames else "")
             ds = os.path.join(args.work, "datasets", tag)
