@@ -35,7 +35,7 @@ require_odometry: true
 track_only_backlog_s: 0.010
 max_track_only_frames: 8
 # Frames waiting for processing; a frame arriving at a full queue drops the oldest.
-max_queued_frames: 6
+max_queued_frames: 15
 
 # Publishing periods (<= 0 disables): the map cloud (~map_cloud, only while
 # subscribed) and /diagnostics.

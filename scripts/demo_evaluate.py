@@ -185,6 +185,7 @@ def main():
         'processing_p90_ms': (summary['processing_p90_s'] or 0) * 1e3,
         'latency_median_ms': (summary['latency_median_s'] or 0) * 1e3,
         'latency_p90_ms': (summary['latency_p90_s'] or 0) * 1e3,
+        'realtime_factor_achieved': summary.get('realtime_factor_achieved'),
     }
     with open(os.path.join(out, 'results.json.tmp'), 'w') as f:
         json.dump(results, f, indent=2)
@@ -204,6 +205,9 @@ def main():
     print('  per frame: processing median %.0f ms, p90 %.0f ms; image stamp -> pose median %.0f ms, p90 %.0f ms'
           ' (ROS time)' % (results['processing_median_ms'], results['processing_p90_ms'],
                            results['latency_median_ms'], results['latency_p90_ms']))
+    if results['realtime_factor_achieved'] is not None:
+        print('  simulated time ran at %.2f x the wall clock (the simulator slows down rather than burst when '
+              'short of CPU)' % results['realtime_factor_achieved'])
     print('  outputs: ' + ', '.join(os.path.join(out, n) for n in
                                     ('map.ply', 'map.bt', 'map.pgm', 'map.yaml', 'trajectory.txt')))
     if png:

@@ -31,7 +31,12 @@ r = json.load(open(os.path.join(demo, "results.json"))) if os.path.exists(
 row = {k: s.get(k) for k in ("frames_in", "frames_processed", "frames_track_only",
                              "frames_dropped", "frames_rejected", "failures", "latency_median_s",
                              "latency_p90_s", "processing_median_s", "processing_p90_s",
-                             "processing_fused_median_s", "processing_track_only_median_s")}
+                             "processing_fused_median_s", "processing_track_only_median_s",
+                             "arrival_delay_median_s", "arrival_delay_p90_s", "queue_wait_median_s",
+                             "queue_wait_p90_s", "realtime_factor_achieved")}
+def ms_pair(row, key):
+    m, p = row.get(key + "_median_s"), row.get(key + "_p90_s")
+    return "-" if m is None or p is None else "%.0f / %.0f" % (1e3 * m, 1e3 * p)
 ate_cm = r.get("ate_rmse_cm")
 row.update({"ate_rmse_m": None if ate_cm is None else ate_cm / 100.0,
             "octomap_precision": r.get("octomap_precision"),
@@ -60,7 +65,18 @@ md = ["# SLAM nodelet with the live simulator (real time requested, 30 Hz, 2 cor
           "-" if row["processing_fused_median_s"] is None else
           "%.0f" % (1e3 * row["processing_fused_median_s"]),
           "-" if row["processing_track_only_median_s"] is None else
-          "%.0f" % (1e3 * row["processing_track_only_median_s"]))]
+          "%.0f" % (1e3 * row["processing_track_only_median_s"])),
+      "",
+      "Where the latency goes (median / p90): image stamp to the synchronised frame reaching "
+      "the nodelet {} ms (simulated time; approximate sync waits for the next message), "
+      "waiting in the queue behind earlier frames {} ms (wall time), then processing.".format(
+          ms_pair(row, "arrival_delay"), ms_pair(row, "queue_wait")),
+      "",
+      "Real-time factor achieved (simulated / wall seconds, first to last frame): {}. The "
+      "simulator does not catch up with a burst of frames when it falls behind (rendering "
+      "short of CPU); simulated time slows down instead (sim_node ~max_lag_s).".format(
+          "-" if row["realtime_factor_achieved"] is None else
+          "%.3f" % row["realtime_factor_achieved"])]
 for name, text in (("slam_latency.md", "\n".join(md) + "\n"),
                    ("slam_latency.json", json.dumps(row, indent=1) + "\n")):
     tmp = os.path.join(out, name + ".tmp")

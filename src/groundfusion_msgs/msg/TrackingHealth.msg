@@ -13,6 +13,8 @@ bool fused                       # the frame went into the map
 string problem                   # why the frame was skipped ("" when processed; map unchanged)
 float64 processing_time_s        # pipeline time of this frame
 float64 latency_s                # image stamp -> pose published (ROS time)
+float64 arrival_delay_s          # of latency_s: image stamp -> synchronised frame received (ROS time)
+float64 queue_wait_s             # of latency_s: waiting in the queue for the previous frames (wall time)
 
 # Counters since start-up (or the last reset).
 uint32 frames_in                 # synchronised frames taken for processing

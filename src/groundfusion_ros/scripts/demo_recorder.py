@@ -86,6 +86,7 @@ class Recorder(object):
         self.lock = threading.Lock()
         self.gt = []
         self.health = []
+        self.first_health = self.last_health = None
         self.camera = None
         self.moved = 0.0
         self.start = None
@@ -145,11 +146,16 @@ class Recorder(object):
 
     def on_health(self, msg):
         with self.lock:
+            # (wall, simulated) time of the first and the last frame: the real-time factor achieved.
+            now = (time.monotonic(), rospy.Time.now().to_sec())
+            if self.first_health is None:
+                self.first_health = now
+            self.last_health = now
             self.health.append((msg.header.stamp.to_sec(), msg.state, msg.fusion_mode, msg.weight, msg.distance,
                                 msg.icp_inlier_ratio, msg.icp_rmse_m, int(msg.fused), msg.processing_time_s,
                                 msg.latency_s, msg.frames_in, msg.frames_processed, msg.frames_dropped,
                                 msg.frames_rejected, msg.failures, msg.recoveries, msg.surfels, msg.frames_track_only,
-                                msg.problem))
+                                msg.arrival_delay_s, msg.queue_wait_s, msg.problem))
 
     def drive_done(self):
         with self.lock:
@@ -169,6 +175,7 @@ class Recorder(object):
             gt = list(self.gt)
             health = list(self.health)
             camera = self.camera
+            span = (self.first_health, self.last_health)
         write_atomic(os.path.join(self.out_dir, 'groundtruth.txt'),
                      '# ground-truth camera poses T_world_C (simulator)\n' +
                      ''.join('%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n' % r for r in gt))
@@ -176,7 +183,7 @@ class Recorder(object):
             write_atomic(os.path.join(self.out_dir, 'camera.txt'), '%d %d %.9g %.9g %.9g %.9g\n' % camera)
         cols = ('stamp state fusion_mode weight distance icp_inlier_ratio icp_rmse_m fused processing_time_s '
                 'latency_s frames_in frames_processed frames_dropped frames_rejected failures recoveries surfels '
-                'frames_track_only problem').split()
+                'frames_track_only arrival_delay_s queue_wait_s problem').split()
         write_atomic(os.path.join(self.out_dir, 'health.csv'),
                      ','.join(cols) + '\n' + ''.join(','.join(str(v).replace(',', ';') for v in r) + '\n'
                                                      for r in health))
@@ -184,6 +191,8 @@ class Recorder(object):
         last = health[-1] if health else None
         lat = np.array([r[9] for r in ok]) if ok else np.zeros(0)
         proc = np.array([r[8] for r in ok]) if ok else np.zeros(0)
+        arrival = np.array([r[18] for r in ok]) if ok else np.zeros(0)
+        waited = np.array([r[19] for r in ok]) if ok else np.zeros(0)
         proc_fused = np.array([r[8] for r in ok if r[7]])
         proc_track = np.array([r[8] for r in ok if not r[7]])
         summary = {
@@ -194,11 +203,18 @@ class Recorder(object):
             'surfels': last[16] if last else 0, 'frames_track_only': last[17] if last else 0,
             'latency_median_s': float(np.median(lat)) if lat.size else None,
             'latency_p90_s': float(np.percentile(lat, 90)) if lat.size else None,
+            'arrival_delay_median_s': float(np.median(arrival)) if arrival.size else None,
+            'arrival_delay_p90_s': float(np.percentile(arrival, 90)) if arrival.size else None,
+            'queue_wait_median_s': float(np.median(waited)) if waited.size else None,
+            'queue_wait_p90_s': float(np.percentile(waited, 90)) if waited.size else None,
             'processing_median_s': float(np.median(proc)) if proc.size else None,
             'processing_p90_s': float(np.percentile(proc, 90)) if proc.size else None,
             'processing_fused_median_s': float(np.median(proc_fused)) if proc_fused.size else None,
             'processing_track_only_median_s': float(np.median(proc_track)) if proc_track.size else None,
             'ground_truth_poses': len(gt),
+            # simulated seconds per wall second between the first and the last frame
+            'realtime_factor_achieved': ((span[1][1] - span[0][1]) / (span[1][0] - span[0][0])
+                                         if span[0] and span[1][0] > span[0][0] else None),
         }
         write_atomic(os.path.join(self.out_dir, 'summary.json'), json.dumps(summary, indent=2) + '\n')
         if not res.success:

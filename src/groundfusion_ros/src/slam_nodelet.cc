@@ -393,6 +393,8 @@ void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& probl
     h.fused = last_result_.fused;
     h.processing_time_s = last_result_.frame.times.total_ms * 1e-3;
     h.latency_s = last_latency_s_;
+    h.arrival_delay_s = last_arrival_delay_s_;
+    h.queue_wait_s = last_queue_wait_s_;
   }
   h.frames_in = static_cast<uint32_t>(frames_in_);
   h.frames_processed = static_cast<uint32_t>(frames_processed_);
@@ -482,7 +484,7 @@ void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
       pending_.pop_front();
       ++frames_dropped_;
     }
-    pending_.push_back(PendingFrame{rgb_msg, depth_msg, info_msg, ros::WallTime::now()});
+    pending_.push_back(PendingFrame{rgb_msg, depth_msg, info_msg, ros::WallTime::now(), ros::Time::now()});
   }
   pending_cv_.notify_one();
 }
@@ -504,16 +506,20 @@ void SlamNodelet::processLoop() {
     const bool update_map = config_.track_only_backlog_s <= 0.0 ||
                             backlog_s <= config_.track_only_backlog_s ||
                             track_only_run_ >= config_.max_track_only_frames;
-    processFrame(f.rgb, f.depth, f.info, update_map);
+    processFrame(f.rgb, f.depth, f.info, update_map, (f.arrived_ros - f.depth->header.stamp).toSec(),
+                 backlog_s);
   }
 }
 
 void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                                const sensor_msgs::ImageConstPtr& depth_msg,
-                               const sensor_msgs::CameraInfoConstPtr& info_msg, bool update_map) {
+                               const sensor_msgs::CameraInfoConstPtr& info_msg, bool update_map,
+                               double arrival_delay_s, double queue_wait_s) {
   const ros::WallTime w_start = ros::WallTime::now();
   std::unique_lock<std::mutex> lock(mutex_);
   const ros::WallTime w_locked = ros::WallTime::now();
+  last_arrival_delay_s_ = arrival_delay_s;
+  last_queue_wait_s_ = queue_wait_s;
   ++frames_in_;
   const ros::Time stamp = depth_msg->header.stamp;
   auto reject = [&](const std::string& why) {

@@ -72,6 +72,7 @@ SimNodeConfig SimNodeConfig::load(const ros::NodeHandle& pnh) {
   readParam(pnh, "scenario", c.scenario);
   readParam(pnh, "world", c.world);
   readParam(pnh, "realtime_factor", c.realtime_factor);
+  readParam(pnh, "max_lag_s", c.max_lag_s);
   readParam(pnh, "drive_script", c.drive_script);
   readParam(pnh, "shutdown_when_done", c.shutdown_when_done);
   readParam(pnh, "cmd_timeout_s", c.cmd_timeout_s);
@@ -104,6 +105,7 @@ SimNodeConfig SimNodeConfig::load(const ros::NodeHandle& pnh) {
     c.world = named;
   }
   if (!(c.realtime_factor >= 0.0) || !std::isfinite(c.realtime_factor)) bad("realtime_factor", "must be >= 0");
+  if (!(c.max_lag_s >= 0.0) || !std::isfinite(c.max_lag_s)) bad("max_lag_s", "must be >= 0");
   if (!(c.cmd_timeout_s > 0.0)) bad("cmd_timeout_s", "must be > 0");
   if (!(c.start_time_s > 0.0)) bad("start_time_s", "must be > 0 (stamp 0 means 'latest' in TF)");
   if (c.depth_encoding != "16UC1" && c.depth_encoding != "32FC1") {
@@ -354,7 +356,9 @@ int SimNode::run() {
            use_sim_time_ ? "simulated time on /clock" : "wall-clock time", config_.realtime_factor,
            config_.drive_script ? "scripted drive" : "driven by /mobile_base/commands/velocity");
 
-  const auto wall_start = std::chrono::steady_clock::now();
+  auto wall_start = std::chrono::steady_clock::now();
+  // Slowing down changes stamps relative to the wall clock: only in simulated time.
+  const bool slow_down = use_sim_time_ && config_.max_lag_s > 0.0;
   long cam_count = 0, odom_count = 0;
   double done_since_s = -1.0;
   while (ros::ok()) {
@@ -362,8 +366,19 @@ int SimNode::run() {
     const double t_next = std::min(t_cam, t_odom);
     if (config_.duration_s > 0.0 && t_next > config_.duration_s) break;
     if (config_.realtime_factor > 0.0) {
-      const auto due = wall_start + std::chrono::duration<double>(t_next / config_.realtime_factor);
-      std::this_thread::sleep_until(due);
+      const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>(t_next / config_.realtime_factor));
+      const auto now = std::chrono::steady_clock::now();
+      const double lag_s = std::chrono::duration<double>(now - due).count();
+      if (slow_down && lag_s > config_.max_lag_s) {
+        wall_start += now - due;  // this event is on time from now on; no burst
+        slowed_s_ += lag_s;
+        ++slowdowns_;
+        ROS_WARN_THROTTLE(10.0, "simulation %.0f ms behind real time (rendering short of CPU): simulated time "
+                          "slows down (%.2f s in all so far)", 1e3 * lag_s, slowed_s_);
+      } else {
+        std::this_thread::sleep_until(due);
+      }
     }
     if (t_next > sim_->timeS()) sim_->step(t_next - sim_->timeS());
     const ros::Time stamp = stampOf(t_next);
@@ -397,6 +412,12 @@ int SimNode::run() {
   }
   ROS_INFO("simulation ended at t = %.2f s: %lu frames published, %lu dropped", sim_->timeS(),
            frames_published_, frames_dropped_);
+  if (slowdowns_ > 0) {
+    ROS_INFO("the simulation fell more than max_lag_s = %.3f s behind real time %lu times and slowed "
+             "down by %.2f s in all (achieved real-time factor %.3f of %.2f)",
+             config_.max_lag_s, slowdowns_, slowed_s_,
+             sim_->timeS() / (sim_->timeS() / config_.realtime_factor + slowed_s_), config_.realtime_factor);
+  }
   return 0;
 }
 

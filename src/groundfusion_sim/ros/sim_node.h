@@ -45,6 +45,11 @@ struct SimNodeConfig {
   std::string scenario;               // scenario YAML: a path or a name in config/scenarios/
   std::string world;                  // optional: replaces the scenario's world (path or name)
   double realtime_factor = 1.0;       // simulated seconds per wall second; 0 = unpaced
+  // With /use_sim_time: when the simulation falls further behind its schedule
+  // than this (wall seconds; rendering starved of CPU), simulated time slows
+  // down instead of catching up with a burst of frames, as Gazebo does and as
+  // a camera never delivers faster than its rate. 0: catch up.
+  double max_lag_s = 0.25;
   bool drive_script = false;          // drive the scenario's scripted drive
   bool shutdown_when_done = false;    // exit once the script is done (+ settle_s)
   double cmd_timeout_s = 0.6;         // stop the base without a command for this long
@@ -99,6 +104,8 @@ class SimNode {
   nav_msgs::Path gt_path_;
   double next_path_publish_s_ = 0.0;
   unsigned long frames_published_ = 0, frames_dropped_ = 0;
+  double slowed_s_ = 0.0;        // wall time added to the schedule (max_lag_s)
+  unsigned long slowdowns_ = 0;  // times the schedule was moved
 };
 
 }  // namespace sim

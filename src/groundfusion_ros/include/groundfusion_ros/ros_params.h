@@ -60,7 +60,7 @@ struct SlamNodeConfig {
   // Frames waiting for the processing thread; a frame arriving at a full queue
   // drops the oldest one (counted in frames_dropped). Six absorb the bursts in
   // which frames arrive on a loaded machine; the track-only frames drain them.
-  int max_queued_frames = 6;
+  int max_queued_frames = 15;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics

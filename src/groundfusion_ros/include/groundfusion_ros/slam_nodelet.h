@@ -82,9 +82,11 @@ class SlamNodelet : public nodelet::Nodelet {
   void onFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
                const sensor_msgs::CameraInfoConstPtr& info);
   void processLoop();  // the processing thread
-  // update_map = false: tracked only (see track_only_backlog_s).
+  // update_map = false: tracked only (see track_only_backlog_s). arrival_delay_s
+  // (image stamp -> synchronised, ROS time) and queue_wait_s (wall) go into ~health.
   void processFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
-                    const sensor_msgs::CameraInfoConstPtr& info, bool update_map);
+                    const sensor_msgs::CameraInfoConstPtr& info, bool update_map, double arrival_delay_s,
+                    double queue_wait_s);
   void publishDiagnostics(const ros::TimerEvent&);
   void publishMapCloud(const ros::TimerEvent&);
   void exportLoop();  // the background OctoMap / grid thread
@@ -140,6 +142,8 @@ class SlamNodelet : public nodelet::Nodelet {
   std::string last_problem_;
   groundfusion::SystemFrameResult last_result_;
   double last_latency_s_ = 0.0;
+  double last_arrival_delay_s_ = 0.0;  // image stamp -> onFrame (ROS time)
+  double last_queue_wait_s_ = 0.0;     // onFrame -> processing started (wall time)
   std::vector<groundfusion::KeyframeDepth> keyframes_;
   FloorFit floor_;  // last floor fit of the exporter (diagnostics)
   unsigned long frames_in_ = 0, frames_processed_ = 0, frames_rejected_ = 0;
@@ -152,6 +156,7 @@ class SlamNodelet : public nodelet::Nodelet {
     sensor_msgs::ImageConstPtr rgb, depth;
     sensor_msgs::CameraInfoConstPtr info;
     ros::WallTime arrived;  // when the synchroniser delivered it
+    ros::Time arrived_ros;  // the same in ROS time (simulated time in simulation)
   };
   std::mutex pending_mutex_;
   std::condition_variable pending_cv_;
