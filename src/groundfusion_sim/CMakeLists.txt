@@ -63,8 +63,10 @@ add_executable(simulate_dataset tools/simulate_dataset.cc)
 target_link_libraries(simulate_dataset groundfusion_sim_core)
 add_executable(render_benchmark tools/render_benchmark.cc)
 target_link_libraries(render_benchmark groundfusion_sim_core)
+add_executable(octomap_benchmark tools/octomap_benchmark.cc)
+target_link_libraries(octomap_benchmark groundfusion_sim_core)
 
-install(TARGETS groundfusion_sim_core simulate_dataset render_benchmark
+install(TARGETS groundfusion_sim_core simulate_dataset render_benchmark octomap_benchmark
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -145,6 +145,28 @@ TEST_F(OctoMapExportTest, GridProjectsTheHeightBand) {
   EXPECT_EQ(g2.at(cx, cy), 100);
 }
 
+TEST_F(OctoMapExportTest, GridFromVoxelsEqualsGridFromTree) {
+  // The nodelet's periodic /map skips the tree: the same grid, cell for cell.
+  const VoxelOccupancy voxels = classifyVoxels(roomSurfels(0.02), keyframes_, SE3(), config_);
+  const auto tree = buildOctoMap(voxels, config_);
+  EXPECT_EQ(tree->getNumLeafNodes(), tree_->getNumLeafNodes());
+  for (double floor_z : {0.0, -0.1}) {
+    OccupancyGridConfig gc;
+    gc.floor_z_m = floor_z;
+    const OccupancyGrid2D a = projectToGrid(*tree, gc), b = projectToGrid(voxels, gc);
+    EXPECT_EQ(a.width, b.width);
+    EXPECT_EQ(a.height, b.height);
+    EXPECT_DOUBLE_EQ(a.origin_x_m, b.origin_x_m);
+    EXPECT_DOUBLE_EQ(a.origin_y_m, b.origin_y_m);
+    EXPECT_TRUE(a.data == b.data) << "floor " << floor_z;
+    EXPECT_GT(b.count(100), 100u);
+    if (floor_z == 0.0) {
+      EXPECT_GT(b.count(0), 100u);  // (below the floor, the floor fills the band)
+    }
+  }
+  EXPECT_EQ(projectToGrid(VoxelOccupancy(), OccupancyGridConfig()).width, 0);
+}
+
 TEST_F(OctoMapExportTest, MapServerFiles) {
   const OccupancyGrid2D g = projectToGrid(*tree_, OccupancyGridConfig());
   const std::string base = tempDir() + "/map";
@@ -173,6 +195,96 @@ TEST_F(OctoMapExportTest, MapServerFiles) {
   EXPECT_NE(ss.str().find("resolution: 0.05"), std::string::npos);
   EXPECT_THROW(writeMapServerFiles(g, "/nonexistent_dir/map"), std::runtime_error);
   EXPECT_THROW(writeMapServerFiles(OccupancyGrid2D(), base), std::runtime_error);
+}
+
+// The plain carving the build approximates: every ray cast to its own end
+// point, every voxel it crosses updated once per ray (OctoMap updateNode).
+std::unique_ptr<octomap::OcTree> perRayReference(const std::vector<Eigen::Vector3f>& surfels,
+                                                 const std::vector<KeyframeDepth>& keyframes,
+                                                 const OctoMapConfig& c) {
+  auto tree = std::make_unique<octomap::OcTree>(c.resolution_m);
+  tree->setProbMiss(c.prob_miss);
+  tree->setClampingThresMin(c.clamping_min);
+  tree->setClampingThresMax(c.clamping_max);
+  octomap::KeySet occupied;
+  for (const Eigen::Vector3f& p : surfels) occupied.insert(tree->coordToKey(p.x(), p.y(), p.z()));
+  octomap::KeyRay ray;
+  for (const KeyframeDepth& kf : keyframes) {
+    const Eigen::Vector3d o = kf.T_W_C.translation();
+    for (int v = 0; v < kf.depth_m.rows; v += c.ray_step_px) {
+      for (int u = 0; u < kf.depth_m.cols; u += c.ray_step_px) {
+        double z = kf.depth_m.at<float>(v, u);
+        const double range = z * kf.camera.backProject(u, v, 1.0).norm();
+        const bool cut = range > c.max_range_m;
+        if (cut) z *= c.max_range_m / range;
+        const Eigen::Vector3d e = kf.T_W_C * kf.camera.backProject(u, v, z);
+        if (!tree->computeRayKeys(octomap::point3d(o.x(), o.y(), o.z()), octomap::point3d(e.x(), e.y(), e.z()),
+                                  ray)) {
+          continue;
+        }
+        size_t n = ray.size() - (cut || ray.size() == 0 ? 0 : 1), i = 0;
+        for (auto it = ray.begin(); it != ray.end() && i < n; ++it, ++i) {
+          if (!occupied.count(*it)) tree->updateNode(*it, false, true);
+        }
+      }
+    }
+  }
+  for (const octomap::OcTreeKey& k : occupied) tree->setNodeValue(k, octomap::logodds(c.clamping_max), true);
+  tree->updateInnerOccupancy();
+  return tree;
+}
+
+TEST_F(OctoMapExportTest, AgreesWithPerRayCarving) {
+  // One ray per end voxel instead of one per pixel: the same occupied cells;
+  // free cells only inside the room, covering about as much of it as the
+  // plain per-ray carving (both sample the free space along sparse rays).
+  const auto ref = perRayReference(roomSurfels(0.02), keyframes_, config_);
+  size_t ref_free = 0, ref_occ = 0, occ_missing = 0, free = 0, free_outside = 0;
+  for (auto it = ref->begin_leafs(); it != ref->end_leafs(); ++it) {
+    if (!ref->isNodeOccupied(*it)) {
+      ++ref_free;
+      continue;
+    }
+    ++ref_occ;
+    const octomap::OcTreeNode* n = tree_->search(it.getKey());
+    if (!n || !tree_->isNodeOccupied(n)) ++occ_missing;
+  }
+  const double half = 0.5 * config_.resolution_m;
+  for (auto it = tree_->begin_leafs(); it != tree_->end_leafs(); ++it) {
+    if (tree_->isNodeOccupied(*it)) continue;
+    ++free;
+    if (std::abs(it.getX()) > kX + half || std::abs(it.getY()) > kY + half || it.getZ() < -half ||
+        it.getZ() > kZ + half) {
+      ++free_outside;
+    }
+  }
+  EXPECT_GT(ref_free, 1000u);
+  EXPECT_EQ(occ_missing, 0u) << "of " << ref_occ;
+  EXPECT_EQ(free_outside, 0u) << "of " << free;
+  EXPECT_GT(free, ref_free * 9 / 10) << "reference " << ref_free;
+  EXPECT_LT(free, ref_free * 11 / 10) << "reference " << ref_free;
+  // Fewer rays than pixels: nearby pixels end in the same voxel.
+  size_t pixels = 0;
+  for (const KeyframeDepth& kf : keyframes_) {
+    pixels += static_cast<size_t>((kf.depth_m.rows + config_.ray_step_px - 1) / config_.ray_step_px) *
+              ((kf.depth_m.cols + config_.ray_step_px - 1) / config_.ray_step_px);
+  }
+  EXPECT_LT(stats_.rays_cast, pixels);
+}
+
+TEST_F(OctoMapExportTest, FreeLogOddsCountKeyframes) {
+  // A voxel in front of the camera, crossed by many rays of one keyframe, gets
+  // one miss per keyframe (as OctoMap's insertPointCloud), clamped.
+  const octomap::point3d p(0.5, 0.0, 1.1);  // 0.5 m ahead of the camera looking along +x
+  for (int copies : {1, 2, 3, 8}) {
+    const std::vector<KeyframeDepth> kfs(copies, keyframes_[0]);
+    const auto tree = buildOctoMap(roomSurfels(0.02), kfs, SE3(), config_);
+    const octomap::OcTreeNode* n = tree->search(p);
+    ASSERT_NE(n, nullptr) << copies;
+    const float expected = std::max(octomap::logodds(config_.clamping_min),
+                                    copies * octomap::logodds(config_.prob_miss));
+    EXPECT_NEAR(n->getLogOdds(), expected, 1e-5) << copies << " keyframes";
+  }
 }
 
 TEST(OctoMapConfigTest, Validation) {

@@ -4,22 +4,101 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
-#include <unordered_map>
+#include <vector>
 
 #include "groundfusion_core/io/atomic_file.h"
 
 namespace groundfusion {
+namespace {
+
+// Counts per OctoMap key (three 16-bit indices packed in 48 bits) in an
+// open-addressing table with linear probing: the build's inner loop touches a
+// voxel key per ray step, and std::unordered_map's node per entry made that
+// pointer chasing the cost of the build. Iteration order is deterministic.
+class KeyCounter {
+ public:
+  static std::uint64_t pack(const octomap::OcTreeKey& k) {
+    return static_cast<std::uint64_t>(k[0]) | static_cast<std::uint64_t>(k[1]) << 16 |
+           static_cast<std::uint64_t>(k[2]) << 32;
+  }
+  static octomap::OcTreeKey unpack(std::uint64_t p) {
+    return octomap::OcTreeKey(p & 0xffff, (p >> 16) & 0xffff, (p >> 32) & 0xffff);
+  }
+  explicit KeyCounter(size_t capacity = 1 << 16) { allocate(capacity); }
+  /// Adds `n` to the key's count; true if the key was not there.
+  bool add(std::uint64_t key, int n = 1) {
+    if (2 * (size_ + 1) > keys_.size()) allocate(2 * keys_.size());
+    size_t i = slot(key);
+    while (keys_[i] != kEmpty && keys_[i] != key) i = (i + 1) & mask_;
+    const bool fresh = keys_[i] == kEmpty;
+    if (fresh) {
+      keys_[i] = key;
+      ++size_;
+    }
+    counts_[i] += n;
+    return fresh;
+  }
+  /// The key's count, 0 if absent.
+  int count(std::uint64_t key) const {
+    for (size_t i = slot(key);; i = (i + 1) & mask_) {
+      if (keys_[i] == key) return counts_[i];
+      if (keys_[i] == kEmpty) return 0;
+    }
+  }
+  /// Empties the table, keeping its capacity.
+  void clear() {
+    if (size_ == 0) return;
+    std::fill(keys_.begin(), keys_.end(), kEmpty);
+    std::fill(counts_.begin(), counts_.end(), 0);
+    size_ = 0;
+  }
+  size_t size() const { return size_; }
+  template <typename F>
+  void forEach(F&& f) const {
+    for (size_t i = 0; i < keys_.size(); ++i) {
+      if (keys_[i] != kEmpty) f(keys_[i], counts_[i]);
+    }
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
+  size_t slot(std::uint64_t key) const { return (key * 0x9E3779B97F4A7C15ULL) >> shift_; }
+  void allocate(size_t capacity) {  // capacity: a power of two
+    std::vector<std::uint64_t> old_keys = std::move(keys_);
+    std::vector<int> old_counts = std::move(counts_);
+    keys_.assign(capacity, kEmpty);
+    counts_.assign(capacity, 0);
+    mask_ = capacity - 1;
+    shift_ = 64;
+    for (size_t c = capacity; c > 1; c >>= 1) --shift_;
+    size_ = 0;
+    for (size_t i = 0; i < old_keys.size(); ++i) {
+      if (old_keys[i] != kEmpty) add(old_keys[i], old_counts[i]);
+    }
+  }
+  std::vector<std::uint64_t> keys_;
+  std::vector<int> counts_;
+  size_t size_ = 0, mask_ = 0;
+  int shift_ = 64;
+};
+
+}  // namespace
 
 void OctoMapConfig::validate() const {
   auto fail = [](const std::string& w) { throw std::invalid_argument("OctoMapConfig: " + w); };
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) fail("resolution_m must be > 0");
   if (min_surfels_per_voxel < 1) fail("min_surfels_per_voxel must be >= 1");
   if (!(max_range_m > 0.0)) fail("max_range_m must be > 0");
+  if (max_range_m > 256.0 * resolution_m) {
+    fail("max_range_m (" + std::to_string(max_range_m) + ") must be at most 256 voxels (resolution_m " +
+         std::to_string(resolution_m) + ")");
+  }
   if (ray_step_px < 1) fail("ray_step_px must be >= 1");
   if (!(prob_miss > 0.0 && prob_miss < 0.5)) fail("prob_miss must be in (0, 0.5)");
   if (!(clamping_min > 0.0 && clamping_min < 0.5)) fail("clamping_min must be in (0, 0.5)");
@@ -37,19 +116,16 @@ void OccupancyGridConfig::validate() const {
   if (!(occupied_threshold > 0.0 && occupied_threshold < 1.0)) fail("occupied_threshold must be in (0, 1)");
 }
 
-std::unique_ptr<octomap::OcTree> buildOctoMap(const std::vector<Eigen::Vector3f>& surfels_W,
-                                              const std::vector<KeyframeDepth>& keyframes,
-                                              const SE3& T_out_W, const OctoMapConfig& config,
-                                              OctoMapStats* stats) {
+VoxelOccupancy classifyVoxels(const std::vector<Eigen::Vector3f>& surfels_W,
+                              const std::vector<KeyframeDepth>& keyframes, const SE3& T_out_W,
+                              const OctoMapConfig& config, OctoMapStats* stats) {
   config.validate();
-  auto tree = std::make_unique<octomap::OcTree>(config.resolution_m);
-  tree->setProbMiss(config.prob_miss);
-  tree->setClampingThresMin(config.clamping_min);
-  tree->setClampingThresMax(config.clamping_max);
+  // An empty tree for the key <-> coordinate conversions.
+  const auto tree = std::make_unique<octomap::OcTree>(config.resolution_m);
   OctoMapStats st;
 
   // Occupied voxels first, as a key set, so free carving can skip them.
-  std::unordered_map<octomap::OcTreeKey, int, octomap::OcTreeKey::KeyHash> surfel_count;
+  KeyCounter surfel_count(1 << 20);
   const Eigen::Matrix3f R = T_out_W.rotation().cast<float>();
   const Eigen::Vector3f t = T_out_W.translation().cast<float>();
   for (const Eigen::Vector3f& p_W : surfels_W) {
@@ -57,33 +133,59 @@ std::unique_ptr<octomap::OcTree> buildOctoMap(const std::vector<Eigen::Vector3f>
     const Eigen::Vector3f p = R * p_W + t;
     octomap::OcTreeKey key;
     if (!tree->coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) continue;
-    ++surfel_count[key];
+    surfel_count.add(KeyCounter::pack(key));
     ++st.surfels_used;
   }
 
-  // Free space by ray casting from each keyframe.
+  // Free space by ray casting from each keyframe, counted per voxel: a voxel
+  // crossed by the rays of k keyframes gets k misses (OctoMap's
+  // insertPointCloud semantics: one update per voxel and scan), applied once
+  // at the end as k * logodds(prob_miss), clamped, which equals k successive
+  // clamped updates. Rays whose end points fall into the same voxel are cast
+  // once, to that voxel's centre (insertPointCloud's `discretize`): nearby
+  // pixels cross the same voxels, and on the office_loop drive this cuts the
+  // rays ~5x and the build ~15x (bench/results/octomap_build.md).
+  KeyCounter free_count(1 << 20);
+  // The voxels one keyframe's rays cross, once each: a bitmap of the cube of
+  // voxels the rays can reach around the camera (cache-friendly, as steps along
+  // a ray are neighbours), and the list of the voxels set, to count and reset.
+  const int reach = static_cast<int>(std::ceil(config.max_range_m / config.resolution_m)) + 2;
+  const int side = 2 * reach + 1;
+  std::vector<std::uint64_t> seen((static_cast<size_t>(side) * side * side + 63) / 64, 0);
+  std::vector<std::uint64_t> crossed;
+  octomap::KeySet surface_ends, cut_ends;
   octomap::KeyRay ray;
-  for (const KeyframeDepth& kf : keyframes) {
+  for (size_t k = 0; k < keyframes.size(); ++k) {
+    const KeyframeDepth& kf = keyframes[k];
     if (kf.depth_m.empty() || kf.depth_m.type() != CV_32FC1) continue;
     const SE3 T_out_C = T_out_W * kf.T_W_C;
     const Eigen::Vector3d o = T_out_C.translation();
     const octomap::point3d origin(o.x(), o.y(), o.z());
+    surface_ends.clear();
+    cut_ends.clear();
+    crossed.clear();
+    const octomap::OcTreeKey ok = tree->coordToKey(origin);
+    auto bit = [&](const octomap::OcTreeKey& key) {
+      return (static_cast<size_t>(key[2] - ok[2] + reach) * side + (key[1] - ok[1] + reach)) * side +
+             (key[0] - ok[0] + reach);
+    };
     for (int v = 0; v < kf.depth_m.rows; v += config.ray_step_px) {
       const float* row = kf.depth_m.ptr<float>(v);
       for (int u = 0; u < kf.depth_m.cols; u += config.ray_step_px) {
         double z = row[u];
         if (!(z > 0.0) || !std::isfinite(z)) continue;
         Eigen::Vector3d dir = kf.camera.backProject(u, v, 1.0);
-        double range = z * dir.norm();
+        const double range = z * dir.norm();
         bool cut = false;
         if (range > config.max_range_m) {
           z *= config.max_range_m / range;
-          range = config.max_range_m;
           cut = true;
         }
         const Eigen::Vector3d e = T_out_C * kf.camera.backProject(u, v, z);
-        const octomap::point3d end(e.x(), e.y(), e.z());
-        if (!tree->computeRayKeys(origin, end, ray)) continue;
+        octomap::OcTreeKey end_key;
+        if (!tree->coordToKeyChecked(octomap::point3d(e.x(), e.y(), e.z()), end_key)) continue;
+        if (!(cut ? cut_ends : surface_ends).insert(end_key).second) continue;  // voxel already cast
+        if (!tree->computeRayKeys(origin, tree->keyToCoord(end_key), ray)) continue;
         ++st.rays_cast;
         size_t n = ray.size();
         // computeRayKeys excludes the end voxel; also spare the voxel before the
@@ -91,25 +193,75 @@ std::unique_ptr<octomap::OcTree> buildOctoMap(const std::vector<Eigen::Vector3f>
         if (!cut && n > 0) --n;
         size_t i = 0;
         for (auto it = ray.begin(); it != ray.end() && i < n; ++it, ++i) {
-          if (surfel_count.count(*it)) continue;
-          tree->updateNode(*it, false, true);
+          const size_t b = bit(*it);
+          std::uint64_t& word = seen[b >> 6];
+          const std::uint64_t mask = std::uint64_t(1) << (b & 63);
+          if (word & mask) continue;
+          word |= mask;
+          crossed.push_back(KeyCounter::pack(*it));
         }
       }
     }
-  }
-  const float occupied_logodds = octomap::logodds(config.clamping_max);
-  for (const auto& [key, count] : surfel_count) {
-    if (count < config.min_surfels_per_voxel) continue;
-    tree->setNodeValue(key, occupied_logodds, true);
-  }
-  tree->updateInnerOccupancy();
-  for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) {
-    if (tree->isNodeOccupied(*it)) {
-      ++st.occupied_leaves;
-    } else {
-      ++st.free_leaves;
+    for (const std::uint64_t key : crossed) {
+      free_count.add(key);  // one miss per keyframe
+      const size_t b = bit(KeyCounter::unpack(key));
+      seen[b >> 6] &= ~(std::uint64_t(1) << (b & 63));
     }
   }
+  VoxelOccupancy out;
+  out.resolution_m = config.resolution_m;
+  out.voxels.reserve(free_count.size() + surfel_count.size());
+  auto add = [&](std::uint64_t packed, float log_odds) {
+    const octomap::OcTreeKey key = KeyCounter::unpack(packed);
+    out.voxels.push_back({key, log_odds, tree->keyToCoord(key[0]), tree->keyToCoord(key[1]),
+                          tree->keyToCoord(key[2])});
+  };
+  const float miss_logodds = octomap::logodds(config.prob_miss);
+  const float free_logodds_min = octomap::logodds(config.clamping_min);
+  free_count.forEach([&](std::uint64_t key, int keyframes_seen) {
+    if (surfel_count.count(key) > 0) return;  // occupied wins: no free update where a surfel lies
+    add(key, std::max(free_logodds_min, keyframes_seen * miss_logodds));
+    ++st.free_leaves;
+  });
+  const float occupied_logodds = octomap::logodds(config.clamping_max);
+  surfel_count.forEach([&](std::uint64_t key, int count) {
+    if (count < config.min_surfels_per_voxel) return;
+    add(key, occupied_logodds);
+    ++st.occupied_leaves;
+  });
+  if (stats) *stats = st;
+  return out;
+}
+
+std::unique_ptr<octomap::OcTree> buildOctoMap(const VoxelOccupancy& voxels, const OctoMapConfig& config,
+                                              OctoMapStats* stats) {
+  config.validate();
+  auto tree = std::make_unique<octomap::OcTree>(config.resolution_m);
+  tree->setProbMiss(config.prob_miss);
+  tree->setClampingThresMin(config.clamping_min);
+  tree->setClampingThresMax(config.clamping_max);
+  for (const VoxelOccupancy::Voxel& v : voxels.voxels) tree->setNodeValue(v.key, v.log_odds, true);
+  tree->updateInnerOccupancy();
+  if (stats) {
+    stats->occupied_leaves = stats->free_leaves = 0;
+    for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) {
+      if (tree->isNodeOccupied(*it)) {
+        ++stats->occupied_leaves;
+      } else {
+        ++stats->free_leaves;
+      }
+    }
+  }
+  return tree;
+}
+
+std::unique_ptr<octomap::OcTree> buildOctoMap(const std::vector<Eigen::Vector3f>& surfels_W,
+                                              const std::vector<KeyframeDepth>& keyframes,
+                                              const SE3& T_out_W, const OctoMapConfig& config,
+                                              OctoMapStats* stats) {
+  OctoMapStats st;
+  const VoxelOccupancy voxels = classifyVoxels(surfels_W, keyframes, T_out_W, config, &st);
+  auto tree = buildOctoMap(voxels, config, &st);
   if (stats) *stats = st;
   return tree;
 }
@@ -142,15 +294,15 @@ size_t OccupancyGrid2D::count(int8_t value) const {
   return static_cast<size_t>(std::count(data.begin(), data.end(), value));
 }
 
-OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridConfig& config) {
-  config.validate();
+namespace {
+
+// The grid from cells (centre x y z, edge size, occupancy probability) listed
+// by `forEach(f)`, over the box [min, max] in x and y.
+template <typename ForEach>
+OccupancyGrid2D gridFromCells(double res, double minx, double miny, double maxx, double maxy,
+                              const OccupancyGridConfig& config, ForEach&& forEach) {
   OccupancyGrid2D g;
-  g.resolution_m = tree.getResolution();
-  if (tree.size() == 0) return g;
-  double minx, miny, minz, maxx, maxy, maxz;
-  tree.getMetricMin(minx, miny, minz);
-  tree.getMetricMax(maxx, maxy, maxz);
-  const double res = g.resolution_m;
+  g.resolution_m = res;
   g.origin_x_m = std::floor(minx / res) * res;
   g.origin_y_m = std::floor(miny / res) * res;
   g.width = static_cast<int>(std::ceil((maxx - g.origin_x_m) / res - 1e-9));
@@ -161,20 +313,19 @@ OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridCo
   const double z_lo = config.floor_z_m + config.min_obstacle_height_m;
   const double z_hi = config.floor_z_m + config.max_obstacle_height_m;
   std::vector<uint8_t> occ(g.data.size(), 0), fre(g.data.size(), 0);
-  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
-    const double half = 0.5 * it.getSize();
-    const double cz = it.getZ();
-    if (cz + half <= z_lo || cz - half >= z_hi) continue;
-    const bool occupied = it->getOccupancy() > config.occupied_threshold;
+  forEach([&](double x, double y, double z, double size, double occupancy) {
+    const double half = 0.5 * size;
+    if (z + half <= z_lo || z - half >= z_hi) return;
+    const bool occupied = occupancy > config.occupied_threshold;
     // A pruned leaf may cover several grid cells.
-    const int x0 = static_cast<int>(std::floor((it.getX() - half - g.origin_x_m) / res + 1e-6));
-    const int y0 = static_cast<int>(std::floor((it.getY() - half - g.origin_y_m) / res + 1e-6));
-    const int n = std::max(1, static_cast<int>(std::lround(it.getSize() / res)));
+    const int x0 = static_cast<int>(std::floor((x - half - g.origin_x_m) / res + 1e-6));
+    const int y0 = static_cast<int>(std::floor((y - half - g.origin_y_m) / res + 1e-6));
+    const int n = std::max(1, static_cast<int>(std::lround(size / res)));
     for (int dy = 0; dy < n; ++dy) {
       for (int dx = 0; dx < n; ++dx) {
-        const int x = x0 + dx, y = y0 + dy;
-        if (x < 0 || y < 0 || x >= g.width || y >= g.height) continue;
-        const size_t i = static_cast<size_t>(y) * g.width + x;
+        const int cx = x0 + dx, cy = y0 + dy;
+        if (cx < 0 || cy < 0 || cx >= g.width || cy >= g.height) continue;
+        const size_t i = static_cast<size_t>(cy) * g.width + cx;
         if (occupied) {
           occ[i] = 1;
         } else {
@@ -182,9 +333,50 @@ OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridCo
         }
       }
     }
-  }
+  });
   for (size_t i = 0; i < g.data.size(); ++i) g.data[i] = occ[i] ? 100 : (fre[i] ? 0 : -1);
   return g;
+}
+
+}  // namespace
+
+OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridConfig& config) {
+  config.validate();
+  if (tree.size() == 0) {
+    OccupancyGrid2D g;
+    g.resolution_m = tree.getResolution();
+    return g;
+  }
+  double minx, miny, minz, maxx, maxy, maxz;
+  tree.getMetricMin(minx, miny, minz);
+  tree.getMetricMax(maxx, maxy, maxz);
+  return gridFromCells(tree.getResolution(), minx, miny, maxx, maxy, config, [&](auto&& cell) {
+    for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
+      cell(it.getX(), it.getY(), it.getZ(), it.getSize(), it->getOccupancy());
+    }
+  });
+}
+
+OccupancyGrid2D projectToGrid(const VoxelOccupancy& voxels, const OccupancyGridConfig& config) {
+  config.validate();
+  if (voxels.voxels.empty()) {
+    OccupancyGrid2D g;
+    g.resolution_m = voxels.resolution_m;
+    return g;
+  }
+  const double half = 0.5 * voxels.resolution_m;
+  double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+  for (const VoxelOccupancy::Voxel& v : voxels.voxels) {
+    minx = std::min(minx, v.x - half);
+    miny = std::min(miny, v.y - half);
+    maxx = std::max(maxx, v.x + half);
+    maxy = std::max(maxy, v.y + half);
+  }
+  return gridFromCells(voxels.resolution_m, minx, miny, maxx, maxy, config, [&](auto&& cell) {
+    for (const VoxelOccupancy::Voxel& v : voxels.voxels) {
+      cell(v.x, v.y, v.z, voxels.resolution_m, octomap::probability(v.log_odds));
+    }
+  });
 }
 
 void writeMapServerFiles(const OccupancyGrid2D& grid, const std::string& basename) {

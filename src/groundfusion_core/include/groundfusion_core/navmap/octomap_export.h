@@ -4,9 +4,12 @@
 // OctoMap (buildOctoMap): occupied cells are the voxels that contain at least
 // `min_surfels_per_voxel` stable surfels; free cells are the voxels traversed by
 // rays from keyframe camera centres through their (subsampled) depth pixels,
-// up to one voxel before the measured surface. Occupied wins: a voxel with
-// surfels is set to the clamping maximum after all free updates, so grazing
-// rays cannot erase a wall. Everything is expressed in an output frame given by
+// up to one voxel before the measured surface (one ray per end voxel and
+// keyframe, to its centre; a free voxel's log-odds are the number of keyframes
+// whose rays cross it times logodds(prob_miss), clamped: OctoMap's
+// insertPointCloud with `discretize`). Occupied wins: a voxel with surfels is
+// never free; it is set to the clamping maximum, so grazing rays cannot erase
+// a wall. Everything is expressed in an output frame given by
 // T_out_W (e.g. the gravity-aligned ROS map frame), metres.
 //
 // 2D grid (projectToGrid): a column of the OctoMap is occupied if any occupied
@@ -62,6 +65,28 @@ struct OctoMapStats {
   size_t rays_cast = 0;
 };
 
+/// The OctoMap's voxels before they go into a tree: every known voxel (free
+/// or occupied) at the finest level with its log-odds and centre (output frame).
+struct VoxelOccupancy {
+  struct Voxel {
+    octomap::OcTreeKey key;
+    float log_odds;
+    double x, y, z;  // centre, metres (as the tree's leaf iterator)
+  };
+  double resolution_m = 0.05;
+  std::vector<Voxel> voxels;
+};
+
+/// Classifies the voxels from surfel positions (world frame W) and keyframes
+/// (the work of buildOctoMap without the tree). stats: voxel counts.
+VoxelOccupancy classifyVoxels(const std::vector<Eigen::Vector3f>& surfels_W,
+                              const std::vector<KeyframeDepth>& keyframes, const SE3& T_out_W,
+                              const OctoMapConfig& config, OctoMapStats* stats = nullptr);
+
+/// The OctoMap of classified voxels (stats: leaf counts of the pruned tree).
+std::unique_ptr<octomap::OcTree> buildOctoMap(const VoxelOccupancy& voxels, const OctoMapConfig& config,
+                                              OctoMapStats* stats = nullptr);
+
 /// Builds the OctoMap from surfel positions (world frame W) and keyframes.
 std::unique_ptr<octomap::OcTree> buildOctoMap(const std::vector<Eigen::Vector3f>& surfels_W,
                                               const std::vector<KeyframeDepth>& keyframes,
@@ -97,6 +122,9 @@ struct OccupancyGrid2D {
 };
 
 OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridConfig& config);
+/// The same grid straight from the classified voxels (no tree to build): the
+/// SLAM nodelet's periodic /map update.
+OccupancyGrid2D projectToGrid(const VoxelOccupancy& voxels, const OccupancyGridConfig& config);
 
 /// Writes `<basename>.pgm` and `<basename>.yaml` (map_server format: image
 /// path, resolution, origin [x, y, yaw], negate 0, occupied_thresh 0.65,
