@@ -1,6 +1,7 @@
 #!/bin/bash
 # `make bench`: every benchmark of the stack, results in bench/results/.
 #   - sim_render.md/.json   simulator renderer fps (issue 3)
+#   - octomap_build.md/.json the nodelet's periodic OctoMap / grid build (issue 6)
 #   - tracking.md/.csv/.json dense pipeline vs OpenCV / Open3D peers (issue 4)
 #   - slam_latency.md/.json the nodelet with the live simulator: frames, latency (issue 6)
 #   - evo_crosscheck.txt    evaluate_trajectory against evo (issue 2)
@@ -29,6 +30,10 @@ fi
 status=0
 echo "== simulator renderer (bench/sim/run_render_benchmark.sh)"
 bash bench/sim/run_render_benchmark.sh || status=1
+
+echo "== OctoMap build (octomap_benchmark, office_loop keyframes)"
+devel/lib/groundfusion_sim/octomap_benchmark --output bench/results/octomap_build.md \
+  --output bench/results/octomap_build.json || status=1
 
 echo "== dense tracking vs peers (bench/tracking/run.sh)"
 bash bench/tracking/run.sh bench/results || status=1

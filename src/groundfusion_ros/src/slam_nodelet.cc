@@ -679,7 +679,7 @@ void SlamNodelet::exportLoop() {
       export_requested_ = false;
     }
     try {
-      const MapSnapshot s = takeSnapshot(true);
+      MapSnapshot s = takeSnapshot(true);
       if (s.positions_W.empty()) continue;
       const ros::WallTime t0 = ros::WallTime::now();
       gf::OctoMapStats stats;
@@ -687,6 +687,7 @@ void SlamNodelet::exportLoop() {
       nav_msgs::OccupancyGrid grid_msg;
       visualization_msgs::MarkerArray markers;
       std::exception_ptr failure;
+      const bool with_markers = markers_pub_.getNumSubscribers() > 0;
       // The build and the messages at idle priority. Publishing stays here at
       // normal priority: roscpp serialises a latched message inside publish()
       // while holding its process-wide topic lock, which the tracking thread
@@ -699,13 +700,19 @@ void SlamNodelet::exportLoop() {
         try {
           // Levelled on the floor for the grid (see map_outputs.h); the markers use the same tree.
           floor = fitFloor(s, config_.floor_z_m);
-          const std::unique_ptr<octomap::OcTree> tree =
-              buildMapOctoMap(levelled(s, floor), octomapConfig(), &stats);
+          if (floor.ok) s.T_map_W = floor.T_level_map * s.T_map_W;  // levelled(), without copying the surfels
+          // The grid straight from the voxels; the tree (hundreds of thousands of
+          // nodes) only for the markers, when a viewer subscribes (the next
+          // export, octomap_period_s later, serves one that subscribes later).
+          const gf::VoxelOccupancy voxels =
+              gf::classifyVoxels(s.positions_W, s.keyframes, s.T_map_W, octomapConfig(), &stats);
           const ros::Time stamp = ros::Time::now();
-          grid_msg = toOccupancyGridMsg(gf::projectToGrid(*tree, gridConfig()), config_.map_frame,
-                                        stamp, config_.floor_z_m);
-          markers = octomapMarkers(*tree, config_.map_frame, stamp, config_.floor_z_m,
-                                   config_.floor_z_m + config_.max_obstacle_height_m);
+          grid_msg = toOccupancyGridMsg(gf::projectToGrid(voxels, gridConfig()), config_.map_frame, stamp,
+                                        config_.floor_z_m);
+          if (with_markers) {
+            markers = octomapMarkers(*gf::buildOctoMap(voxels, octomapConfig()), config_.map_frame, stamp,
+                                     config_.floor_z_m, config_.floor_z_m + config_.max_obstacle_height_m);
+          }
         } catch (...) {
           failure = std::current_exception();
         }
@@ -717,8 +724,8 @@ void SlamNodelet::exportLoop() {
         floor_ = floor;
       }
       grid_pub_.publish(grid_msg);
-      markers_pub_.publish(markers);
-      NODELET_DEBUG("OctoMap: %zu occupied / %zu free leaves from %zu surfels and %zu keyframes in %.2f s",
+      if (with_markers) markers_pub_.publish(markers);
+      NODELET_DEBUG("OctoMap export: %zu occupied / %zu free voxels from %zu surfels and %zu keyframes in %.2f s",
                     stats.occupied_leaves, stats.free_leaves, stats.surfels_used, s.keyframes.size(),
                     (ros::WallTime::now() - t0).toSec());
     } catch (const std::exception& e) {
