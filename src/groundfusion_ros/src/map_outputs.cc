@@ -249,9 +249,12 @@ SaveResult saveMapFiles(const std::string& directory, const MapSnapshot& s,
     const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomap_config, &stats);
     gf::writeOctoMapBinary(*tree, (tmp / "map.bt").string());
     const FloorFit floor = fitFloor(s, grid_config.floor_z_m);
-    const std::unique_ptr<octomap::OcTree> level_tree =
-        floor.ok ? buildMapOctoMap(levelled(s, floor), octomap_config) : nullptr;
-    const gf::OccupancyGrid2D grid = gf::projectToGrid(floor.ok ? *level_tree : *tree, grid_config);
+    // The grid of the floor-levelled voxels (no second tree, no copy of the surfels).
+    const gf::OccupancyGrid2D grid =
+        floor.ok ? gf::projectToGrid(gf::classifyVoxels(s.positions_W, s.keyframes, floor.T_level_map * s.T_map_W,
+                                                        octomap_config),
+                                     grid_config)
+                 : gf::projectToGrid(*tree, grid_config);
     gf::writeMapServerFiles(grid, (tmp / "map").string());
     gf::writeTrajectoryTum((tmp / "trajectory.txt").string(), s.trajectory_map,
                            "groundfusion camera poses T_map_C: timestamp tx ty tz qx qy qz qw");

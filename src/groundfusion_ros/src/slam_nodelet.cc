@@ -698,7 +698,7 @@ void SlamNodelet::exportLoop() {
           setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
         }
         try {
-          // Levelled on the floor for the grid (see map_outputs.h); the markers use the same tree.
+          // Levelled on the floor for the grid and the markers (see map_outputs.h).
           floor = fitFloor(s, config_.floor_z_m);
           if (floor.ok) s.T_map_W = floor.T_level_map * s.T_map_W;  // levelled(), without copying the surfels
           // The grid straight from the voxels; the tree (hundreds of thousands of
