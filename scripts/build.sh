@@ -5,9 +5,12 @@ set -eo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 mkdir -p logs
+# PIPESTATUS right after the pipeline (a `|| true` would replace it with true's).
+set +e
 catkin build --no-status --summarize "$@" 2>&1 | tee logs/catkin_build.log | \
-  grep -E "^(Starting|Finished|Failed|Errors|Warnings)|error:|warning:" || true
+  grep -E "^(Starting|Finished|Failed|Errors|Warnings)|error:|warning:"
 rc=${PIPESTATUS[0]}
+set -e
 if [ "$rc" -ne 0 ]; then
   echo "catkin build failed (rc=$rc); see logs/catkin_build.log and logs/<package>/"
   exit "$rc"
