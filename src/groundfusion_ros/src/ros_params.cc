@@ -137,6 +137,12 @@ void SlamNodeConfig::validate() const {
   if (!(octomap_max_range_m > 0.0) || !std::isfinite(octomap_max_range_m)) {
     invalid("octomap_max_range_m", str(octomap_max_range_m), "must be > 0");
   }
+  // The export's rays are at most 256 voxels long (OctoMapConfig::validate).
+  if (octomap_max_range_m > 256.0 * octomap_resolution_m) {
+    invalid("octomap_max_range_m", str(octomap_max_range_m),
+            "contradicts octomap_resolution_m = " + str(octomap_resolution_m) +
+                " (at most 256 voxels: octomap_max_range_m <= 256 * octomap_resolution_m)");
+  }
   if (octomap_ray_step_px < 1) invalid("octomap_ray_step_px", str(octomap_ray_step_px), "must be >= 1");
   if (!(keyframe_distance_m >= 0.0) || !std::isfinite(keyframe_distance_m)) {
     invalid("keyframe_distance_m", str(keyframe_distance_m), "must be >= 0");

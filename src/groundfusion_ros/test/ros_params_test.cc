@@ -91,6 +91,18 @@ TEST(RosParamsTest, InvalidValuesRefused) {
     EXPECT_THROW(loadSlamNodeConfig(nh), ParameterError);
   }
   {
+    ros::NodeHandle nh = freshNamespace("octomap_range");
+    nh.setParam("octomap_resolution_m", 0.01);
+    nh.setParam("octomap_max_range_m", 4.0);  // 400 voxels
+    try {
+      loadSlamNodeConfig(nh);
+      ADD_FAILURE() << "a 400-voxel OctoMap ray accepted";
+    } catch (const ParameterError& e) {
+      EXPECT_NE(std::string(e.what()).find("octomap_max_range_m"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("octomap_resolution_m"), std::string::npos) << e.what();
+    }
+  }
+  {
     ros::NodeHandle nh = freshNamespace("track_only_run");
     nh.setParam("max_track_only_frames", 0);
     try {
