@@ -374,8 +374,10 @@ int SimNode::run() {
         wall_start += now - due;  // this event is on time from now on; no burst
         slowed_s_ += lag_s;
         ++slowdowns_;
-        ROS_WARN_THROTTLE(10.0, "simulation %.0f ms behind real time (rendering short of CPU): simulated time "
-                          "slows down (%.2f s in all so far)", 1e3 * lag_s, slowed_s_);
+        ROS_WARN_THROTTLE(10.0, "simulation %.0f ms behind real time at t = %.2f s (rendering short of CPU: the "
+                          "last camera frame took %.0f ms to render and publish, the slowest so far %.0f ms, "
+                          "for a %.0f ms period): simulated time slows down (%.2f s in all so far)",
+                          1e3 * lag_s, t_next, last_camera_ms_, max_camera_ms_, 1e3 * cam_period, slowed_s_);
       } else {
         std::this_thread::sleep_until(due);
       }
@@ -402,7 +404,10 @@ int SimNode::run() {
       ++odom_count;
     }
     if (t_cam <= t_next) {
+      const auto c0 = std::chrono::steady_clock::now();
       publishCamera(stamp);
+      last_camera_ms_ = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+      max_camera_ms_ = std::max(max_camera_ms_, last_camera_ms_);
       ++cam_count;
     }
     if (config_.drive_script && config_.shutdown_when_done && sim_->scriptFinished()) {

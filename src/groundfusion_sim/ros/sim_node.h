@@ -106,6 +106,7 @@ class SimNode {
   unsigned long frames_published_ = 0, frames_dropped_ = 0;
   double slowed_s_ = 0.0;        // wall time added to the schedule (max_lag_s)
   unsigned long slowdowns_ = 0;  // times the schedule was moved
+  double last_camera_ms_ = 0.0, max_camera_ms_ = 0.0;  // wall time of publishCamera (render + publish)
 };
 
 }  // namespace sim
