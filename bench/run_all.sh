@@ -3,7 +3,7 @@
 #   - sim_render.md/.json   simulator renderer fps (issue 3)
 #   - octomap_build.md/.json the nodelet's periodic OctoMap / grid build (issue 6)
 #   - tracking.md/.csv/.json dense pipeline vs OpenCV / Open3D peers (issue 4)
-#   - slam_latency.md/.json the nodelet with the live simulator: frames, latency (issue 6)
+#   - slam_latency.md/.json the nodelet with the live simulator, 3 runs and their median: frames, latency (issue 6)
 #   - evo_crosscheck.txt    evaluate_trajectory against evo (issue 2)
 # The peers' Python packages (evo, open3d) go into a virtualenv under
 # build/bench_venv (PyPI), created on first use; GF_BENCH_NO_VENV=1 skips it
