@@ -14,6 +14,9 @@
   <arg name="out_dir" default="/tmp/groundfusion_demo"/>
   <arg name="fusion_mode" default="adaptive"/>
   <arg name="max_duration_s" default="300.0"/>
+  <!-- The SLAM at idle CPU priority (scripts/run_idle.sh): the simulated Kinect is
+       hardware on the robot and must not be slowed down by the SLAM it feeds. -->
+  <arg name="slam_idle" default="true"/>
 
   <include file="$(dirname)/sim.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -24,6 +27,7 @@
   </include>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>
+    <arg if="$(arg slam_idle)" name="manager_prefix" value="$(dirname)/../scripts/run_idle.sh"/>
   </include>
   <!-- Records ground truth and health, saves the map at the end, ends the launch;
        also places the ground-truth tree under map (map -> gt_world) for rviz. -->

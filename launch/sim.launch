@@ -11,6 +11,9 @@
   <arg name="duration_s" default="0.0"/>
   <arg name="depth_encoding" default="16UC1"/>
   <arg name="rviz" default="false"/>
+  <!-- The renderer's OpenMP threads. 1 by default: next to the SLAM on two cores a
+       two-thread render was no faster (~25 ms a frame either way) and waits for a second core. -->
+  <arg name="render_threads" default="1"/>
   <arg name="rviz_config" default="$(dirname)/../rviz/sim.rviz"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
@@ -25,6 +28,7 @@
     <param name="depth_encoding" value="$(arg depth_encoding)"/>
     <!-- The renderer's OpenMP threads sleep between frames (the SLAM shares the cores). -->
     <env name="OMP_WAIT_POLICY" value="passive"/>
+    <env name="OMP_NUM_THREADS" value="$(arg render_threads)"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>

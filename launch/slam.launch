@@ -15,11 +15,14 @@
   <arg name="extrinsic_source" default="tf"/>
   <arg name="shutdown_octomap_path" default=""/>
   <arg name="map_publish_period_s" default="1.0"/>
+  <!-- A launch-prefix for the manager, e.g. "$(dirname)/../scripts/run_idle.sh" (the
+       demo's: the SLAM then takes only the CPU the simulator leaves). -->
+  <arg name="manager_prefix" default=""/>
 
   <!-- OpenMP threads sleep between parallel regions instead of spinning: the
        camera driver (or the simulator) needs the same two cores. -->
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
-        output="screen">
+        output="screen" launch-prefix="$(arg manager_prefix)">
     <env name="OMP_WAIT_POLICY" value="passive"/>
   </node>
   <node pkg="nodelet" type="nodelet" name="slam" args="load groundfusion_ros/SlamNodelet $(arg manager)"
