@@ -105,5 +105,7 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   # Drives the live node with velocity commands; checks rates, TF and motion.
   add_rostest(test/ros/sim_node.test)
+  # Bad parameters (max_lag_s, realtime_factor, ...) refused at start-up, named.
+  add_rostest(test/ros/sim_node_bad_params.test)
 endif()
 # ---- end ROS node ----
