@@ -86,11 +86,17 @@ class BadInputTest(unittest.TestCase):
         cls.odom_thread.start()
         cls.rgb, cls.depth = make_scene()
         deadline = time.monotonic() + 20.0
-        while cls.rgb_pub.get_num_connections() == 0 or cls.info_pub.get_num_connections() == 0:
+        # The nodelet (in /manager) subscribed to the images and to /tf (the
+        # odometry; the standalone node's /tf subscription does not count), so
+        # the first good frame finds odom -> base_footprint on a loaded machine.
+        def manager_on_tf():
+            return any(getattr(c, 'endpoint_id', '') == '/manager' for c in cls.tf.pub_tf.impl.connections)
+        while (cls.rgb_pub.get_num_connections() == 0 or cls.info_pub.get_num_connections() == 0 or
+               not manager_on_tf()):
             if time.monotonic() > deadline:
-                raise RuntimeError('the SLAM nodelet did not subscribe')
+                raise RuntimeError('the SLAM nodelet did not subscribe to the images and /tf')
             time.sleep(0.1)
-        time.sleep(0.5)
+        time.sleep(1.0)
 
     @classmethod
     def tearDownClass(cls):
