@@ -214,6 +214,30 @@ TEST(DenseTrackerTest, StartsFromTheInitialGuess) {
   expectPoseNear(r.T_W_C, T_W_C, 1e-3, 0.1);
 }
 
+TEST(DenseTrackerTest, ExcessiveMotionIsTheStepFromTheGuess) {
+  // 35 cm and 10 degrees from the reference, beyond the 0.3 m bound: a correct
+  // estimate from a close guess (the odometry after dropped frames) is fine,
+  // while a step of 1 cm from the guess fails a 5 mm bound.
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::room();
+  const SE3 T_W_R;
+  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0);
+  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  const SE3 T_W_C = poseFrom({0.30, 0.0, 0.18}, {0.0, 10.0 * kDeg, 0.0});
+  const TrackingFrame cur = trackingFrame(scene.render(cam, T_W_C, 1.0), cam, 3);
+  const SE3 guess = poseFrom({0.29, 0.0, 0.18}, {0.0, 9.7 * kDeg, 0.0});
+  ASSERT_GT(T_W_C.translation().norm(), DenseTrackerConfig().max_motion_translation_m);
+  const TrackingResult r = DenseTracker{DenseTrackerConfig()}.track(cur, pyr, T_W_R, guess);
+  ASSERT_TRUE(r.ok()) << r.message;
+  expectPoseNear(r.T_W_C, T_W_C, 1e-3, 0.1);
+
+  DenseTrackerConfig strict;
+  strict.max_motion_translation_m = 0.005;
+  const TrackingResult s = DenseTracker{strict}.track(cur, pyr, T_W_R, guess);
+  EXPECT_EQ(s.status, TrackingStatus::kExcessiveMotion) << s.message;
+  EXPECT_NE(s.message.find("from the initial guess"), std::string::npos) << s.message;
+}
+
 TEST(DenseTrackerTest, EmptyOrMismatchedReferenceIsReportedNotThrown) {
   const PinholeCamera cam;
   const SyntheticScene scene = SyntheticScene::room();

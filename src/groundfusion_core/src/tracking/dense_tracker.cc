@@ -465,6 +465,7 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   TrackingResult result;
   result.T_W_C = T_W_C_guess;
   result.T_R_C = T_W_R.inverse() * T_W_C_guess;
+  const SE3 T_R_C_guess = result.T_R_C;
   const int levels = config_.num_levels;
   if (static_cast<int>(reference.size()) < levels ||
       static_cast<int>(frame.vertices.size()) < levels) {
@@ -609,7 +610,11 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   }
 
   std::ostringstream msg;
-  const double dt = T_R_C.translation().norm(), dr = T_R_C.angle();
+  // The step from the initial guess (the odometry motion, or the last pose):
+  // a correct estimate of a large motion that the guess predicted (frames
+  // dropped during a turn) is not a divergence.
+  const SE3 step = T_R_C_guess.inverse() * T_R_C;
+  const double dt = step.translation().norm(), dr = step.angle();
   if (degenerate || !have_last) {
     result.status = TrackingStatus::kDegenerate;
     msg << "normal equations could not be solved at level 0 (" << h.icp_inliers << " ICP inliers, "
@@ -620,7 +625,7 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
         << config_.min_inliers << " and ratio " << config_.min_inlier_ratio;
   } else if (dt > config_.max_motion_translation_m || dr > config_.max_motion_rotation_rad) {
     result.status = TrackingStatus::kExcessiveMotion;
-    msg << "motion of " << dt << " m / " << dr << " rad from the reference exceeds "
+    msg << "step of " << dt << " m / " << dr << " rad from the initial guess exceeds "
         << config_.max_motion_translation_m << " m / " << config_.max_motion_rotation_rad << " rad";
   } else {
     result.status = TrackingStatus::kOk;

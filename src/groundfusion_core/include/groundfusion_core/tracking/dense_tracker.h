@@ -81,7 +81,8 @@ struct DenseTrackerConfig {
   double weak_eigenvalue_ratio = 1e-3;
   /// Failure: fewer inliers (absolute / fraction of valid pixels) at level 0
   /// (both counted on the evaluated pixels, see level0_stride),
-  /// or a step larger than these bounds, marks the result as failed.
+  /// or a step larger than these bounds from the initial guess (the odometry
+  /// motion, or the last pose without odometry), marks the result as failed.
   int min_inliers = 500;
   double min_inlier_ratio = 0.15;
   double max_motion_translation_m = 0.3;
