@@ -37,7 +37,7 @@ tracker:
   weak_eigenvalue_ratio: 1.0e-3
   min_inliers: 500
   min_inlier_ratio: 0.15
-  max_motion_translation_m: 0.3
+  max_motion_translation_m: 0.3  # failure: a step this large from the initial guess (odometry motion, or the last pose)
   max_motion_rotation_rad: 0.5
 
 map:

@@ -17,6 +17,9 @@
   <!-- The SLAM at idle CPU priority (scripts/run_idle.sh): the simulated Kinect is
        hardware on the robot and must not be slowed down by the SLAM it feeds. -->
   <arg name="slam_idle" default="true"/>
+  <!-- The simulator pinned to one CPU (scripts/run_pinned.sh; with slam_idle, its
+       single render thread then keeps its CPU and its cache). -->
+  <arg name="sim_pinned" default="true"/>
 
   <include file="$(dirname)/sim.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -24,6 +27,7 @@
     <arg name="realtime_factor" value="$(arg realtime_factor)"/>
     <arg name="drive_script" value="true"/>
     <arg name="rviz" value="false"/>
+    <arg if="$(arg sim_pinned)" name="launch_prefix" value="$(dirname)/../scripts/run_pinned.sh"/>
   </include>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>

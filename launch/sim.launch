@@ -14,10 +14,12 @@
   <!-- The renderer's OpenMP threads. 1 by default: next to the SLAM on two cores a
        two-thread render was no faster (~25 ms a frame either way) and waits for a second core. -->
   <arg name="render_threads" default="1"/>
+  <!-- A launch-prefix for sim_node, e.g. "$(dirname)/../scripts/run_pinned.sh" (the demo's). -->
+  <arg name="launch_prefix" default=""/>
   <arg name="rviz_config" default="$(dirname)/../rviz/sim.rviz"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
-  <node pkg="groundfusion_sim" type="sim_node" name="groundfusion_sim" output="screen"
+  <node pkg="groundfusion_sim" type="sim_node" name="groundfusion_sim" output="screen" launch-prefix="$(arg launch_prefix)"
         required="$(arg shutdown_when_done)">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="world" value="$(arg world)"/>
