@@ -26,6 +26,7 @@
 #include "groundfusion_sim/dataset_writer.h"
 #include "groundfusion_sim/scenario.h"
 #include "groundfusion_sim/simulator.h"
+#include "tool_args.h"
 
 namespace {
 
@@ -48,23 +49,17 @@ int main(int argc, char** argv) {
   std::string scenario_path = defaultConfigDir() + "/scenarios/office_loop.yaml";
   std::vector<std::string> outputs;
   int repeat = 5, max_keyframes = 400;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "octomap_benchmark: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+  ToolArgs args("octomap_benchmark", argc, argv);
+  std::string a;
+  while (args.next(&a)) {
     if (a == "--scenario") {
-      scenario_path = next();
+      scenario_path = args.value();
     } else if (a == "--repeat") {
-      repeat = std::atoi(next().c_str());
+      repeat = args.intValue();
     } else if (a == "--max-keyframes") {
-      max_keyframes = std::atoi(next().c_str());
+      max_keyframes = args.intValue();
     } else if (a == "--output") {
-      outputs.push_back(next());
+      outputs.push_back(args.value());
     } else {
       std::fprintf(stderr,
                    "usage: octomap_benchmark [--scenario FILE] [--repeat N] [--max-keyframes N] "

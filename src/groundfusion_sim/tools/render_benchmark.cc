@@ -24,6 +24,7 @@
 #include "groundfusion_sim/renderer.h"
 #include "groundfusion_sim/scenario.h"
 #include "groundfusion_sim/simulator.h"
+#include "tool_args.h"
 
 namespace {
 
@@ -68,25 +69,19 @@ int main(int argc, char** argv) {
   std::string scenario_path = defaultConfigDir() + "/scenarios/office_loop.yaml";
   std::vector<std::string> outputs;
   int frames = 300, threads = 2, warmup = 10;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "render_benchmark: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+  ToolArgs args("render_benchmark", argc, argv);
+  std::string a;
+  while (args.next(&a)) {
     if (a == "--scenario") {
-      scenario_path = next();
+      scenario_path = args.value();
     } else if (a == "--frames") {
-      frames = std::atoi(next().c_str());
+      frames = args.intValue();
     } else if (a == "--threads") {
-      threads = std::atoi(next().c_str());
+      threads = args.intValue();
     } else if (a == "--warmup") {
-      warmup = std::atoi(next().c_str());
+      warmup = args.intValue();
     } else if (a == "--output") {
-      outputs.push_back(next());
+      outputs.push_back(args.value());
     } else {
       std::fprintf(stderr,
                    "usage: render_benchmark [--scenario FILE] [--frames N] [--threads N] "
