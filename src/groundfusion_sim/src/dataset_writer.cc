@@ -15,6 +15,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_sim/simulator.h"
 #include "groundfusion_sim/world_truth.h"
 
@@ -28,15 +29,6 @@ using Clock = std::chrono::steady_clock;
 std::string fmt(const char* f, double v) {
   char b[64];
   std::snprintf(b, sizeof(b), f, v);
-  return b;
-}
-
-std::string tumLine(double t, const SE3& T) {
-  const Eigen::Quaterniond q = T.quaternion();
-  const Eigen::Vector3d& p = T.translation();
-  char b[256];
-  std::snprintf(b, sizeof(b), "%.6f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", t, p.x(), p.y(), p.z(),
-                q.x(), q.y(), q.z(), q.w());
   return b;
 }
 
@@ -122,12 +114,9 @@ DatasetSummary writeDataset(const Scenario& scenario_in, const std::string& scen
   DatasetSummary sum;
   std::string rgb_txt = "# color images\n# file: '" + sc.name + "' (groundfusion_sim)\n# timestamp filename\n";
   std::string depth_txt = "# depth maps\n# file: '" + sc.name + "' (groundfusion_sim)\n# timestamp filename\n";
-  std::string gt_txt = "# ground truth trajectory of the camera optical frame, T_W_C in the world frame\n"
-                       "# timestamp tx ty tz qx qy qz qw\n";
-  std::string gtb_txt = "# ground truth trajectory of base_footprint, T_W_B in the world frame\n"
-                        "# timestamp tx ty tz qx qy qz qw\n";
-  std::string odo_txt = "# Kobuki odometry of base_footprint in the odom frame (start pose = origin)\n"
-                        "# timestamp x y yaw\n";
+  // Written by the core's TUM / odometry writers (the formats run_dataset reads).
+  std::vector<StampedPose> gt, gt_base;
+  std::vector<OdometrySample> odo_samples;
   std::string frames_txt;
   double last_odom_t = -1.0;
   double finish_t = -1.0;
@@ -141,10 +130,8 @@ DatasetSummary writeDataset(const Scenario& scenario_in, const std::string& scen
     const OdometryReading odo = sim.odometry();
     if (odo.t_s != last_odom_t) {
       last_odom_t = odo.t_s;
-      char b[128];
-      std::snprintf(b, sizeof(b), "%.6f %.6f %.6f %.9f\n", odo.t_s, odo.x_m, odo.y_m, odo.yaw_rad);
-      odo_txt += b;
-      gtb_txt += tumLine(t, sim.groundTruthBasePose());
+      odo_samples.push_back({odo.t_s, odo.x_m, odo.y_m, odo.yaw_rad});
+      gt_base.push_back({t, sim.groundTruthBasePose()});
       ++sum.odometry_samples;
       if (has_script) {
         const auto cmd = sim.scriptedCommand();
@@ -161,7 +148,7 @@ DatasetSummary writeDataset(const Scenario& scenario_in, const std::string& scen
       RenderedFrame f = sim.renderFrame();
       sum.render_s += std::chrono::duration<double>(Clock::now() - r0).count();
       const std::string stamp = fmt("%.6f", f.t_s);
-      gt_txt += tumLine(f.t_s, sim.groundTruthCameraPose());
+      gt.push_back({f.t_s, sim.groundTruthCameraPose()});
       if (f.dropped) {
         frames_txt += std::to_string(f.index) + " " + stamp + "\n";
         ++sum.dropped;
@@ -230,9 +217,12 @@ DatasetSummary writeDataset(const Scenario& scenario_in, const std::string& scen
 
   writeText(tmp + "/rgb.txt", rgb_txt);
   writeText(tmp + "/depth.txt", depth_txt);
-  writeText(tmp + "/groundtruth.txt", gt_txt);
-  writeText(tmp + "/groundtruth_base.txt", gtb_txt);
-  writeText(tmp + "/odometry.txt", odo_txt);
+  writeTrajectoryTum(tmp + "/groundtruth.txt", gt,
+                     "ground truth trajectory of the camera optical frame, T_W_C in the world frame");
+  writeTrajectoryTum(tmp + "/groundtruth_base.txt", gt_base,
+                     "ground truth trajectory of base_footprint, T_W_B in the world frame");
+  writeOdometry(tmp + "/odometry.txt", odo_samples,
+                "Kobuki odometry of base_footprint in the odom frame (start pose = origin)");
   writeText(tmp + "/intrinsics.txt", intr.str());
   writeText(tmp + "/extrinsics.yaml", ext.str());
   writeText(tmp + "/frames.txt", frames_hdr + frames_txt);
