@@ -22,6 +22,7 @@ Parameters (~): out_dir (required), save_service (/slam/save_map), health_topic
 (/slam/health), still_s (3.0), settle_s (2.0), max_duration_s (300.0, simulated),
 gt_alignment (true).
 """
+import collections
 import json
 import math
 import os
@@ -36,6 +37,13 @@ from nav_msgs.msg import Odometry
 from groundfusion_msgs.msg import TrackingHealth
 from groundfusion_msgs.srv import SaveMap
 from sensor_msgs.msg import CameraInfo
+
+
+# One ~health message as recorded (health.csv has these columns, in this order).
+HealthRow = collections.namedtuple('HealthRow', (
+    'stamp state fusion_mode weight distance icp_inlier_ratio icp_rmse_m fused processing_time_s '
+    'latency_s frames_in frames_processed frames_dropped frames_rejected failures recoveries surfels '
+    'frames_track_only arrival_delay_s queue_wait_s problem').split())
 
 
 def write_atomic(path, text):
@@ -151,11 +159,9 @@ class Recorder(object):
             if self.first_health is None:
                 self.first_health = now
             self.last_health = now
-            self.health.append((msg.header.stamp.to_sec(), msg.state, msg.fusion_mode, msg.weight, msg.distance,
-                                msg.icp_inlier_ratio, msg.icp_rmse_m, int(msg.fused), msg.processing_time_s,
-                                msg.latency_s, msg.frames_in, msg.frames_processed, msg.frames_dropped,
-                                msg.frames_rejected, msg.failures, msg.recoveries, msg.surfels, msg.frames_track_only,
-                                msg.arrival_delay_s, msg.queue_wait_s, msg.problem))
+            self.health.append(HealthRow(
+                stamp=msg.header.stamp.to_sec(), fused=int(msg.fused),
+                **{f: getattr(msg, f) for f in HealthRow._fields if f not in ('stamp', 'fused')}))
 
     def drive_done(self):
         with self.lock:
@@ -181,26 +187,24 @@ class Recorder(object):
                      ''.join('%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n' % r for r in gt))
         if camera is not None:
             write_atomic(os.path.join(self.out_dir, 'camera.txt'), '%d %d %.9g %.9g %.9g %.9g\n' % camera)
-        cols = ('stamp state fusion_mode weight distance icp_inlier_ratio icp_rmse_m fused processing_time_s '
-                'latency_s frames_in frames_processed frames_dropped frames_rejected failures recoveries surfels '
-                'frames_track_only arrival_delay_s queue_wait_s problem').split()
         write_atomic(os.path.join(self.out_dir, 'health.csv'),
-                     ','.join(cols) + '\n' + ''.join(','.join(str(v).replace(',', ';') for v in r) + '\n'
-                                                     for r in health))
-        ok = [r for r in health if not r[-1]]
+                     ','.join(HealthRow._fields) + '\n' +
+                     ''.join(','.join(str(v).replace(',', ';') for v in r) + '\n' for r in health))
+        ok = [r for r in health if not r.problem]
         last = health[-1] if health else None
-        lat = np.array([r[9] for r in ok]) if ok else np.zeros(0)
-        proc = np.array([r[8] for r in ok]) if ok else np.zeros(0)
-        arrival = np.array([r[18] for r in ok]) if ok else np.zeros(0)
-        waited = np.array([r[19] for r in ok]) if ok else np.zeros(0)
-        proc_fused = np.array([r[8] for r in ok if r[7]])
-        proc_track = np.array([r[8] for r in ok if not r[7]])
+
+        def values(field, rows=ok):
+            return np.array([getattr(r, field) for r in rows], dtype=float)
+
+        lat, proc = values('latency_s'), values('processing_time_s')
+        arrival, waited = values('arrival_delay_s'), values('queue_wait_s')
+        proc_fused = values('processing_time_s', [r for r in ok if r.fused])
+        proc_track = values('processing_time_s', [r for r in ok if not r.fused])
+        counters = ('frames_in', 'frames_processed', 'frames_dropped', 'frames_rejected', 'failures',
+                    'recoveries', 'surfels', 'frames_track_only')
         summary = {
             'save_success': bool(res.success), 'save_message': res.message, 'files': list(res.files),
-            'frames_in': last[10] if last else 0, 'frames_processed': last[11] if last else 0,
-            'frames_dropped': last[12] if last else 0, 'frames_rejected': last[13] if last else 0,
-            'failures': last[14] if last else 0, 'recoveries': last[15] if last else 0,
-            'surfels': last[16] if last else 0, 'frames_track_only': last[17] if last else 0,
+            **{c: getattr(last, c) if last else 0 for c in counters},
             'latency_median_s': float(np.median(lat)) if lat.size else None,
             'latency_p90_s': float(np.percentile(lat, 90)) if lat.size else None,
             'arrival_delay_median_s': float(np.median(arrival)) if arrival.size else None,
