@@ -299,8 +299,17 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
         md.append(f"3. `adaptive` has a lower map-to-surface error than `odometry` and `fixed` "
                   f"on office_loop: **{'holds' if office_ok else 'does not hold'}**; on at "
                   f"least half of the difficult scenarios: "
-                  f"**{'holds' if 2 * len(wins) >= len(diff) else 'does not hold'}** "
+                  f"**{'holds' if diff and 2 * len(wins) >= len(diff) else 'does not hold'}** "
                   f"({len(wins)} of {len(diff)}: {', '.join(wins) or 'none'}).")
+        md.append("   Map mean mm, adaptive / fixed / odometry (adaptive - fixed of each seed): " +
+                  "; ".join(
+                      f"{s} {1e3 * agg(s, 'adaptive', 'map_mean_m'):.2f} / "
+                      f"{1e3 * agg(s, 'fixed', 'map_mean_m'):.2f} / "
+                      f"{1e3 * agg(s, 'odometry', 'map_mean_m'):.2f} (" + ", ".join(
+                          f"{1e3 * (results[(s, seed, 'adaptive')]['map_mean_m'] - results[(s, seed, 'fixed')]['map_mean_m']):+.2f}"
+                          for seed in seeds_of.get(s, [])
+                          if (s, seed, "adaptive") in results and (s, seed, "fixed") in results) + ")"
+                      for s in (["office_loop"] if "office_loop" in done else []) + diff) + ".")
     md.append("")
     if pngs:
         md.append("## Plots (first seed of each scenario)\n")
