@@ -28,7 +28,9 @@ Definitions (also written into the table's header):
                 by the first estimated pose put on its true pose (drift
                 included); points beyond 10 cm are counted separately (beyond %).
   table         95th minus 5th percentile of the mapped heights on the table top,
-                5 cm inside its edges, within 10 cm of its height (paper Fig. 2).
+                5 cm inside its edges, within 10 cm of its height (paper Fig. 2);
+                mean over the tops with at least 100 mapped points (a top the
+                robot saw has thousands; a glimpsed one, a few dozen).
 """
 import argparse
 import csv
@@ -49,6 +51,7 @@ DIFFICULT = ["frame_drops", "pedestrians", "empty_hall", "low_texture",
 ALL_SCENARIOS = DIFFICULT + ["office_loop"]
 MODES = ["visual", "odometry", "fixed", "adaptive", "tight"]
 LOST_ATE_MAX_M = 0.10
+TABLE_MIN_POINTS = 100  # a table top is measured from at least this many map points
 
 
 def log(msg):
@@ -124,7 +127,7 @@ def evaluate_run(devel, dataset, run_dir, tables):
     run(cmd, os.path.join(run_dir, "evaluate_map.log"))
     with open(acc_json) as f:
         acc = json.load(f)
-    thick = [t["thickness_m"] for t in acc["tables"] if t["points"] >= 20]
+    thick = [t["thickness_m"] for t in acc["tables"] if t["points"] >= TABLE_MIN_POINTS]
     return {
         "ate_m": s.get("ate_rmse_m", float("nan")),
         "ate_max_m": s.get("ate_max_m", float("nan")),
