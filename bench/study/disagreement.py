@@ -112,12 +112,17 @@ def extrinsic(path):
         sys.exit(f"disagreement: {path}: no 4x4 nominal_T_B_C.matrix_row_major ({e})")
 
 
-def motions(dataset, visual_run, horizon=1):
-    """Arrays (d, e_vis, e_odo) over frames `horizon` apart in the visual run."""
-    gt = tum_poses(os.path.join(dataset, "groundtruth.txt"))
-    est = tum_poses(os.path.join(visual_run, "trajectory.txt"))
-    odo = Odometry(os.path.join(dataset, "odometry.txt"))
-    T_B_C = extrinsic(os.path.join(dataset, "extrinsics.yaml"))
+def load_run(dataset, visual_run):
+    """(truth, visual estimate, odometry, T_B_C) of one visual run, read once."""
+    return (tum_poses(os.path.join(dataset, "groundtruth.txt")),
+            tum_poses(os.path.join(visual_run, "trajectory.txt")),
+            Odometry(os.path.join(dataset, "odometry.txt")),
+            extrinsic(os.path.join(dataset, "extrinsics.yaml")))
+
+
+def motions(run, horizon, what):
+    """Arrays (d, e_vis, e_odo) over frames `horizon` apart in a load_run() run."""
+    gt, est, odo, T_B_C = run
     T_C_B = np.linalg.inv(T_B_C)
     stamps = sorted(est)
     d, ev, eo = [], [], []
@@ -134,7 +139,7 @@ def motions(dataset, visual_run, horizon=1):
         ev.append(np.linalg.norm(M_vis - M_true))
         eo.append(np.linalg.norm(M_odo - M_true))
     if not d:
-        sys.exit(f"disagreement: no frame of {visual_run} matches the ground truth of {dataset}")
+        sys.exit(f"disagreement: {what}: no frame pair {horizon} apart matches the ground truth")
     return np.array(d), np.array(ev), np.array(eo)
 
 
@@ -213,8 +218,9 @@ def main():
                 continue
             seen.add(scenario)
             out += [f"## {tag}", ""]
+            run = load_run(dataset, vis)
             for h in horizons:
-                d, ev, eo = motions(dataset, vis, h)
+                d, ev, eo = motions(run, h, vis)
                 out += [f"Motions over {h} frame{'s' if h > 1 else ''}:", ""]
                 out += table(d, ev, eo, cfg, math.sqrt(h), shipped=h == 1) + [""]
             found += 1
