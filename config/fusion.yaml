@@ -20,6 +20,16 @@ fusion:
   planar_sigma_z_m: 0.002
   planar_sigma_roll_pitch_rad: 0.002
   visual_sigma_m: 0.01
+  # Absolute planar-motion constraint (fixed, adaptive, tight): each tracked
+  # pose is pulled onto the motions a flat floor allows (turns about the floor
+  # normal, no height change), with the normal fitted in the depth images.
+  planar_weight: 0.9             # b: 0 off, 1 hard; information b / (1 - b) x the visual system's
+  planar_min_frames: 5           # floor fits averaged before the constraint applies
+  planar_fit_every_frames: 10    # then the floor is fitted in every 10th frame only
+  floor_max_range_m: 4.0         # floor points farther than this are not used
+  floor_max_tilt_rad: 0.1        # the fitted floor may tilt this much from the extrinsic's
+  floor_min_points: 400          # fewer floor points in an image: no fit
+  floor_band_sigmas: 3.0         # refits take points within this many depth-noise sigmas
 
 odometry:
   max_interpolation_gap_s: 0.1   # odometry at 50 Hz: a few lost samples are fine

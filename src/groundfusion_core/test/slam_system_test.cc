@@ -252,12 +252,80 @@ TEST_F(SlamSystemTest, OdometryTeleportAndTimeJumpAreReported) {
   EXPECT_GE(s.stats().odometry_events, 2);
 }
 
+TEST_F(SlamSystemTest, PlanarConstraintPutsTrackedPosesOnTheMeasuredFloor) {
+  // A camera 2 m above the base, pitched down by 0.3 rad, so that the room's
+  // floor (y = 2, y down) is in view. The scene frame is level: the base
+  // starts on the floor below the camera, which starts at the scene origin.
+  Eigen::Matrix3d R0;  // optical axes in the base frame, looking along base x
+  R0 << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  const SE3 T_B_C(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).matrix() * R0,
+                  Eigen::Vector3d(0.1, 0.0, 2.0));
+  const SE3 T_scene_B0(R0.transpose(), -(R0.transpose() * T_B_C.translation()));
+  const SE3 T_scene_C0 = T_scene_B0 * T_B_C;
+  auto truth = [&](double t) { return T_B_C.inverse() * basePose(0.0).inverse() * basePose(t) * T_B_C; };
+  const Eigen::Vector3d n_true = T_B_C.rotation().transpose() * Eigen::Vector3d::UnitZ();
+
+  auto run = [&](FusionMode mode, double planar_weight, SlamSystemStats* stats,
+                 Eigen::Vector3d* normal) {
+    SlamSystemConfig config = systemConfig(mode);
+    config.fusion.planar_weight = planar_weight;
+    SlamSystem s(config, T_B_C);
+    next_odo_t_ = 0.0;
+    std::vector<StampedPose> gt;
+    for (int i = 0; i < 30; ++i) {
+      const double t = i / 30.0;
+      feedOdometry(s, t + 0.03);
+      const RgbdFrame f = room_.render(smallCamera(), T_scene_C0 * truth(t), t, 0.001, 0.0015,
+                                       static_cast<uint32_t>(1000 * t + 1));
+      const SystemFrameResult r = s.processFrame(f);
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+      gt.push_back({t, truth(t)});
+      // The constraint applies once planar_min_frames floors were fitted
+      // (from the second frame: the first defines the world).
+      const bool expect_planar = planar_weight > 0.0 && mode != FusionMode::kVisual &&
+                                 i >= config.fusion.planar_min_frames - 1 && i > 0;
+      EXPECT_EQ(r.fusion.planar, expect_planar) << i;
+      if (expect_planar) {
+        const Eigen::Vector3d n = s.floorNormal().normal();
+        EXPECT_NEAR(n.dot(r.T_W_C.translation()), 0.0, 1e-9) << i;
+        EXPECT_LT((r.T_W_C.rotation() * n - n).norm(), 1e-9) << i;
+      }
+    }
+    *stats = s.stats();
+    *normal = s.floorNormal().normal();
+    return computeAte(gt, s.trajectory(), AteConfig{AlignmentType::kNone}).translation_m.rmse;
+  };
+  SlamSystemStats st_planar, st_fixed, st_visual;
+  Eigen::Vector3d n_planar, n_fixed, n_visual;
+  const double ate_planar = run(FusionMode::kFixed, 1.0, &st_planar, &n_planar);
+  const double ate_fixed = run(FusionMode::kFixed, 0.0, &st_fixed, &n_fixed);
+  const double ate_visual = run(FusionMode::kVisual, 1.0, &st_visual, &n_visual);
+  const double normal_error_deg =
+      std::atan2(n_planar.cross(n_true).norm(), n_planar.dot(n_true)) * 180.0 / M_PI;
+  std::printf("planar: %d floor fits in 30 frames, normal %.4f deg from the truth; ATE fixed %.3f mm, "
+              "fixed + planar %.3f mm, visual %.3f mm\n",
+              st_planar.floor_fits, normal_error_deg, ate_fixed * 1e3, ate_planar * 1e3,
+              ate_visual * 1e3);
+  // Fitted in the first planar_min_frames (5) frames, then in every 10th: 14, 24.
+  EXPECT_EQ(st_planar.floor_fits, 7);
+  EXPECT_EQ(st_planar.floor_refused, 0);
+  EXPECT_LT(normal_error_deg, 0.05);
+  EXPECT_LT(ate_planar, ate_fixed * 1.2 + 0.0005);
+  // Off, and in the visual mode, no floor is fitted at all.
+  EXPECT_EQ(st_fixed.floor_fits, 0);
+  EXPECT_EQ(st_visual.floor_fits, 0);
+  EXPECT_EQ(n_visual.norm(), 0.0);
+}
+
 TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   SlamSystemConfig c;
   loadFusionConfig(GF_CONFIG_DIR "/fusion.yaml", &c);
   EXPECT_NO_THROW(c.validate());
   EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
   EXPECT_EQ(c.fusion.weak_eigenvalue_ratio, FusionConfig().weak_eigenvalue_ratio);
+  EXPECT_EQ(c.fusion.planar_weight, FusionConfig().planar_weight);
+  EXPECT_EQ(c.fusion.planar_fit_every_frames, FusionConfig().planar_fit_every_frames);
+  EXPECT_EQ(c.fusion.floor.band_sigmas, FusionConfig().floor.band_sigmas);
   const std::string path = "/tmp/gf_fusion_config_test_" + std::to_string(getpid()) + ".yaml";
   std::ofstream(path) << "fusion:\n  mode: adaptive\n  balanse_scale: 3\n";
   try {
@@ -270,6 +338,10 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   std::ofstream(path) << "fusion:\n  weight_min: 0.9\n  weight_max: 0.1\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "fusion:\n  mode: sideways\n";
+  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::ofstream(path) << "fusion:\n  planar_weight: 2\n";
+  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::ofstream(path) << "fusion:\n  floor_min_points: many\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "fusion:\n  weak_weight: 1.5\n";
   try {

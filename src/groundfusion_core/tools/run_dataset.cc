@@ -154,7 +154,8 @@ std::string csvHeader() {
          "final_error,min_eigenvalue,condition_number,weak_axes,iterations_l0,iterations_l1,"
          "iterations_l2,total_iterations,converged,fused,created,removed_outliers,"
          "removed_free_space,moved_inactive,surfels_active,surfels_inactive,surfels_stable,"
-         "memory_mb,state,odometry_used,fusion_weight,fusion_distance,fusion_degenerate_iterations\n";
+         "memory_mb,state,odometry_used,fusion_weight,fusion_distance,fusion_degenerate_iterations,"
+         "planar,planar_correction_m,planar_correction_rad,floor_found\n";
 }
 
 std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) {
@@ -163,7 +164,7 @@ std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) 
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d\n",
       i, r.timestamp_s, toString(r.status), r.tracked ? toString(r.tracking.status) : "first",
       r.times.preprocess_ms, r.times.tracking_ms, r.times.fusion_ms, r.times.prediction_ms,
       r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio, h.rgb_inliers, h.icp_rmse_m,
@@ -174,7 +175,9 @@ std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) 
       r.fusion.moved_inactive, r.map.active, r.map.inactive, r.map.stable_active,
       r.map.memory_bytes / 1048576.0, sr ? toString(sr->state) : "-", sr && sr->odometry_used ? 1 : 0,
       sr ? sr->fusion.weight : 0.0, sr ? sr->fusion.distance : 0.0,
-      sr ? sr->fusion.degenerate_iterations : 0);
+      sr ? sr->fusion.degenerate_iterations : 0, sr && sr->fusion.planar ? 1 : 0,
+      sr ? sr->fusion.planar_correction_m : 0.0, sr ? sr->fusion.planar_correction_rad : 0.0,
+      sr && sr->floor_found ? 1 : 0);
   return buf;
 }
 
@@ -301,8 +304,17 @@ int run(const Options& o) {
                 "%d odometry events\n",
                 o.mode.c_str(), st.failures, st.recoveries, st.frames_lost, st.odometry_unavailable,
                 st.odometry_events);
+    if (system->fusionConfig().planar_weight > 0.0) {
+      const FloorNormalEstimator& fl = system->floorNormal();
+      const Eigen::Vector3d n = fl.normal();
+      std::printf("planar constraint (weight %.2f): floor found in %d frames (%d refused), normal "
+                  "(%.5f, %.5f, %.5f), camera %.4f m above it\n",
+                  system->fusionConfig().planar_weight, st.floor_fits, st.floor_refused, n.x(),
+                  n.y(), n.z(), fl.heightM());
+    }
     json << ",\n  \"mode\": \"" << o.mode << "\",\n  \"recoveries\": " << st.recoveries
-         << ",\n  \"frames_lost\": " << st.frames_lost;
+         << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"floor_fits\": "
+         << st.floor_fits;
   }
   std::printf("time per frame (pipeline, excl. image loading %.1f ms/frame): median %.2f ms, "
               "p90 %.2f ms, %.1f fps on %d threads\n",

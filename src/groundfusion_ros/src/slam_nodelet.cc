@@ -798,6 +798,16 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
       add(track, "recoveries", std::to_string(recoveries_base_ + system_->stats().recoveries));
       add(track, "keyframes", std::to_string(keyframes_.size()));
       add(track, "floor_tilt_deg", floor_.ok ? std::to_string(floor_.tilt_deg) : "n/a (no floor fit yet)");
+      if (system_->fusionConfig().planar_weight > 0.0) {
+        add(track, "planar_constraint",
+            last_result_.fusion.planar ? "on"
+                                       : (system_->floorNormal().ready() ? "ready" : "waiting for floor fits"));
+        add(track, "planar_floor_fits", std::to_string(system_->stats().floor_fits));
+        add(track, "planar_floor_refused", std::to_string(system_->stats().floor_refused));
+        add(track, "planar_correction_m", std::to_string(last_result_.fusion.planar_correction_m));
+      } else {
+        add(track, "planar_constraint", "off");
+      }
     }
     add(track, "frames_in", std::to_string(frames_in_));
     add(track, "frames_processed", std::to_string(frames_processed_));

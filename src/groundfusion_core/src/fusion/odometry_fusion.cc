@@ -71,6 +71,14 @@ void FusionConfig::validate() const {
   }
   if (!(odo_sigma_translation_per_m >= 0.0)) fail("odo_sigma_translation_per_m must be >= 0");
   if (!(odo_sigma_yaw_per_rad >= 0.0)) fail("odo_sigma_yaw_per_rad must be >= 0");
+  in01(planar_weight, "planar_weight");
+  if (planar_min_frames < 1) fail("planar_min_frames must be >= 1");
+  if (planar_fit_every_frames < 1) fail("planar_fit_every_frames must be >= 1");
+  try {
+    floor.validate();
+  } catch (const std::invalid_argument& e) {
+    fail(e.what());
+  }
 }
 
 double frobeniusDistance(const SE3& a, const SE3& b) { return (a.matrix() - b.matrix()).norm(); }
@@ -151,18 +159,77 @@ void OdometryFusionHook::setOdometryMotion(const SE3& T_odo, const SE3& T_odo_ba
 
 void OdometryFusionHook::augmentSystem(const TrackingIteration& /*it*/, const SE3& T_R_C,
                                        Matrix6d* H, Vector6d* b) {
-  if (!has_odometry_ || config_.mode != FusionMode::kTight) return;
-  // r(xi) = log(exp(xi) T_R_C T_odo^-1) ~ r0 + xi for the small r0 of one frame.
-  const Vector6d r0 = (T_R_C * T_odo_.inverse()).log();
-  *H += prior_information_;
-  *b -= prior_information_ * r0;
-  record_.distance = frobeniusDistance(T_R_C, T_odo_);
-  ++record_.iterations;
+  if (has_odometry_ && config_.mode == FusionMode::kTight) {
+    // r(xi) = log(exp(xi) T_R_C T_odo^-1) ~ r0 + xi for the small r0 of one frame.
+    const Vector6d r0 = (T_R_C * T_odo_.inverse()).log();
+    *H += prior_information_;
+    *b -= prior_information_ * r0;
+    record_.distance = frobeniusDistance(T_R_C, T_odo_);
+    ++record_.iterations;
+  }
+  if (planarActive()) augmentPlanar(T_R_C, H, b);
+}
+
+bool OdometryFusionHook::planarActive() const {
+  return has_planar_ && config_.planar_weight > 0.0 && config_.mode != FusionMode::kVisual;
+}
+
+double OdometryFusionHook::planarStrength() const {
+  const double w = config_.planar_weight;
+  return w >= 1.0 ? 1e6 : w / (1.0 - w);
+}
+
+void OdometryFusionHook::augmentPlanar(const SE3& T_R_C, Matrix6d* H, Vector6d* b) const {
+  // Residuals of the world pose T_W_C = T_W_R T_R_C against the manifold:
+  // height n . t and tilt R n - n (rank 2), linearised in the tracker's left
+  // twist xi on T_R_C, which is Ad(T_W_R) xi on T_W_C:
+  //   d(n . t) = n . v_W + (t x n) . w_W,   d(R n) = -[R n]x w_W.
+  // The tilt rows count 1 m of lever arm per radian.
+  const SE3 T_W_C = T_W_R_ * T_R_C;
+  const Eigen::Vector3d& n = planar_normal_;
+  const Eigen::Vector3d& t = T_W_C.translation();
+  const Eigen::Vector3d Rn = T_W_C.rotation() * n;
+  Eigen::Matrix<double, 4, 6> J_W = Eigen::Matrix<double, 4, 6>::Zero();
+  J_W.block<1, 3>(0, 0) = n.transpose();
+  J_W.block<1, 3>(0, 3) = t.cross(n).transpose();
+  J_W.block<3, 3>(1, 3) = -hat(Rn);
+  Eigen::Matrix<double, 4, 1> r;
+  r(0) = n.dot(t);
+  r.tail<3>() = Rn - n;
+  const Eigen::Matrix<double, 4, 6> J = J_W * T_W_R_.adjoint();
+  // Scale-free strength: relative to the mean diagonal of the system so far.
+  const double lambda = planarStrength() * std::max(H->trace() / 6.0, 1e-12);
+  *H += lambda * J.transpose() * J;
+  *b -= lambda * J.transpose() * r;
+}
+
+void OdometryFusionHook::setPlanarConstraint(const SE3& T_W_R, const Eigen::Vector3d& normal_W) {
+  const double n = normal_W.norm();
+  if (!(n > 0.0) || !std::isfinite(n)) {
+    throw std::invalid_argument("OdometryFusionHook: the planar normal must be finite and non-zero");
+  }
+  T_W_R_ = T_W_R;
+  planar_normal_ = normal_W / n;
+  has_planar_ = true;
+}
+
+SE3 OdometryFusionHook::applyPlanar(const SE3& T_R_C) {
+  if (!planarActive()) return T_R_C;
+  // The system's constraint put the step on the (linearised) manifold; the
+  // hard constraint also removes what is left (second order, and the
+  // odometry blend's own tilt), the soft one leaves the pose where it is.
+  const SE3 T_W_C = T_W_R_ * T_R_C;
+  const SE3 P = projectToPlanarMotion(T_W_C, planar_normal_);
+  const SE3 off = T_W_C.inverse() * P;
+  record_.planar = true;
+  record_.planar_correction_m = off.translation().norm();
+  record_.planar_correction_rad = off.angle();
+  return config_.planar_weight >= 1.0 ? T_W_R_.inverse() * P : T_R_C;
 }
 
 SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& it, const SE3& T_R_C_vis) {
   if (!has_odometry_ || config_.mode == FusionMode::kTight || config_.mode == FusionMode::kVisual) {
-    return T_R_C_vis;
+    return applyPlanar(T_R_C_vis);
   }
   const double d = frobeniusDistance(T_R_C_vis, T_odo_);
   const bool degenerate = config_.mode == FusionMode::kAdaptive && config_.weak_weight > 0.0 &&
@@ -173,7 +240,7 @@ SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& it, const SE3& T_R_
   record_.weight = a;
   record_.max_weight = std::max(record_.max_weight, a);
   ++record_.iterations;
-  return fusePoses(T_R_C_vis, T_odo_, a);
+  return applyPlanar(fusePoses(T_R_C_vis, T_odo_, a));
 }
 
 }  // namespace groundfusion

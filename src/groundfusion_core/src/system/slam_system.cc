@@ -82,7 +82,9 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
               {"mode", "weight_function", "balance_scale", "fixed_weight", "weight_min",
                "weight_max", "weak_weight", "weak_eigenvalue_ratio", "odo_sigma_translation_m",
                "odo_sigma_translation_per_m", "odo_sigma_yaw_rad", "odo_sigma_yaw_per_rad",
-               "planar_sigma_z_m", "planar_sigma_roll_pitch_rad", "visual_sigma_m"});
+               "planar_sigma_z_m", "planar_sigma_roll_pitch_rad", "visual_sigma_m",
+               "planar_weight", "planar_min_frames", "planar_fit_every_frames", "floor_max_range_m", "floor_max_tilt_rad",
+               "floor_min_points", "floor_band_sigmas"});
     FusionConfig& c = config->fusion;
     if (f["mode"]) {
       std::string m;
@@ -117,6 +119,14 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
     readKey(path, f, "fusion.", "planar_sigma_roll_pitch_rad", &c.planar_sigma_roll_pitch_rad,
             "a number");
     readKey(path, f, "fusion.", "visual_sigma_m", &c.visual_sigma_m, "a number");
+    readKey(path, f, "fusion.", "planar_weight", &c.planar_weight, "a number");
+    readKey(path, f, "fusion.", "planar_min_frames", &c.planar_min_frames, "an integer");
+    readKey(path, f, "fusion.", "planar_fit_every_frames", &c.planar_fit_every_frames,
+            "an integer");
+    readKey(path, f, "fusion.", "floor_max_range_m", &c.floor.max_range_m, "a number");
+    readKey(path, f, "fusion.", "floor_max_tilt_rad", &c.floor.max_tilt_rad, "a number");
+    readKey(path, f, "fusion.", "floor_min_points", &c.floor.min_points, "an integer");
+    readKey(path, f, "fusion.", "floor_band_sigmas", &c.floor.band_sigmas, "a number");
     try {
       c.validate();
     } catch (const std::invalid_argument& e) {
@@ -152,7 +162,11 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
 }
 
 SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)
-    : config_(config), odometry_(config.odometry), camera_odometry_(T_B_C), hook_(config.fusion) {
+    : config_(config),
+      odometry_(config.odometry),
+      camera_odometry_(T_B_C),
+      hook_(config.fusion),
+      floor_(config.fusion.planar_min_frames) {
   config_.validate();
   pipeline_ = std::make_unique<DenseSlamPipeline>(config_.slam);
 }
@@ -161,6 +175,8 @@ void SlamSystem::reset() {
   pipeline_->reset();
   odometry_.clear();
   camera_odometry_ = CameraOdometry(camera_odometry_.cameraToBase());
+  floor_.reset();
+  frames_since_floor_fit_ = 0;
   state_ = TrackingState::kInitializing;
   good_frames_ = 0;
   stats_ = SlamSystemStats();
@@ -169,6 +185,9 @@ void SlamSystem::reset() {
 
 void SlamSystem::setFusionConfig(const FusionConfig& fusion) {
   hook_.setConfig(fusion);  // validates
+  if (fusion.planar_min_frames != config_.fusion.planar_min_frames) {
+    floor_ = FloorNormalEstimator(fusion.planar_min_frames);
+  }
   config_.fusion = fusion;
 }
 
@@ -223,6 +242,32 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
     hook_.clearOdometryMotion();
     hook_.resetRecord();
   }
+  // 1b. The planar constraint: the floor of this image (while the normal is
+  // not ready, then every planar_fit_every_frames-th frame) and the mean normal.
+  const FusionConfig& fc = hook_.config();
+  const bool planar_mode =
+      fc.planar_weight > 0.0 && mode != FusionMode::kVisual && mode != FusionMode::kOdometry;
+  if (planar_mode &&
+      (!floor_.ready() || ++frames_since_floor_fit_ >= fc.planar_fit_every_frames)) {
+    frames_since_floor_fit_ = 0;
+    Eigen::Vector3d n_expected;
+    double h_expected;
+    expectedFloor(camera_odometry_.cameraToBase(), &n_expected, &h_expected);
+    const FloorPlane floor =
+        fitFloorPlane(frame.depth, config_.slam.camera, n_expected, h_expected, fc.floor);
+    if (floor.ok) {
+      const int refused = floor_.refused();
+      out.floor_found = floor_.add(floor);
+      if (out.floor_found) ++stats_.floor_fits;
+      if (floor_.refused() > refused) ++stats_.floor_refused;
+    }
+  }
+  const bool planar = planar_mode && !first && floor_.ready();
+  if (planar) {
+    hook_.setPlanarConstraint(reference_pose_, floor_.normal());
+  } else {
+    hook_.clearPlanarConstraint();
+  }
 
   // 2. Track (or place, in the odometry mode), fusing only while tracking well.
   const SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
@@ -230,7 +275,8 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   options.track = !(mode == FusionMode::kOdometry && have_odo);
   options.fuse = update_map && (first || state_ == TrackingState::kTracking);
   options.render = update_map;
-  FrameResult fr = pipeline_->process(frame, &guess, have_odo ? &hook_ : nullptr, options);
+  FrameResult fr =
+      pipeline_->process(frame, &guess, have_odo || planar ? &hook_ : nullptr, options);
   out.fusion = hook_.record();
   if (fr.rejected()) {
     ++stats_.frames_rejected;

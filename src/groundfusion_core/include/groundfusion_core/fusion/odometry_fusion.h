@@ -20,11 +20,20 @@
 //            pitch or height change of the base), mapped into the camera frame
 //            through the extrinsic, so directions the images leave unconstrained
 //            come from odometry.
+// In every mode that tracks with odometry (fixed, adaptive, tight, and a
+// fused mode whose odometry is missing for a frame), planar_weight b > 0 adds
+// the planar-motion manifold of the floor (planar_motion.h) to each
+// iteration's system: height and tilt residuals of T_W_C, with an information
+// of b / (1 - b) times the system's mean diagonal, so that the directions the
+// constraint leaves free are solved jointly with it. b = 1 is a hard
+// constraint: the pose is also projected onto the manifold after each
+// update. `visual` stays vision alone.
 // Threading: OdometryFusionHook is used by one tracking thread at a time.
 #pragma once
 
 #include <string>
 
+#include "groundfusion_core/fusion/planar_motion.h"
 #include "groundfusion_core/geometry/se3.h"
 #include "groundfusion_core/tracking/dense_tracker.h"
 
@@ -79,6 +88,18 @@ struct FusionConfig {
   // Scale of the visual normal equations: the tracker's H assumes residuals of
   // unit variance, so the prior is multiplied by this sigma^2 (metres).
   double visual_sigma_m = 0.01;
+  // Absolute planar-motion constraint (planar_motion.h): 0 off, 1 hard (see
+  // above). The floor normal is fitted in the depth images (floor) and
+  // averaged over planar_min_frames fits or more. 0.9 as shipped (chosen on
+  // the fusion study's first seeds, bench/results/fusion_study.md): a hard
+  // constraint cannot absorb the fitted normal's ~0.01 deg error, which on
+  // office_loop turned into yaw drift (ATE 0.21 cm against 0.16 off, 0.14 at 0.9).
+  double planar_weight = 0.9;
+  int planar_min_frames = 5;
+  // Once the normal is ready, the floor is fitted in every this-many frames
+  // only (the mount does not change; a fit costs ~2 ms at 640x480).
+  int planar_fit_every_frames = 10;
+  FloorFitConfig floor;
 
   /// Throws std::invalid_argument naming the first bad field (e.g. a_min > a_max).
   void validate() const;
@@ -110,6 +131,9 @@ struct FusionRecord {
   double max_weight = 0.0;        // largest a over the iterations
   int degenerate_iterations = 0;  // adaptive: iterations whose visual system was degenerate
   int iterations = 0;
+  bool planar = false;            // the planar constraint was applied
+  double planar_correction_m = 0.0;    // last iteration: distance from the manifold (before
+  double planar_correction_rad = 0.0;  // the hard constraint's projection), translation and angle
 };
 
 /// The TrackingHook that applies FusionConfig inside the tracker's loop.
@@ -124,6 +148,12 @@ class OdometryFusionHook : public TrackingHook {
   void setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base, const SE3& T_B_C);
   void clearOdometryMotion() { has_odometry_ = false; }
   bool hasOdometryMotion() const { return has_odometry_; }
+  /// The planar constraint for the next track(): the reference pose T_W_R the
+  /// tracker's T_R_C is relative to, and the floor normal in the world (unit).
+  /// Inert while planar_weight is 0. Set after setOdometryMotion (which resets
+  /// the record).
+  void setPlanarConstraint(const SE3& T_W_R, const Eigen::Vector3d& normal_W);
+  void clearPlanarConstraint() { has_planar_ = false; }
 
   void augmentSystem(const TrackingIteration& it, const SE3& T_R_C, Matrix6d* H,
                      Vector6d* b) override;
@@ -136,10 +166,18 @@ class OdometryFusionHook : public TrackingHook {
   void setConfig(const FusionConfig& config);
 
  private:
+  bool planarActive() const;
+  double planarStrength() const;  // the constraint's information over the system's scale
+  void augmentPlanar(const SE3& T_R_C, Matrix6d* H, Vector6d* b) const;
+  SE3 applyPlanar(const SE3& T_R_C);  // records the distance from the manifold
+
   FusionConfig config_;
   bool has_odometry_ = false;
   SE3 T_odo_;
   Matrix6d prior_information_ = Matrix6d::Zero();
+  bool has_planar_ = false;
+  SE3 T_W_R_;
+  Eigen::Vector3d planar_normal_ = Eigen::Vector3d::UnitZ();
   FusionRecord record_;
 };
 

@@ -20,6 +20,12 @@
 //     re-acquire tracking (kTracking again); frames tracked well while
 //     recovering are not fused either. Every failure and recovery is counted
 //     and reported in the frame result (events).
+//  4. planar constraint (fusion.planar_weight > 0, modes that track with
+//     odometry): the floor is fitted in each depth image near where the
+//     extrinsic expects it (then in every planar_fit_every_frames-th frame);
+//     once planar_min_frames fits agree, their mean normal defines the
+//     manifold the tracked poses are constrained to (planar_motion.h), from
+//     then on also in frames without floor or odometry.
 // Units: metres, radians, seconds. Threading: not thread-safe; one caller.
 #pragma once
 
@@ -65,7 +71,8 @@ struct SystemFrameResult {
   bool odometry_used = false;    // odometry gave the guess / fusion target
   std::string odometry_message;  // why odometry was not used (empty if it was)
   SE3 T_W_C_odometry;            // the odometry-only camera pose (if odometry_used)
-  FusionRecord fusion;           // weight a, disagreement d
+  FusionRecord fusion;           // weight a, disagreement d, planar correction
+  bool floor_found = false;      // the planar constraint found the floor in this frame
   std::vector<std::string> events;  // failures, recoveries, odometry problems
 };
 
@@ -79,12 +86,18 @@ struct SlamSystemStats {
   int odometry_unavailable = 0;  // frames without usable odometry (in a fused mode)
   int odometry_events = 0;   // jumps, time resets, invalid samples
   int frames_track_only = 0; // tracked but, at the caller's request, not fused or rendered
+  int floor_fits = 0;        // frames whose floor went into the planar constraint's normal
+  int floor_refused = 0;     // floor fits far from the mean normal (a ramp, a low table)
 };
 
 class SlamSystem {
  public:
   /// T_B_C: camera optical frame in base_footprint (the extrinsic).
   SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C);
+
+  /// The floor normal of the planar constraint (camera frame = world at the
+  /// first camera); ready() once planar_min_frames fits agree.
+  const FloorNormalEstimator& floorNormal() const { return floor_; }
 
   /// Adds an odometry sample; problems are counted and returned.
   OdometryInsertResult addOdometry(const OdometrySample& sample);
@@ -117,6 +130,8 @@ class SlamSystem {
   OdometryBuffer odometry_;
   CameraOdometry camera_odometry_;
   OdometryFusionHook hook_;
+  FloorNormalEstimator floor_;
+  int frames_since_floor_fit_ = 0;
   TrackingState state_ = TrackingState::kInitializing;
   int good_frames_ = 0;
   double reference_time_s_ = 0.0;  // time of the frame the reference was rendered for
