@@ -20,15 +20,7 @@ double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
-PinholeCamera camera() {
-  PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 262.5;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+PinholeCamera camera() { return test::halfKinectCamera(); }
 
 // The synthetic room has y down and its floor at y = 2: a camera at the origin
 // pitched down by `pitch` sees the floor 2 m below it, with the normal

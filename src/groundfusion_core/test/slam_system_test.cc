@@ -30,15 +30,7 @@ SE3 groundTruthCamera(double t) {
   return T_B_C.inverse() * basePose(0.0).inverse() * basePose(t) * T_B_C;
 }
 
-PinholeCamera smallCamera() {
-  PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 262.5;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+PinholeCamera smallCamera() { return test::halfKinectCamera(); }
 
 SlamSystemConfig systemConfig(FusionMode mode) {
   SlamSystemConfig c;
