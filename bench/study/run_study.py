@@ -31,6 +31,9 @@ Definitions (also written into the table's header):
                 5 cm inside its edges, within 10 cm of its height (paper Fig. 2);
                 mean over the tops with at least 100 mapped points (a top the
                 robot saw has thousands; a glimpsed one, a few dozen).
+  claim 3       "lower" map error: adaptive minus the other mode, per seed, has a
+                negative mean larger than 2 standard errors (so at least two seeds;
+                a difference within the seed-to-seed noise is a tie).
 """
 import argparse
 import csv
@@ -52,6 +55,7 @@ ALL_SCENARIOS = DIFFICULT + ["office_loop"]
 MODES = ["visual", "odometry", "fixed", "adaptive", "tight"]
 LOST_ATE_MAX_M = 0.10
 TABLE_MIN_POINTS = 100  # a table top is measured from at least this many map points
+NOISE_SE = 2.0  # claim 3: "lower" means by more than this many standard errors of the seeds' differences
 
 
 def log(msg):
@@ -294,16 +298,36 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
                       f"{s} {100 * agg(s, m, 'ate_m') / agg(s, m, 'path_m'):.2f} %"
                       for s in over) or "none") + ").")
     if all(m in modes for m in ("adaptive", "odometry", "fixed")):
+        def paired(s, other):
+            return [results[(s, seed, "adaptive")]["map_mean_m"] - results[(s, seed, other)]["map_mean_m"]
+                    for seed in seeds_of.get(s, [])
+                    if (s, seed, "adaptive") in results and (s, seed, other) in results]
+
+        def lower(s, other):
+            """adaptive's map is lower than other's by more than the seed-to-seed noise."""
+            d = paired(s, other)
+            if len(d) < 2:
+                return False
+            se = statistics.stdev(d) / math.sqrt(len(d))
+            return mean(d) < 0 and -mean(d) > NOISE_SE * se
+
         def better(s):
+            return lower(s, "odometry") and lower(s, "fixed")
+
+        def better_by_means(s):
             a = agg(s, "adaptive", "map_mean_m")
             return a < agg(s, "odometry", "map_mean_m") and a < agg(s, "fixed", "map_mean_m")
         office_ok = "office_loop" in done and better("office_loop")
         wins = [s for s in diff if better(s)]
+        mean_wins = [s for s in (["office_loop"] if "office_loop" in done else []) + diff
+                     if better_by_means(s)]
         md.append(f"3. `adaptive` has a lower map-to-surface error than `odometry` and `fixed` "
+                  f"(by more than {NOISE_SE:g} standard errors of the per-seed differences) "
                   f"on office_loop: **{'holds' if office_ok else 'does not hold'}**; on at "
                   f"least half of the difficult scenarios: "
                   f"**{'holds' if diff and 2 * len(wins) >= len(diff) else 'does not hold'}** "
-                  f"({len(wins)} of {len(diff)}: {', '.join(wins) or 'none'}).")
+                  f"({len(wins)} of {len(diff)}: {', '.join(wins) or 'none'}). By the means "
+                  f"alone, ignoring the noise: {', '.join(mean_wins) or 'none'}.")
         md.append("   Map mean mm, adaptive / fixed / odometry (adaptive - fixed of each seed): " +
                   "; ".join(
                       f"{s} {1e3 * agg(s, 'adaptive', 'map_mean_m'):.2f} / "
