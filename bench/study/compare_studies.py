@@ -11,11 +11,10 @@ it (B). Means are over the seeds both studies ran; B - A per seed is listed.
 """
 import argparse
 import json
-import os
 import sys
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from run_study import ALL_SCENARIOS, MODES  # noqa: E402
+from run_study import ALL_SCENARIOS, MODES, write_or_print  # noqa: E402
 
 
 def load(path):
@@ -68,13 +67,7 @@ def main():
                       f"{100 * mean([A[k]['ate_m'] for k in keys]):.2f} | "
                       f"{100 * mean([B[k]['ate_m'] for k in keys]):.2f} |")
     text = "\n".join(md) + "\n"
-    if args.out:
-        tmp = args.out + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(text)
-        os.replace(tmp, args.out)
-    else:
-        sys.stdout.write(text)
+    write_or_print(text, args.out)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,9 @@ import sys
 import numpy as np
 import yaml
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from run_study import write_or_print  # noqa: E402
+
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BINS_MM = [0.0, 0.5, 1.0, 2.0, 5.0, math.inf]
 
@@ -227,13 +230,7 @@ def main():
     if not found:
         sys.exit("disagreement: no scenario with a visual run and its dataset")
     text = "\n".join(out) + "\n"
-    if args.out:
-        tmp = args.out + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(text)
-        os.replace(tmp, args.out)
-    else:
-        sys.stdout.write(text)
+    write_or_print(text, args.out)
 
 
 if __name__ == "__main__":

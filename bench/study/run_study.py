@@ -71,6 +71,16 @@ def run(cmd, logfile):
         raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}); log {logfile}:\n{tail}")
 
 
+def write_or_print(text, path):
+    """text into path atomically (a temporary file, then renamed), or to stdout without one."""
+    if not path:
+        sys.stdout.write(text)
+        return
+    with open(path + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(path + ".tmp", path)
+
+
 def code_version():
     """The commit of the repository (with '+changes' when the tree differs from it)."""
     try:
