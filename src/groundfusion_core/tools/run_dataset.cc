@@ -4,6 +4,7 @@
 //   run_dataset DATASET_DIR OUT_DIR [--config FILE] [--start N] [--max-frames N]
 //               [--no-ply] [--ply-stable-only] [--progress | --no-progress]
 //               [--mode visual|odometry|fixed|adaptive|tight] [--fusion-config FILE]
+//               [--track-only N]
 //               [--extrinsic FILE[:BLOCK]]
 //
 // With --mode, the frames go through the SlamSystem (odometry.txt of the
@@ -59,7 +60,10 @@ constexpr char kUsage[] =
     "                       fixed, adaptive or tight (needs odometry.txt in the dataset)\n"
     "  --fusion-config FILE fusion / odometry / recovery parameters (config/fusion.yaml)\n"
     "  --extrinsic FILE[:BLOCK]  camera-to-base T_B_C (calibration YAML); default: the\n"
-    "                       dataset's extrinsics.yaml, block nominal_T_B_C (simulator)\n";
+    "                       dataset's extrinsics.yaml, block nominal_T_B_C (simulator)\n"
+    "  --track-only N       with --mode: after each frame that updates the map, track\n"
+    "                       the next N without updating it, as the live nodelet does\n"
+    "                       when it falls behind (max_track_only_frames); default 0\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -68,7 +72,7 @@ struct UsageError : std::runtime_error {
 struct Options {
   std::string dataset, out_dir, config;
   std::string mode, fusion_config, extrinsic;
-  long start = 0, max_frames = -1;
+  long start = 0, max_frames = -1, track_only = 0;
   bool ply = true, ply_stable_only = false;
   int progress = -1;  // -1 auto
 };
@@ -117,6 +121,8 @@ Options parseArgs(int argc, char** argv) {
       o.fusion_config = value();
     } else if (a == "--extrinsic") {
       o.extrinsic = value();
+    } else if (a == "--track-only") {
+      o.track_only = parseCount(a, value());
     } else if (a == "--no-progress") {
       o.progress = 0;
     } else if (!a.empty() && a[0] == '-') {
@@ -126,6 +132,7 @@ Options parseArgs(int argc, char** argv) {
     }
   }
   if (pos.size() != 2) throw UsageError("expected DATASET_DIR and OUT_DIR");
+  if (o.track_only > 0 && o.mode.empty()) throw UsageError("--track-only needs --mode");
   o.dataset = pos[0];
   o.out_dir = pos[1];
   return o;
@@ -245,7 +252,8 @@ int run(const Options& o) {
           std::fprintf(stderr, "%sodometry: %s\n", progress ? "\n" : "", ins.message.c_str());
         }
       }
-      sr = system->processFrame(frame);
+      const bool update_map = o.track_only == 0 || (i - first) % (o.track_only + 1) == 0;
+      sr = system->processFrame(frame, update_map);
       for (const std::string& e : sr.events) {
         std::fprintf(stderr, "%sframe %zu (t=%.6f): %s\n", progress ? "\n" : "", i,
                      frame.timestamp_s, e.c_str());

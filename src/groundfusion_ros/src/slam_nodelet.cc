@@ -280,6 +280,7 @@ void SlamNodelet::resetMapLocked() {
   last_stamp_ = ros::Time();
   last_result_ = gf::SystemFrameResult();
   track_only_run_ = 0;
+  logged_state_ = gf::TrackingState::kInitializing;
 }
 
 bool SlamNodelet::lookup(const std::string& target, const std::string& source, const ros::Time& stamp,
@@ -580,7 +581,22 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
     return reject(std::string("processing failed: ") + e.what());
   }
   if (r.frame.rejected()) return reject(r.frame.message);
-  for (const std::string& e : r.events) NODELET_WARN_THROTTLE(1.0, "%s", e.c_str());
+  // A change of tracking state (lost, re-acquired) is always logged; the
+  // events of other frames (odometry unavailable, every frame while it lasts)
+  // at most once a second. One throttled call site for both had swallowed a
+  // re-acquisition that came within a second of the failure.
+  if (r.state != logged_state_) {
+    for (const std::string& e : r.events) {
+      if (r.state == gf::TrackingState::kTracking) {
+        NODELET_INFO("%s", e.c_str());
+      } else {
+        NODELET_WARN("%s", e.c_str());
+      }
+    }
+    logged_state_ = r.state;
+  } else {
+    for (const std::string& e : r.events) NODELET_WARN_THROTTLE(1.0, "%s", e.c_str());
+  }
   ++frames_processed_;
   if (update_map) {
     track_only_run_ = 0;

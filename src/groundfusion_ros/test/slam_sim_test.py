@@ -160,9 +160,19 @@ class SlamSimTest(unittest.TestCase):
         self.assertGreater(sizes[-1], sizes[0] * 1.5, 'the map cloud did not grow')
         # Per-frame health, counters consistent.
         self.assertGreater(len(health), 20)
+        last = health[-1]
+        lost = [round(h.header.stamp.to_sec() - start.to_sec(), 1) for h in health if h.state != 'tracking']
+        rospy.loginfo('health: %d in, %d processed (%d track-only), %d dropped, %d rejected, %d failures, '
+                      '%d recoveries, %d frames fused of %d messages; not tracking at t = %s',
+                      last.frames_in, last.frames_processed, last.frames_track_only, last.frames_dropped,
+                      last.frames_rejected, last.failures, last.recoveries, sum(h.fused for h in health),
+                      len(health), lost[:5] + (['...'] + lost[-3:] if len(lost) > 5 else []))
         self.assertEqual(health[-1].fusion_mode, 'adaptive')
         self.assertEqual(health[-1].state, 'tracking')
-        self.assertGreaterEqual(health[-1].frames_processed, len(stamps))
+        # Every pose up to the last health message's frame was a processed
+        # frame (the two topics arrive in no particular order between them).
+        self.assertGreaterEqual(health[-1].frames_processed,
+                                bisect.bisect_right(stamps, health[-1].header.stamp.to_sec()))
         self.assertGreater(health[-1].surfels, 0)
 
         tmp = tempfile.mkdtemp(prefix='slam_sim_test_')
@@ -208,8 +218,8 @@ class SlamSimTest(unittest.TestCase):
             ev = json.load(f)
         # Occupied cells where the world has walls (and furniture).
         self.assertGreater(ev['estimated_occupied'], 500)
-        self.assertGreater(ev['precision'], 0.8, ev)  # 0.88 measured; the demo's full loop: 0.91
-        self.assertGreater(ev['recall'], 0.6, ev)
+        self.assertGreater(ev['precision'], 0.8, ev)  # 1.000 measured (5 cm cells, 1 cell tolerance)
+        self.assertGreater(ev['recall'], 0.6, ev)  # 0.87-0.92 measured at half real time with 1-2 cores busy
 
     def check_grid(self, grid, poses):
         self.assertIsNotNone(grid, 'no /map')

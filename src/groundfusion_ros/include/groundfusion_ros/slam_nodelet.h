@@ -150,6 +150,8 @@ class SlamNodelet : public nodelet::Nodelet {
   std::atomic<unsigned long> frames_dropped_{0};
   unsigned long frames_track_only_ = 0;  // tracked, not fused (behind real time)
   int track_only_run_ = 0;               // consecutive track-only frames
+  // Tracking state of the last frame whose events were logged.
+  groundfusion::TrackingState logged_state_ = groundfusion::TrackingState::kInitializing;
 
   // The queue (max_queued_frames) between the sync callback and the processing thread.
   struct PendingFrame {
