@@ -41,3 +41,10 @@ odometry:
 
 recovery:
   recover_after_frames: 3        # good frames in a row to re-acquire tracking
+  # While lost (pose carried on odometry), a frame that vision cannot track and
+  # of whose view the map holds less than this fraction is fused at the carried
+  # pose, so that the map extends under a robot that drove on and tracking can
+  # re-acquire on it. 0: never (a robot that left the mapped area while lost
+  # stayed lost).
+  extend_below_coverage: 0.3
+  extend_confidence: 0.25        # their measurements' weight: 4x as many views to become stable

@@ -48,7 +48,7 @@ TEST(PlanarMotionTest, ExpectedFloorFromTheExtrinsic) {
   expectedFloor(T_B_C, &n, &h);
   EXPECT_NEAR(h, 0.4, 1e-15);
   // Every floor point (base z = 0) satisfies n . p_C + h = 0.
-  for (const Eigen::Vector3d p_B : {Eigen::Vector3d(1.0, 0.3, 0.0), Eigen::Vector3d(2.5, -1.0, 0.0)}) {
+  for (const Eigen::Vector3d& p_B : {Eigen::Vector3d(1.0, 0.3, 0.0), Eigen::Vector3d(2.5, -1.0, 0.0)}) {
     const Eigen::Vector3d p_C = T_B_C.inverse() * p_B;
     EXPECT_NEAR(n.dot(p_C) + h, 0.0, 1e-12);
   }

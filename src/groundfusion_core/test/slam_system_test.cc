@@ -199,6 +199,77 @@ TEST_F(SlamSystemTest, LostVisionIsCarriedOnOdometryNotFusedAndRecovered) {
   EXPECT_LT(ateOf(s), 0.01);
 }
 
+// Lost, the robot turns on to a part of the room the map has never seen (the
+// frames of the turn did not arrive): at the carried pose the map predicts
+// almost nothing, so vision cannot re-acquire on it. Without extending the map
+// at the odometry pose the system stays lost for good; with it the frames are
+// fused at the carried pose with low confidence, and tracking re-acquires on
+// them, close to the truth.
+TEST_F(SlamSystemTest, LostBeyondTheMapExtendsItAtTheOdometryPoseAndRecovers) {
+  // The base stands for 10 frames, then turns by 2.5 rad in 1 s while no frame
+  // arrives, then turns slowly on (0.1 rad/s), 3 % odometry scale error on
+  // the distance only (none here: it turns in place).
+  auto base = [](double t) {
+    const double yaw = t < 0.3 ? 0.0 : t < 1.3 ? 2.5 * (t - 0.3) : 2.5 + 0.1 * (t - 1.3);
+    return SE3::fromXYYaw(0.0, 0.0, yaw);
+  };
+  auto camera = [&](double t) {
+    const SE3 T_B_C = extrinsic();
+    return T_B_C.inverse() * base(0.0).inverse() * base(t) * T_B_C;
+  };
+  auto run = [&](double extend_below_coverage, SlamSystemStats* stats, double err[2], int* lost_end) {
+    SlamSystemConfig config = systemConfig(FusionMode::kAdaptive);
+    config.extend_below_coverage = extend_below_coverage;
+    SlamSystem s(config, extrinsic());
+    double next_odo = 0.0;
+    std::vector<double> stamps;
+    for (int i = 0; i < 10; ++i) stamps.push_back(i / 30.0);
+    for (int i = 0; i < 40; ++i) stamps.push_back(1.3 + i / 30.0);
+    for (const double t : stamps) {
+      while (next_odo <= t + 1e-9) {
+        const SE3 T = base(next_odo);
+        OdometrySample o;
+        o.t = next_odo;
+        o.x = T.translation().x();
+        o.y = T.translation().y();
+        o.yaw = so3Log(T.rotation()).z();
+        s.addOdometry(o);
+        next_odo += 0.02;
+      }
+      const SystemFrameResult r =
+          s.processFrame(room_.render(smallCamera(), camera(t), t, 0.001, 0.0015,
+                                      static_cast<uint32_t>(1000 * t + 1)));
+      err[0] = translationDistance(r.T_W_C, camera(t));
+      err[1] = so3Log(r.T_W_C.rotation().transpose() * camera(t).rotation()).norm();
+    }
+    *stats = s.stats();
+    *lost_end = s.state() != TrackingState::kTracking;
+  };
+  SlamSystemStats off, on;
+  double err_off[2], err_on[2];
+  int lost_off = 0, lost_on = 0;
+  run(0.0, &off, err_off, &lost_off);
+  run(SlamSystemConfig().extend_below_coverage, &on, err_on, &lost_on);
+  std::printf("without extending: %d failures, %d recoveries, %d frames lost, lost at the end %d; "
+              "with: %d failures, %d recoveries, %d frames lost, %d fused at odometry, final pose "
+              "error %.4f m %.4f rad (without: %.4f m %.4f rad)\n",
+              off.failures, off.recoveries, off.frames_lost, lost_off, on.failures, on.recoveries,
+              on.frames_lost, on.frames_fused_at_odometry, err_on[0], err_on[1], err_off[0], err_off[1]);
+  // Without: lost after the turn and never back.
+  EXPECT_EQ(off.failures, 1);
+  EXPECT_EQ(off.recoveries, 0);
+  EXPECT_EQ(lost_off, 1);
+  EXPECT_EQ(off.frames_fused_at_odometry, 0);
+  // With: a few frames fused at the odometry pose, then tracking again.
+  EXPECT_EQ(on.failures, 1);
+  EXPECT_EQ(on.recoveries, 1);
+  EXPECT_EQ(lost_on, 0);
+  EXPECT_GE(on.frames_fused_at_odometry, 1);
+  EXPECT_LT(on.frames_lost, 20);
+  EXPECT_LT(err_on[0], 0.02);
+  EXPECT_LT(err_on[1], 0.02);
+}
+
 TEST_F(SlamSystemTest, OdometryStoppingFallsBackToVisualAndSaysSo) {
   SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
   bool reported = false;
@@ -318,6 +389,8 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_EQ(c.fusion.planar_weight, FusionConfig().planar_weight);
   EXPECT_EQ(c.fusion.planar_fit_every_frames, FusionConfig().planar_fit_every_frames);
   EXPECT_EQ(c.fusion.floor.band_sigmas, FusionConfig().floor.band_sigmas);
+  EXPECT_EQ(c.extend_below_coverage, SlamSystemConfig().extend_below_coverage);
+  EXPECT_EQ(c.extend_confidence, SlamSystemConfig().extend_confidence);
   const std::string path = "/tmp/gf_fusion_config_test_" + std::to_string(getpid()) + ".yaml";
   std::ofstream(path) << "fusion:\n  mode: adaptive\n  balanse_scale: 3\n";
   try {
@@ -334,6 +407,15 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   std::ofstream(path) << "fusion:\n  planar_weight: 2\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "fusion:\n  floor_min_points: many\n";
+  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::ofstream(path) << "recovery:\n  extend_confidence: 0\n";
+  try {
+    loadFusionConfig(path, &c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("recovery.extend_confidence"), std::string::npos) << e.what();
+  }
+  std::ofstream(path) << "recovery:\n  extend_below_coverage: 1.5\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "fusion:\n  weak_weight: 1.5\n";
   try {

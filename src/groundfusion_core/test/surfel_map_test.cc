@@ -375,6 +375,40 @@ TEST(SurfelMapTest, FusionAveragesAndUnstableOutliersAreRemoved) {
   EXPECT_GT(st.stable_active, first * 8 / 10);
 }
 
+// A frame fused with a confidence scale (placed by odometry while tracking was
+// lost) adds that fraction of the weight: its surfels need as many more views
+// to become stable, and count that much less in the averages.
+TEST(SurfelMapTest, ConfidenceScaleWeighsTheMeasurements) {
+  const PinholeCamera cam;
+  const SyntheticScene wall = SyntheticScene::plane({0, 0, -1}, -2.0);
+  const RgbdFrame f = wall.render(cam, SE3(), 0.0);
+  const Prepared p = prepare(f, cam);
+  SurfelMap full{SurfelMapConfig()}, low{SurfelMapConfig()};
+  full.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 0.0, 0, nullptr);
+  low.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 0.0, 0, nullptr, 0.25f);
+  ASSERT_EQ(full.active().size(), low.active().size());
+  const size_t i = full.active().size() / 2;
+  EXPECT_FLOAT_EQ(low.active().confidence[i], 0.25f * full.active().confidence[i]);
+  // A full-weight view of the wall 2 mm nearer moves the full surfel half way
+  // (weights 1 : 1) and the low-confidence one 4/5 of the way (0.25 : 1).
+  const RgbdFrame g = SyntheticScene::plane({0, 0, -1}, -1.998).render(cam, SE3(), 0.1);
+  const Prepared q = prepare(g, cam);
+  ModelPrediction pf = full.predict(cam, SE3()), pl = low.predict(cam, SE3());
+  full.fuse(q.vertices, q.normals, g.rgb, cam, SE3(), 0.1, 1, &pf);
+  low.fuse(q.vertices, q.normals, g.rgb, cam, SE3(), 0.1, 1, &pl);
+  full.predict(cam, SE3());  // completes the write-back of the fused surfels
+  low.predict(cam, SE3());
+  EXPECT_NEAR(2.0f - full.active().pz[i], 0.001f, 1e-4f);
+  EXPECT_NEAR(2.0f - low.active().pz[i], 0.0016f, 1e-4f);
+  // Outside (0, 1]: refused, the map unchanged.
+  const size_t n = low.active().size();
+  EXPECT_THROW(low.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 0.2, 2, nullptr, 0.0f),
+               std::invalid_argument);
+  EXPECT_THROW(low.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 0.2, 2, nullptr, 1.5f),
+               std::invalid_argument);
+  EXPECT_EQ(low.active().size(), n);
+}
+
 // Frames that are tracked but not fused (the ROS nodelet behind real time)
 // leave gaps in the frame indices the map sees: the unstable timeout and the
 // active window count fused frames, not frame indices.

@@ -308,10 +308,10 @@ int run(const Options& o) {
   std::printf("frames: %zu processed, %d tracking failures, %d rejected\n", n, failures, rejected);
   if (system) {
     const SlamSystemStats& st = system->stats();
-    std::printf("fusion %s: %d failures, %d recoveries, %d frames lost, %d frames without odometry, "
-                "%d odometry events\n",
-                o.mode.c_str(), st.failures, st.recoveries, st.frames_lost, st.odometry_unavailable,
-                st.odometry_events);
+    std::printf("fusion %s: %d failures, %d recoveries, %d frames lost (%d fused at the odometry "
+                "pose), %d frames without odometry, %d odometry events\n",
+                o.mode.c_str(), st.failures, st.recoveries, st.frames_lost,
+                st.frames_fused_at_odometry, st.odometry_unavailable, st.odometry_events);
     if (system->fusionConfig().planar_weight > 0.0) {
       const FloorNormalEstimator& fl = system->floorNormal();
       const Eigen::Vector3d n = fl.normal();
@@ -321,7 +321,8 @@ int run(const Options& o) {
                   n.y(), n.z(), fl.heightM());
     }
     json << ",\n  \"mode\": \"" << o.mode << "\",\n  \"recoveries\": " << st.recoveries
-         << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"floor_fits\": "
+         << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"frames_fused_at_odometry\": "
+         << st.frames_fused_at_odometry << ",\n  \"floor_fits\": "
          << st.floor_fits;
   }
   std::printf("time per frame (pipeline, excl. image loading %.1f ms/frame): median %.2f ms, "

@@ -195,7 +195,12 @@ SurfelMapStats SurfelMap::stats() const {
 
 FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
                             const PinholeCamera& camera, const SE3& T_W_C, double timestamp_s,
-                            int frame_index, const ModelPrediction* association) {
+                            int frame_index, const ModelPrediction* association,
+                            float confidence_scale) {
+  if (!(confidence_scale > 0.0f && confidence_scale <= 1.0f)) {
+    throw std::invalid_argument("SurfelMap::fuse: confidence_scale must be in (0, 1], got " +
+                                std::to_string(confidence_scale));
+  }
   if (vertices.type() != CV_32FC3 || normals.type() != CV_32FC3 || rgb.type() != CV_8UC3) {
     throw std::invalid_argument(
         "SurfelMap::fuse: vertices and normals must be CV_32FC3 and rgb CV_8UC3");
@@ -394,7 +399,7 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       const Eigen::Vector3f n(nc[0], nc[1], nc[2]);
       const float view_cos = std::fabs(n.dot(v)) / v.norm();
       if (view_cos < config_.min_view_cosine) continue;
-      const float weight = weight_lut_[pix];
+      const float weight = weight_lut_[pix] * confidence_scale;
       const float radius =
           std::min(config_.max_radius_m, config_.radius_scale * z / f_mean / view_cos);
       const Eigen::Vector3f pw = Rwc * v + twc;

@@ -187,9 +187,16 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   // 3. Tracking.
   const int frame_index = next_frame_index_;
   SE3 pose = res.T_W_C;
+  bool fuse = options.fuse;
+  float confidence = 1.0f;
+  bool failed = false;
   if (frame_index > 0 && options.track) {
     const auto t0 = Clock::now();
     res.tracked = true;
+    res.reference_coverage =
+        reference_.empty() ? 0.0
+                           : std::min(1.0, static_cast<double>(prediction_.valid_pixels) /
+                                               std::max(1, pre.valid_pixels));
     if (reference_.empty()) {
       res.tracking.status = TrackingStatus::kNoPrediction;
       res.tracking.message = "the map predicts nothing at the reference pose";
@@ -201,20 +208,27 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
       res.status = FrameStatus::kTrackingFailed;
       res.message = std::string("tracking failed (") + toString(res.tracking.status) +
                     "): " + res.tracking.message;
-      res.frame_index = frame_index;
-      ++next_frame_index_;
-      last_timestamp_s_ = frame.timestamp_s;
-      trajectory_.push_back({frame.timestamp_s, pose, false});
-      last_pose_ = pose;
-      res.map = map_.stats();
-      res.times.total_ms = msSince(t_start);
-      return res;
+      failed = true;
+      res.fused_at_guess = res.reference_coverage < options.fuse_failed_below_coverage;
+      fuse = res.fused_at_guess;
+      confidence = options.fuse_failed_confidence;
+    } else {
+      pose = res.tracking.T_W_C;
     }
-    pose = res.tracking.T_W_C;
+  }
+  if (failed && !fuse) {  // not placed: the map and the reference stay as they were
+    res.frame_index = frame_index;
+    ++next_frame_index_;
+    last_timestamp_s_ = frame.timestamp_s;
+    trajectory_.push_back({frame.timestamp_s, pose, false});
+    last_pose_ = pose;
+    res.map = map_.stats();
+    res.times.total_ms = msSince(t_start);
+    return res;
   }
 
   // 4. Fusion (raw depth vertices, filtered normals) and the next prediction.
-  if (options.fuse) {
+  if (fuse) {
     const auto t0 = Clock::now();
     // Raw (unfiltered) depth at the fusion level, with the filtered normals
     // and the colour of that level.
@@ -231,10 +245,10 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
       cv::resize(frame.rgb, frgb, cv::Size(fcam.width, fcam.height), 0, 0, cv::INTER_AREA);
     }
     res.fusion = map_.fuse(raw_vertices, tf.normals[fl], frgb, fcam, pose, frame.timestamp_s,
-                           frame_index, frame_index > 0 ? &prediction_ : nullptr);
+                           frame_index, frame_index > 0 ? &prediction_ : nullptr, confidence);
     res.times.fusion_ms = msSince(t0);
   }
-  if (options.fuse || options.render || reference_.empty()) {
+  if (fuse || options.render || reference_.empty()) {
     const auto t0 = Clock::now();
     prediction_ = map_.predict(cam, pose);
     prediction_.frame_index = frame_index;
@@ -243,15 +257,17 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
                      : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
     res.times.prediction_ms = msSince(t0);
   }
-  res.status = FrameStatus::kOk;
-  res.message = "ok";
+  if (!failed) {
+    res.status = FrameStatus::kOk;
+    res.message = "ok";
+  }
   res.frame_index = frame_index;
   res.T_W_C = pose;
   res.map = map_.stats();
   last_pose_ = pose;
   last_timestamp_s_ = frame.timestamp_s;
   ++next_frame_index_;
-  trajectory_.push_back({frame.timestamp_s, pose, true});
+  trajectory_.push_back({frame.timestamp_s, pose, !failed});
   res.times.total_ms = msSince(t_start);
   return res;
 }

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <stdexcept>
 
 namespace groundfusion {
@@ -29,6 +30,14 @@ void SlamSystemConfig::validate() const {
   if (recover_after_frames < 1) {
     throw std::invalid_argument("SlamSystemConfig: recover_after_frames must be >= 1, got " +
                                 std::to_string(recover_after_frames));
+  }
+  if (!(extend_below_coverage >= 0.0 && extend_below_coverage <= 1.0)) {
+    throw std::invalid_argument("SlamSystemConfig: extend_below_coverage must be in [0, 1], got " +
+                                std::to_string(extend_below_coverage));
+  }
+  if (!(extend_confidence > 0.0 && extend_confidence <= 1.0)) {
+    throw std::invalid_argument("SlamSystemConfig: extend_confidence must be in (0, 1], got " +
+                                std::to_string(extend_confidence));
   }
 }
 
@@ -152,11 +161,21 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
     }
   }
   if (const YAML::Node r = root["recovery"]) {
-    checkKeys(path, r, "recovery.", {"recover_after_frames"});
+    checkKeys(path, r, "recovery.",
+              {"recover_after_frames", "extend_below_coverage", "extend_confidence"});
     readKey(path, r, "recovery.", "recover_after_frames", &config->recover_after_frames,
             "an integer");
     if (config->recover_after_frames < 1) {
       yamlFail(path, r, "recovery.recover_after_frames", "must be >= 1");
+    }
+    readKey(path, r, "recovery.", "extend_below_coverage", &config->extend_below_coverage,
+            "a number");
+    if (!(config->extend_below_coverage >= 0.0 && config->extend_below_coverage <= 1.0)) {
+      yamlFail(path, r, "recovery.extend_below_coverage", "must be in [0, 1]");
+    }
+    readKey(path, r, "recovery.", "extend_confidence", &config->extend_confidence, "a number");
+    if (!(config->extend_confidence > 0.0 && config->extend_confidence <= 1.0)) {
+      yamlFail(path, r, "recovery.extend_confidence", "must be in (0, 1]");
     }
   }
 }
@@ -275,6 +294,11 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   options.track = !(mode == FusionMode::kOdometry && have_odo);
   options.fuse = update_map && (first || state_ == TrackingState::kTracking);
   options.render = update_map;
+  const bool lost = state_ == TrackingState::kLost || state_ == TrackingState::kRecovering;
+  if (lost && have_odo && update_map) {
+    options.fuse_failed_below_coverage = config_.extend_below_coverage;
+    options.fuse_failed_confidence = static_cast<float>(config_.extend_confidence);
+  }
   FrameResult fr =
       pipeline_->process(frame, &guess, have_odo || planar ? &hook_ : nullptr, options);
   out.fusion = hook_.record();
@@ -288,6 +312,15 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
     return out;
   }
   ++stats_.frames;
+  if (fr.fused_at_guess) {
+    ++stats_.frames_fused_at_odometry;
+    std::ostringstream os;
+    os.precision(2);
+    os << "lost where the map holds " << 100.0 * fr.reference_coverage
+       << " % of the view: fused at the odometry pose (confidence x" << config_.extend_confidence
+       << ")";
+    out.events.push_back(os.str());
+  }
   if (first) {
     const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
     if (q.ok()) camera_odometry_.setOrigin(q.T_O_B);
@@ -336,7 +369,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   // While vision is unreliable, re-render the map at the carried pose so the
   // next frame is tracked from there (the pipeline keeps the last good
   // reference otherwise).
-  if (!vision_ok && !first) pipeline_->renderReference(out.T_W_C);
+  if (!vision_ok && !first && !fr.fused_at_guess) pipeline_->renderReference(out.T_W_C);
   if (update_map || !vision_ok) {
     reference_pose_ = out.T_W_C;  // the pipeline's prediction is rendered there
     reference_time_s_ = frame.timestamp_s;

@@ -158,11 +158,15 @@ class SurfelMap {
   /// NaN invalid) and `rgb` (CV_8UC3) of one size, `camera` their intrinsics,
   /// taken at T_W_C. `association` is the prediction rendered from this map
   /// for tracking the frame (nullptr or stale: no association, everything is
-  /// new). Frame indices must increase. Throws std::invalid_argument on
-  /// malformed images (the pipeline validates frames before calling).
+  /// new). Frame indices must increase. `confidence_scale` in (0, 1]
+  /// multiplies every measurement's weight (its share of the averages and the
+  /// confidence it adds): below 1 for a frame placed by a less trusted pose.
+  /// Throws std::invalid_argument on malformed images (the pipeline validates
+  /// frames before calling) or a scale outside (0, 1].
   FusionStats fuse(const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
                    const PinholeCamera& camera, const SE3& T_W_C, double timestamp_s,
-                   int frame_index, const ModelPrediction* association);
+                   int frame_index, const ModelPrediction* association,
+                   float confidence_scale = 1.0f);
 
   /// Renders the active surfels into `camera` at T_W_C (see the class comment).
   ModelPrediction predict(const PinholeCamera& camera, const SE3& T_W_C) const;

@@ -80,6 +80,13 @@ struct FrameResult {
   double timestamp_s = 0.0;
   SE3 T_W_C;                  // pose (estimate, or initial guess on failure)
   bool tracked = false;       // tracking ran (false for the first frame)
+  /// Tracked frames: pixels the reference prediction covers / the frame's
+  /// valid depth pixels (capped at 1); how much of the view the map holds at
+  /// the reference pose.
+  double reference_coverage = 0.0;
+  /// Tracking failed and the frame was fused at its initial guess
+  /// (DenseSlamProcessOptions::fuse_failed_below_coverage).
+  bool fused_at_guess = false;
   TrackingResult tracking;
   FusionStats fusion;
   SurfelMapStats map;
@@ -107,6 +114,14 @@ struct DenseSlamProcessOptions {
   /// earlier frame, at its pose): tracking only, for a caller that is behind
   /// real time. Ignored when the frame is fused (the map must be re-rendered).
   bool render = true;
+  /// A frame whose tracking failed is fused at its initial guess, whatever
+  /// `fuse` says, when the reference prediction covered less than this
+  /// fraction of its valid depth pixels: the map holds (almost) nothing of
+  /// the view, so only the guess can place it (a robot that drove on while
+  /// vision was lost). 0: never. The status stays kTrackingFailed.
+  double fuse_failed_below_coverage = 0.0;
+  /// The confidence_scale of such a fusion (SurfelMap::fuse), in (0, 1].
+  float fuse_failed_confidence = 0.25f;
 };
 
 /// Step 2 of process(): the preprocessed images of one frame.

@@ -46,6 +46,16 @@ struct SlamSystemConfig {
   FusionConfig fusion;
   OdometryBufferConfig odometry;
   int recover_after_frames = 3;  // consecutive good frames to leave kLost
+  /// While lost, with the pose carried on odometry: a frame that vision cannot
+  /// track and of whose view the map holds less than this fraction (at the
+  /// carried pose) is fused there, so that the map extends under a robot that
+  /// drove on and tracking can re-acquire on it; without this a robot that
+  /// left the mapped area while lost stayed lost. [0, 1], 0: never.
+  double extend_below_coverage = 0.3;
+  /// The confidence scale of those frames' measurements, (0, 1]: their surfels
+  /// need 1 / this as many observations to become stable, and unstable ones
+  /// that nothing confirms are removed by the map's unstable timeout.
+  double extend_confidence = 0.25;
   /// Validates every part; throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -88,6 +98,7 @@ struct SlamSystemStats {
   int frames_track_only = 0; // tracked but, at the caller's request, not fused or rendered
   int floor_fits = 0;        // frames whose floor went into the planar constraint's normal
   int floor_refused = 0;     // floor fits far from the mean normal (a ramp, a low table)
+  int frames_fused_at_odometry = 0;  // lost frames fused at the carried pose (extend_below_coverage)
 };
 
 class SlamSystem {
