@@ -812,6 +812,7 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
       add(track, "odometry_used", last_result_.odometry_used ? "true" : "false");
       add(track, "failures", std::to_string(failures_base_ + system_->stats().failures));
       add(track, "recoveries", std::to_string(recoveries_base_ + system_->stats().recoveries));
+      add(track, "frames_fused_at_odometry", std::to_string(system_->stats().frames_fused_at_odometry));
       add(track, "keyframes", std::to_string(keyframes_.size()));
       add(track, "floor_tilt_deg", floor_.ok ? std::to_string(floor_.tilt_deg) : "n/a (no floor fit yet)");
       if (system_->fusionConfig().planar_weight > 0.0) {
