@@ -81,4 +81,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/slam_bad_input.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
   # launch/replay.launch with a rosbag written by tum_player.py --to-bag.
   add_rostest(test/replay_bag.test DEPENDENCIES groundfusion_slam_nodelet)
+  # launch/robot.launch with the simulator standing in for the robot's drivers.
+  add_rostest(test/robot_launch.test DEPENDENCIES groundfusion_slam_nodelet)
 endif()
