@@ -87,7 +87,7 @@ void SlamNodelet::onInit() {
     if (!config_.fusion_config.empty()) gf::loadFusionConfig(config_.fusion_config, &system_config_);
     std::string err;
     if (!applyFusion(config_.fusion_mode, config_.balance_scale, config_.fixed_weight, config_.weight_min,
-                     config_.weight_max, &err)) {
+                     config_.weight_max, system_config_.fusion.planar_weight, &err)) {
       throw ParameterError(err);
     }
     if (config_.extrinsic_source != "tf") {
@@ -132,6 +132,7 @@ void SlamNodelet::onInit() {
       initial.fixed_weight = config_.fixed_weight;
       initial.weight_min = config_.weight_min;
       initial.weight_max = config_.weight_max;
+      initial.planar_weight = system_config_.fusion.planar_weight;  // from fusion_config
       reconfigure_server_->updateConfig(initial);
     }
     reconfigure_server_->setCallback(boost::bind(&SlamNodelet::onReconfigure, this,
@@ -192,7 +193,8 @@ void SlamNodelet::onInit() {
 }
 
 bool SlamNodelet::applyFusion(const std::string& mode, double balance_scale, double fixed_weight,
-                              double weight_min, double weight_max, std::string* error) {
+                              double weight_min, double weight_max, double planar_weight,
+                              std::string* error) {
   SlamNodeConfig candidate = config_;
   candidate.fusion_mode = mode;
   candidate.balance_scale = balance_scale;
@@ -207,6 +209,7 @@ bool SlamNodelet::applyFusion(const std::string& mode, double balance_scale, dou
     fusion.fixed_weight = fixed_weight;
     fusion.weight_min = weight_min;
     fusion.weight_max = weight_max;
+    fusion.planar_weight = planar_weight;
     fusion.validate();
     if (system_) system_->setFusionConfig(fusion);
   } catch (const std::exception& e) {
@@ -221,7 +224,8 @@ bool SlamNodelet::applyFusion(const std::string& mode, double balance_scale, dou
 void SlamNodelet::onReconfigure(SlamFusionConfig& c, uint32_t /*level*/) {
   std::lock_guard<std::mutex> lock(mutex_);
   std::string err;
-  if (!applyFusion(c.fusion_mode, c.balance_scale, c.fixed_weight, c.weight_min, c.weight_max, &err)) {
+  if (!applyFusion(c.fusion_mode, c.balance_scale, c.fixed_weight, c.weight_min, c.weight_max,
+                   c.planar_weight, &err)) {
     NODELET_ERROR("dynamic_reconfigure: fusion parameters refused, keeping the previous ones: %s", err.c_str());
     // Report back what is in effect.
     c.fusion_mode = config_.fusion_mode;
@@ -229,11 +233,12 @@ void SlamNodelet::onReconfigure(SlamFusionConfig& c, uint32_t /*level*/) {
     c.fixed_weight = config_.fixed_weight;
     c.weight_min = config_.weight_min;
     c.weight_max = config_.weight_max;
+    c.planar_weight = system_config_.fusion.planar_weight;
     return;
   }
-  NODELET_INFO("fusion: mode %s, balance_scale %g, fixed_weight %g, weight [%g, %g]",
+  NODELET_INFO("fusion: mode %s, balance_scale %g, fixed_weight %g, weight [%g, %g], planar_weight %g",
                config_.fusion_mode.c_str(), config_.balance_scale, config_.fixed_weight, config_.weight_min,
-               config_.weight_max);
+               config_.weight_max, system_config_.fusion.planar_weight);
 }
 
 bool SlamNodelet::onSetFusionMode(groundfusion_msgs::SetFusionMode::Request& req,
@@ -243,13 +248,14 @@ bool SlamNodelet::onSetFusionMode(groundfusion_msgs::SetFusionMode::Request& req
     std::lock_guard<std::mutex> lock(mutex_);
     std::string err;
     res.success = applyFusion(req.mode, config_.balance_scale, config_.fixed_weight, config_.weight_min,
-                              config_.weight_max, &err);
+                              config_.weight_max, system_config_.fusion.planar_weight, &err);
     res.message = res.success ? "fusion mode is now " + config_.fusion_mode : err;
     current.fusion_mode = config_.fusion_mode;
     current.balance_scale = config_.balance_scale;
     current.fixed_weight = config_.fixed_weight;
     current.weight_min = config_.weight_min;
     current.weight_max = config_.weight_max;
+    current.planar_weight = system_config_.fusion.planar_weight;
   }
   if (res.success) {
     reconfigure_server_->updateConfig(current);  // keep dynamic_reconfigure in step

@@ -273,6 +273,14 @@ class BadInputTest(unittest.TestCase):
         cfg = client.update_configuration({'weight_min': 0.9, 'weight_max': 0.1})
         self.assertEqual((cfg['weight_min'], cfg['weight_max']), (0.5, 0.8))
         self.assertTrue(self.logged('weight_min'))
+        # The planar constraint's weight, from fusion_config (0.9) at start,
+        # can be lowered at run time (a ramp); the mode service keeps it.
+        self.assertAlmostEqual(cfg['planar_weight'], 0.9)
+        cfg = client.update_configuration({'planar_weight': 0.0})
+        self.assertEqual(cfg['planar_weight'], 0.0)
+        self.assertTrue(mode('adaptive').success)
+        self.assertEqual(client.get_configuration(timeout=5.0)['planar_weight'], 0.0)
+        self.assertEqual(self.good_frames(1).fusion_mode, 'adaptive')
 
         # Reset: the map and trajectory restart from the next frame (identical
         # synthetic frames give the same surfel count, so count the poses saved).

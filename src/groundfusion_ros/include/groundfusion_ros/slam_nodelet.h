@@ -97,8 +97,9 @@ class SlamNodelet : public nodelet::Nodelet {
   void onReconfigure(SlamFusionConfig& config, uint32_t level);
   /// Validates and applies fusion parameters (to the running system too).
   /// Caller holds mutex_. Returns false with a message naming the bad value.
+  /// planar_weight is the fusion config's (dynamic_reconfigure only).
   bool applyFusion(const std::string& mode, double balance_scale, double fixed_weight,
-                   double weight_min, double weight_max, std::string* error);
+                   double weight_min, double weight_max, double planar_weight, std::string* error);
   /// Creates the system on the first frame (needs intrinsics and the extrinsic).
   bool ensureSystem(const groundfusion::PinholeCamera& camera, const std::string& camera_frame,
                     const ros::Time& stamp);
