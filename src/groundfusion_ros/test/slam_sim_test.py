@@ -22,25 +22,13 @@ import rospkg
 import rospy
 import rostest
 import tf2_ros
-from geometry_msgs.msg import PoseStamped
 from groundfusion_msgs.msg import TrackingHealth
 from groundfusion_msgs.srv import SaveMap
 from nav_msgs.msg import OccupancyGrid
+from pose_log import PoseLog, relative_motion_error
 from sensor_msgs.msg import PointCloud2
 
 PKG = 'groundfusion_ros'
-
-
-def matrix(pose):
-    q = pose.orientation
-    x, y, z, w = q.x, q.y, q.z, q.w
-    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = [pose.position.x, pose.position.y, pose.position.z]
-    return T
 
 
 def quaternion(R):
@@ -57,28 +45,6 @@ def quaternion(R):
     q[j] = (R[j, i] + R[i, j]) / s
     q[k] = (R[k, i] + R[i, k]) / s
     return tuple(q)
-
-
-class Log(object):
-    def __init__(self, topic):
-        self.lock = threading.Lock()
-        self.stamps, self.poses = [], []
-        rospy.Subscriber(topic, PoseStamped, self.cb, queue_size=200)
-
-    def cb(self, msg):
-        with self.lock:
-            self.stamps.append(msg.header.stamp.to_sec())
-            self.poses.append(matrix(msg.pose))
-
-    def nearest(self, t, tol=0.011):
-        with self.lock:
-            i = bisect.bisect_left(self.stamps, t)
-            best = None
-            for j in (i - 1, i):
-                if 0 <= j < len(self.stamps) and abs(self.stamps[j] - t) <= tol:
-                    if best is None or abs(self.stamps[j] - t) < abs(self.stamps[best] - t):
-                        best = j
-            return None if best is None else self.poses[best]
 
 
 class Topics(object):
@@ -107,8 +73,8 @@ class Topics(object):
 class SlamSimTest(unittest.TestCase):
 
     def test_tracks_the_simulated_robot(self):
-        est = Log('/slam/pose')
-        gt = Log('/ground_truth/camera_pose')
+        est = PoseLog('/slam/pose')
+        gt = PoseLog('/ground_truth/camera_pose')
         topics = Topics()
         buf = tf2_ros.Buffer()
         tf2_ros.TransformListener(buf)
@@ -123,26 +89,9 @@ class SlamSimTest(unittest.TestCase):
             time.sleep(0.1)
         tf = buf.lookup_transform('map', 'odom', rospy.Time(0), rospy.Duration(5.0))
         self.assertIsNotNone(tf)
-        with est.lock:
-            stamps = list(est.stamps)
-            poses = list(est.poses)
+        stamps, poses = est.snapshot()
         self.assertGreater(len(stamps), 20, 'too few poses from the SLAM nodelet')
-        first = None
-        worst = 0.0
-        checked = 0
-        travelled = 0.0
-        for t, E in zip(stamps, poses):
-            G = gt.nearest(t)
-            if G is None:
-                continue
-            if first is None:
-                first = (E, G)
-                continue
-            rel_e = np.linalg.inv(first[0]) @ E
-            rel_g = np.linalg.inv(first[1]) @ G
-            worst = max(worst, np.linalg.norm(rel_e[:3, 3] - rel_g[:3, 3]))
-            travelled = max(travelled, np.linalg.norm(rel_g[:3, 3]))
-            checked += 1
+        checked, worst, travelled = relative_motion_error(stamps, poses, gt)
         rospy.loginfo('SLAM poses: %d checked over %.1f s, camera moved up to %.2f m, '
                       'worst error %.3f m', checked, stamps[-1] - stamps[0], travelled, worst)
         self.assertGreater(checked, 20)
