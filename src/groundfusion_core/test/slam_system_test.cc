@@ -270,6 +270,76 @@ TEST_F(SlamSystemTest, LostBeyondTheMapExtendsItAtTheOdometryPoseAndRecovers) {
   EXPECT_LT(err_on[1], 0.02);
 }
 
+// While lost with the planar constraint ready, the pose carried on odometry is
+// put on the floor plane the camera moves on. Odometry alone goes through the
+// nominal extrinsic, here 1 deg off in pitch: over a turn its tilt drifts, and
+// a map extended at that pose would be tilted against the constraint that
+// tracking applies after re-acquiring (office_loop, a 4.2 s blackout in a
+// 1.5 rad turn: map 11.5 mm, ATE 16 mm without the projection; 5.1 / 5.3 with).
+TEST_F(SlamSystemTest, LostPoseIsCarriedOnTheFloorPlane) {
+  Eigen::Matrix3d R0;  // as in PlanarConstraintPutsTrackedPosesOnTheMeasuredFloor
+  R0 << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  const SE3 T_B_C(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).matrix() * R0,
+                  Eigen::Vector3d(0.1, 0.0, 2.0));
+  const SE3 T_scene_B0(R0.transpose(), -(R0.transpose() * T_B_C.translation()));
+  const SE3 T_scene_C0 = T_scene_B0 * T_B_C;
+  const SE3 T_B_C_nominal =
+      T_B_C * SE3(Eigen::AngleAxisd(M_PI / 180.0, Eigen::Vector3d::UnitX()).matrix(),
+                  Eigen::Vector3d::Zero());
+  // Forward at 0.3 m/s; from t = 0.5 s (when the view is blocked) also turning at 1 rad/s.
+  auto base = [](double t) { return SE3::fromXYYaw(0.3 * t, 0.0, t < 0.5 ? 0.0 : t - 0.5); };
+  auto truth = [&](double t) { return T_B_C.inverse() * base(0.0).inverse() * base(t) * T_B_C; };
+  const Eigen::Vector3d n_true = T_B_C.rotation().transpose() * Eigen::Vector3d::UnitZ();
+  const SyntheticScene wall = SyntheticScene::plane(Eigen::Vector3d(1, 0, -0.3).normalized(), -0.6);
+  auto run = [&](double planar_weight, double* worst_tilt, int* lost) {
+    SlamSystemConfig config = systemConfig(FusionMode::kAdaptive);
+    config.fusion.planar_weight = planar_weight;
+    SlamSystem s(config, T_B_C_nominal);
+    double next_odo = 0.0;
+    *worst_tilt = 0.0;
+    *lost = 0;
+    for (int i = 0; i < 30; ++i) {
+      const double t = i / 30.0;
+      while (next_odo <= t + 0.03 + 1e-9) {
+        const SE3 T = base(next_odo);
+        OdometrySample o;
+        o.t = next_odo;
+        o.x = T.translation().x();
+        o.y = T.translation().y();
+        o.yaw = so3Log(T.rotation()).z();
+        s.addOdometry(o);
+        next_odo += 0.02;
+      }
+      const bool blocked = i >= 15;
+      const RgbdFrame f = blocked ? wall.render(smallCamera(), SE3(), t)
+                                  : room_.render(smallCamera(), T_scene_C0 * truth(t), t, 0.001,
+                                                 0.0015, static_cast<uint32_t>(1000 * t + 1));
+      const SystemFrameResult r = s.processFrame(f);
+      if (!blocked || r.state == TrackingState::kTracking) continue;
+      ++*lost;
+      // Tilt: how far the pose turns the (true) floor normal.
+      const Eigen::Vector3d Rn = r.T_W_C.rotation() * n_true;
+      *worst_tilt = std::max(*worst_tilt, std::atan2(Rn.cross(n_true).norm(), Rn.dot(n_true)));
+      if (planar_weight > 0.0 && i > 15) {  // frame 15 is the failure itself, at the raw guess
+        const Eigen::Vector3d n = s.floorNormal().normal();
+        EXPECT_NEAR(n.dot(r.T_W_C.translation()), 0.0, 1e-9) << i;
+        EXPECT_LT((r.T_W_C.rotation() * n - n).norm(), 1e-9) << i;
+      }
+    }
+  };
+  double tilt_planar = 0.0, tilt_off = 0.0;
+  int lost_planar = 0, lost_off = 0;
+  run(SlamSystemConfig().fusion.planar_weight, &tilt_planar, &lost_planar);
+  run(0.0, &tilt_off, &lost_off);
+  std::printf("carried on odometry with a 1 deg extrinsic error over a 0.5 rad turn: worst tilt %.5f rad "
+              "on the floor plane (%d frames lost), %.5f rad without the constraint (%d)\n",
+              tilt_planar, lost_planar, tilt_off, lost_off);
+  EXPECT_EQ(lost_planar, 15);
+  EXPECT_EQ(lost_off, 15);
+  EXPECT_LT(tilt_planar, 0.001);
+  EXPECT_GT(tilt_off, 3.0 * tilt_planar);
+}
+
 TEST_F(SlamSystemTest, OdometryStoppingFallsBackToVisualAndSaysSo) {
   SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
   bool reported = false;

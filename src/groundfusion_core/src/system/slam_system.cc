@@ -289,7 +289,15 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   }
 
   // 2. Track (or place, in the odometry mode), fusing only while tracking well.
-  const SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
+  SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
+  // While lost the pose is carried on odometry alone, whose motion goes through
+  // the nominal extrinsic: over a turn its tilt drifts off the plane the camera
+  // moves on (1.1 deg after a 1.5 rad turn on office_loop), and a map extended
+  // there would be tilted against the constraint that tracking then applies.
+  // Put on the manifold, as every tracked pose is.
+  if (planar && have_odo && state_ != TrackingState::kTracking) {
+    guess = projectToPlanarMotion(guess, floor_.normal());
+  }
   DenseSlamPipeline::ProcessOptions options;
   options.track = !(mode == FusionMode::kOdometry && have_odo);
   options.fuse = update_map && (first || state_ == TrackingState::kTracking);
