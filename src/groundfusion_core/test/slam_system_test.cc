@@ -52,6 +52,21 @@ OdometrySample odometryAt(double t) {
   return s;
 }
 
+// Feeds the exact odometry of a base path (50 Hz) from *next_t up to t_end.
+template <class BasePath>
+void feedExactOdometry(SlamSystem& s, const BasePath& base, double t_end, double* next_t) {
+  while (*next_t <= t_end + 1e-9) {
+    const SE3 T = base(*next_t);
+    OdometrySample o;
+    o.t = *next_t;
+    o.x = T.translation().x();
+    o.y = T.translation().y();
+    o.yaw = so3Log(T.rotation()).z();
+    s.addOdometry(o);
+    *next_t += 0.02;
+  }
+}
+
 class SlamSystemTest : public ::testing::Test {
  protected:
   RgbdFrame frameAt(double t) const {
@@ -226,16 +241,7 @@ TEST_F(SlamSystemTest, LostBeyondTheMapExtendsItAtTheOdometryPoseAndRecovers) {
     for (int i = 0; i < 10; ++i) stamps.push_back(i / 30.0);
     for (int i = 0; i < 40; ++i) stamps.push_back(1.3 + i / 30.0);
     for (const double t : stamps) {
-      while (next_odo <= t + 1e-9) {
-        const SE3 T = base(next_odo);
-        OdometrySample o;
-        o.t = next_odo;
-        o.x = T.translation().x();
-        o.y = T.translation().y();
-        o.yaw = so3Log(T.rotation()).z();
-        s.addOdometry(o);
-        next_odo += 0.02;
-      }
+      feedExactOdometry(s, base, t, &next_odo);
       const SystemFrameResult r =
           s.processFrame(room_.render(smallCamera(), camera(t), t, 0.001, 0.0015,
                                       static_cast<uint32_t>(1000 * t + 1)));
@@ -300,16 +306,7 @@ TEST_F(SlamSystemTest, LostPoseIsCarriedOnTheFloorPlane) {
     *lost = 0;
     for (int i = 0; i < 30; ++i) {
       const double t = i / 30.0;
-      while (next_odo <= t + 0.03 + 1e-9) {
-        const SE3 T = base(next_odo);
-        OdometrySample o;
-        o.t = next_odo;
-        o.x = T.translation().x();
-        o.y = T.translation().y();
-        o.yaw = so3Log(T.rotation()).z();
-        s.addOdometry(o);
-        next_odo += 0.02;
-      }
+      feedExactOdometry(s, base, t + 0.03, &next_odo);
       const bool blocked = i >= 15;
       const RgbdFrame f = blocked ? wall.render(smallCamera(), SE3(), t)
                                   : room_.render(smallCamera(), T_scene_C0 * truth(t), t, 0.001,
