@@ -11,6 +11,12 @@ fusion:
   weight_max: 0.8         # a_max < 1 keeps part of the visual correction (d also measures the drift from the map)
   weak_weight: 1.0        # adaptive: a >= this while the visual system is degenerate (not capped by weight_max; 0: the paper's weight only)
   weak_eigenvalue_ratio: 1.0e-3  # degenerate: an eigenvalue of the visual H below this times the largest
+  # adaptive, beyond the paper: a frame whose odometry motion spans n camera
+  # periods (dropped frames, frames tracked without a map update) takes
+  # a = a_n / (a_n + n^p (1 - a_n)) with a_n from s d / n^(p/2): the odometry's
+  # error grows over the interval, the visual estimate (against the map) does not
+  interval_period_s: 0.0333333   # the camera's nominal period (0: the interval is ignored)
+  interval_power: 1.0            # p: odometry variance ~ n^p (1: independent errors per period)
   # tight mode: odometry noise of one frame's base motion (1 sigma) and the
   # base's planar constraint; the prior is scaled by visual_sigma_m^2.
   odo_sigma_translation_m: 0.002

@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <tuple>
 
 namespace groundfusion {
 namespace {
@@ -130,6 +131,100 @@ TEST(OdometryFusionTest, AdaptiveWeightTakesOdometryWhileTheVisualSystemIsDegene
   EXPECT_LT((taken.inverse() * T_odo).log().norm(), 1e-12);
   EXPECT_EQ(hook.record().degenerate_iterations, 1);
   EXPECT_EQ(hook.record().weight, 1.0);
+}
+
+// Beyond the paper: the adaptive weight counts the interval the odometry
+// motion spans in camera periods n (a dropped frame: n = 2). The odometry's
+// error over it has n^p times the variance of one period's (p = 1 shipped:
+// independent errors per period), the visual estimate's (tracked against the
+// map) does not grow, so the weight of agreeing motions falls as
+// a_n / (a_n + n^p (1 - a_n)), and d is read against the odometry's larger
+// error (s d / n^(p/2)).
+TEST(OdometryFusionTest, AdaptiveWeightCountsTheOdometryInterval) {
+  FusionConfig c;
+  c.mode = FusionMode::kAdaptive;
+  EXPECT_NEAR(c.interval_period_s, 1.0 / 30.0, 1e-15);
+  EXPECT_EQ(c.interval_power, 1.0);
+  EXPECT_EQ(intervalPeriods(c, 0.0), 1.0);        // unknown interval: one period
+  EXPECT_EQ(intervalPeriods(c, 0.02), 1.0);       // shorter than a period: one
+  EXPECT_EQ(intervalPeriods(c, 0.1), 3.0);
+  EXPECT_EQ(intervalPeriods(c, 0.045), 1.0);      // stamp jitter: still the next frame
+  EXPECT_EQ(intervalPeriods(c, 0.055), 2.0);      // one frame dropped
+  EXPECT_EQ(intervalPeriods(c, std::nan("")), 1.0);
+
+  const SE3 T_odo = motion(0.007, 0.013);
+  const double d_noise = frobeniusDistance(motion(0.0075, 0.013), T_odo);  // 0.5 mm
+  EXPECT_EQ(fusionWeight(c, d_noise, false, 1.0), 0.5);  // n = 1: the weight of one period
+  EXPECT_EQ(fusionWeight(c, d_noise, false, 0.5), 0.5);  // below 1 counts as 1
+  EXPECT_NEAR(fusionWeight(c, d_noise, false, 2.0), 0.5 / (0.5 + 2.0 * 0.5), 1e-12);  // 1/3
+  EXPECT_NEAR(fusionWeight(c, d_noise, false, 3.0), 0.25, 1e-12);
+  double last = 1.0;
+  for (double n : {1.0, 2.0, 4.0, 15.0, 60.0}) {  // a run of dropped frames: ever less odometry
+    const double a = fusionWeight(c, d_noise, false, n);
+    EXPECT_LT(a, last) << n;
+    EXPECT_GT(a, 0.0) << n;
+    last = a;
+  }
+  // With p = 2 (a systematic odometry error) a disagreement that takes a_max
+  // over one period is, over two, what the odometry's own error could explain
+  // half of: s d / 2 = 1 -> a_n = 0.8, then 0.8 / (0.8 + 4 x 0.2) = 0.5.
+  const double d_clear = frobeniusDistance(motion(0.007 + 2.0 / c.balance_scale, 0.013), T_odo);
+  EXPECT_EQ(fusionWeight(c, d_clear, false, 1.0), 0.8);
+  FusionConfig sys = c;
+  sys.interval_power = 2.0;
+  EXPECT_NEAR(fusionWeight(sys, d_clear, false, 2.0), 0.5, 1e-9);
+  EXPECT_NEAR(fusionWeight(sys, d_noise, false, 2.0), 0.2, 1e-12);
+  // p = 1: s d / sqrt(2) = 1.41 -> 0.8, then 0.8 / (0.8 + 2 x 0.2).
+  EXPECT_NEAR(fusionWeight(c, d_clear, false, 2.0), 0.8 / 1.2, 1e-9);
+  // A degenerate visual system takes weak_weight whatever the interval.
+  EXPECT_EQ(fusionWeight(c, d_noise, true, 10.0), 1.0);
+  // p = 0 or interval_period_s = 0: the paper's weight, the interval ignored.
+  FusionConfig flat = c;
+  flat.interval_power = 0.0;
+  EXPECT_EQ(fusionWeight(flat, d_noise, false, 3.0), 0.5);
+  EXPECT_EQ(fusionWeight(flat, d_clear, false, 3.0), 0.8);
+  flat = c;
+  flat.interval_period_s = 0.0;
+  EXPECT_EQ(intervalPeriods(flat, 0.5), 1.0);
+  // The other modes ignore it.
+  FusionConfig other = c;
+  other.mode = FusionMode::kFixed;
+  EXPECT_EQ(fusionWeight(other, d_noise, false, 5.0), other.fixed_weight);
+  other.mode = FusionMode::kOdometry;
+  EXPECT_EQ(fusionWeight(other, d_noise, false, 5.0), 1.0);
+  other.mode = FusionMode::kVisual;
+  EXPECT_EQ(fusionWeight(other, d_noise, false, 5.0), 0.0);
+
+  // The hook takes the interval with the motion and records it.
+  OdometryFusionHook hook(c);
+  hook.setOdometryMotion(T_odo, SE3(), SE3(), 2.0 / 30.0);
+  EXPECT_NEAR(hook.record().interval_periods, 2.0, 1e-12);
+  TrackingIteration it;
+  it.H = Matrix6d::Identity();
+  const SE3 T_vis = motion(0.0075, 0.013);
+  const SE3 fused = hook.afterUpdate(it, T_vis);
+  EXPECT_NEAR(hook.record().weight, 1.0 / 3.0, 1e-9);
+  EXPECT_LT((fused.inverse() * fusePoses(T_vis, T_odo, 1.0 / 3.0)).log().norm(), 1e-12);
+  hook.setOdometryMotion(T_odo, SE3(), SE3());  // no interval given: one period
+  EXPECT_EQ(hook.record().interval_periods, 1.0);
+  hook.afterUpdate(it, T_vis);
+  EXPECT_EQ(hook.record().weight, 0.5);
+
+  // Bad values are refused with their name.
+  for (auto [period, power, name] : {std::tuple<double, double, const char*>{-0.01, 1.0, "interval_period_s"},
+                                     {std::nan(""), 1.0, "interval_period_s"},
+                                     {1.0 / 30.0, -1.0, "interval_power"},
+                                     {1.0 / 30.0, 5.0, "interval_power"}}) {
+    FusionConfig bad = c;
+    bad.interval_period_s = period;
+    bad.interval_power = power;
+    try {
+      bad.validate();
+      ADD_FAILURE() << name;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(OdometryFusionTest, FusionIsGeodesicOnSE3) {

@@ -131,6 +131,36 @@ TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
   EXPECT_LT(ate_adaptive, 0.5 * ate_odometry);
 }
 
+TEST_F(SlamSystemTest, AdaptiveWeightFallsAfterDroppedFrames) {
+  // Frames 10-13 are dropped: frame 14's odometry motion spans five camera
+  // periods, over which the odometry's error grows while the visual estimate,
+  // tracked against the map, does not. Its adaptive weight falls to
+  // a_n / (a_n + 5 (1 - a_n)) (interval_power 1); the frames around it keep
+  // one period's weight, and tracking carries on through the gap.
+  SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
+  std::vector<double> weight(30, -1.0), periods(30, -1.0);
+  for (int i = 0; i < 30; ++i) {
+    if (i >= 10 && i <= 13) continue;
+    const double t = i / 30.0;
+    feedOdometry(s, t + 0.03);
+    const SystemFrameResult r = s.processFrame(frameAt(t));
+    EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+    weight[i] = r.fusion.weight;
+    periods[i] = r.fusion.interval_periods;
+  }
+  std::printf("weight before the gap %.3f (n %.2f), after %.3f (n %.2f), next %.3f (n %.2f)\n", weight[9],
+              periods[9], weight[14], periods[14], weight[15], periods[15]);
+  EXPECT_NEAR(periods[9], 1.0, 1e-6);
+  EXPECT_NEAR(periods[14], 5.0, 1e-6);
+  EXPECT_NEAR(periods[15], 1.0, 1e-6);
+  const double a_n = weight[9];  // agreement: the floor a_min
+  EXPECT_EQ(a_n, FusionConfig().weight_min);
+  EXPECT_NEAR(weight[14], a_n / (a_n + 5.0 * (1.0 - a_n)), 0.01);
+  EXPECT_EQ(weight[15], a_n);
+  EXPECT_EQ(s.stats().failures, 0);
+  EXPECT_LT(ateOf(s), 0.005);
+}
+
 TEST_F(SlamSystemTest, TrackOnlyFramesLeaveTheMapAndReferenceAndStayAccurate) {
   // A caller behind real time tracks every other frame only: those frames are
   // neither fused nor rendered (map untouched), the next frame is tracked
@@ -454,6 +484,8 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
   EXPECT_EQ(c.fusion.weak_eigenvalue_ratio, FusionConfig().weak_eigenvalue_ratio);
   EXPECT_EQ(c.fusion.planar_weight, FusionConfig().planar_weight);
+  EXPECT_NEAR(c.fusion.interval_period_s, FusionConfig().interval_period_s, 1e-6);  // 0.0333333
+  EXPECT_EQ(c.fusion.interval_power, FusionConfig().interval_power);
   EXPECT_EQ(c.fusion.planar_fit_every_frames, FusionConfig().planar_fit_every_frames);
   EXPECT_EQ(c.fusion.floor.band_sigmas, FusionConfig().floor.band_sigmas);
   EXPECT_EQ(c.extend_below_coverage, SlamSystemConfig().extend_below_coverage);
@@ -473,6 +505,13 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "fusion:\n  planar_weight: 2\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
+  std::ofstream(path) << "fusion:\n  interval_power: 9\n";
+  try {
+    loadFusionConfig(path, &c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("interval_power"), std::string::npos) << e.what();
+  }
   std::ofstream(path) << "fusion:\n  floor_min_points: many\n";
   EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
   std::ofstream(path) << "recovery:\n  extend_confidence: 0\n";

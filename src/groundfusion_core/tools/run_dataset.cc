@@ -162,7 +162,7 @@ std::string csvHeader() {
          "iterations_l2,total_iterations,converged,fused,created,removed_outliers,"
          "removed_free_space,moved_inactive,surfels_active,surfels_inactive,surfels_stable,"
          "memory_mb,state,odometry_used,fusion_weight,fusion_distance,fusion_degenerate_iterations,"
-         "planar,planar_correction_m,planar_correction_rad,floor_found\n";
+         "planar,planar_correction_m,planar_correction_rad,floor_found,fusion_interval_periods\n";
 }
 
 std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) {
@@ -171,7 +171,7 @@ std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) 
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f\n",
       i, r.timestamp_s, toString(r.status), r.tracked ? toString(r.tracking.status) : "first",
       r.times.preprocess_ms, r.times.tracking_ms, r.times.fusion_ms, r.times.prediction_ms,
       r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio, h.rgb_inliers, h.icp_rmse_m,
@@ -184,7 +184,7 @@ std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) 
       sr ? sr->fusion.weight : 0.0, sr ? sr->fusion.distance : 0.0,
       sr ? sr->fusion.degenerate_iterations : 0, sr && sr->fusion.planar ? 1 : 0,
       sr ? sr->fusion.planar_correction_m : 0.0, sr ? sr->fusion.planar_correction_rad : 0.0,
-      sr && sr->floor_found ? 1 : 0);
+      sr && sr->floor_found ? 1 : 0, sr ? sr->fusion.interval_periods : 1.0);
   return buf;
 }
 

@@ -813,6 +813,7 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
       add(track, "state", gf::toString(system_->state()));
       add(track, "fusion_weight", std::to_string(last_result_.fusion.weight));
       add(track, "fusion_distance", std::to_string(last_result_.fusion.distance));
+      add(track, "fusion_interval_periods", std::to_string(last_result_.fusion.interval_periods));
       add(track, "icp_inlier_ratio", std::to_string(h.icp_inlier_ratio));
       add(track, "icp_rmse_m", std::to_string(h.icp_rmse_m));
       add(track, "odometry_used", last_result_.odometry_used ? "true" : "false");

@@ -57,6 +57,13 @@ void FusionConfig::validate() const {
   if (!(weak_eigenvalue_ratio > 0.0 && weak_eigenvalue_ratio < 1.0)) {
     fail("weak_eigenvalue_ratio must be in (0, 1), got " + std::to_string(weak_eigenvalue_ratio));
   }
+  if (!(interval_period_s >= 0.0) || !std::isfinite(interval_period_s)) {
+    fail("interval_period_s must be >= 0 (0: the interval is ignored), got " +
+         std::to_string(interval_period_s));
+  }
+  if (!(interval_power >= 0.0 && interval_power <= 4.0)) {
+    fail("interval_power must be in [0, 4], got " + std::to_string(interval_power));
+  }
   if (weight_min > weight_max) {
     fail("weight_min (" + std::to_string(weight_min) + ") must not exceed weight_max (" +
          std::to_string(weight_max) + ")");
@@ -89,7 +96,14 @@ bool isDegenerateSystem(const Matrix6d& H, double ratio) {
   return !(ev(5) > 0.0) || !(ev(0) >= ratio * ev(5));
 }
 
-double fusionWeight(const FusionConfig& c, double d, bool degenerate) {
+double intervalPeriods(const FusionConfig& c, double interval_s) {
+  if (!(c.interval_period_s > 0.0) || !(interval_s > 0.0) || !std::isfinite(interval_s)) return 1.0;
+  // Rounded: a camera's frames come a whole number of periods apart, and the
+  // jitter of their stamps is no interval.
+  return std::max(1.0, std::round(interval_s / c.interval_period_s));
+}
+
+double fusionWeight(const FusionConfig& c, double d, bool degenerate, double interval_periods) {
   switch (c.mode) {
     case FusionMode::kVisual:
     case FusionMode::kTight:
@@ -99,9 +113,13 @@ double fusionWeight(const FusionConfig& c, double d, bool degenerate) {
     case FusionMode::kFixed:
       return c.fixed_weight;
     case FusionMode::kAdaptive: {
-      const double x = c.balance_scale * d;
-      const double a = std::clamp(c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x),
-                                  c.weight_min, c.weight_max);
+      // rho: the odometry's variance over the interval relative to one period.
+      const double n = interval_periods > 1.0 && std::isfinite(interval_periods) ? interval_periods : 1.0;
+      const double rho = std::pow(n, c.interval_power);
+      const double x = c.balance_scale * d / std::sqrt(rho);
+      double a = std::clamp(c.weight_function == WeightFunction::kLinear ? x : 1.0 - std::exp(-x),
+                            c.weight_min, c.weight_max);
+      if (rho > 1.0 && a < 1.0) a = a / (a + rho * (1.0 - a));
       // weak_weight is not capped by weight_max: where the images do not
       // constrain the motion, vision has no correction to make.
       return degenerate ? std::max(a, c.weak_weight) : a;
@@ -148,13 +166,15 @@ void OdometryFusionHook::resetRecord() {
 }
 
 void OdometryFusionHook::setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base,
-                                           const SE3& T_B_C) {
+                                           const SE3& T_B_C, double interval_s) {
   T_odo_ = T_odo;
   has_odometry_ = true;
+  interval_periods_ = intervalPeriods(config_, interval_s);
   prior_information_ = config_.mode == FusionMode::kTight
                            ? tightPriorInformation(config_, T_B_C, T_odo_base)
                            : Matrix6d::Zero();
   resetRecord();
+  record_.interval_periods = interval_periods_;
 }
 
 void OdometryFusionHook::augmentSystem(const TrackingIteration& /*it*/, const SE3& T_R_C,
@@ -235,7 +255,7 @@ SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& it, const SE3& T_R_
   const bool degenerate = config_.mode == FusionMode::kAdaptive && config_.weak_weight > 0.0 &&
                           isDegenerateSystem(it.H, config_.weak_eigenvalue_ratio);
   if (degenerate) ++record_.degenerate_iterations;
-  const double a = fusionWeight(config_, d, degenerate);
+  const double a = fusionWeight(config_, d, degenerate, interval_periods_);
   record_.distance = d;
   record_.weight = a;
   record_.max_weight = std::max(record_.max_weight, a);

@@ -89,7 +89,8 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
   if (const YAML::Node f = root["fusion"]) {
     checkKeys(path, f, "fusion.",
               {"mode", "weight_function", "balance_scale", "fixed_weight", "weight_min",
-               "weight_max", "weak_weight", "weak_eigenvalue_ratio", "odo_sigma_translation_m",
+               "weight_max", "weak_weight", "weak_eigenvalue_ratio", "interval_period_s",
+               "interval_power", "odo_sigma_translation_m",
                "odo_sigma_translation_per_m", "odo_sigma_yaw_rad", "odo_sigma_yaw_per_rad",
                "planar_sigma_z_m", "planar_sigma_roll_pitch_rad", "visual_sigma_m",
                "planar_weight", "planar_min_frames", "planar_fit_every_frames", "floor_max_range_m", "floor_max_tilt_rad",
@@ -119,6 +120,8 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
     readKey(path, f, "fusion.", "weight_max", &c.weight_max, "a number");
     readKey(path, f, "fusion.", "weak_weight", &c.weak_weight, "a number");
     readKey(path, f, "fusion.", "weak_eigenvalue_ratio", &c.weak_eigenvalue_ratio, "a number");
+    readKey(path, f, "fusion.", "interval_period_s", &c.interval_period_s, "a number");
+    readKey(path, f, "fusion.", "interval_power", &c.interval_power, "a number");
     readKey(path, f, "fusion.", "odo_sigma_translation_m", &c.odo_sigma_translation_m, "a number");
     readKey(path, f, "fusion.", "odo_sigma_translation_per_m", &c.odo_sigma_translation_per_m,
             "a number");
@@ -256,7 +259,8 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   }
   out.odometry_used = have_odo;
   if (have_odo) {
-    hook_.setOdometryMotion(T_odo, T_odo_base, camera_odometry_.cameraToBase());
+    hook_.setOdometryMotion(T_odo, T_odo_base, camera_odometry_.cameraToBase(),
+                            frame.timestamp_s - reference_time_s_);
   } else {
     hook_.clearOdometryMotion();
     hook_.resetRecord();

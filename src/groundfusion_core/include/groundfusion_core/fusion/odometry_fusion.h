@@ -13,7 +13,17 @@
 //   adaptive a from the disagreement d (the paper), and at least weak_weight
 //            while the visual system of the iteration is degenerate (beyond
 //            the paper: a blank wall lets vision slide slowly and
-//            consistently, so d stays small while the error accumulates)
+//            consistently, so d stays small while the error accumulates).
+//            Also beyond the paper, the weight reads d against the interval
+//            the odometry motion spans: over n = interval / interval_period_s
+//            camera periods (rounded) (a dropped frame, a run of them, frames tracked
+//            without a map update) the odometry's error grows with variance
+//            ~ n^p (p = interval_power) while the visual estimate, tracked
+//            against the map, does not, so
+//                a_n = clamp(f(s d / n^(p/2)), a_min, a_max)
+//                a   = a_n / (a_n + n^p (1 - a_n))
+//            (the blend of two estimates whose variance ratio is n^p times
+//            that of one period; n = 1 is the paper's weight)
 //   tight    no interpolation: the odometry motion enters the Gauss-Newton
 //            system as a prior residual r = log(T_R_C * T_odo^-1) with the
 //            odometry covariance and the base's planar constraint (no roll,
@@ -76,6 +86,16 @@ struct FusionConfig {
   // weight alone.
   double weak_weight = 1.0;
   double weak_eigenvalue_ratio = 1e-3;
+  // Adaptive mode: the nominal camera period (s) that the odometry interval
+  // of a frame is counted in (see above), and the power p of the odometry
+  // variance's growth with it: 1, the variance of a sum of independent
+  // per-period errors (wheel slip, gyro noise); 2 would be a systematic error
+  // (a wrong wheel scale). p = 1 as shipped, chosen on tuning seeds outside the
+  // fusion study's (frame_drops seed 1012, map mean: p = 1 2.50 mm, p = 2
+  // 2.64, the interval ignored 3.44, fixed 0.5 2.94). interval_period_s = 0:
+  // the weight ignores the interval (the paper's weight alone).
+  double interval_period_s = 1.0 / 30.0;
+  double interval_power = 1.0;
   // Tight mode: odometry noise of the base motion between two frames (1 sigma),
   // growing with the distance and angle travelled, plus a floor.
   double odo_sigma_translation_m = 0.002;     // floor per frame
@@ -109,8 +129,14 @@ struct FusionConfig {
 double frobeniusDistance(const SE3& a, const SE3& b);
 /// The weight a for a disagreement d under the config's mode and weight
 /// function; `degenerate`: the visual system is weakly constrained (adaptive
-/// mode: a >= weak_weight).
-double fusionWeight(const FusionConfig& config, double d, bool degenerate = false);
+/// mode: a >= weak_weight); `interval_periods`: n, the camera periods the
+/// odometry motion spans (adaptive mode; values below 1 count as 1).
+double fusionWeight(const FusionConfig& config, double d, bool degenerate = false,
+                    double interval_periods = 1.0);
+/// n for an odometry motion over interval_s: interval_s / interval_period_s
+/// rounded to a whole number of periods (stamp jitter is no interval), at
+/// least 1 (1 when interval_period_s is 0 or interval_s is not positive).
+double intervalPeriods(const FusionConfig& config, double interval_s);
 /// True when H has an eigenvalue below ratio times its largest (or is not
 /// positive): some direction is weakly constrained.
 bool isDegenerateSystem(const Matrix6d& H, double ratio);
@@ -130,6 +156,7 @@ struct FusionRecord {
   double distance = 0.0;          // d of the last iteration
   double max_weight = 0.0;        // largest a over the iterations
   int degenerate_iterations = 0;  // adaptive: iterations whose visual system was degenerate
+  double interval_periods = 1.0;  // n: camera periods the odometry motion spans
   int iterations = 0;
   bool planar = false;            // the planar constraint was applied
   double planar_correction_m = 0.0;    // last iteration: distance from the manifold (before
@@ -144,8 +171,10 @@ class OdometryFusionHook : public TrackingHook {
   explicit OdometryFusionHook(const FusionConfig& config);
 
   /// T_odo (camera motion T_R_C from odometry), the base motion that produced
-  /// it (for the tight prior's covariance) and the extrinsic.
-  void setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base, const SE3& T_B_C);
+  /// it (for the tight prior's covariance), the extrinsic, and the time the
+  /// motion spans (s; the adaptive weight's interval, 0: one period).
+  void setOdometryMotion(const SE3& T_odo, const SE3& T_odo_base, const SE3& T_B_C,
+                         double interval_s = 0.0);
   void clearOdometryMotion() { has_odometry_ = false; }
   bool hasOdometryMotion() const { return has_odometry_; }
   /// The planar constraint for the next track(): the reference pose T_W_R the
@@ -174,6 +203,7 @@ class OdometryFusionHook : public TrackingHook {
   FusionConfig config_;
   bool has_odometry_ = false;
   SE3 T_odo_;
+  double interval_periods_ = 1.0;
   Matrix6d prior_information_ = Matrix6d::Zero();
   bool has_planar_ = false;
   SE3 T_W_R_;
