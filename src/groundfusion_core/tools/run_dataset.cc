@@ -196,10 +196,6 @@ int run(const Options& o) {
   cfg.camera = ds.camera();
   const DenseSlamPipeline probe_check(cfg);  // validates with the dataset's camera
   (void)probe_check;
-  if (::mkdir(o.out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
-    throw std::runtime_error(o.out_dir + ": cannot create the output folder: " +
-                             std::strerror(errno));
-  }
   const size_t first = std::min<size_t>(o.start, ds.size());
   size_t last = ds.size();
   if (o.max_frames >= 0) last = std::min(last, first + static_cast<size_t>(o.max_frames));
@@ -228,6 +224,12 @@ int run(const Options& o) {
     system = std::make_unique<SlamSystem>(sc, ex.T_parent_child);
     std::printf("run_dataset: SlamSystem, fusion mode %s, extrinsic from %s%s%s\n", o.mode.c_str(),
                 ex_path.c_str(), ex_block.empty() ? "" : ":", ex_block.c_str());
+  }
+  // Only once every input and parameter has been read: a bad config leaves no
+  // empty output folder behind.
+  if (::mkdir(o.out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+    throw std::runtime_error(o.out_dir + ": cannot create the output folder: " +
+                             std::strerror(errno));
   }
   const std::vector<OdometrySample>& odometry = ds.odometry();
   size_t next_odo = 0;

@@ -1,0 +1,228 @@
+// Runs the run_dataset tool (the offline runner behind the benchmarks and the
+// fusion study) on a synthetic TUM-layout dataset written here: a room
+// rendered along a base path, with ground truth, 50 Hz odometry, an
+// extrinsic, and two dropped frames. Checks its outputs, the per-frame
+// fusion columns, and its exit status and messages on bad input.
+#include <gtest/gtest.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "groundfusion_core/io/trajectory_io.h"
+#include "groundfusion_core/odometry/camera_odometry.h"
+#include "synthetic_scene.h"
+
+#ifndef GF_RUN_DATASET_BIN
+#error "GF_RUN_DATASET_BIN must name the run_dataset executable"
+#endif
+
+namespace groundfusion {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+RunResult runTool(const std::string& args) {
+  RunResult r;
+  const std::string cmd = std::string("'") + GF_RUN_DATASET_BIN + "' " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buffer[4096];
+  size_t n;
+  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string field;
+  while (std::getline(ss, field, sep)) out.push_back(field);
+  return out;
+}
+
+// The number after "key": in summary.json (NaN if absent).
+double jsonNumber(const std::string& json, const std::string& key) {
+  const size_t k = json.find("\"" + key + "\":");
+  if (k == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + k + key.size() + 3, nullptr);
+}
+
+// Camera looking ahead from 1 m above the base (as slam_system_test's).
+SE3 extrinsic() {
+  Eigen::Matrix3d R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  return SE3(R, Eigen::Vector3d(0.1, 0.0, 1.0));
+}
+SE3 basePose(double t) { return SE3::fromXYYaw(0.3 * t, 0.02 * t, 0.25 * std::sin(t)); }
+SE3 cameraPose(double t) {
+  return extrinsic().inverse() * basePose(0.0).inverse() * basePose(t) * extrinsic();
+}
+
+constexpr int kFrames = 30;
+bool dropped(int i) { return i == 12 || i == 13; }  // frame 14 comes three periods after 11
+
+class RunDatasetTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string templ = (fs::temp_directory_path() / "gf_run_dataset_test_XXXXXX").string();
+    ASSERT_NE(mkdtemp(templ.data()), nullptr);
+    dir_ = templ;
+    ds_ = dir_ + "/dataset";
+    fs::create_directories(ds_ + "/rgb");
+    fs::create_directories(ds_ + "/depth");
+    const PinholeCamera cam = test::halfKinectCamera();
+    const test::SyntheticScene room = test::SyntheticScene::room();
+    std::ofstream rgb_txt(ds_ + "/rgb.txt"), depth_txt(ds_ + "/depth.txt");
+    rgb_txt << "# timestamp filename\n";
+    depth_txt << "# timestamp filename\n";
+    std::vector<StampedPose> gt;
+    for (int i = 0; i < kFrames; ++i) {
+      if (dropped(i)) continue;
+      const double t = i / 30.0;
+      const RgbdFrame f = room.render(cam, cameraPose(t), t, 0.001, 0.0015, 1000 * i + 1);
+      cv::Mat bgr, raw;
+      cv::cvtColor(f.rgb, bgr, cv::COLOR_RGB2BGR);
+      f.depth.convertTo(raw, CV_16UC1, 5000.0);
+      char name[64];
+      std::snprintf(name, sizeof(name), "%.6f.png", t);
+      ASSERT_TRUE(cv::imwrite(ds_ + "/rgb/" + name, bgr));
+      ASSERT_TRUE(cv::imwrite(ds_ + "/depth/" + name, raw));
+      rgb_txt << std::fixed << t << " rgb/" << name << "\n";
+      depth_txt << std::fixed << t << " depth/" << name << "\n";
+      gt.push_back({t, cameraPose(t)});
+    }
+    writeTrajectoryTum(ds_ + "/groundtruth.txt", gt);
+    std::ofstream(ds_ + "/intrinsics.txt")
+        << "# width height fx fy cx cy depth_scale\n"
+        << cam.width << " " << cam.height << " " << cam.fx << " " << cam.fy << " " << cam.cx << " "
+        << cam.cy << " 5000\n";
+    std::ofstream odo(ds_ + "/odometry.txt");
+    odo << "# timestamp x y yaw\n";
+    for (int k = 0; k * 0.02 <= kFrames / 30.0 + 0.1; ++k) {
+      const SE3 T = basePose(k * 0.02);
+      odo.precision(12);
+      odo << k * 0.02 << " " << T.translation().x() << " " << T.translation().y() << " "
+          << so3Log(T.rotation()).z() << "\n";
+    }
+    Extrinsic ex;
+    ex.T_parent_child = extrinsic();
+    ex.source = "run_dataset_test";
+    extrinsic_ = dir_ + "/camera_to_base.yaml";
+    writeExtrinsicYaml(extrinsic_, ex);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string dir_, ds_, extrinsic_;
+};
+
+TEST_F(RunDatasetTest, AdaptiveRunWritesItsOutputsAndCountsTheDroppedFrames) {
+  const std::string out = dir_ + "/out";
+  const RunResult r =
+      runTool(ds_ + " " + out + " --mode adaptive --extrinsic " + extrinsic_ + " --no-progress");
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (const char* f : {"trajectory.txt", "frames.csv", "summary.json", "map.ply"}) {
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  }
+  EXPECT_EQ(readTrajectoryTum(out + "/trajectory.txt").size(), static_cast<size_t>(kFrames - 2));
+  const std::string summary = slurp(out + "/summary.json");
+  EXPECT_EQ(jsonNumber(summary, "frames"), kFrames - 2) << summary;
+  EXPECT_EQ(jsonNumber(summary, "tracking_failures"), 0) << summary;
+  EXPECT_LT(jsonNumber(summary, "ate_rmse_m"), 0.005) << summary;
+
+  // frames.csv: one row per frame; the frame after the gap spans three camera
+  // periods and takes less odometry than the frames around it.
+  std::ifstream csv(out + "/frames.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  const std::vector<std::string> header = split(line, ',');
+  auto column = [&](const std::string& name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    return it == header.end() ? -1 : static_cast<int>(it - header.begin());
+  };
+  const int c_state = column("state"), c_weight = column("fusion_weight"),
+            c_periods = column("fusion_interval_periods"), c_time = column("timestamp");
+  ASSERT_GE(c_state, 0);
+  ASSERT_GE(c_weight, 0);
+  ASSERT_GE(c_periods, 0) << line;
+  ASSERT_GE(c_time, 0);
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(csv, line)) {
+    rows.push_back(split(line, ','));
+    ASSERT_EQ(rows.back().size(), header.size()) << line;
+  }
+  ASSERT_EQ(rows.size(), static_cast<size_t>(kFrames - 2));
+  const size_t after_gap = 12;  // frames 0-11, then frame 14
+  EXPECT_NEAR(std::stod(rows[after_gap][c_time]), 14 / 30.0, 1e-5);
+  EXPECT_EQ(std::stod(rows[after_gap][c_periods]), 3.0);
+  EXPECT_EQ(std::stod(rows[after_gap - 1][c_periods]), 1.0);
+  EXPECT_EQ(std::stod(rows[after_gap + 1][c_periods]), 1.0);
+  EXPECT_LT(std::stod(rows[after_gap][c_weight]), std::stod(rows[after_gap - 1][c_weight]));
+  for (const auto& row : rows) EXPECT_EQ(row[c_state], "tracking");
+}
+
+TEST_F(RunDatasetTest, VisualRunWithoutModeNeedsNoOdometry) {
+  fs::remove(ds_ + "/odometry.txt");
+  const std::string out = dir_ + "/out";
+  const RunResult r = runTool(ds_ + " " + out + " --no-progress --max-frames 10");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(readTrajectoryTum(out + "/trajectory.txt").size(), 10u);
+  // A fused mode without odometry.txt is refused by name.
+  const RunResult fused = runTool(ds_ + " " + dir_ + "/out2 --mode fixed --extrinsic " + extrinsic_);
+  EXPECT_EQ(fused.status, 1) << fused.output;
+  EXPECT_NE(fused.output.find("needs odometry.txt"), std::string::npos) << fused.output;
+}
+
+TEST_F(RunDatasetTest, BadInputIsNamedAndLeavesNoOutputFolder) {
+  const std::string out = dir_ + "/out";
+  // A contradictory fusion parameter: exit 1, the key named, nothing created.
+  const std::string bad = dir_ + "/bad_fusion.yaml";
+  std::ofstream(bad) << "fusion:\n  interval_power: 9\n";
+  RunResult r = runTool(ds_ + " " + out + " --mode adaptive --extrinsic " + extrinsic_ +
+                        " --fusion-config " + bad);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("interval_power"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out)) << "an output folder was left behind";
+  // A missing extrinsic: named.
+  r = runTool(ds_ + " " + out + " --mode adaptive --extrinsic " + dir_ + "/nope.yaml");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("nope.yaml"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  // A dataset that is not one.
+  r = runTool(dir_ + "/no_such_dataset " + out);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("no_such_dataset"), std::string::npos) << r.output;
+  // Usage errors: exit 2.
+  r = runTool(ds_ + " " + out + " --track-only 2");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("--track-only needs --mode"), std::string::npos) << r.output;
+  r = runTool(ds_ + " " + out + " --mode sideways");
+  EXPECT_NE(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("sideways"), std::string::npos) << r.output;
+  r = runTool(ds_);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
+}  // namespace groundfusion
