@@ -180,6 +180,7 @@ def main():
         'frames_in': summary['frames_in'], 'frames_processed': summary['frames_processed'],
         'frames_dropped': summary['frames_dropped'], 'frames_rejected': summary['frames_rejected'],
         'frames_track_only': summary.get('frames_track_only', 0),
+        'frames_waiting_for_odometry': summary.get('frames_waiting_for_odometry', 0),
         'failures': summary['failures'], 'recoveries': summary['recoveries'],
         'processing_median_ms': (summary['processing_median_s'] or 0) * 1e3,
         'processing_p90_ms': (summary['processing_p90_s'] or 0) * 1e3,
@@ -198,10 +199,10 @@ def main():
     print('  OctoMap %.2f m vs world occupancy (observed volume, 1-voxel tolerance): precision %.3f, recall %.3f'
           % (octo['resolution_m'], octo['precision'], octo['recall']))
     print('  frames: %d synchronised, %d processed (%d of them tracked only, not fused: behind real time), '
-          '%d dropped (busy), %d rejected; %d failures, %d recoveries'
+          '%d dropped (busy), %d rejected, %d waited for the first odometry; %d failures, %d recoveries'
           % (summary['frames_in'] + summary['frames_dropped'], summary['frames_processed'],
              summary.get('frames_track_only', 0), summary['frames_dropped'], summary['frames_rejected'],
-             summary['failures'], summary['recoveries']))
+             summary.get('frames_waiting_for_odometry', 0), summary['failures'], summary['recoveries']))
     print('  per frame: processing median %.0f ms, p90 %.0f ms; image stamp -> pose median %.0f ms, p90 %.0f ms'
           ' (ROS time)' % (results['processing_median_ms'], results['processing_p90_ms'],
                            results['latency_median_ms'], results['latency_p90_ms']))

@@ -22,6 +22,7 @@ uint32 frames_processed          # tracked (fused or track-only)
 uint32 frames_track_only         # tracked but not fused: processing was behind real time
 uint32 frames_dropped            # arrived while the previous frame was processed
 uint32 frames_rejected           # bad input, skipped (map unchanged)
+uint32 frames_waiting_for_odometry  # skipped at start-up until the base's odometry reached TF (not bad input)
 uint32 failures                  # transitions into lost
 uint32 recoveries                # transitions back to tracking
 uint64 surfels                   # surfels in the map (active + inactive)

@@ -43,7 +43,7 @@ from sensor_msgs.msg import CameraInfo
 HealthRow = collections.namedtuple('HealthRow', (
     'stamp state fusion_mode weight distance icp_inlier_ratio icp_rmse_m fused processing_time_s '
     'latency_s frames_in frames_processed frames_dropped frames_rejected failures recoveries surfels '
-    'frames_track_only arrival_delay_s queue_wait_s problem').split())
+    'frames_track_only arrival_delay_s queue_wait_s frames_waiting_for_odometry problem').split())
 
 
 def write_atomic(path, text):
@@ -201,7 +201,7 @@ class Recorder(object):
         proc_fused = values('processing_time_s', [r for r in ok if r.fused])
         proc_track = values('processing_time_s', [r for r in ok if not r.fused])
         counters = ('frames_in', 'frames_processed', 'frames_dropped', 'frames_rejected', 'failures',
-                    'recoveries', 'surfels', 'frames_track_only')
+                    'recoveries', 'surfels', 'frames_track_only', 'frames_waiting_for_odometry')
         summary = {
             'save_success': bool(res.success), 'save_message': res.message, 'files': list(res.files),
             **{c: getattr(last, c) if last else 0 for c in counters},

@@ -284,6 +284,7 @@ void SlamNodelet::resetMapLocked() {
   keyframes_.clear();
   path_.poses.clear();
   last_stamp_ = ros::Time();
+  odometry_wait_start_ = ros::Time();
   last_result_ = gf::SystemFrameResult();
   track_only_run_ = 0;
   logged_state_ = gf::TrackingState::kInitializing;
@@ -320,8 +321,23 @@ bool SlamNodelet::lookupOdometry(const ros::Time& stamp, gf::SE3* T_O_B, std::st
   return false;
 }
 
+bool SlamNodelet::waitForFirstOdometry(const ros::Time& stamp, const std::string& why) {
+  // Start-up (and after a map reset): the camera often streams before the
+  // base's first odometry has reached TF. Until a frame has been processed,
+  // and for at most kOdometryStartupWaitS of image time, that is a wait, not
+  // bad input; beyond it the frame is rejected as any other.
+  if (!last_stamp_.isZero()) return false;
+  if (odometry_wait_start_.isZero()) odometry_wait_start_ = stamp;
+  if ((stamp - odometry_wait_start_).toSec() > kOdometryStartupWaitS) return false;
+  ++frames_waiting_for_odometry_;
+  last_problem_ = "waiting for odometry before the first frame: " + why;
+  NODELET_WARN_THROTTLE(1.0, "frame at %.3f skipped: %s", stamp.toSec(), last_problem_.c_str());
+  publishHealth(stamp, last_problem_);
+  return true;
+}
+
 bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::string& camera_frame,
-                               const ros::Time& stamp) {
+                               const ros::Time& stamp, bool* no_odometry) {
   if (system_) {
     if (camera.width != camera_.width || camera.height != camera_.height) {
       last_problem_ = "camera_info changed size from " + camera_.toString() + " to " + camera.toString();
@@ -349,6 +365,7 @@ bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::strin
   const bool have_odo = lookupOdometry(stamp, &T_O_B0, &err);
   if (!have_odo && config_.require_odometry && system_config_.fusion.mode != gf::FusionMode::kVisual) {
     last_problem_ = err;
+    if (no_odometry) *no_odometry = true;
     return false;
   }
   camera_ = camera;
@@ -408,6 +425,7 @@ void SlamNodelet::publishHealth(const ros::Time& stamp, const std::string& probl
   h.frames_dropped = static_cast<uint32_t>(frames_dropped_.load());
   h.frames_track_only = static_cast<uint32_t>(frames_track_only_);
   h.frames_rejected = static_cast<uint32_t>(frames_rejected_);
+  h.frames_waiting_for_odometry = static_cast<uint32_t>(frames_waiting_for_odometry_);
   h.failures = static_cast<uint32_t>(failures_base_ + (system_ ? system_->stats().failures : 0));
   h.recoveries = static_cast<uint32_t>(recoveries_base_ + (system_ ? system_->stats().recoveries : 0));
   if (system_) {
@@ -559,7 +577,11 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                   ", depth " + std::to_string(depth.cols) + "x" + std::to_string(depth.rows) +
                   ", camera_info " + std::to_string(camera.width) + "x" + std::to_string(camera.height));
   }
-  if (!ensureSystem(camera, depth_msg->header.frame_id, stamp)) return reject(last_problem_);
+  bool no_odometry = false;
+  if (!ensureSystem(camera, depth_msg->header.frame_id, stamp, &no_odometry)) {
+    if (no_odometry && waitForFirstOdometry(stamp, last_problem_)) return;
+    return reject(last_problem_);
+  }
 
   // Odometry at the image stamp through TF.
   gf::SE3 T_O_B;
@@ -575,7 +597,10 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
       NODELET_WARN_THROTTLE(2.0, "odometry: %s", ins.message.c_str());
     }
   } else if (system_config_.fusion.mode != gf::FusionMode::kVisual) {
-    if (config_.require_odometry) return reject(err);
+    if (config_.require_odometry) {
+      if (waitForFirstOdometry(stamp, err)) return;
+      return reject(err);
+    }
     NODELET_WARN_THROTTLE(5.0, "%s; tracking visually", err.c_str());
   }
 
@@ -838,6 +863,7 @@ void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
     add(track, "frames_dropped_busy", std::to_string(frames_dropped_.load()));
     add(track, "frames_track_only", std::to_string(frames_track_only_));
     add(track, "frames_rejected", std::to_string(frames_rejected_));
+    add(track, "frames_waiting_for_odometry", std::to_string(frames_waiting_for_odometry_));
     if (!last_problem_.empty()) add(track, "last_problem", last_problem_);
   }
   array.status.push_back(status);

@@ -173,6 +173,20 @@ class BadInputTest(unittest.TestCase):
         return []
 
     def test_bad_input_services_and_standalone(self):
+        # Start-up: a frame that comes before the base's odometry has reached
+        # TF is a wait (a warning, frames_waiting_for_odometry), not bad input.
+        self.__class__.odom_on = False
+        time.sleep(0.3)
+        h = self.send(stamp=rospy.Time.now())
+        self.assertIsNotNone(h, 'no health message for the frame before the odometry')
+        self.assertIn('waiting for odometry', h.problem)
+        self.assertEqual((h.frames_processed, h.frames_rejected, h.frames_waiting_for_odometry), (0, 0, 1))
+        with self.lock:
+            errors = [m for n, lvl, m in self.logs if n == '/manager' and lvl >= Log.ERROR]
+        self.assertEqual(errors, [], 'errors logged at start-up')
+        self.__class__.odom_on = True
+        time.sleep(0.3)
+
         h = self.good_frames(4)
         surfels = h.surfels
         self.assertGreater(surfels, 1000)

@@ -100,9 +100,16 @@ class SlamNodelet : public nodelet::Nodelet {
   /// planar_weight is the fusion config's (dynamic_reconfigure only).
   bool applyFusion(const std::string& mode, double balance_scale, double fixed_weight,
                    double weight_min, double weight_max, double planar_weight, std::string* error);
-  /// Creates the system on the first frame (needs intrinsics and the extrinsic).
+  /// Creates the system on the first frame (needs intrinsics and the extrinsic,
+  /// and odometry in a fused mode with require_odometry: *no_odometry is set
+  /// when that was what was missing).
   bool ensureSystem(const groundfusion::PinholeCamera& camera, const std::string& camera_frame,
-                    const ros::Time& stamp);
+                    const ros::Time& stamp, bool* no_odometry);
+  /// Before the first processed frame (since the start or a map reset), a
+  /// frame without odometry is skipped as a wait for the base's first
+  /// odometry: counted, warned, its health published. True when it was;
+  /// false once kOdometryStartupWaitS of image time have passed (reject it).
+  bool waitForFirstOdometry(const ros::Time& stamp, const std::string& why);
   bool lookupOdometry(const ros::Time& stamp, groundfusion::SE3* T_O_B, std::string* error);
   /// target <- source at `stamp`, waiting up to `wait_s` of ROS time but never
   /// more than max(1 s, 10 wait_s) of wall time: with /use_sim_time a clock that
@@ -124,6 +131,10 @@ class SlamNodelet : public nodelet::Nodelet {
   /// (e.g. no camera_info) means no synchronised frame: say which is missing.
   void checkInputs(const ros::WallTimerEvent&);
   static constexpr double kProblemThrottleS = 2.0;
+  /// Before the first processed frame, frames without odometry are skipped as
+  /// a wait (a warning, frames_waiting_for_odometry) for this long of image
+  /// time from the first such frame; then rejected (an error).
+  static constexpr double kOdometryStartupWaitS = 2.0;
   groundfusion::OctoMapConfig octomapConfig() const;
   groundfusion::OccupancyGridConfig gridConfig() const;
 
@@ -148,6 +159,8 @@ class SlamNodelet : public nodelet::Nodelet {
   std::vector<groundfusion::KeyframeDepth> keyframes_;
   FloorFit floor_;  // last floor fit of the exporter (diagnostics)
   unsigned long frames_in_ = 0, frames_processed_ = 0, frames_rejected_ = 0;
+  unsigned long frames_waiting_for_odometry_ = 0;  // skipped at start-up (kOdometryStartupWaitS)
+  ros::Time odometry_wait_start_;                 // first of them since the (re)start
   std::atomic<unsigned long> frames_dropped_{0};
   unsigned long frames_track_only_ = 0;  // tracked, not fused (behind real time)
   int track_only_run_ = 0;               // consecutive track-only frames
