@@ -2,7 +2,6 @@
 // and exit status.
 #include <gtest/gtest.h>
 #include <stdlib.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
@@ -10,6 +9,7 @@
 #include <fstream>
 
 #include "groundfusion_core/io/trajectory_io.h"
+#include "run_tool.h"
 
 #ifndef GF_EVALUATE_TRAJECTORY_BIN
 #error "GF_EVALUATE_TRAJECTORY_BIN must name the evaluate_trajectory executable"
@@ -20,23 +20,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
+using RunResult = test::ToolResult;
 
-RunResult run(const std::string& args) {
-  RunResult r;
-  const std::string cmd = std::string("'") + GF_EVALUATE_TRAJECTORY_BIN + "' " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+RunResult run(const std::string& args) { return test::runTool(GF_EVALUATE_TRAJECTORY_BIN, args); }
 
 class EvaluateTrajectoryTest : public ::testing::Test {
  protected:

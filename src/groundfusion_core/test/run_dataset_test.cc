@@ -5,7 +5,6 @@
 // fusion columns, and its exit status and messages on bad input.
 #include <gtest/gtest.h>
 #include <stdlib.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
@@ -17,6 +16,7 @@
 
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
+#include "run_tool.h"
 #include "synthetic_scene.h"
 
 #ifndef GF_RUN_DATASET_BIN
@@ -28,23 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
+using RunResult = test::ToolResult;
 
-RunResult runTool(const std::string& args) {
-  RunResult r;
-  const std::string cmd = std::string("'") + GF_RUN_DATASET_BIN + "' " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+RunResult runTool(const std::string& args) { return test::runTool(GF_RUN_DATASET_BIN, args); }
 
 std::string slurp(const std::string& path) {
   std::ifstream f(path);
