@@ -331,13 +331,15 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
         wins = [s for s in diff if better(s)]
         mean_wins = [s for s in (["office_loop"] if "office_loop" in done else []) + diff
                      if better_by_means(s)]
+        office_txt = (f"**{'holds' if office_ok else 'does not hold'}**" if "office_loop" in done
+                      else "not measured (office_loop is not in this study)")
+        diff_txt = (f"**{'holds' if 2 * len(wins) >= len(diff) else 'does not hold'}** "
+                    f"({len(wins)} of {len(diff)}: {', '.join(wins) or 'none'})" if diff
+                    else "not measured (no difficult scenario in this study)")
         md.append(f"3. `adaptive` has a lower map-to-surface error than `odometry` and `fixed` "
                   f"(by more than {NOISE_SE:g} standard errors of the per-seed differences) "
-                  f"on office_loop: **{'holds' if office_ok else 'does not hold'}**; on at "
-                  f"least half of the difficult scenarios: "
-                  f"**{'holds' if diff and 2 * len(wins) >= len(diff) else 'does not hold'}** "
-                  f"({len(wins)} of {len(diff)}: {', '.join(wins) or 'none'}). By the means "
-                  f"alone, ignoring the noise: {', '.join(mean_wins) or 'none'}.")
+                  f"on office_loop: {office_txt}; on at least half of the difficult scenarios: "
+                  f"{diff_txt}. By the means alone, ignoring the noise: {', '.join(mean_wins) or 'none'}.")
         md.append("   Map mean mm, adaptive / fixed / odometry (adaptive - fixed of each seed): " +
                   "; ".join(
                       f"{s} {1e3 * agg(s, 'adaptive', 'map_mean_m'):.2f} / "

@@ -83,4 +83,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/replay_bag.test DEPENDENCIES groundfusion_slam_nodelet)
   # launch/robot.launch with the simulator standing in for the robot's drivers.
   add_rostest(test/robot_launch.test DEPENDENCIES groundfusion_slam_nodelet)
+  # The fusion study's report and claim checks (bench/study/run_study.py).
+  add_rostest(test/bench_study.test)
 endif()

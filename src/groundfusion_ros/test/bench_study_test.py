@@ -1,0 +1,169 @@
+#!/usr/bin/python3
+"""The fusion study's report (bench/study/run_study.py), on synthetic results:
+the table, and the paper's three claims checked the way the Definitions say
+(claim 3: adaptive lower than odometry and fixed by more than 2 standard
+errors of the per-seed differences); a partial report; merging two studies,
+and a merge that would count a run twice. No simulator or SLAM run: the
+functions that turn results into the report are tested, not the runs."""
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import unittest
+
+import rostest
+
+PKG = 'groundfusion_ros'
+REPO = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..'))
+sys.path.insert(0, os.path.join(REPO, 'bench', 'study'))
+import run_study  # noqa: E402  (bench/study is not a Python package)
+
+MODES = ['visual', 'odometry', 'fixed', 'adaptive', 'tight']
+
+
+def result(map_mm, ate_cm=0.5, path_m=10.0, failures=0, ate_max_cm=None):
+    return {
+        'ate_m': ate_cm / 100.0, 'ate_max_m': (ate_max_cm if ate_max_cm is not None else 2 * ate_cm) / 100.0,
+        'path_m': path_m, 'drift_pct': 0.3, 'failures': failures, 'lost': failures, 'recoveries': 0,
+        'frames': 1000, 'median_ms': 40.0, 'map_mean_m': map_mm / 1000.0, 'map_p90_m': 3 * map_mm / 1000.0,
+        'map_beyond_frac': 0.0, 'table_m': float('nan'),
+    }
+
+
+class StudyReportTest(unittest.TestCase):
+
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix='bench_study_test_')
+        self.args = argparse.Namespace(max_frames=0, code_version='test')
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def study(self, adaptive_minus_fixed, office=(-0.3, -0.31), visual_fails=('frame_drops', 'low_texture',
+                                                                             'fast_turns')):
+        """Results for every scenario, two seeds; adaptive - fixed per seed as given."""
+        results, seeds_of = {}, {}
+        for sc in run_study.ALL_SCENARIOS:
+            seeds_of[sc] = [1, 2]
+            diffs = office if sc == 'office_loop' else adaptive_minus_fixed.get(sc, (0.0, 0.0))
+            for k, seed in enumerate(seeds_of[sc]):
+                fixed = 4.0 + 0.5 * k
+                results[(sc, seed, 'fixed')] = result(fixed)
+                results[(sc, seed, 'adaptive')] = result(fixed + diffs[k])
+                results[(sc, seed, 'odometry')] = result(15.0 + k)
+                results[(sc, seed, 'tight')] = result(3.5)
+                results[(sc, seed, 'visual')] = (result(10.0, ate_cm=50.0, ate_max_cm=120.0, failures=5)
+                                                 if sc in visual_fails else result(6.0))
+        return results, seeds_of
+
+    def report(self, results, seeds_of, scenarios=None, modes=MODES, out=None):
+        out = out or self.tmp
+        scenarios = scenarios or run_study.ALL_SCENARIOS
+        path = run_study.write_report(out, results, scenarios, modes, seeds_of, {}, self.args)
+        with open(path) as f:
+            return f.read()
+
+    def claim(self, text, number):
+        lines = [l for l in text.splitlines() if l.startswith('%d. ' % number)]
+        self.assertTrue(lines, 'no claim %d in the report' % number)
+        return lines
+
+    def test_claims_hold_when_the_numbers_say_so(self):
+        results, seeds_of = self.study({'frame_drops': (-0.5, -0.52), 'pedestrians': (-0.2, -0.21),
+                                        'low_texture': (-1.0, -1.1)})
+        text = self.report(results, seeds_of)
+        self.assertIn('**holds** (3 of 6: frame_drops, low_texture, fast_turns)', self.claim(text, 1)[0])
+        for line in self.claim(text, 2):
+            self.assertIn('loses tracking in no difficult scenario: **holds**', line)
+        c3 = self.claim(text, 3)[0]
+        self.assertIn('on office_loop: **holds**', c3)
+        self.assertIn('on at least half of the difficult scenarios: **holds** (3 of 6: frame_drops, '
+                      'pedestrians, low_texture)', c3)
+        # The table and the per-seed table carry the numbers.
+        self.assertIn('| office_loop | 2 | adaptive |', text)
+        self.assertIn('| frame_drops | 1 | 10.0 | 15.0 | 4.0 | 3.5 | 3.5 |', text)
+        # The JSON beside it has every run.
+        with open(os.path.join(self.tmp, 'fusion_study.json')) as f:
+            self.assertEqual(len(json.load(f)), len(results))
+
+    def test_a_difference_within_the_seed_noise_is_a_tie(self):
+        # office_loop: lower by the mean (-0.25) but the seeds disagree (-0.6, +0.1):
+        # the mean is less than 2 standard errors, so claim 3 does not hold there.
+        results, seeds_of = self.study({'frame_drops': (-0.88, 0.44), 'pedestrians': (0.01, -0.15),
+                                        'low_texture': (-3.35, 0.23)}, office=(-0.6, 0.1))
+        text = self.report(results, seeds_of)
+        c3 = self.claim(text, 3)[0]
+        self.assertIn('on office_loop: **does not hold**', c3)
+        self.assertIn('**does not hold** (0 of 6: none)', c3)
+        self.assertIn('By the means alone, ignoring the noise: office_loop, frame_drops, pedestrians, '
+                      'low_texture.', c3)
+        numbers = [l for l in text.splitlines() if l.startswith('   Map mean mm, adaptive / fixed / odometry')]
+        self.assertEqual(len(numbers), 1)
+        self.assertIn('frame_drops 4.03 / 4.25 / 15.50 (-0.88, +0.44)', numbers[0])
+
+    def test_claim_3_needs_the_odometry_mode_beaten_too(self):
+        results, seeds_of = self.study({}, office=(-0.3, -0.31))
+        for seed in (1, 2):
+            results[('office_loop', seed, 'odometry')] = result(1.0)  # odometry alone is better
+        c3 = self.claim(self.report(results, seeds_of), 3)[0]
+        self.assertIn('on office_loop: **does not hold**', c3)
+
+    def test_lost_tracking_and_ate_over_one_percent_break_claim_2(self):
+        results, seeds_of = self.study({})
+        results[('pedestrians', 2, 'adaptive')] = result(4.0, ate_cm=29.5, ate_max_cm=60.0)
+        lines = self.claim(self.report(results, seeds_of), 2)
+        adaptive = [l for l in lines if '`adaptive`' in l][0]
+        self.assertIn('**does not hold** (lost in: pedestrians)', adaptive)
+        self.assertIn('over 1 %: pedestrians 1.50 %', adaptive)  # ATE (0.5 + 29.5) / 2 cm over 10 m
+        tight = [l for l in lines if '`tight`' in l][0]
+        self.assertIn('**holds** (lost in: none)', tight)
+
+    def test_a_partial_report_does_not_claim_anything_about_scenarios_not_run(self):
+        results, seeds_of = self.study({})
+        office_only = {k: v for k, v in results.items() if k[0] == 'office_loop'}
+        text = self.report(office_only, {'office_loop': [1, 2]}, scenarios=['office_loop'])
+        self.assertNotIn('0 of 0', text)
+        self.assertFalse([l for l in text.splitlines() if l.startswith('1. ')], 'claim 1 without a difficult scenario')
+        c3 = self.claim(text, 3)[0]
+        self.assertIn('on office_loop: **holds**', c3)
+        self.assertIn('not measured (no difficult scenario in this study)', c3)
+
+    def test_merge_joins_studies_and_refuses_a_run_counted_twice(self):
+        results, seeds_of = self.study({'frame_drops': (-0.5, -0.52)})
+        a = os.path.join(self.tmp, 'a')
+        b = os.path.join(self.tmp, 'b')
+        for d, keep in ((a, lambda k: k[0] == 'frame_drops'), (b, lambda k: k[0] != 'frame_drops')):
+            os.makedirs(d)
+            part = {k: v for k, v in results.items() if keep(k)}
+            scen = sorted({k[0] for k in part})
+            self.args.code_version = os.path.basename(d) + 'code'
+            run_study.write_report(d, part, scen, MODES, {s: [1, 2] for s in scen}, {}, self.args)
+        out = os.path.join(self.tmp, 'merged')
+        merged = argparse.Namespace(merge=[os.path.join(a, 'fusion_study.json'), os.path.join(b, 'fusion_study.json')],
+                                    out=out, max_frames=0, code_version='unused')
+        run_study.merge_reports(merged)
+        with open(os.path.join(out, 'fusion_study.md')) as f:
+            text = f.read()
+        self.assertIn('code acode / bcode', text)  # the merged studies' versions, not this checkout's
+        with open(os.path.join(out, 'fusion_study.json')) as f:
+            self.assertEqual(len(json.load(f)), len(results))
+        self.assertIn('**holds** (3 of 6', self.claim(text, 1)[0])
+        # The same study twice: a run would count twice.
+        merged.merge = [os.path.join(a, 'fusion_study.json')] * 2
+        with self.assertRaises(SystemExit) as cm:
+            run_study.merge_reports(merged)
+        self.assertIn('is in two of the merged studies', str(cm.exception))
+        # A file that is not a study.
+        bad = os.path.join(self.tmp, 'bad.json')
+        with open(bad, 'w') as f:
+            f.write('{not json')
+        merged.merge = [bad]
+        with self.assertRaises(SystemExit) as cm:
+            run_study.merge_reports(merged)
+        self.assertIn('cannot read %s' % bad, str(cm.exception))
+
+
+if __name__ == '__main__':
+    rostest.rosrun(PKG, 'bench_study', StudyReportTest)
