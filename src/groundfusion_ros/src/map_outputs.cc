@@ -12,6 +12,8 @@
 #include <Eigen/Geometry>
 #include <sstream>
 #include <system_error>
+#include <unordered_map>
+#include <vector>
 
 #include "groundfusion_core/io/atomic_file.h"
 
@@ -50,8 +52,71 @@ std_msgs::ColorRGBA heightColour(double z, double z_low, double z_high) {
 
 }  // namespace
 
+namespace {
+
+// One point of the cloud, in the map frame.
+struct CloudPoint {
+  Eigen::Vector3f p, n;
+  std::array<uint8_t, 3> rgb;
+};
+
+std::vector<CloudPoint> cloudPoints(const MapSnapshot& s, double voxel_m) {
+  const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
+  const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
+  std::vector<CloudPoint> out;
+  if (!(voxel_m > 0.0)) {
+    out.reserve(s.positions_W.size());
+    for (size_t i = 0; i < s.positions_W.size(); ++i) {
+      out.push_back({R * s.positions_W[i] + t, R * s.normals_W[i], s.colours[i]});
+    }
+    return out;
+  }
+  // Sums per voxel, in the order the voxels are first met.
+  struct Sum {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero(), rgb = Eigen::Vector3d::Zero();
+    Eigen::Vector3f first_n;
+    int count = 0;
+  };
+  std::unordered_map<uint64_t, size_t> index;
+  std::vector<Sum> sums;
+  index.reserve(s.positions_W.size() / 4 + 1);
+  const double inv = 1.0 / voxel_m;
+  // 21 bits a coordinate (wrapping): +-10 km at 1 cm.
+  auto cell = [inv](float v) {
+    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv))) & 0x1FFFFFu;
+  };
+  for (size_t i = 0; i < s.positions_W.size(); ++i) {
+    const Eigen::Vector3f p = R * s.positions_W[i] + t;
+    const Eigen::Vector3f n = R * s.normals_W[i];
+    const uint64_t key = (cell(p.x()) << 42) | (cell(p.y()) << 21) | cell(p.z());
+    auto [it, added] = index.emplace(key, sums.size());
+    if (added) {
+      sums.emplace_back();
+      sums.back().first_n = n;
+    }
+    Sum& sum = sums[it->second];
+    sum.p += p.cast<double>();
+    sum.n += n.cast<double>();
+    sum.rgb += Eigen::Vector3d(s.colours[i][0], s.colours[i][1], s.colours[i][2]);
+    ++sum.count;
+  }
+  out.reserve(sums.size());
+  for (const Sum& sum : sums) {
+    const double k = 1.0 / sum.count;
+    const Eigen::Vector3d n = sum.n.norm() > 1e-6 ? sum.n.normalized() : sum.first_n.cast<double>();
+    const Eigen::Vector3d c = sum.rgb * k;
+    out.push_back({(sum.p * k).cast<float>(), n.cast<float>(),
+                   {static_cast<uint8_t>(std::lround(c.x())), static_cast<uint8_t>(std::lround(c.y())),
+                    static_cast<uint8_t>(std::lround(c.z()))}});
+  }
+  return out;
+}
+
+}  // namespace
+
 sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& frame_id,
-                                       const ros::Time& stamp) {
+                                       const ros::Time& stamp, double voxel_m) {
+  const std::vector<CloudPoint> points = cloudPoints(s, voxel_m);
   sensor_msgs::PointCloud2 cloud;
   cloud.header.frame_id = frame_id;
   cloud.header.stamp = stamp;
@@ -64,18 +129,16 @@ sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& 
   addField(&cloud, "normal_z", 24);
   cloud.point_step = 28;
   cloud.height = 1;
-  cloud.width = static_cast<uint32_t>(s.positions_W.size());
+  cloud.width = static_cast<uint32_t>(points.size());
   cloud.row_step = cloud.point_step * cloud.width;
   cloud.is_bigendian = false;
   cloud.is_dense = true;
   cloud.data.resize(static_cast<size_t>(cloud.row_step));
-  const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
-  const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
-  for (size_t i = 0; i < s.positions_W.size(); ++i) {
-    const Eigen::Vector3f p = R * s.positions_W[i] + t;
-    const Eigen::Vector3f n = R * s.normals_W[i];
-    const uint32_t rgb = (static_cast<uint32_t>(s.colours[i][0]) << 16) |
-                         (static_cast<uint32_t>(s.colours[i][1]) << 8) | s.colours[i][2];
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f& p = points[i].p;
+    const Eigen::Vector3f& n = points[i].n;
+    const uint32_t rgb = (static_cast<uint32_t>(points[i].rgb[0]) << 16) |
+                         (static_cast<uint32_t>(points[i].rgb[1]) << 8) | points[i].rgb[2];
     float v[7] = {p.x(), p.y(), p.z(), 0.0f, n.x(), n.y(), n.z()};
     std::memcpy(&v[3], &rgb, sizeof(float));
     std::memcpy(&cloud.data[i * cloud.point_step], v, sizeof(v));

@@ -129,6 +129,9 @@ void SlamNodeConfig::validate() const {
     invalid("fixed_weight", str(fixed_weight), "must be in [0, 1]");
   }
   if (!std::isfinite(map_publish_period_s)) invalid("map_publish_period_s", "non-finite", "must be finite");
+  if (!(map_cloud_voxel_m >= 0.0 && map_cloud_voxel_m <= 1.0)) {
+    invalid("map_cloud_voxel_m", str(map_cloud_voxel_m), "must be in [0, 1] metres (0: every stable surfel)");
+  }
   if (!std::isfinite(diagnostics_period_s)) invalid("diagnostics_period_s", "non-finite", "must be finite");
   if (!std::isfinite(octomap_period_s)) invalid("octomap_period_s", "non-finite", "must be finite");
   if (!(octomap_resolution_m >= 0.01 && octomap_resolution_m <= 1.0)) {
@@ -182,6 +185,7 @@ std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() c
           {"tracking_config", tracking_config},
           {"fusion_config", fusion_config},
           {"map_publish_period_s", str(map_publish_period_s)},
+          {"map_cloud_voxel_m", str(map_cloud_voxel_m)},
           {"diagnostics_period_s", str(diagnostics_period_s)},
           {"require_odometry", str(require_odometry)},
           {"track_only_backlog_s", str(track_only_backlog_s)},
@@ -223,6 +227,7 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   r.get("tracking_config", c.tracking_config);
   r.get("fusion_config", c.fusion_config);
   r.get("map_publish_period_s", c.map_publish_period_s);
+  r.get("map_cloud_voxel_m", c.map_cloud_voxel_m);
   r.get("diagnostics_period_s", c.diagnostics_period_s);
   r.get("require_odometry", c.require_odometry);
   r.get("track_only_backlog_s", c.track_only_backlog_s);

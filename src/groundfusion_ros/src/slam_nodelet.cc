@@ -705,7 +705,7 @@ void SlamNodelet::publishMapCloud(const ros::TimerEvent&) {
   if (cloud_pub_.getNumSubscribers() == 0) return;
   const MapSnapshot s = takeSnapshot(true);
   if (s.positions_W.empty()) return;
-  cloud_pub_.publish(toPointCloud2(s, config_.map_frame, ros::Time::now()));
+  cloud_pub_.publish(toPointCloud2(s, config_.map_frame, ros::Time::now(), config_.map_cloud_voxel_m));
 }
 
 void SlamNodelet::exportLoop() {

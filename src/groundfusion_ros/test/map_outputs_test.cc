@@ -3,6 +3,8 @@
 #include "groundfusion_ros/map_outputs.h"
 
 #include <gtest/gtest.h>
+#include <tuple>
+#include <set>
 #include <stdlib.h>
 
 #include <cstring>
@@ -83,6 +85,55 @@ TEST(MapOutputsTest, PointCloudLayoutAndMapFrame) {
   uint32_t rgb;
   std::memcpy(&rgb, &v[3], 4);
   EXPECT_EQ(rgb, (200u << 16) | (100u << 8) | 50u);
+}
+
+TEST(MapOutputsTest, PointCloudVoxelsAverageTheirSurfels) {
+  // voxel 0: every surfel, byte for byte the cloud without a voxel.
+  const MapSnapshot wall = makeSnapshot();
+  EXPECT_EQ(toPointCloud2(wall, "map", ros::Time(1.0), 0.0).data,
+            toPointCloud2(wall, "map", ros::Time(1.0)).data);
+  // A wall at x = 2.013 m of the map, surfels 2 cm apart, placed so that none
+  // lies within 1 mm of a 5 cm voxel's face (the expected voxels below do not
+  // depend on rounding).
+  MapSnapshot s;
+  s.T_map_W = gf::SE3::fromXYYaw(0.5, -0.25, 0.3);
+  const gf::SE3 T_W_map = s.T_map_W.inverse();
+  for (int k = 0; k <= 100; ++k) {
+    for (int j = 0; j <= 75; ++j) {
+      const Eigen::Vector3d p_map(2.013, -0.987 + 0.02 * k, 0.011 + 0.02 * j);
+      s.positions_W.push_back((T_W_map * p_map).cast<float>());
+      s.normals_W.push_back((T_W_map.rotation() * Eigen::Vector3d(-1, 0, 0)).cast<float>());
+      s.colours.push_back({200, 100, 50});
+    }
+  }
+  const sensor_msgs::PointCloud2 all = toPointCloud2(s, "map", ros::Time(1.0));
+  // 5 cm voxels in the map frame: the occupied voxels, counted here from the
+  // surfels' map coordinates, each one point inside its voxel.
+  const double voxel = 0.05;
+  std::set<std::tuple<int, int, int>> cells;
+  for (const Eigen::Vector3f& p_W : s.positions_W) {
+    const Eigen::Vector3d p = s.T_map_W * p_W.cast<double>();
+    cells.insert({static_cast<int>(std::floor(p.x() / voxel)), static_cast<int>(std::floor(p.y() / voxel)),
+                  static_cast<int>(std::floor(p.z() / voxel))});
+  }
+  const sensor_msgs::PointCloud2 c = toPointCloud2(s, "map", ros::Time(1.0), voxel);
+  EXPECT_EQ(c.width, cells.size());
+  EXPECT_LT(c.width * 4, all.width);  // 2 cm spacing: ~6 surfels a voxel
+  EXPECT_EQ(c.data.size(), 28u * c.width);
+  std::set<std::tuple<int, int, int>> seen;
+  for (uint32_t i = 0; i < c.width; ++i) {
+    float v[7];
+    std::memcpy(v, &c.data[i * c.point_step], sizeof(v));
+    EXPECT_NEAR(v[0], 2.013, 1e-4) << i;  // the mean of points on the wall is on the wall
+    EXPECT_NEAR(v[4], -1.0, 1e-5) << i;  // unit mean normal
+    EXPECT_NEAR(std::hypot(v[5], v[6]), 0.0, 1e-5) << i;
+    uint32_t rgb;
+    std::memcpy(&rgb, &v[3], 4);
+    EXPECT_EQ(rgb, (200u << 16) | (100u << 8) | 50u) << i;
+    seen.insert({static_cast<int>(std::floor(v[0] / voxel)), static_cast<int>(std::floor(v[1] / voxel)),
+                 static_cast<int>(std::floor(v[2] / voxel))});
+  }
+  EXPECT_EQ(seen, cells);  // every point in its own voxel, every voxel once
 }
 
 TEST(MapOutputsTest, OctoMapMarkersAndGrid) {

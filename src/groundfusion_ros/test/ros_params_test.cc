@@ -103,6 +103,16 @@ TEST(RosParamsTest, InvalidValuesRefused) {
     }
   }
   {
+    ros::NodeHandle nh = freshNamespace("cloud_voxel");
+    nh.setParam("map_cloud_voxel_m", -0.01);
+    try {
+      loadSlamNodeConfig(nh);
+      ADD_FAILURE() << "a negative map_cloud_voxel_m accepted";
+    } catch (const ParameterError& e) {
+      EXPECT_NE(std::string(e.what()).find("map_cloud_voxel_m"), std::string::npos) << e.what();
+    }
+  }
+  {
     ros::NodeHandle nh = freshNamespace("track_only_run");
     nh.setParam("max_track_only_frames", 0);
     try {

@@ -38,9 +38,13 @@ struct MapSnapshot {
 };
 
 /// Fields x y z rgb (float32, PCL's packed colour) normal_x normal_y normal_z,
-/// little-endian, dense; one point per stable surfel, in the map frame.
+/// little-endian, dense, in the map frame. voxel_m <= 0: one point per stable
+/// surfel; > 0: one point per occupied voxel of that size (map frame), the mean
+/// of its surfels' positions and colours and their normalised mean normal, in
+/// the order the voxels were first met (the demo's office map: 716,548
+/// surfels, 20 MB a message; 2 cm voxels: 166,634 points).
 sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& snapshot, const std::string& frame_id,
-                                       const ros::Time& stamp);
+                                       const ros::Time& stamp, double voxel_m = 0.0);
 
 /// Binary little-endian PLY (x y z nx ny nz float, red green blue uchar) of the
 /// stable surfels in the map frame.

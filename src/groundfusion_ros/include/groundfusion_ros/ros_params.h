@@ -63,6 +63,7 @@ struct SlamNodeConfig {
   int max_queued_frames = 15;
   // Publishing.
   double map_publish_period_s = 1.0;  // <= 0 disables the map cloud
+  double map_cloud_voxel_m = 0.02;    // the cloud's voxel (one point each); 0: every stable surfel
   double diagnostics_period_s = 1.0;  // <= 0 disables diagnostics
   // OctoMap and 2D grid: rebuilt on a background thread every octomap_period_s
   // (<= 0: only on the save service and at shutdown).
