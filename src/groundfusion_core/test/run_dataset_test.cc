@@ -17,6 +17,7 @@
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "run_tool.h"
+#include "synthetic_drive.h"
 #include "synthetic_scene.h"
 
 #ifndef GF_RUN_DATASET_BIN
@@ -54,16 +55,10 @@ double jsonNumber(const std::string& json, const std::string& key) {
   return std::strtod(json.c_str() + k + key.size() + 3, nullptr);
 }
 
-// Camera looking ahead from 1 m above the base (as slam_system_test's).
-SE3 extrinsic() {
-  Eigen::Matrix3d R;
-  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  return SE3(R, Eigen::Vector3d(0.1, 0.0, 1.0));
-}
-SE3 basePose(double t) { return SE3::fromXYYaw(0.3 * t, 0.02 * t, 0.25 * std::sin(t)); }
-SE3 cameraPose(double t) {
-  return extrinsic().inverse() * basePose(0.0).inverse() * basePose(t) * extrinsic();
-}
+// The drive of the system-level tests (synthetic_drive.h).
+using test::basePose;
+using test::extrinsic;
+using test::groundTruthCamera;
 
 constexpr int kFrames = 30;
 bool dropped(int i) { return i == 12 || i == 13; }  // frame 14 comes three periods after 11
@@ -86,7 +81,7 @@ class RunDatasetTest : public ::testing::Test {
     for (int i = 0; i < kFrames; ++i) {
       if (dropped(i)) continue;
       const double t = i / 30.0;
-      const RgbdFrame f = room.render(cam, cameraPose(t), t, 0.001, 0.0015, 1000 * i + 1);
+      const RgbdFrame f = room.render(cam, groundTruthCamera(t), t, 0.001, 0.0015, 1000 * i + 1);
       cv::Mat bgr, raw;
       cv::cvtColor(f.rgb, bgr, cv::COLOR_RGB2BGR);
       f.depth.convertTo(raw, CV_16UC1, 5000.0);
@@ -96,7 +91,7 @@ class RunDatasetTest : public ::testing::Test {
       ASSERT_TRUE(cv::imwrite(ds_ + "/depth/" + name, raw));
       rgb_txt << std::fixed << t << " rgb/" << name << "\n";
       depth_txt << std::fixed << t << " depth/" << name << "\n";
-      gt.push_back({t, cameraPose(t)});
+      gt.push_back({t, groundTruthCamera(t)});
     }
     writeTrajectoryTum(ds_ + "/groundtruth.txt", gt);
     std::ofstream(ds_ + "/intrinsics.txt")

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "groundfusion_core/eval/trajectory_eval.h"
+#include "synthetic_drive.h"
 #include "synthetic_scene.h"
 
 namespace groundfusion {
@@ -14,21 +15,11 @@ namespace {
 
 using test::SyntheticScene;
 
-// Camera looking straight ahead from 1.0 m above the base (optical frame:
-// z forward = base x, x right = -base y, y down = -base z).
-SE3 extrinsic() {
-  Eigen::Matrix3d R;
-  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  return SE3(R, Eigen::Vector3d(0.1, 0.0, 1.0));
-}
-
-// The base drives forward at 0.3 m/s and yaws gently.
-SE3 basePose(double t) { return SE3::fromXYYaw(0.3 * t, 0.02 * t, 0.25 * std::sin(t)); }
-
-SE3 groundTruthCamera(double t) {
-  const SE3 T_B_C = extrinsic();
-  return T_B_C.inverse() * basePose(0.0).inverse() * basePose(t) * T_B_C;
-}
+// The camera looks straight ahead from 1.0 m above a base that drives forward
+// at 0.3 m/s and yaws gently (synthetic_drive.h).
+using test::basePose;
+using test::extrinsic;
+using test::groundTruthCamera;
 
 PinholeCamera smallCamera() { return test::halfKinectCamera(); }
 

@@ -60,17 +60,11 @@ struct CloudPoint {
   std::array<uint8_t, 3> rgb;
 };
 
-std::vector<CloudPoint> cloudPoints(const MapSnapshot& s, double voxel_m) {
+// The voxels' points (voxel_m > 0), in the map frame.
+std::vector<CloudPoint> voxelPoints(const MapSnapshot& s, double voxel_m) {
   const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
   const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
   std::vector<CloudPoint> out;
-  if (!(voxel_m > 0.0)) {
-    out.reserve(s.positions_W.size());
-    for (size_t i = 0; i < s.positions_W.size(); ++i) {
-      out.push_back({R * s.positions_W[i] + t, R * s.normals_W[i], s.colours[i]});
-    }
-    return out;
-  }
   // Sums per voxel, in the order the voxels are first met.
   struct Sum {
     Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero(), rgb = Eigen::Vector3d::Zero();
@@ -116,7 +110,8 @@ std::vector<CloudPoint> cloudPoints(const MapSnapshot& s, double voxel_m) {
 
 sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& frame_id,
                                        const ros::Time& stamp, double voxel_m) {
-  const std::vector<CloudPoint> points = cloudPoints(s, voxel_m);
+  const bool voxels = voxel_m > 0.0;
+  const std::vector<CloudPoint> points = voxels ? voxelPoints(s, voxel_m) : std::vector<CloudPoint>();
   sensor_msgs::PointCloud2 cloud;
   cloud.header.frame_id = frame_id;
   cloud.header.stamp = stamp;
@@ -129,19 +124,25 @@ sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& 
   addField(&cloud, "normal_z", 24);
   cloud.point_step = 28;
   cloud.height = 1;
-  cloud.width = static_cast<uint32_t>(points.size());
+  cloud.width = static_cast<uint32_t>(voxels ? points.size() : s.positions_W.size());
   cloud.row_step = cloud.point_step * cloud.width;
   cloud.is_bigendian = false;
   cloud.is_dense = true;
   cloud.data.resize(static_cast<size_t>(cloud.row_step));
-  for (size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3f& p = points[i].p;
-    const Eigen::Vector3f& n = points[i].n;
-    const uint32_t rgb = (static_cast<uint32_t>(points[i].rgb[0]) << 16) |
-                         (static_cast<uint32_t>(points[i].rgb[1]) << 8) | points[i].rgb[2];
+  auto put = [&](size_t i, const Eigen::Vector3f& p, const Eigen::Vector3f& n, const std::array<uint8_t, 3>& c) {
+    const uint32_t rgb = (static_cast<uint32_t>(c[0]) << 16) | (static_cast<uint32_t>(c[1]) << 8) | c[2];
     float v[7] = {p.x(), p.y(), p.z(), 0.0f, n.x(), n.y(), n.z()};
     std::memcpy(&v[3], &rgb, sizeof(float));
     std::memcpy(&cloud.data[i * cloud.point_step], v, sizeof(v));
+  };
+  if (voxels) {
+    for (size_t i = 0; i < points.size(); ++i) put(i, points[i].p, points[i].n, points[i].rgb);
+  } else {  // every surfel, straight into the message
+    const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
+    const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
+    for (size_t i = 0; i < s.positions_W.size(); ++i) {
+      put(i, R * s.positions_W[i] + t, R * s.normals_W[i], s.colours[i]);
+    }
   }
   return cloud;
 }
