@@ -337,7 +337,9 @@ bool SlamNodelet::waitForFirstOdometry(const ros::Time& stamp, const std::string
 }
 
 bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::string& camera_frame,
-                               const ros::Time& stamp, bool* no_odometry) {
+                               const ros::Time& stamp, bool* no_odometry,
+                               std::optional<gf::SE3>* first_odometry) {
+  first_odometry->reset();
   if (system_) {
     if (camera.width != camera_.width || camera.height != camera_.height) {
       last_problem_ = "camera_info changed size from " + camera_.toString() + " to " + camera.toString();
@@ -380,6 +382,7 @@ bool SlamNodelet::ensureSystem(const gf::PinholeCamera& camera, const std::strin
   }
   // A new map continues from the current map -> odom correction (identity at start).
   T_map_W_ = T_map_odom_ * (have_odo ? T_O_B0 : gf::SE3()) * T_B_C_;
+  if (have_odo) *first_odometry = T_O_B0;
   NODELET_INFO("SLAM started: camera %s in frame %s, fusion mode %s", camera.toString().c_str(),
                camera_frame.c_str(), config_.fusion_mode.c_str());
   return true;
@@ -578,14 +581,22 @@ void SlamNodelet::processFrame(const sensor_msgs::ImageConstPtr& rgb_msg,
                   ", camera_info " + std::to_string(camera.width) + "x" + std::to_string(camera.height));
   }
   bool no_odometry = false;
-  if (!ensureSystem(camera, depth_msg->header.frame_id, stamp, &no_odometry)) {
+  std::optional<gf::SE3> first_odometry;
+  if (!ensureSystem(camera, depth_msg->header.frame_id, stamp, &no_odometry, &first_odometry)) {
     if (no_odometry && waitForFirstOdometry(stamp, last_problem_)) return;
     return reject(last_problem_);
   }
 
-  // Odometry at the image stamp through TF.
+  // Odometry at the image stamp through TF (the system's first frame: looked
+  // up when the system was created).
   gf::SE3 T_O_B;
-  const bool have_odo = lookupOdometry(stamp, &T_O_B, &err);
+  bool have_odo = false;
+  if (first_odometry) {
+    T_O_B = *first_odometry;
+    have_odo = true;
+  } else {
+    have_odo = lookupOdometry(stamp, &T_O_B, &err);
+  }
   if (have_odo) {
     gf::OdometrySample s;
     s.t = stamp.toSec();

@@ -102,9 +102,12 @@ class SlamNodelet : public nodelet::Nodelet {
                    double weight_min, double weight_max, double planar_weight, std::string* error);
   /// Creates the system on the first frame (needs intrinsics and the extrinsic,
   /// and odometry in a fused mode with require_odometry: *no_odometry is set
-  /// when that was what was missing).
+  /// when that was what was missing). *first_odometry: the odometry pose it
+  /// looked up at `stamp` when it created the system (so that the frame does
+  /// not look it up again), empty otherwise.
   bool ensureSystem(const groundfusion::PinholeCamera& camera, const std::string& camera_frame,
-                    const ros::Time& stamp, bool* no_odometry);
+                    const ros::Time& stamp, bool* no_odometry,
+                    std::optional<groundfusion::SE3>* first_odometry);
   /// Before the first processed frame (since the start or a map reset), a
   /// frame without odometry is skipped as a wait for the base's first
   /// odometry: counted, warned, its health published. True when it was;
