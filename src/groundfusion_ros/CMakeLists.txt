@@ -85,4 +85,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/robot_launch.test DEPENDENCIES groundfusion_slam_nodelet)
   # The fusion study's report and claim checks (bench/study/run_study.py).
   add_rostest(test/bench_study.test)
+  # The disagreement analysis (bench/study/disagreement.py) on known errors.
+  add_rostest(test/bench_disagreement.test)
 endif()
