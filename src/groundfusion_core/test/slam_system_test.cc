@@ -521,6 +521,9 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("weak_weight"), std::string::npos) << e.what();
   }
+  // A failed load leaves the config as it was.
+  EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
+  EXPECT_NO_THROW(c.validate());
   std::remove(path.c_str());
 }
 

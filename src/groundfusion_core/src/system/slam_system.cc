@@ -71,9 +71,7 @@ void checkKeys(const std::string& path, const YAML::Node& section, const std::st
   }
 }
 
-}  // namespace
-
-void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
+void loadFusionConfigInto(const std::string& path, SlamSystemConfig* config) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -181,6 +179,15 @@ void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
       yamlFail(path, r, "recovery.extend_confidence", "must be in (0, 1]");
     }
   }
+}
+
+}  // namespace
+
+void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {
+  // All or nothing: a file that fails half-way leaves the config as it was.
+  SlamSystemConfig loaded = *config;
+  loadFusionConfigInto(path, &loaded);
+  *config = loaded;
 }
 
 SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)

@@ -62,7 +62,8 @@ struct SlamSystemConfig {
 
 /// Loads the `fusion:` and `odometry:` sections of a YAML file (config/fusion.yaml)
 /// onto `defaults`; the tracker/map sections are read by loadDenseSlamConfig.
-/// Throws std::runtime_error naming the file, key and what was expected.
+/// Throws std::runtime_error naming the file, key and what was expected, and
+/// then leaves `config` unchanged.
 void loadFusionConfig(const std::string& path, SlamSystemConfig* config);
 
 enum class TrackingState {
