@@ -9,8 +9,9 @@ fusion:
   fixed_weight: 0.5       # a in the fixed mode
   weight_min: 0.5         # a_min: agreeing motions are blended half and half (0: the paper's weight alone)
   weight_max: 0.8         # a_max < 1 keeps part of the visual correction (d also measures the drift from the map)
-  weak_weight: 1.0        # adaptive: a >= this while the visual system is degenerate (not capped by weight_max; 0: the paper's weight only)
+  weak_weight: 1.0        # adaptive: a >= this in the weak directions while the visual system is degenerate (not capped by weight_max; 0: the paper's weight only)
   weak_eigenvalue_ratio: 1.0e-3  # degenerate: an eigenvalue of the visual H below this times the largest
+  weak_directions_only: true     # adaptive: weak_weight for the weak eigen-directions only (false: the whole motion)
   # adaptive, beyond the paper: a frame whose odometry motion spans n camera
   # periods (dropped frames, frames tracked without a map update) takes
   # a = a_n / (a_n + n^p (1 - a_n)) with a_n from s d / n^(p/2): the odometry's

@@ -128,9 +128,63 @@ TEST(OdometryFusionTest, AdaptiveWeightTakesOdometryWhileTheVisualSystemIsDegene
   EXPECT_EQ(hook.record().degenerate_iterations, 0);
   it.H = weak;
   const SE3 taken = hook.afterUpdate(it, T_vis);
-  EXPECT_LT((taken.inverse() * T_odo).log().norm(), 1e-12);
   EXPECT_EQ(hook.record().degenerate_iterations, 1);
+  // Per direction (shipped): the weak ty takes the odometry, the well-observed
+  // directions the adaptive a. Here vision and odometry differ in x and yaw
+  // only, so the motion is blended as usual (to second order: the twist of
+  // that difference has a ty part of x times yaw).
+  EXPECT_LT((taken.inverse() * fusePoses(T_vis, T_odo, hook.record().weight)).log().norm(), 1e-5);
+  EXPECT_EQ(hook.record().max_weight, 1.0);
+  // Vision slid along the weak ty as well: that part is undone entirely.
+  const SE3 T_slid = SE3::fromXYYaw(0.0068, 0.003, 0.0128);
+  hook.setOdometryMotion(T_odo, SE3(), SE3());
+  const SE3 fused = hook.afterUpdate(it, T_slid);
+  const double a = hook.record().weight;
+  EXPECT_GT(a, 0.0);
+  EXPECT_LT(a, 1.0);
+  EXPECT_NEAR(fused.translation().y(), T_odo.translation().y(), 1e-6);
+  EXPECT_NEAR(fused.translation().x(), 0.0068 + a * (0.007 - 0.0068), 1e-6);
+  EXPECT_NEAR(fused.log()(5), 0.0128 + a * (0.013 - 0.0128), 1e-6);
+
+  // weak_directions_only false: the whole motion takes weak_weight.
+  h.weak_directions_only = false;
+  OdometryFusionHook whole(h);
+  whole.setOdometryMotion(T_odo, SE3(), SE3());
+  const SE3 all = whole.afterUpdate(it, T_slid);
+  EXPECT_LT((all.inverse() * T_odo).log().norm(), 1e-12);
+  EXPECT_EQ(whole.record().weight, 1.0);
+  // All six weak (nothing observed): the whole motion either way.
+  it.H = Matrix6d::Zero();
+  hook.setOdometryMotion(T_odo, SE3(), SE3());
+  EXPECT_LT((hook.afterUpdate(it, T_slid).inverse() * T_odo).log().norm(), 1e-12);
   EXPECT_EQ(hook.record().weight, 1.0);
+}
+
+// The per-direction blend: A = a I + (a_weak - a) P on the left twist from the
+// visual pose to the odometry's, P the projector on the weak directions.
+TEST(OdometryFusionTest, PerDirectionFusionBlendsEachDirectionByItsWeight) {
+  const SE3 T_vis = SE3::fromXYYaw(0.01, -0.02, 0.05);
+  const SE3 T_odo = SE3::fromXYYaw(0.012, -0.015, 0.04);
+  Matrix6d V = Matrix6d::Identity();
+  // No weak direction, or a_weak = a: the geodesic interpolation.
+  for (double a : {0.0, 0.3, 1.0}) {
+    EXPECT_LT((fusePosesPerDirection(T_vis, T_odo, a, 0.9, V, 0).inverse() *
+               fusePoses(T_vis, T_odo, a)).log().norm(), 1e-12);
+    EXPECT_LT((fusePosesPerDirection(T_vis, T_odo, a, a, V, 2).inverse() *
+               fusePoses(T_vis, T_odo, a)).log().norm(), 1e-12);
+  }
+  // Every direction weak: a_weak everywhere.
+  EXPECT_LT((fusePosesPerDirection(T_vis, T_odo, 0.2, 0.7, V, 6).inverse() *
+             fusePoses(T_vis, T_odo, 0.7)).log().norm(), 1e-12);
+  // One weak direction (ty, first column): its component of the step has
+  // weight a_weak, the others a.
+  V.col(0).swap(V.col(1));
+  const Vector6d delta = (T_odo * T_vis.inverse()).log();
+  const SE3 T = fusePosesPerDirection(T_vis, T_odo, 0.25, 1.0, V, 1);
+  const Vector6d step = (T * T_vis.inverse()).log();
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(step(i), (i == 1 ? 1.0 : 0.25) * delta(i), 1e-12) << i;
+  }
 }
 
 // Beyond the paper: the adaptive weight counts the interval the odometry

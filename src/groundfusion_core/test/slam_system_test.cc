@@ -122,6 +122,54 @@ TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
   EXPECT_LT(ate_adaptive, 0.5 * ate_odometry);
 }
 
+// A blank wall ahead (beyond the paper): the images fix the distance to the
+// wall and the two tilts, nothing else. The base drives straight at it with a
+// 3 % scale error in its odometry. With the weak directions alone taken from
+// odometry (shipped), the distance stays visual and correct; with the whole
+// motion taken from odometry while degenerate, the 3 % error of the distance
+// driven goes into the pose.
+TEST_F(SlamSystemTest, AdaptiveTakesOnlyTheWeakDirectionsFromOdometryOnABlankWall) {
+  const SyntheticScene wall = SyntheticScene::plane(Eigen::Vector3d(0, 0, 1), 1.5, false);
+  const auto base = [](double t) { return SE3::fromXYYaw(0.3 * t, 0.0, 0.0); };
+  const auto truth = [&](double t) {
+    return extrinsic().inverse() * base(0.0).inverse() * base(t) * extrinsic();
+  };
+  auto run = [&](bool weak_directions_only, int* degenerate_frames) {
+    SlamSystemConfig config = systemConfig(FusionMode::kAdaptive);
+    config.fusion.weak_directions_only = weak_directions_only;
+    SlamSystem s(config, extrinsic());
+    double next_t = 0.0;
+    *degenerate_frames = 0;
+    SystemFrameResult r;
+    for (int i = 0; i < 30; ++i) {
+      const double t = i / 30.0;
+      while (next_t <= t + 0.03 + 1e-9) {
+        OdometrySample o;
+        o.t = next_t;
+        o.x = 1.03 * base(next_t).translation().x();
+        s.addOdometry(o);
+        next_t += 0.02;
+      }
+      r = s.processFrame(wall.render(smallCamera(), truth(t), t, 0.001, 0.0015, 7 + i));
+      EXPECT_NE(r.state, TrackingState::kLost) << i << ": " << r.frame.message;
+      if (r.fusion.degenerate_iterations > 0) ++(*degenerate_frames);
+    }
+    // The camera's error along its optical axis (towards the wall) at the end.
+    const double t_end = 29 / 30.0;
+    return (truth(t_end).inverse() * r.T_W_C).translation().z();
+  };
+  int degenerate_directions = 0, degenerate_whole = 0;
+  const double err_directions = run(true, &degenerate_directions);
+  const double err_whole = run(false, &degenerate_whole);
+  std::printf("error towards the wall after 0.29 m: weak directions from odometry %.2f mm, the "
+              "whole motion %.2f mm (degenerate frames %d, %d)\n",
+              err_directions * 1e3, err_whole * 1e3, degenerate_directions, degenerate_whole);
+  EXPECT_GE(degenerate_directions, 25);
+  EXPECT_GE(degenerate_whole, 25);
+  EXPECT_GT(std::abs(err_whole), 0.006);  // ~3 % of 0.29 m from the odometry
+  EXPECT_LT(std::abs(err_directions), 0.002);
+}
+
 TEST_F(SlamSystemTest, AdaptiveWeightFallsAfterDroppedFrames) {
   // Frames 10-13 are dropped: frame 14's odometry motion spans five camera
   // periods, over which the odometry's error grows while the visual estimate,
@@ -474,6 +522,7 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_NO_THROW(c.validate());
   EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
   EXPECT_EQ(c.fusion.weak_eigenvalue_ratio, FusionConfig().weak_eigenvalue_ratio);
+  EXPECT_EQ(c.fusion.weak_directions_only, FusionConfig().weak_directions_only);
   EXPECT_EQ(c.fusion.planar_weight, FusionConfig().planar_weight);
   EXPECT_NEAR(c.fusion.interval_period_s, FusionConfig().interval_period_s, 1e-6);  // 0.0333333
   EXPECT_EQ(c.fusion.interval_power, FusionConfig().interval_power);
@@ -524,6 +573,17 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   // A failed load leaves the config as it was.
   EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
   EXPECT_NO_THROW(c.validate());
+  std::ofstream(path) << "fusion:\n  weak_directions_only: maybe\n";
+  try {
+    loadFusionConfig(path, &c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("fusion.weak_directions_only"), std::string::npos)
+        << e.what();
+  }
+  std::ofstream(path) << "fusion:\n  weak_directions_only: false\n";
+  loadFusionConfig(path, &c);
+  EXPECT_FALSE(c.fusion.weak_directions_only);
   std::remove(path.c_str());
 }
 

@@ -45,10 +45,12 @@ class SyntheticScene {
     s.spheres_ = {{{0.2, 0.6, 2.0}, 0.35}};
     return s;
   }
-  /// A single infinite plane n . x = d (nothing else).
-  static SyntheticScene plane(const Eigen::Vector3d& n, double d) {
+  /// A single infinite plane n . x = d (nothing else); `textured` false: a
+  /// blank (uniformly grey) wall, which only constrains 3 of the 6 DoF.
+  static SyntheticScene plane(const Eigen::Vector3d& n, double d, bool textured = true) {
     SyntheticScene s;
     s.planes_ = {{n.normalized(), d}};
+    s.textured_ = textured;
     return s;
   }
 
@@ -114,7 +116,7 @@ class SyntheticScene {
         const double z = t / ray_c.norm();
         if (z > max_depth_m) continue;
         depth.at<float>(v, u) = static_cast<float>(z);
-        rgb.at<cv::Vec3b>(v, u) = colour(o + t * dir);
+        rgb.at<cv::Vec3b>(v, u) = textured_ ? colour(o + t * dir) : cv::Vec3b(128, 128, 128);
       }
     }
     if (sigma_a_m > 0.0 || sigma_b_per_m > 0.0) {
@@ -135,6 +137,7 @@ class SyntheticScene {
   std::vector<Plane> planes_;
   std::vector<Box> boxes_;
   std::vector<Sphere> spheres_;
+  bool textured_ = true;
 };
 
 /// The Kinect camera at half resolution (320 x 240, f = 262.5 px), as the

@@ -1,6 +1,5 @@
 #include "groundfusion_core/fusion/odometry_fusion.h"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -91,9 +90,7 @@ void FusionConfig::validate() const {
 double frobeniusDistance(const SE3& a, const SE3& b) { return (a.matrix() - b.matrix()).norm(); }
 
 bool isDegenerateSystem(const Matrix6d& H, double ratio) {
-  const Eigen::SelfAdjointEigenSolver<Matrix6d> es(H, Eigen::EigenvaluesOnly);
-  const Vector6d& ev = es.eigenvalues();  // ascending
-  return !(ev(5) > 0.0) || !(ev(0) >= ratio * ev(5));
+  return analyseSystem(H, ratio).weak_count > 0;
 }
 
 double intervalPeriods(const FusionConfig& c, double interval_s) {
@@ -132,6 +129,20 @@ SE3 fusePoses(const SE3& T_vis, const SE3& T_odo, double a) {
   if (a <= 0.0) return T_vis;
   if (a >= 1.0) return T_odo;
   return interpolate(T_vis, T_odo, a);
+}
+
+SE3 fusePosesPerDirection(const SE3& T_vis, const SE3& T_odo, double a, double a_weak,
+                          const Matrix6d& directions, int weak_count) {
+  if (weak_count <= 0 || a_weak == a) return fusePoses(T_vis, T_odo, a);
+  // The left twist from the visual to the odometry pose: T_odo = exp(delta) T_vis,
+  // in the coordinates of the tracker's normal equations.
+  const Vector6d delta = (T_odo * T_vis.inverse()).log();
+  Vector6d step = a * delta;
+  for (int i = 0; i < std::min(weak_count, 6); ++i) {
+    const Vector6d v = directions.col(i);
+    step += ((a_weak - a) * v.dot(delta)) * v;
+  }
+  return SE3::exp(step) * T_vis;
 }
 
 Matrix6d tightPriorInformation(const FusionConfig& c, const SE3& T_B_C, const SE3& T_odo_base) {
@@ -252,14 +263,26 @@ SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& it, const SE3& T_R_
     return applyPlanar(T_R_C_vis);
   }
   const double d = frobeniusDistance(T_R_C_vis, T_odo_);
-  const bool degenerate = config_.mode == FusionMode::kAdaptive && config_.weak_weight > 0.0 &&
-                          isDegenerateSystem(it.H, config_.weak_eigenvalue_ratio);
+  EigenAnalysis ea;
+  if (config_.mode == FusionMode::kAdaptive && config_.weak_weight > 0.0) {
+    ea = analyseSystem(it.H, config_.weak_eigenvalue_ratio);
+  }
+  const bool degenerate = ea.weak_count > 0;
   if (degenerate) ++record_.degenerate_iterations;
-  const double a = fusionWeight(config_, d, degenerate, interval_periods_);
+  // Per direction: the weak directions take at least weak_weight, the others
+  // the adaptive a (all six weak: the whole motion, as without the option).
+  const bool per_direction = degenerate && config_.weak_directions_only && ea.weak_count < 6;
+  const double a = fusionWeight(config_, d, degenerate && !per_direction, interval_periods_);
   record_.distance = d;
   record_.weight = a;
-  record_.max_weight = std::max(record_.max_weight, a);
   ++record_.iterations;
+  if (per_direction) {
+    const double a_weak = fusionWeight(config_, d, true, interval_periods_);
+    record_.max_weight = std::max(record_.max_weight, a_weak);
+    return applyPlanar(
+        fusePosesPerDirection(T_R_C_vis, T_odo_, a, a_weak, ea.eigenvectors, ea.weak_count));
+  }
+  record_.max_weight = std::max(record_.max_weight, a);
   return applyPlanar(fusePoses(T_R_C_vis, T_odo_, a));
 }
 

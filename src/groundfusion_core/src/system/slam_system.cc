@@ -87,7 +87,7 @@ void loadFusionConfigInto(const std::string& path, SlamSystemConfig* config) {
   if (const YAML::Node f = root["fusion"]) {
     checkKeys(path, f, "fusion.",
               {"mode", "weight_function", "balance_scale", "fixed_weight", "weight_min",
-               "weight_max", "weak_weight", "weak_eigenvalue_ratio", "interval_period_s",
+               "weight_max", "weak_weight", "weak_eigenvalue_ratio", "weak_directions_only", "interval_period_s",
                "interval_power", "odo_sigma_translation_m",
                "odo_sigma_translation_per_m", "odo_sigma_yaw_rad", "odo_sigma_yaw_per_rad",
                "planar_sigma_z_m", "planar_sigma_roll_pitch_rad", "visual_sigma_m",
@@ -118,6 +118,7 @@ void loadFusionConfigInto(const std::string& path, SlamSystemConfig* config) {
     readKey(path, f, "fusion.", "weight_max", &c.weight_max, "a number");
     readKey(path, f, "fusion.", "weak_weight", &c.weak_weight, "a number");
     readKey(path, f, "fusion.", "weak_eigenvalue_ratio", &c.weak_eigenvalue_ratio, "a number");
+    readKey(path, f, "fusion.", "weak_directions_only", &c.weak_directions_only, "true or false");
     readKey(path, f, "fusion.", "interval_period_s", &c.interval_period_s, "a number");
     readKey(path, f, "fusion.", "interval_power", &c.interval_power, "a number");
     readKey(path, f, "fusion.", "odo_sigma_translation_m", &c.odo_sigma_translation_m, "a number");

@@ -73,6 +73,20 @@ const char* toString(TrackingStatus status) {
   return "unknown";
 }
 
+EigenAnalysis analyseSystem(const Matrix6d& H, double ratio) {
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> es(H);
+  EigenAnalysis ea;
+  ea.eigenvalues = es.eigenvalues();  // ascending
+  ea.eigenvectors = es.eigenvectors();
+  const double max_ev = ea.eigenvalues(5);
+  if (!(max_ev > 0.0)) {
+    ea.weak_count = 6;
+    return ea;
+  }
+  while (ea.weak_count < 6 && !(ea.eigenvalues(ea.weak_count) >= ratio * max_ev)) ++ea.weak_count;
+  return ea;
+}
+
 std::string TrackingHealth::weakAxesString() const {
   static const char* kNames[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
   std::string s;
@@ -591,20 +605,18 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
     h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;
     const int n = last.n_icp + last.n_rgb;
     h.final_error = n > 0 ? (last.rho_icp + config_.w_rgb * last.rho_rgb) / n : 0.0;
-    const Eigen::SelfAdjointEigenSolver<Matrix6d> es(last.H);
-    h.eigenvalues = es.eigenvalues();
-    h.eigenvectors = es.eigenvectors();
+    const EigenAnalysis ea = analyseSystem(last.H, config_.weak_eigenvalue_ratio);
+    h.eigenvalues = ea.eigenvalues;
+    h.eigenvectors = ea.eigenvectors;
     h.min_eigenvalue = h.eigenvalues(0);
     const double max_ev = h.eigenvalues(5);
     h.condition_number = h.min_eigenvalue > 0.0 ? max_ev / h.min_eigenvalue
                                                 : std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 6; ++i) {
-      if (!(h.eigenvalues(i) >= config_.weak_eigenvalue_ratio * max_ev) || max_ev <= 0.0) {
-        const Vector6d dir = h.eigenvectors.col(i);
-        h.weak_directions.push_back(dir);
-        for (int a = 0; a < 6; ++a) {
-          if (std::fabs(dir(a)) > 0.5) h.weak_axes_mask |= 1 << a;
-        }
+    for (int i = 0; i < ea.weak_count; ++i) {
+      const Vector6d dir = h.eigenvectors.col(i);
+      h.weak_directions.push_back(dir);
+      for (int a = 0; a < 6; ++a) {
+        if (std::fabs(dir(a)) > 0.5) h.weak_axes_mask |= 1 << a;
       }
     }
   }

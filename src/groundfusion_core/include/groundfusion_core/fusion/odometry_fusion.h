@@ -13,7 +13,14 @@
 //   adaptive a from the disagreement d (the paper), and at least weak_weight
 //            while the visual system of the iteration is degenerate (beyond
 //            the paper: a blank wall lets vision slide slowly and
-//            consistently, so d stays small while the error accumulates).
+//            consistently, so d stays small while the error accumulates),
+//            in the weak directions only (weak_directions_only): the visual
+//            system's eigenvectors below the ratio take at least weak_weight
+//            of the odometry's motion, the directions the images do fix (the
+//            distance to the wall) keep a. The blend is then
+//                T = exp(A log(T_odo T_vis^-1)) T_vis,  A = a I + (a_w - a) P
+//            (P the projector on the weak eigenvectors), which is the
+//            geodesic interpolation below when P = 0.
 //            Also beyond the paper, the weight reads d against the interval
 //            the odometry motion spans: over n = interval / interval_period_s
 //            camera periods (rounded) (a dropped frame, a run of them, frames tracked
@@ -86,6 +93,10 @@ struct FusionConfig {
   // weight alone.
   double weak_weight = 1.0;
   double weak_eigenvalue_ratio = 1e-3;
+  // Adaptive mode: weak_weight applies to the weak directions only (the
+  // eigenvectors of the visual system below the ratio), the others keep the
+  // adaptive a; false: to the whole motion.
+  bool weak_directions_only = true;
   // Adaptive mode: the nominal camera period (s) that the odometry interval
   // of a frame is counted in (see above), and the power p of the odometry
   // variance's growth with it: 1, the variance of a sum of independent
@@ -141,6 +152,12 @@ double intervalPeriods(const FusionConfig& config, double interval_s);
 /// positive): some direction is weakly constrained.
 bool isDegenerateSystem(const Matrix6d& H, double ratio);
 /// T_vis * exp(a * log(T_vis^-1 * T_odo)).
+/// Per direction: exp(A log(T_odo T_vis^-1)) T_vis with A = a I + (a_weak - a) P,
+/// P the projector on the first `weak_count` columns of `directions`
+/// (orthonormal, in the tracker's left-twist (v, w) coordinates); a_weak = a
+/// is fusePoses(T_vis, T_odo, a).
+SE3 fusePosesPerDirection(const SE3& T_vis, const SE3& T_odo, double a, double a_weak,
+                          const Matrix6d& directions, int weak_count);
 SE3 fusePoses(const SE3& T_vis, const SE3& T_odo, double a);
 
 /// The prior of the tight mode in the tracker's parametrisation (left twist on

@@ -140,6 +140,18 @@ struct TrackingHealth {
   std::string weakAxesString() const;
 };
 
+/// The eigen-decomposition of a normal-equation matrix H ((v, w) units) and
+/// its weakly constrained directions: those whose eigenvalue is below `ratio`
+/// times the largest (all six when H is not positive). The weak ones are the
+/// first `weak_count` columns (eigenvalues ascending). The one criterion of
+/// the tracker's health and of the fusion's degeneracy handling.
+struct EigenAnalysis {
+  Vector6d eigenvalues = Vector6d::Zero();
+  Matrix6d eigenvectors = Matrix6d::Zero();
+  int weak_count = 0;
+};
+EigenAnalysis analyseSystem(const Matrix6d& H, double ratio);
+
 enum class TrackingStatus {
   kOk,
   kNoPrediction,     // the reference prediction is empty
