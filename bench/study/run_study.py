@@ -381,7 +381,7 @@ def merge_reports(args):
             with open(md) as f:
                 head = f.read(2000)
             if "; code " in head:
-                versions.append(head.split("; code ")[1].split(")")[0])
+                versions.append(head.split("; code ")[1].split("). Values")[0])
         for r in rows:
             key = (r["scenario"], r["seed"], r["mode"])
             if key in results:

@@ -138,7 +138,7 @@ class StudyReportTest(unittest.TestCase):
             os.makedirs(d)
             part = {k: v for k, v in results.items() if keep(k)}
             scen = sorted({k[0] for k in part})
-            self.args.code_version = os.path.basename(d) + 'code'
+            self.args.code_version = os.path.basename(d) + 'code' + (' (= b1)' if d == b else '')
             run_study.write_report(d, part, scen, MODES, {s: [1, 2] for s in scen}, {}, self.args)
         out = os.path.join(self.tmp, 'merged')
         merged = argparse.Namespace(merge=[os.path.join(a, 'fusion_study.json'), os.path.join(b, 'fusion_study.json')],
@@ -146,7 +146,7 @@ class StudyReportTest(unittest.TestCase):
         run_study.merge_reports(merged)
         with open(os.path.join(out, 'fusion_study.md')) as f:
             text = f.read()
-        self.assertIn('code acode / bcode', text)  # the merged studies' versions, not this checkout's
+        self.assertIn('code acode / bcode (= b1)). Values', text)  # the merged studies' versions, not this checkout's
         with open(os.path.join(out, 'fusion_study.json')) as f:
             self.assertEqual(len(json.load(f)), len(results))
         self.assertIn('**holds** (3 of 6', self.claim(text, 1)[0])
