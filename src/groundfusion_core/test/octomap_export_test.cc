@@ -298,3 +298,42 @@ TEST(OctoMapConfigTest, Validation) {
 
 }  // namespace
 }  // namespace groundfusion
+
+namespace groundfusion {
+namespace {
+
+// The map's floor, fitted in the output frame: a floor 1 deg tilted in W,
+// placed 0.3 m lower by T_map_W, is found at its height and tilt; a table top
+// 0.7 m above it is not floor; mismatched inputs are refused.
+TEST(MapFloorFitTest, FindsTheFloorInTheOutputFrame) {
+  std::vector<Eigen::Vector3f> pos, nrm;
+  size_t floor_points = 0;
+  const double a = 1.0 * M_PI / 180.0;
+  const Eigen::Vector3f n = Eigen::Vector3d(-std::tan(a), 0.0, 1.0).normalized().cast<float>();
+  for (double x = -2.0; x <= 2.0; x += 0.05) {
+    for (double y = -2.0; y <= 2.0; y += 0.05) {
+      pos.emplace_back(x, y, 0.3 + std::tan(a) * x);
+      nrm.push_back(n);
+      ++floor_points;
+      if (std::abs(x) < 0.4 && std::abs(y) < 0.4) {
+        pos.emplace_back(x, y, 1.0);
+        nrm.emplace_back(0.0f, 0.0f, 1.0f);
+      }
+    }
+  }
+  const SE3 T_map_W = SE3::fromTranslation(Eigen::Vector3d(0.0, 0.0, -0.3));
+  const MapFloorFit fit = fitMapFloor(pos, nrm, T_map_W, 0.0);
+  ASSERT_TRUE(fit.ok);
+  EXPECT_NEAR(fit.tilt_deg, 1.0, 1e-3);
+  EXPECT_NEAR(fit.height_m, 0.0, 1e-3);  // at the floor points' centroid (x = 0)
+  EXPECT_EQ(fit.points, floor_points);  // the table top is not floor
+  const Eigen::Vector3d far_W(2.0, 1.0, 0.3 + std::tan(a) * 2.0);
+  EXPECT_NEAR((fit.T_level_map * T_map_W * far_W).z(), 0.0, 1e-6);
+  // The floor expected 0.5 m higher: nothing within 0.2 m of it.
+  EXPECT_FALSE(fitMapFloor(pos, nrm, T_map_W, 0.5).ok);
+  nrm.pop_back();
+  EXPECT_THROW(fitMapFloor(pos, nrm, T_map_W, 0.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace groundfusion

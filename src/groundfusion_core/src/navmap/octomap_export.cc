@@ -2,6 +2,8 @@
 
 #include <octomap/octomap.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -402,6 +404,60 @@ void writeMapServerFiles(const OccupancyGrid2D& grid, const std::string& basenam
        << "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n";
   writeFileAtomically(basename + ".pgm", pgm.str());
   writeFileAtomically(basename + ".yaml", yaml.str());
+}
+
+MapFloorFit fitMapFloor(const std::vector<Eigen::Vector3f>& positions_W,
+                        const std::vector<Eigen::Vector3f>& normals_W, const SE3& T_map_W,
+                        double floor_z_m) {
+  if (positions_W.size() != normals_W.size()) {
+    throw std::invalid_argument("fitMapFloor: " + std::to_string(positions_W.size()) +
+                                " positions but " + std::to_string(normals_W.size()) + " normals");
+  }
+  MapFloorFit fit;
+  const Eigen::Matrix3d R = T_map_W.rotation();
+  const Eigen::Vector3d t = T_map_W.translation();
+  const double kMinCos = std::cos(15.0 * M_PI / 180.0);
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t i = 0; i < positions_W.size(); ++i) {
+    const Eigen::Vector3d n = R * normals_W[i].cast<double>();
+    if (n.z() < kMinCos) continue;
+    const Eigen::Vector3d p = R * positions_W[i].cast<double>() + t;
+    if (std::abs(p.z() - floor_z_m) < 0.2) pts.push_back(p);
+  }
+  // z = a x + b y + c, refitted on the inliers of the previous plane.
+  Eigen::Vector3d abc(0.0, 0.0, floor_z_m);
+  double gate = 0.2;
+  std::vector<Eigen::Vector3d> used;
+  for (int iter = 0; iter < 3; ++iter) {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    used.clear();
+    for (const Eigen::Vector3d& p : pts) {
+      if (std::abs(p.z() - (abc[0] * p.x() + abc[1] * p.y() + abc[2])) > gate) continue;
+      const Eigen::Vector3d r(p.x(), p.y(), 1.0);
+      A += r * r.transpose();
+      b += r * p.z();
+      used.push_back(p);
+    }
+    if (used.size() < 500) return fit;
+    abc = A.ldlt().solve(b);
+    gate = 0.03;
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : used) centroid += p;
+  centroid /= static_cast<double>(used.size());
+  const Eigen::Vector3d n = Eigen::Vector3d(-abc[0], -abc[1], 1.0).normalized();
+  fit.points = used.size();
+  fit.tilt_deg = std::acos(std::clamp(n.z(), -1.0, 1.0)) * 180.0 / M_PI;
+  fit.height_m = abc[0] * centroid.x() + abc[1] * centroid.y() + abc[2];
+  const Eigen::Matrix3d Rl = Eigen::Quaterniond::FromTwoVectors(n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  // Rotate about the floor centroid, then put the floor at floor_z_m.
+  const Eigen::Vector3d c_on_plane(centroid.x(), centroid.y(), fit.height_m);
+  Eigen::Vector3d tl = c_on_plane - Rl * c_on_plane;
+  tl.z() += floor_z_m - fit.height_m;
+  fit.T_level_map = SE3(Rl, tl);
+  fit.ok = fit.tilt_deg < 5.0;
+  return fit;
 }
 
 }  // namespace groundfusion

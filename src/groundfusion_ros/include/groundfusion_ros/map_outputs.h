@@ -69,13 +69,8 @@ nav_msgs::OccupancyGrid toOccupancyGridMsg(const groundfusion::OccupancyGrid2D& 
 /// The floor plane of the map: a least-squares plane through the stable
 /// surfels whose normal is within 15 deg of +z and that lie within 0.2 m of
 /// `floor_z_m` (map frame), refined twice on the points within 3 cm of it.
-struct FloorFit {
-  bool ok = false;          // enough floor (>= 500 surfels) and a tilt below 5 deg
-  size_t points = 0;        // surfels used in the final fit
-  double tilt_deg = 0.0;    // angle between the plane normal and +z
-  double height_m = 0.0;    // plane height at the floor points' centroid
-  groundfusion::SE3 T_level_map;  // maps the fitted floor onto z = floor_z_m
-};
+/// (groundfusion::fitMapFloor of the snapshot's surfels.)
+using FloorFit = groundfusion::MapFloorFit;
 FloorFit fitFloor(const MapSnapshot& snapshot, double floor_z_m);
 
 /// The snapshot with its map frame levelled on the floor (T_level_map * T_map_W)

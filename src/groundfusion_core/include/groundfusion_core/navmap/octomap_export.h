@@ -126,6 +126,23 @@ OccupancyGrid2D projectToGrid(const octomap::OcTree& tree, const OccupancyGridCo
 /// SLAM nodelet's periodic /map update.
 OccupancyGrid2D projectToGrid(const VoxelOccupancy& voxels, const OccupancyGridConfig& config);
 
+/// The floor plane of a map, for levelling it before the 2D grid is projected:
+/// z = a x + b y + c fitted (three passes, gates 0.2 then 0.03 m) to the
+/// surfels whose normal is within 15 deg of +z and whose height is within
+/// 0.2 m of floor_z_m, all in the output (map) frame.
+struct MapFloorFit {
+  bool ok = false;          // enough floor (>= 500 surfels) and a tilt below 5 deg
+  size_t points = 0;        // surfels used in the final fit
+  double tilt_deg = 0.0;    // angle between the plane normal and +z
+  double height_m = 0.0;    // plane height at the floor points' centroid
+  SE3 T_level_map;          // maps the fitted floor onto z = floor_z_m
+};
+/// positions_W / normals_W: the surfels in the SLAM world frame W (same
+/// length); T_map_W: W in the output frame.
+MapFloorFit fitMapFloor(const std::vector<Eigen::Vector3f>& positions_W,
+                        const std::vector<Eigen::Vector3f>& normals_W, const SE3& T_map_W,
+                        double floor_z_m);
+
 /// Writes `<basename>.pgm` and `<basename>.yaml` (map_server format: image
 /// path, resolution, origin [x, y, yaw], negate 0, occupied_thresh 0.65,
 /// free_thresh 0.196; pixels 0 occupied, 254 free, 205 unknown; top row = max y).
