@@ -531,56 +531,39 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_EQ(c.extend_below_coverage, SlamSystemConfig().extend_below_coverage);
   EXPECT_EQ(c.extend_confidence, SlamSystemConfig().extend_confidence);
   const std::string path = "/tmp/gf_fusion_config_test_" + std::to_string(getpid()) + ".yaml";
-  std::ofstream(path) << "fusion:\n  mode: adaptive\n  balanse_scale: 3\n";
-  try {
-    loadFusionConfig(path, &c);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("fusion.balanse_scale"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(path + ":3"), std::string::npos) << e.what();
-  }
-  std::ofstream(path) << "fusion:\n  weight_min: 0.9\n  weight_max: 0.1\n";
-  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
-  std::ofstream(path) << "fusion:\n  mode: sideways\n";
-  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
-  std::ofstream(path) << "fusion:\n  planar_weight: 2\n";
-  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
-  std::ofstream(path) << "fusion:\n  interval_power: 9\n";
-  try {
-    loadFusionConfig(path, &c);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("interval_power"), std::string::npos) << e.what();
-  }
-  std::ofstream(path) << "fusion:\n  floor_min_points: many\n";
-  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
-  std::ofstream(path) << "recovery:\n  extend_confidence: 0\n";
-  try {
-    loadFusionConfig(path, &c);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("recovery.extend_confidence"), std::string::npos) << e.what();
-  }
-  std::ofstream(path) << "recovery:\n  extend_below_coverage: 1.5\n";
-  EXPECT_THROW(loadFusionConfig(path, &c), std::runtime_error);
-  std::ofstream(path) << "fusion:\n  weak_weight: 1.5\n";
-  try {
-    loadFusionConfig(path, &c);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("weak_weight"), std::string::npos) << e.what();
-  }
+  // Loads `text` from the file; the error it throws ("" and a test failure if none).
+  auto loadError = [&](const std::string& text) -> std::string {
+    std::ofstream(path) << text;
+    try {
+      loadFusionConfig(path, &c);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    ADD_FAILURE() << "accepted: " << text;
+    return "";
+  };
+  auto names = [](const std::string& error, const std::string& what) {
+    return error.find(what) != std::string::npos;
+  };
+  std::string e = loadError("fusion:\n  mode: adaptive\n  balanse_scale: 3\n");
+  EXPECT_TRUE(names(e, "fusion.balanse_scale")) << e;
+  EXPECT_TRUE(names(e, path + ":3")) << e;
+  loadError("fusion:\n  weight_min: 0.9\n  weight_max: 0.1\n");
+  loadError("fusion:\n  mode: sideways\n");
+  loadError("fusion:\n  planar_weight: 2\n");
+  e = loadError("fusion:\n  interval_power: 9\n");
+  EXPECT_TRUE(names(e, "interval_power")) << e;
+  loadError("fusion:\n  floor_min_points: many\n");
+  e = loadError("recovery:\n  extend_confidence: 0\n");
+  EXPECT_TRUE(names(e, "recovery.extend_confidence")) << e;
+  loadError("recovery:\n  extend_below_coverage: 1.5\n");
+  e = loadError("fusion:\n  weak_weight: 1.5\n");
+  EXPECT_TRUE(names(e, "weak_weight")) << e;
   // A failed load leaves the config as it was.
   EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
   EXPECT_NO_THROW(c.validate());
-  std::ofstream(path) << "fusion:\n  weak_directions_only: maybe\n";
-  try {
-    loadFusionConfig(path, &c);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("fusion.weak_directions_only"), std::string::npos)
-        << e.what();
-  }
+  e = loadError("fusion:\n  weak_directions_only: maybe\n");
+  EXPECT_TRUE(names(e, "fusion.weak_directions_only")) << e;
   std::ofstream(path) << "fusion:\n  weak_directions_only: false\n";
   loadFusionConfig(path, &c);
   EXPECT_FALSE(c.fusion.weak_directions_only);
