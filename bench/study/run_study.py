@@ -31,6 +31,11 @@ Definitions (also written into the table's header):
                 5 cm inside its edges, within 10 cm of its height (paper Fig. 2);
                 mean over the tops with at least 100 mapped points (a top the
                 robot saw has thousands; a glimpsed one, a few dozen).
+  truth_poses   a reference, not a fusion mode: run_dataset's odometry mode fed the
+                ground-truth base path (groundtruth_base.txt) and the true extrinsic,
+                so every frame is fused at its true camera pose. Its map error is
+                what depth noise and surfel fusion leave: the floor the other
+                modes' map errors sit above (the rest is pose error).
   claim 3       "lower" map error: adaptive minus the other mode, per seed, has a
                 negative mean larger than 2 standard errors (so at least two seeds;
                 a difference within the seed-to-seed noise is a tie).
@@ -52,7 +57,8 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 DIFFICULT = ["frame_drops", "pedestrians", "empty_hall", "low_texture",
              "corridor_out_of_range", "fast_turns"]
 ALL_SCENARIOS = DIFFICULT + ["office_loop"]
-MODES = ["visual", "odometry", "fixed", "adaptive", "tight"]
+MODES = ["visual", "odometry", "fixed", "adaptive", "tight", "truth_poses"]
+TRUTH = "truth_poses"  # the reference row (see the Definitions): not plotted, in no claim
 LOST_ATE_MAX_M = 0.10
 TABLE_MIN_POINTS = 100  # a table top is measured from at least this many map points
 NOISE_SE = 2.0  # claim 3: "lower" means by more than this many standard errors of the seeds' differences
@@ -159,6 +165,57 @@ def evaluate_run(devel, dataset, run_dir, tables):
     }
 
 
+def truth_odometry(groundtruth_base):
+    """Rows (t, x, y, yaw) of odometry.txt from the true base poses T_W_B of
+    groundtruth_base.txt (t tx ty tz qx qy qz qw): the base in the frame of its
+    first pose, as the Kobuki's odometry frame starts. The base moves on the
+    floor: a pose with height or tilt is refused (odometry.txt is planar)."""
+    rows = []
+    with open(groundtruth_base) as f:
+        for n, line in enumerate(f, 1):
+            v = line.split()
+            if not v or v[0].startswith("#"):
+                continue
+            try:
+                t, x, y, z, qx, qy, qz, qw = (float(a) for a in v[:8])
+            except ValueError:
+                sys.exit(f"run_study: {groundtruth_base}:{n}: expected 't tx ty tz qx qy qz qw'")
+            if len(v) < 8 or abs(z) > 1e-6 or abs(qx) > 1e-6 or abs(qy) > 1e-6:
+                sys.exit(f"run_study: {groundtruth_base}:{n}: not a planar base pose "
+                         "(height, roll or pitch); odometry.txt cannot hold it")
+            rows.append((t, x, y, 2.0 * math.atan2(qz, qw)))
+    if not rows:
+        sys.exit(f"run_study: {groundtruth_base}: no poses")
+    _, x0, y0, yaw0 = rows[0]
+    c, s = math.cos(yaw0), math.sin(yaw0)
+    out = []
+    for t, x, y, yaw in rows:
+        dx, dy = x - x0, y - y0
+        dyaw = math.atan2(math.sin(yaw - yaw0), math.cos(yaw - yaw0))
+        out.append((t, c * dx + s * dy, -s * dx + c * dy, dyaw))
+    return out
+
+
+def truth_dataset(dataset):
+    """A sibling of the dataset whose odometry.txt is the true base path
+    (every other entry a symbolic link to the dataset's), for truth_poses."""
+    td = dataset.rstrip("/") + "_truth_poses"
+    if os.path.exists(td):
+        shutil.rmtree(td)
+    os.makedirs(td)
+    for name in os.listdir(dataset):
+        if name != "odometry.txt":
+            os.symlink(os.path.join(os.path.abspath(dataset), name), os.path.join(td, name))
+    rows = truth_odometry(os.path.join(dataset, "groundtruth_base.txt"))
+    with open(os.path.join(td, "odometry.txt.tmp"), "w") as f:
+        f.write("# the true base path (groundtruth_base.txt) as odometry, for truth_poses\n"
+                "# timestamp x y yaw\n")
+        for t, x, y, yaw in rows:
+            f.write(f"{t:.6f} {x:.9f} {y:.9f} {yaw:.9f}\n")
+    os.replace(os.path.join(td, "odometry.txt.tmp"), os.path.join(td, "odometry.txt"))
+    return td
+
+
 def lost_track(r, mode):
     return r["ate_max_m"] > LOST_ATE_MAX_M or (mode == "visual" and r["failures"] > 0)
 
@@ -188,6 +245,8 @@ def plots(out_dir, scenario, seed, dataset, runs, modes):
     ax[0].plot([r[1] for r in gt], [r[2] for r in gt], "k-", lw=2, label="ground truth")
     gt_t = [r[0] for r in gt]
     for mode in modes:
+        if mode == TRUTH:
+            continue
         path = os.path.join(runs[mode], "aligned.txt")
         if not os.path.exists(path):
             continue
@@ -482,10 +541,13 @@ def main():
                 rd = os.path.join(args.work, "runs", tag, mode)
                 os.makedirs(rd, exist_ok=True)
                 done_marker = os.path.join(rd, ".done")
-                cmd = [run_dataset, ds, rd, "--mode", mode,
-                       "--config", os.path.join(cfg_dir, "tracking.yaml"),
-                       "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
-                       "--ply-stable-only", "--no-progress"]
+                cmd = [run_dataset, ds, rd, "--mode", mode]
+                if mode == TRUTH:
+                    cmd = [run_dataset, truth_dataset(ds), rd, "--mode", "odometry", "--extrinsic",
+                           os.path.join(ds, "extrinsics.yaml") + ":true_T_B_C"]
+                cmd += ["--config", os.path.join(cfg_dir, "tracking.yaml"),
+                        "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
+                        "--ply-stable-only", "--no-progress"]
                 if args.max_frames:
                     cmd += ["--max-frames", str(args.max_frames)]
                 if os.path.exists(done_marker):
@@ -502,6 +564,8 @@ def main():
                 runs[mode] = rd
             if seed == seeds_of[sc][0] and not args.no_plots:
                 pngs[sc] = plots(args.out, sc, seed, ds, runs, modes)
+            if os.path.exists(ds + "_truth_poses"):
+                shutil.rmtree(ds + "_truth_poses")  # links only
             if not args.keep_datasets:
                 shutil.rmtree(ds)
             # Partial report after every dataset: a long study can be inspected early.

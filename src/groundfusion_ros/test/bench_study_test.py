@@ -3,7 +3,8 @@
 the table, and the paper's three claims checked the way the Definitions say
 (claim 3: adaptive lower than odometry and fixed by more than 2 standard
 errors of the per-seed differences); a partial report; merging two studies,
-and a merge that would count a run twice. No simulator or SLAM run: the
+and a merge that would count a run twice; the truth_poses reference (its
+odometry from the true base path, its row in no claim). No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
 import argparse
 import json
@@ -163,6 +164,50 @@ class StudyReportTest(unittest.TestCase):
         with self.assertRaises(SystemExit) as cm:
             run_study.merge_reports(merged)
         self.assertIn('cannot read %s' % bad, str(cm.exception))
+
+    def test_truth_poses_is_a_reference_row_in_no_claim(self):
+        results, seeds_of = self.study({'frame_drops': (-0.5, -0.52)})
+        claims = [self.claim(self.report(results, seeds_of), n) for n in (1, 2, 3)]
+        for sc in run_study.ALL_SCENARIOS:
+            for seed in seeds_of[sc]:
+                # Better than every mode: it must not enter the claims.
+                results[(sc, seed, 'truth_poses')] = result(0.4, ate_cm=0.001)
+        text = self.report(results, seeds_of, modes=MODES + ['truth_poses'])
+        self.assertIn('| office_loop | 2 | truth_poses | 0.00 |', text)
+        self.assertIn('Map mean mm of each seed (visual / odometry / fixed / adaptive / tight / truth_poses)', text)
+        self.assertEqual(claims, [self.claim(text, n) for n in (1, 2, 3)])
+
+    def test_truth_odometry_is_the_true_base_path_from_its_first_pose(self):
+        import math
+        yaw0 = math.radians(30.0)
+        path = [(0.0, 1.7, 2.0, yaw0), (0.1, 1.7 + 0.02 * math.cos(yaw0), 2.0 + 0.02 * math.sin(yaw0), yaw0),
+                (0.2, 1.7, 2.0, yaw0 + 3.0)]  # a turn through +-pi
+        ds = os.path.join(self.tmp, 'ds')
+        os.makedirs(os.path.join(ds, 'rgb'))
+        with open(os.path.join(ds, 'groundtruth_base.txt'), 'w') as f:
+            f.write('# t tx ty tz qx qy qz qw\n')
+            for t, x, y, yaw in path:
+                f.write('%.6f %.9f %.9f 0 0 0 %.12f %.12f\n' % (t, x, y, math.sin(yaw / 2), math.cos(yaw / 2)))
+        for name in ('odometry.txt', 'rgb.txt'):
+            with open(os.path.join(ds, name), 'w') as f:
+                f.write('0.0 9 9 9\n')
+        rows = run_study.truth_odometry(os.path.join(ds, 'groundtruth_base.txt'))
+        expected = [(0.0, 0.0, 0.0, 0.0), (0.1, 0.02, 0.0, 0.0), (0.2, 0.0, 0.0, 3.0)]
+        for r, e in zip(rows, expected):
+            for a, b in zip(r, e):
+                self.assertAlmostEqual(a, b, places=9)
+        td = run_study.truth_dataset(ds)
+        self.assertTrue(os.path.islink(os.path.join(td, 'rgb.txt')))
+        self.assertTrue(os.path.isdir(os.path.join(td, 'rgb')))
+        self.assertFalse(os.path.islink(os.path.join(td, 'odometry.txt')))
+        with open(os.path.join(td, 'odometry.txt')) as f:
+            self.assertIn('0.100000 0.020000000 0.000000000 0.000000000', f.read())
+        # A tilted base cannot be written as planar odometry: refused by name.
+        with open(os.path.join(ds, 'groundtruth_base.txt'), 'a') as f:
+            f.write('0.3 1.7 2.0 0 0.01 0 0 1\n')
+        with self.assertRaises(SystemExit) as cm:
+            run_study.truth_odometry(os.path.join(ds, 'groundtruth_base.txt'))
+        self.assertIn('groundtruth_base.txt:5: not a planar base pose', str(cm.exception))
 
 
 if __name__ == '__main__':
