@@ -171,6 +171,8 @@ def truth_odometry(groundtruth_base):
     first pose, as the Kobuki's odometry frame starts. The base moves on the
     floor: a pose with height or tilt is refused (odometry.txt is planar)."""
     rows = []
+    if not os.path.isfile(groundtruth_base):
+        sys.exit(f"run_study: {groundtruth_base}: missing (truth_poses needs the simulator's true base path)")
     with open(groundtruth_base) as f:
         for n, line in enumerate(f, 1):
             v = line.split()
@@ -180,7 +182,7 @@ def truth_odometry(groundtruth_base):
                 t, x, y, z, qx, qy, qz, qw = (float(a) for a in v[:8])
             except ValueError:
                 sys.exit(f"run_study: {groundtruth_base}:{n}: expected 't tx ty tz qx qy qz qw'")
-            if len(v) < 8 or abs(z) > 1e-6 or abs(qx) > 1e-6 or abs(qy) > 1e-6:
+            if abs(z) > 1e-6 or abs(qx) > 1e-6 or abs(qy) > 1e-6:
                 sys.exit(f"run_study: {groundtruth_base}:{n}: not a planar base pose "
                          "(height, roll or pitch); odometry.txt cannot hold it")
             rows.append((t, x, y, 2.0 * math.atan2(qz, qw)))
@@ -196,10 +198,15 @@ def truth_odometry(groundtruth_base):
     return out
 
 
+def truth_dataset_path(dataset):
+    return dataset.rstrip("/") + "_truth_poses"
+
+
 def truth_dataset(dataset):
-    """A sibling of the dataset whose odometry.txt is the true base path
-    (every other entry a symbolic link to the dataset's), for truth_poses."""
-    td = dataset.rstrip("/") + "_truth_poses"
+    """A sibling of the dataset (truth_dataset_path) whose odometry.txt is the
+    true base path, every other entry a symbolic link to the dataset's, for
+    truth_poses."""
+    td = truth_dataset_path(dataset)
     if os.path.exists(td):
         shutil.rmtree(td)
     os.makedirs(td)
@@ -543,8 +550,8 @@ def main():
                 done_marker = os.path.join(rd, ".done")
                 cmd = [run_dataset, ds, rd, "--mode", mode]
                 if mode == TRUTH:
-                    cmd = [run_dataset, truth_dataset(ds), rd, "--mode", "odometry", "--extrinsic",
-                           os.path.join(ds, "extrinsics.yaml") + ":true_T_B_C"]
+                    cmd = [run_dataset, truth_dataset_path(ds), rd, "--mode", "odometry",
+                           "--extrinsic", os.path.join(ds, "extrinsics.yaml") + ":true_T_B_C"]
                 cmd += ["--config", os.path.join(cfg_dir, "tracking.yaml"),
                         "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
                         "--ply-stable-only", "--no-progress"]
@@ -554,6 +561,8 @@ def main():
                     log(f"{sc} seed {seed}: {mode} (done before, re-evaluated)")
                 else:
                     log(f"{sc} seed {seed}: {mode}")
+                    if mode == TRUTH:
+                        truth_dataset(ds)  # only for a run: a re-evaluation needs no links
                     run(cmd, os.path.join(rd, "run.log"))
                     with open(done_marker, "w") as f:
                         f.write(" ".join(cmd) + "\n")
@@ -564,8 +573,8 @@ def main():
                 runs[mode] = rd
             if seed == seeds_of[sc][0] and not args.no_plots:
                 pngs[sc] = plots(args.out, sc, seed, ds, runs, modes)
-            if os.path.exists(ds + "_truth_poses"):
-                shutil.rmtree(ds + "_truth_poses")  # links only
+            if os.path.exists(truth_dataset_path(ds)):
+                shutil.rmtree(truth_dataset_path(ds))  # links only
             if not args.keep_datasets:
                 shutil.rmtree(ds)
             # Partial report after every dataset: a long study can be inspected early.

@@ -208,6 +208,11 @@ class StudyReportTest(unittest.TestCase):
         with self.assertRaises(SystemExit) as cm:
             run_study.truth_odometry(os.path.join(ds, 'groundtruth_base.txt'))
         self.assertIn('groundtruth_base.txt:5: not a planar base pose', str(cm.exception))
+        # A dataset without the true base path (not the simulator's): named.
+        os.remove(os.path.join(ds, 'groundtruth_base.txt'))
+        with self.assertRaises(SystemExit) as cm:
+            run_study.truth_dataset(ds)
+        self.assertIn('groundtruth_base.txt: missing', str(cm.exception))
 
 
 if __name__ == '__main__':
