@@ -4,7 +4,8 @@ the table, and the paper's three claims checked the way the Definitions say
 (claim 3: adaptive lower than odometry and fixed by more than 2 standard
 errors of the per-seed differences); a partial report; merging two studies,
 and a merge that would count a run twice; the truth_poses reference (its
-odometry from the true base path, its row in no claim). No simulator or SLAM run: the
+odometry from the true base path, its row in no claim); the sweep's variants file
+(bench/study/sweep.py) and the extrinsic it passes. No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
 import argparse
 import json
@@ -20,6 +21,7 @@ PKG = 'groundfusion_ros'
 REPO = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..'))
 sys.path.insert(0, os.path.join(REPO, 'bench', 'study'))
 import run_study  # noqa: E402  (bench/study is not a Python package)
+import sweep  # noqa: E402
 
 MODES = ['visual', 'odometry', 'fixed', 'adaptive', 'tight']
 
@@ -214,6 +216,32 @@ class StudyReportTest(unittest.TestCase):
             run_study.truth_dataset(ds)
         self.assertIn('groundtruth_base.txt: missing', str(cm.exception))
 
+
+    def test_sweep_variants_are_checked_against_the_fusion_config(self):
+        path = os.path.join(self.tmp, 'variants.yaml')
+
+        def variants(text):
+            with open(path, 'w') as f:
+                f.write(text)
+            return sweep.load_variants(path)
+
+        v = variants('fixed: {mode: fixed}\nw6: {mode: adaptive, weight_min: 0.6, extrinsic: true}\n')
+        self.assertEqual(sorted(v), ['fixed', 'w6'])
+        # A key the fusion: block does not have (a typo) is refused by name, as is
+        # a variant without a mode and a file that is not a mapping.
+        with self.assertRaises(SystemExit) as cm:
+            variants('a: {mode: fixed, wieght_min: 0.6}\n')
+        self.assertIn("variant 'a': unknown keys wieght_min", str(cm.exception))
+        with self.assertRaises(SystemExit) as cm:
+            variants('a: {weight_min: 0.6}\n')
+        self.assertIn("variant 'a' needs a mapping with a 'mode'", str(cm.exception))
+        with self.assertRaises(SystemExit):
+            variants('- fixed\n')
+        # The extrinsic: the dataset's true mount, a given block, or the default.
+        self.assertEqual(sweep.extrinsic_args('/d', {'extrinsic': True}),
+                         ['--extrinsic', '/d/extrinsics.yaml:true_T_B_C'])
+        self.assertEqual(sweep.extrinsic_args('/d', {'extrinsic': 'f.yaml:x'}), ['--extrinsic', 'f.yaml:x'])
+        self.assertEqual(sweep.extrinsic_args('/d', {'mode': 'fixed'}), [])
 
 if __name__ == '__main__':
     rostest.rosrun(PKG, 'bench_study', StudyReportTest)
