@@ -5,17 +5,19 @@
                          [--work DIR] [--devel DEVEL] [--max-frames N] [--jobs 2]
 
 VARIANTS.yaml maps a name to the keys of the `fusion:` block of config/fusion.yaml
-that the variant changes, plus `mode` and, optionally, `extrinsic`:
+that the variant changes, plus `mode` and, optionally, `extrinsic` and `tracking`
+(blocks of config/tracking.yaml and the keys they change):
 
     fixed:          {mode: fixed}
     fixed_true:     {mode: fixed, extrinsic: true}          # the dataset's true_T_B_C
     fixed_mine:     {mode: fixed, extrinsic: "FILE:BLOCK"}  # any calibration YAML block
     adaptive_w06:   {mode: adaptive, weight_min: 0.6}
+    visual_rgb02:   {mode: visual, tracking: {tracker: {w_rgb: 0.2}}}
 
 Seeds: each scenario's own seed plus --seed-offset (default 10: outside the fusion
 study's seeds, which are the scenario's own and +1), so that what is chosen here is
 judged on other seeds there. Each dataset is rendered once into WORK/ds/; each run
-goes to WORK/runs/<dataset>/<variant>/ with the fusion.yaml it used, and is scored by
+goes to WORK/runs/<dataset>/<variant>/ with the fusion.yaml and tracking.yaml it used, and is scored by
 run_study.evaluate_run (ATE, failures, lost, map mean / p90 against the world's
 surfaces). Results accumulate in WORK/results.json (a finished run is not redone);
 a line per run is printed, and a table at the end.
@@ -42,19 +44,43 @@ def load_variants(path):
     if not isinstance(variants, dict) or not variants:
         sys.exit(f"sweep: {path}: expected a mapping of variant names to fusion keys")
     fusion_keys = set(load_base()["fusion"])
+    tracking = load_tracking()
     for name, v in variants.items():
         if not isinstance(v, dict) or "mode" not in v:
             sys.exit(f"sweep: {path}: variant '{name}' needs a mapping with a 'mode'")
-        unknown = sorted(set(v) - fusion_keys - {"mode", "extrinsic"})
+        unknown = sorted(set(v) - fusion_keys - {"mode", "extrinsic", "tracking"})
         if unknown:
             sys.exit(f"sweep: {path}: variant '{name}': unknown keys {', '.join(unknown)} "
                      f"(not in the fusion: block of config/fusion.yaml)")
+        t = v.get("tracking", {})
+        if not isinstance(t, dict) or not all(isinstance(b, dict) for b in t.values()):
+            sys.exit(f"sweep: {path}: variant '{name}': tracking must map blocks of "
+                     f"config/tracking.yaml to the keys they change")
+        for block, keys in t.items():
+            if block not in tracking:
+                sys.exit(f"sweep: {path}: variant '{name}': no block '{block}' in "
+                         f"config/tracking.yaml (one of {', '.join(tracking)})")
+            bad = sorted(set(keys) - set(tracking[block]))
+            if bad:
+                sys.exit(f"sweep: {path}: variant '{name}': unknown keys {', '.join(bad)} "
+                         f"in the {block}: block of config/tracking.yaml")
     return variants
 
 
 def load_base():
     with open(os.path.join(REPO, "config", "fusion.yaml")) as f:
         return yaml.safe_load(f)
+
+
+def load_tracking():
+    with open(os.path.join(REPO, "config", "tracking.yaml")) as f:
+        return yaml.safe_load(f)
+
+
+def write_yaml(path, data):
+    with open(path + ".tmp", "w") as f:
+        yaml.safe_dump(data, f)
+    os.replace(path + ".tmp", path)
 
 
 def scenario_seed(scenario, offset):
@@ -89,13 +115,16 @@ def run_variant(args, base, ds, name, v):
     rd = os.path.join(args.work, "runs", os.path.basename(ds), name)
     os.makedirs(rd, exist_ok=True)
     cfg = copy.deepcopy(base)
-    cfg["fusion"].update({k: val for k, val in v.items() if k != "extrinsic"})
+    cfg["fusion"].update({k: val for k, val in v.items() if k not in ("extrinsic", "tracking")})
     fy = os.path.join(rd, "fusion.yaml")
-    with open(fy + ".tmp", "w") as f:
-        yaml.safe_dump(cfg, f)
-    os.replace(fy + ".tmp", fy)
+    write_yaml(fy, cfg)
+    tracking = load_tracking()
+    for block, keys in v.get("tracking", {}).items():
+        tracking[block].update(keys)
+    ty = os.path.join(rd, "tracking.yaml")
+    write_yaml(ty, tracking)
     cmd = [rs.tool(args.devel, "groundfusion_core", "run_dataset"), ds, rd, "--mode", v["mode"],
-           "--config", os.path.join(REPO, "config", "tracking.yaml"), "--fusion-config", fy,
+           "--config", ty, "--fusion-config", fy,
            "--ply-stable-only", "--no-progress"] + extrinsic_args(ds, v)
     if args.max_frames:
         cmd += ["--max-frames", str(args.max_frames)]

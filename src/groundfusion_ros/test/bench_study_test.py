@@ -237,6 +237,15 @@ class StudyReportTest(unittest.TestCase):
         self.assertIn("variant 'a' needs a mapping with a 'mode'", str(cm.exception))
         with self.assertRaises(SystemExit):
             variants('- fixed\n')
+        # Tracking keys: a block and key of config/tracking.yaml, else named.
+        v = variants('r: {mode: visual, tracking: {tracker: {w_rgb: 0.2}}}\n')
+        self.assertEqual(v['r']['tracking'], {'tracker': {'w_rgb': 0.2}})
+        with self.assertRaises(SystemExit) as cm:
+            variants('r: {mode: visual, tracking: {trackr: {w_rgb: 0.2}}}\n')
+        self.assertIn("no block 'trackr' in config/tracking.yaml", str(cm.exception))
+        with self.assertRaises(SystemExit) as cm:
+            variants('r: {mode: visual, tracking: {tracker: {w_rbg: 0.2}}}\n')
+        self.assertIn('unknown keys w_rbg in the tracker: block', str(cm.exception))
         # The extrinsic: the dataset's true mount, a given block, or the default.
         self.assertEqual(sweep.extrinsic_args('/d', {'extrinsic': True}),
                          ['--extrinsic', '/d/extrinsics.yaml:true_T_B_C'])
