@@ -39,8 +39,11 @@ REPO = rs.REPO
 
 
 def load_variants(path):
-    with open(path) as f:
-        variants = yaml.safe_load(f)
+    try:
+        with open(path) as f:
+            variants = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as e:
+        sys.exit(f"sweep: cannot read {path}: {e}")
     if not isinstance(variants, dict) or not variants:
         sys.exit(f"sweep: {path}: expected a mapping of variant names to fusion keys")
     fusion_keys = set(load_base()["fusion"])
@@ -151,8 +154,11 @@ def main():
     res_path = os.path.join(args.work, "results.json")
     results = {}
     if os.path.exists(res_path):
-        with open(res_path) as f:
-            results = json.load(f)
+        try:
+            with open(res_path) as f:
+                results = json.load(f)
+        except (OSError, ValueError) as e:
+            sys.exit(f"sweep: cannot read {res_path} ({e}): move it away to redo its runs")
 
     def job(ds, name, v):
         key = f"{os.path.basename(ds)}/{name}"

@@ -225,27 +225,27 @@ class StudyReportTest(unittest.TestCase):
                 f.write(text)
             return sweep.load_variants(path)
 
+        def refused(text, message):
+            with self.assertRaises(SystemExit) as cm:
+                variants(text)
+            self.assertIn(message, str(cm.exception))
+
         v = variants('fixed: {mode: fixed}\nw6: {mode: adaptive, weight_min: 0.6, extrinsic: true}\n')
         self.assertEqual(sorted(v), ['fixed', 'w6'])
         # A key the fusion: block does not have (a typo) is refused by name, as is
-        # a variant without a mode and a file that is not a mapping.
-        with self.assertRaises(SystemExit) as cm:
-            variants('a: {mode: fixed, wieght_min: 0.6}\n')
-        self.assertIn("variant 'a': unknown keys wieght_min", str(cm.exception))
-        with self.assertRaises(SystemExit) as cm:
-            variants('a: {weight_min: 0.6}\n')
-        self.assertIn("variant 'a' needs a mapping with a 'mode'", str(cm.exception))
-        with self.assertRaises(SystemExit):
-            variants('- fixed\n')
+        # a variant without a mode, a file that is not a mapping, and one that is
+        # not YAML.
+        refused('a: {mode: fixed, wieght_min: 0.6}\n', "variant 'a': unknown keys wieght_min")
+        refused('a: {weight_min: 0.6}\n', "variant 'a' needs a mapping with a 'mode'")
+        refused('- fixed\n', 'expected a mapping of variant names')
+        refused('a: {mode: fixed\n', 'cannot read ' + path)
         # Tracking keys: a block and key of config/tracking.yaml, else named.
         v = variants('r: {mode: visual, tracking: {tracker: {w_rgb: 0.2}}}\n')
         self.assertEqual(v['r']['tracking'], {'tracker': {'w_rgb': 0.2}})
-        with self.assertRaises(SystemExit) as cm:
-            variants('r: {mode: visual, tracking: {trackr: {w_rgb: 0.2}}}\n')
-        self.assertIn("no block 'trackr' in config/tracking.yaml", str(cm.exception))
-        with self.assertRaises(SystemExit) as cm:
-            variants('r: {mode: visual, tracking: {tracker: {w_rbg: 0.2}}}\n')
-        self.assertIn('unknown keys w_rbg in the tracker: block', str(cm.exception))
+        refused('r: {mode: visual, tracking: {trackr: {w_rgb: 0.2}}}\n',
+                "no block 'trackr' in config/tracking.yaml")
+        refused('r: {mode: visual, tracking: {tracker: {w_rbg: 0.2}}}\n',
+                'unknown keys w_rbg in the tracker: block')
         # The extrinsic: the dataset's true mount, a given block, or the default.
         self.assertEqual(sweep.extrinsic_args('/d', {'extrinsic': True}),
                          ['--extrinsic', '/d/extrinsics.yaml:true_T_B_C'])
