@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -132,19 +133,62 @@ TEST(PinholeCameraTest, DepthDownsamplingMatchesThePerBlockRuleOnRandomDepth) {
   }
 }
 
-TEST(PinholeCameraTest, IntensityPyramidIsGaussianSmoothed) {
+TEST(PinholeCameraTest, IntensityPyramidIsTheBlockMean) {
   cv::Mat img(64, 64, CV_32FC1, cv::Scalar(0.0f));
   img.at<float>(32, 32) = 1.0f;
   const auto pyr = buildIntensityPyramid(img, 3);
   ASSERT_EQ(pyr.size(), 3u);
   EXPECT_EQ(pyr[1].cols, 32);
   EXPECT_EQ(pyr[2].cols, 16);
-  // pyrDown's 5x5 kernel preserves the mean (sum / 4 per level).
-  EXPECT_NEAR(cv::sum(pyr[1])[0], 0.25, 1e-6);
-  EXPECT_GT(pyr[1].at<float>(16, 15), 0.0f);  // spread to the neighbours
+  EXPECT_NEAR(cv::sum(pyr[1])[0], 0.25, 1e-6);  // the mean is preserved
+  EXPECT_FLOAT_EQ(pyr[1].at<float>(16, 16), 0.25f);
+  EXPECT_FLOAT_EQ(pyr[1].at<float>(16, 15), 0.0f);  // a 2x2 block, nothing beyond
+  EXPECT_FLOAT_EQ(pyr[2].at<float>(8, 8), 0.0625f);
+  // An odd size keeps its last row and column (the mean of what they have).
+  cv::Mat odd(5, 7, CV_32FC1, cv::Scalar(0.5f));
+  const auto opyr = buildIntensityPyramid(odd, 2);
+  EXPECT_EQ(opyr[1].size(), cv::Size(4, 3));
+  EXPECT_FLOAT_EQ(opyr[1].at<float>(2, 3), 0.5f);
   const auto dpyr = buildDepthPyramid(cv::Mat(480, 640, CV_32FC1, cv::Scalar(2.0f)), 3);
   EXPECT_EQ(dpyr[2].size(), cv::Size(160, 120));
   EXPECT_FLOAT_EQ(dpyr[2].at<float>(60, 80), 2.0f);
+}
+
+// The photometric term reads a coarse level's intensity at the pixel whose
+// vertex comes from that level's depth through PinholeCamera::level(): the
+// three must agree on where a coarse pixel is. On a plane whose depth and
+// intensity both vary linearly in the image, each level's intensity at a
+// pixel must be the fine image's intensity where that pixel's vertex projects
+// at full resolution. A cv::pyrDown pyramid is half a fine pixel off at
+// level 1 and 1.5 at level 2 (0.75e-3 and 2.25e-3 here): a rotation bias of
+// the coarse levels' photometric term, part of the visual yaw drift on turns
+// (office_loop seed 1011: 16.6 -> 12.1 urad of yaw error per turning frame).
+TEST(PinholeCameraTest, PyramidLevelsShareTheirPixelCentres) {
+  PinholeCamera cam;
+  cv::Mat depth(cam.height, cam.width, CV_32FC1), intensity(cam.height, cam.width, CV_32FC1);
+  const double a = 1e-3, b = 5e-4;  // intensity per fine pixel in u and v
+  auto fine_intensity = [&](double u, double v) { return 0.2 + a * u + b * v; };
+  for (int v = 0; v < cam.height; ++v) {
+    for (int u = 0; u < cam.width; ++u) {
+      depth.at<float>(v, u) = static_cast<float>(2.0 + 1e-3 * u);  // a slanted plane
+      intensity.at<float>(v, u) = static_cast<float>(fine_intensity(u, v));
+    }
+  }
+  const auto dpyr = buildDepthPyramid(depth, 3);
+  const auto ipyr = buildIntensityPyramid(intensity, 3);
+  for (int l = 1; l < 3; ++l) {
+    const PinholeCamera cl = cam.level(l);
+    double worst = 0.0;
+    for (int v = 4; v < cl.height - 4; v += 7) {
+      for (int u = 4; u < cl.width - 4; u += 7) {
+        const Eigen::Vector3d p = cl.backProject(u, v, dpyr[l].at<float>(v, u));
+        const Eigen::Vector2d uv0 = cam.project(p);
+        worst = std::max(worst, std::abs(ipyr[l].at<float>(v, u) - fine_intensity(uv0.x(), uv0.y())));
+      }
+    }
+    // 1e-4 is a tenth of a fine pixel's intensity step here.
+    EXPECT_LT(worst, 1e-4) << "level " << l;
+  }
 }
 
 TEST(PinholeCameraTest, VertexAndNormalMapsOfATiltedPlane) {

@@ -152,8 +152,23 @@ cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
 
 cv::Mat downsampleIntensity(const cv::Mat& intensity) {
   requireType(intensity, CV_32FC1, "downsampleIntensity");
-  cv::Mat out;
-  cv::pyrDown(intensity, out, cv::Size((intensity.cols + 1) / 2, (intensity.rows + 1) / 2));
+  // The mean of each 2x2 block (of the pixels an odd last row / column has):
+  // coarse pixel u' is centred on fine u = 2 u' + 0.5, as the depth pyramid
+  // and PinholeCamera::level() (and the model's intensity) have it.
+  const int w = (intensity.cols + 1) / 2, h = (intensity.rows + 1) / 2;
+  cv::Mat out(h, w, CV_32FC1);
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < h; ++y) {
+    float* o = out.ptr<float>(y);
+    const float* r0 = intensity.ptr<float>(2 * y);
+    const bool has_r1 = 2 * y + 1 < intensity.rows;
+    const float* r1 = has_r1 ? intensity.ptr<float>(2 * y + 1) : r0;
+    for (int x = 0; x < w; ++x) {
+      const int xx = 2 * x;
+      const int xx1 = xx + 1 < intensity.cols ? xx + 1 : xx;
+      o[x] = 0.25f * (r0[xx] + r0[xx1] + r1[xx] + r1[xx1]);
+    }
+  }
   return out;
 }
 

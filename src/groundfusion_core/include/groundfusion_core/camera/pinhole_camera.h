@@ -29,7 +29,9 @@ struct PinholeCamera {
   void validate() const;
 
   /// The camera for pyramid level `level` (0 = full resolution): each level
-  /// halves width and height, with pixel centres mapped as in pyrDown.
+  /// halves width and height; coarse pixel u' is centred on fine pixel
+  /// 2 u' + 0.5, the centre of the 2x2 block that downsampleDepth and
+  /// downsampleIntensity average.
   PinholeCamera level(int level) const;
 
   Eigen::Vector2d project(const Eigen::Vector3d& p_C) const {
@@ -51,7 +53,10 @@ struct PinholeCamera {
 /// edges are not blurred into phantom surfaces); 0 if none is valid.
 cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m = 0.1f);
 
-/// Intensity (CV_32FC1) halved in size after a 5x5 Gaussian (cv::pyrDown).
+/// Intensity (CV_32FC1) halved in size: the mean of each 2x2 block, centred
+/// where PinholeCamera::level() and downsampleDepth put the coarse pixel (a
+/// cv::pyrDown image is centred half a fine pixel off, on 2 u', so its
+/// intensities would not belong to the vertices of the depth at that pixel).
 cv::Mat downsampleIntensity(const cv::Mat& intensity);
 
 /// `levels` images, level 0 the input.
