@@ -5,7 +5,8 @@ the table, and the paper's three claims checked the way the Definitions say
 errors of the per-seed differences); a partial report; merging two studies,
 and a merge that would count a run twice; the truth_poses reference (its
 odometry from the true base path, its row in no claim); the sweep's variants file
-(bench/study/sweep.py) and the extrinsic it passes. No simulator or SLAM run: the
+(bench/study/sweep.py) and the extrinsic it passes; the live-simulator latency
+report (bench/slam/latency_report.py, run by run_latency.sh). No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
 import argparse
 import json
@@ -20,6 +21,8 @@ import rostest
 PKG = 'groundfusion_ros'
 REPO = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..'))
 sys.path.insert(0, os.path.join(REPO, 'bench', 'study'))
+sys.path.insert(0, os.path.join(REPO, 'bench', 'slam'))
+import latency_report  # noqa: E402
 import run_study  # noqa: E402  (bench/study is not a Python package)
 import sweep  # noqa: E402
 
@@ -251,6 +254,64 @@ class StudyReportTest(unittest.TestCase):
                          ['--extrinsic', '/d/extrinsics.yaml:true_T_B_C'])
         self.assertEqual(sweep.extrinsic_args('/d', {'extrinsic': 'f.yaml:x'}), ['--extrinsic', 'f.yaml:x'])
         self.assertEqual(sweep.extrinsic_args('/d', {'mode': 'fixed'}), [])
+
+    def test_latency_report(self):
+        """run_latency.sh's report: each demo run's row, the median over the runs
+        (of the values a run has), the counts of runs that dropped frames or fell
+        behind real time, '-' for a run without results.json; a folder without a
+        summary.json is refused by name before anything is written."""
+        def demo(name, synced, dropped, track_only, rtf, ate_cm=None):
+            d = os.path.join(self.tmp, name)
+            os.makedirs(d)
+            summary = {k: None for k in latency_report.KEYS}
+            summary.update(frames_in=synced - dropped, frames_processed=synced - dropped,
+                           frames_track_only=track_only, frames_dropped=dropped, frames_rejected=0,
+                           failures=0, latency_median_s=0.067, latency_p90_s=0.1,
+                           processing_median_s=0.02, processing_p90_s=0.056,
+                           realtime_factor_achieved=rtf)
+            with open(os.path.join(d, 'summary.json'), 'w') as f:
+                json.dump(summary, f)
+            if ate_cm is not None:
+                with open(os.path.join(d, 'results.json'), 'w') as f:
+                    json.dump({'ate_rmse_cm': ate_cm, 'octomap_precision': 1.0, 'octomap_recall': 0.98}, f)
+            return d
+
+        runs = [demo('r1', 1700, 0, 1000, 1.0, 0.24), demo('r2', 1710, 12, 1100, 0.97, 0.30),
+                demo('r3', 1704, 0, 1090, 0.996)]
+        out = os.path.join(self.tmp, 'out')
+        os.makedirs(out)
+        latency_report.main([out, '1.0 1.0 1.0', '2.0 2.0 2.0'] + runs)
+        with open(os.path.join(out, 'slam_latency.md')) as f:
+            md = f.read()
+        rows = [line for line in md.splitlines() if line.startswith('| ')][1:]
+        self.assertEqual(len(rows), 4)
+        # run 2: 1710 synchronised, 1698 processed, 598 of them fused, 12 dropped.
+        self.assertTrue(rows[1].startswith('| 2 | 1710 | 1698 | 598 | 12 | 0 | 0 | 67 / 100 | 20 / 56 | 0.30 | 0.970 |'),
+                        rows[1])
+        self.assertIn('| 0.24 |', rows[0])
+        self.assertIn('| - | 0.996 |', rows[2])  # no results.json: no ATE
+        # The median row is each column's median (frames in 1700 / 1698 / 1704 -> 1700,
+        # dropped 0), the ATE that of the two runs that have one.
+        self.assertTrue(rows[3].startswith('| median | 1700 | 1700 | 610 | 0 |'), rows[3])
+        self.assertIn('| 0.27 | 0.996 |', rows[3])
+        self.assertIn('Runs that dropped a frame: 1 of 3.', md)
+        self.assertIn('(factor >= 0.995): 2 of 3.', md)
+        with open(os.path.join(out, 'slam_latency.json')) as f:
+            self.assertEqual(json.load(f)['median']['frames_dropped'], 0)
+        # A folder that is not a demo run: named, and the report is left as it was.
+        empty = os.path.join(self.tmp, 'not_a_run')
+        os.makedirs(empty)
+        with self.assertRaises(SystemExit) as cm:
+            latency_report.main([out, '1', '2', runs[0], empty])
+        self.assertIn(os.path.join(empty, 'summary.json') + ' not found', str(cm.exception))
+        with open(os.path.join(out, 'slam_latency.md')) as f:
+            self.assertEqual(f.read(), md)
+        with open(os.path.join(empty, 'summary.json'), 'w') as f:
+            f.write('{not json')
+        with self.assertRaises(SystemExit) as cm:
+            latency_report.main([out, '1', '2', empty])
+        self.assertIn('cannot read ' + os.path.join(empty, 'summary.json'), str(cm.exception))
+
 
 if __name__ == '__main__':
     rostest.rosrun(PKG, 'bench_study', StudyReportTest)
