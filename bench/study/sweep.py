@@ -25,6 +25,7 @@ a line per run is printed, and a table at the end.
 import argparse
 import concurrent.futures as cf
 import copy
+import fcntl
 import json
 import os
 import sys
@@ -84,6 +85,29 @@ def write_yaml(path, data):
     with open(path + ".tmp", "w") as f:
         yaml.safe_dump(data, f)
     os.replace(path + ".tmp", path)
+
+
+def save_result(res_path, key, result):
+    """Adds one run to WORK/results.json and returns the file's runs.
+
+    Under a lock, the file is read again and merged, so that sweeps sharing a work
+    folder (e.g. one per seed, side by side) do not drop each other's runs; it is
+    replaced atomically (written to a temporary file of this process first)."""
+    with open(res_path + ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        results = {}
+        if os.path.exists(res_path):
+            try:
+                with open(res_path) as f:
+                    results = json.load(f)
+            except (OSError, ValueError) as e:
+                sys.exit(f"sweep: cannot read {res_path} ({e}): move it away to redo its runs")
+        results[key] = result
+        tmp = f"{res_path}.{os.getpid()}.tmp"
+        with open(tmp, "w") as f:
+            json.dump(results, f, indent=1)
+        os.replace(tmp, res_path)
+    return results
 
 
 def scenario_seed(scenario, offset):
@@ -174,9 +198,7 @@ def main():
             results[key] = r
             print(f"{key}: map mean {1e3 * r['map_mean_m']:.3f} mm, ATE {100 * r['ate_m']:.3f} cm, "
                   f"failures {r['failures']}, lost {r['lost']}", flush=True)
-            with open(res_path + ".tmp", "w") as f:
-                json.dump(results, f, indent=1)
-            os.replace(res_path + ".tmp", res_path)
+            results = save_result(res_path, key, r)
     print("\n| dataset | variant | map mean mm | map p90 mm | ATE cm | failures | lost |")
     print("|---|---|---|---|---|---|---|")
     for ds in datasets:

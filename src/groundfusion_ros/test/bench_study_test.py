@@ -5,7 +5,8 @@ the table, and the paper's three claims checked the way the Definitions say
 errors of the per-seed differences); a partial report; merging two studies,
 and a merge that would count a run twice; the truth_poses reference (its
 odometry from the true base path, its row in no claim); the sweep's variants file
-(bench/study/sweep.py) and the extrinsic it passes; the live-simulator latency
+(bench/study/sweep.py), the extrinsic it passes and its results.json shared by
+sweeps side by side; the live-simulator latency
 report (bench/slam/latency_report.py, run by run_latency.sh). No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
 import argparse
@@ -27,6 +28,11 @@ import run_study  # noqa: E402  (bench/study is not a Python package)
 import sweep  # noqa: E402
 
 MODES = ['visual', 'odometry', 'fixed', 'adaptive', 'tight']
+
+
+def _save_many(path, tag, n):
+    for i in range(n):
+        sweep.save_result(path, f'{tag}{i}/fixed', result(1.0 + i))
 
 
 def result(map_mm, ate_cm=0.5, path_m=10.0, failures=0, ate_max_cm=None):
@@ -254,6 +260,41 @@ class StudyReportTest(unittest.TestCase):
                          ['--extrinsic', '/d/extrinsics.yaml:true_T_B_C'])
         self.assertEqual(sweep.extrinsic_args('/d', {'extrinsic': 'f.yaml:x'}), ['--extrinsic', 'f.yaml:x'])
         self.assertEqual(sweep.extrinsic_args('/d', {'mode': 'fixed'}), [])
+
+    def test_sweep_results_of_sweeps_sharing_a_work_folder_are_merged(self):
+        """Two sweeps on one work folder (one per seed, side by side) each hold the
+        results.json they read at their start; a run each saves keeps the other's."""
+        import multiprocessing
+        path = os.path.join(self.tmp, 'results.json')
+        with open(path, 'w') as f:
+            json.dump({'old/fixed': result(1.0)}, f)
+        # Sequential, from a stale view: the file's runs are merged, not replaced.
+        merged = sweep.save_result(path, 'a/fixed', result(2.0))
+        self.assertEqual(sorted(merged), ['a/fixed', 'old/fixed'])
+        sweep.save_result(path, 'b/fixed', result(3.0))
+        with open(path) as f:
+            on_disk = json.load(f)
+        self.assertEqual(sorted(on_disk), ['a/fixed', 'b/fixed', 'old/fixed'])
+        self.assertAlmostEqual(on_disk['b/fixed']['map_mean_m'], 3e-3)
+        # Concurrent: two processes saving 25 runs each lose none.
+        procs = [multiprocessing.Process(target=_save_many, args=(path, tag, 25)) for tag in 'xy']
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(60)
+            self.assertEqual(p.exitcode, 0)
+        with open(path) as f:
+            on_disk = json.load(f)
+        self.assertEqual(len(on_disk), 3 + 50)
+        self.assertEqual([k for k in os.listdir(self.tmp) if k.endswith('.tmp')], [])
+        # A corrupt results.json is refused by name, and left as it was.
+        with open(path, 'w') as f:
+            f.write('{"a": ')
+        with self.assertRaises(SystemExit) as cm:
+            sweep.save_result(path, 'c/fixed', result(1.0))
+        self.assertIn('cannot read ' + path, str(cm.exception))
+        with open(path) as f:
+            self.assertEqual(f.read(), '{"a": ')
 
     def test_latency_report(self):
         """run_latency.sh's report: each demo run's row, the median over the runs
