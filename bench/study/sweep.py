@@ -87,6 +87,17 @@ def write_yaml(path, data):
     os.replace(path + ".tmp", path)
 
 
+def read_results(res_path):
+    """WORK/results.json's runs ({} before the first); a corrupt file is refused by name."""
+    if not os.path.exists(res_path):
+        return {}
+    try:
+        with open(res_path) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        sys.exit(f"sweep: cannot read {res_path} ({e}): move it away to redo its runs")
+
+
 def save_result(res_path, key, result):
     """Adds one run to WORK/results.json and returns the file's runs.
 
@@ -95,13 +106,7 @@ def save_result(res_path, key, result):
     replaced atomically (written to a temporary file of this process first)."""
     with open(res_path + ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        results = {}
-        if os.path.exists(res_path):
-            try:
-                with open(res_path) as f:
-                    results = json.load(f)
-            except (OSError, ValueError) as e:
-                sys.exit(f"sweep: cannot read {res_path} ({e}): move it away to redo its runs")
+        results = read_results(res_path)
         results[key] = result
         tmp = f"{res_path}.{os.getpid()}.tmp"
         with open(tmp, "w") as f:
@@ -176,13 +181,7 @@ def main():
     os.makedirs(args.work, exist_ok=True)
     os.environ["OMP_NUM_THREADS"] = "1"
     res_path = os.path.join(args.work, "results.json")
-    results = {}
-    if os.path.exists(res_path):
-        try:
-            with open(res_path) as f:
-                results = json.load(f)
-        except (OSError, ValueError) as e:
-            sys.exit(f"sweep: cannot read {res_path} ({e}): move it away to redo its runs")
+    results = read_results(res_path)
 
     def job(ds, name, v):
         key = f"{os.path.basename(ds)}/{name}"
