@@ -194,7 +194,6 @@ def main():
         futures = [ex.submit(job, ds, n, v) for ds in datasets for n, v in variants.items()]
         for fut in cf.as_completed(futures):
             key, r = fut.result()
-            results[key] = r
             print(f"{key}: map mean {1e3 * r['map_mean_m']:.3f} mm, ATE {100 * r['ate_m']:.3f} cm, "
                   f"failures {r['failures']}, lost {r['lost']}", flush=True)
             results = save_result(res_path, key, r)
