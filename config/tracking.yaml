@@ -67,4 +67,5 @@ map:
   hole_fill_half_px: 2          # predict: a pixel no disc covers takes the discs of centres up to this far (half-resolution fusion leaves 2 px gaps)
   render_unstable: true
   render_surface_sigmas: 6.0    # predict: surfels within 5 mm + this many sigmas behind the nearest are one surface (most confident wins)
+  blend_colour: true            # predict: intensity = mean of the covering discs on the surface, weighted 1 - (d/r)^2 (false: the most confident disc's colour, which shifts the texture on turns)
   min_splat_radius_px: 1.5      # predict: disc radius floor (fills the gaps between centres)

@@ -39,6 +39,7 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_FLOAT_EQ(c.map.noise_tail_sigmas, d.map.noise_tail_sigmas);
   EXPECT_FLOAT_EQ(c.map.association_centre_accept_score, d.map.association_centre_accept_score);
   EXPECT_FLOAT_EQ(c.map.render_surface_sigmas, d.map.render_surface_sigmas);
+  EXPECT_EQ(c.map.blend_colour, d.map.blend_colour);
   EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, d.map.min_splat_radius_px);
   EXPECT_EQ(c.bilateral_filter, d.bilateral_filter);
   EXPECT_EQ(c.normal_level, d.normal_level);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -334,6 +335,69 @@ TEST(SurfelMapTest, HalfResolutionFusionPredictsFullResolutionWithoutHoles) {
   EXPECT_LT(r.worst_ratio, 3.0);
   EXPECT_LT(r.rms_ratio, 0.3);
   expectConsistentPrediction(view, map);
+}
+
+// The horizontal shift (pixels) of the predicted intensity against the true
+// image at T_W_V: the least-squares d of I_pred(u) = I_true(u + d), over the
+// pixels the prediction covers with both neighbours on the same surface.
+double predictedIntensityShiftPx(const SurfelMap& map, const PinholeCamera& cam,
+                                 const SE3& T_W_V) {
+  const ModelPrediction view = map.predict(cam, T_W_V);
+  const RgbdFrame truth = SyntheticScene::room().render(cam, T_W_V, 0.0);
+  double sxy = 0.0, sxx = 0.0;
+  for (int v = 2; v < cam.height - 2; ++v) {
+    for (int u = 2; u < cam.width - 2; ++u) {
+      const float z = truth.depth.at<float>(v, u);
+      if (!(view.depth.at<float>(v, u) > 0.0f) || !(z > 0.0f)) continue;
+      if (std::fabs(truth.depth.at<float>(v, u - 1) - z) > 0.02f ||
+          std::fabs(truth.depth.at<float>(v, u + 1) - z) > 0.02f) {
+        continue;  // depth edge: the colour is not a smooth function there
+      }
+      const double gx =
+          0.5 * (truth.intensity.at<float>(v, u + 1) - truth.intensity.at<float>(v, u - 1));
+      const double r = view.intensity.at<float>(v, u) - truth.intensity.at<float>(v, u);
+      sxy += r * gx;
+      sxx += gx * gx;
+    }
+  }
+  return sxx > 0.0 ? sxy / sxx : 0.0;
+}
+
+// A camera panning at 13 mrad per frame (office_loop's turns: 0.4 rad/s at
+// 30 Hz), fused at half resolution as the pipeline does. The surfels seen
+// longest, with the highest confidence, lie on the side the camera turns
+// away from; a prediction that shows the most confident disc's colour shifts
+// the texture towards them, and the photometric term then over-estimates the
+// turn (office_loop, visual: +6.4 mrad of yaw over one loop with that
+// rendering, -1.1 mrad with the blend).
+TEST(SurfelMapTest, PredictedColourIsNotShiftedOnATurn) {
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::room();
+  auto pan = [](int i) { return poseFrom({0.0, 0.0, 0.0}, {0.0, 0.013 * i, 0.0}); };
+  double shift[2];
+  for (const bool blend : {false, true}) {
+    SurfelMapConfig config;
+    config.blend_colour = blend;
+    SurfelMap map{config};
+    ModelPrediction pred;
+    const int frames = 12;
+    for (int i = 0; i < frames; ++i) {
+      const RgbdFrame f = scene.render(cam, pan(i), i / 30.0, 0.001, 0.0015, 7 + i);
+      const PreparedLevel p = prepareLevel(f, cam, 1);
+      map.fuse(p.vertices, p.normals, p.rgb, p.camera, pan(i), i / 30.0, i,
+               i > 0 ? &pred : nullptr);
+      pred = map.predict(cam, pan(i));
+    }
+    // The next frame's reference: the model at the last pose.
+    shift[blend] = predictedIntensityShiftPx(map, cam, pan(frames - 1));
+  }
+  std::printf("texture shift of the prediction: %+.4f px (most confident disc), %+.4f px "
+              "(blend)\n", shift[0], shift[1]);
+  // Measured: -0.0119 px with the most confident disc's colour, +0.0030 px
+  // with the blend. (A yaw error of 16.6 urad per turning frame, what
+  // office_loop's visual tracking showed, is 0.0087 px at f = 525 px.)
+  EXPECT_LT(std::fabs(shift[1]), 0.006);
+  EXPECT_GT(std::fabs(shift[0]), 0.008);
 }
 
 TEST(SurfelMapTest, FusionAveragesAndUnstableOutliersAreRemoved) {

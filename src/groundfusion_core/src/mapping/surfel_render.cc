@@ -16,7 +16,11 @@
 // surfel, footprint capped at max_splat_half_px): its own chosen centre's and
 // those of the chosen centres of its neighbours. The nearest disc defines the
 // pixel's surface (so a sparse near surface still occludes what is behind
-// it), and of the discs on that surface the most confident is rendered. (A
+// it), and of the discs on that surface the most confident is rendered; its
+// intensity is the mean of those discs' colours, each weighted by
+// 1 - (distance of the pixel's ray from the disc's centre / radius)^2
+// (blend_colour), so that the texture is interpolated between the centres
+// and does not shift towards the most confident ones. (A
 // pixel with a stable centre of its own keeps it unless a nearer surface
 // covers it: only the neighbours clearly in front are evaluated there.)
 // A pixel that no disc within max_splat_half_px covers takes the discs of
@@ -108,6 +112,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   const float c_stable = config_.confidence_stable;
   const float band_sigmas = config_.render_surface_sigmas;
   const float min_r_px = config_.min_splat_radius_px;
+  const bool blend = config_.blend_colour;
   // Depth band behind the nearest centre that belongs to the same surface.
   auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
 
@@ -315,6 +320,8 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
 #pragma omp parallel reduction(+ : valid)
   {
     std::vector<float> zbuf(static_cast<size_t>(K) * w), zbest_row(w), bz_row(w);
+    std::vector<float> blend_row(w);  // the blended intensity (-1: none)
+    float* __restrict__ bint = blend_row.data();
     std::vector<int32_t> bk_row(w);
     float* __restrict__ zk_all = zbuf.data();
     float* __restrict__ zbest = zbest_row.data();
@@ -388,7 +395,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
           const float dn = zn - 0.4f;
           zcut[u] = zn + (0.005f + band_sigmas * (noise_a + noise_b * dn * dn));
         }
-        float bconf_row[1024];
+        float bconf_row[1024], sw_row[1024], swi_row[1024];
         int32_t bidx_row[1024], bk_row[1024];
         for (int u0 = 0; u0 < w; u0 += 1024) {
           const int nu = std::min(1024, w - u0);
@@ -397,28 +404,47 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
             bconf_row[j] = -1.0f;
             bidx_row[j] = 0;
             bk_row[j] = 0;
+            sw_row[j] = 0.0f;
+            swi_row[j] = 0.0f;
           }
           const float* __restrict__ zc = zcut + u0;
+          const float* __restrict__ rx0 = rxs + u0;
           for (int k = 0; k < K; ++k) {
             const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k] + u0;
             const float* __restrict__ cq = gconf + o;
             const int32_t* __restrict__ iq = gidx + o;
             const float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w + u0;
+            const float *__restrict__ xq = gpx + o, *__restrict__ yq = gpy + o,
+                        *__restrict__ zq = gz + o, *__restrict__ r2q = gr2 + o,
+                        *__restrict__ iq_int = gint + o;
 #pragma omp simd
             for (int j = 0; j < nu; ++j) {
               const float c = cq[j];
               const int32_t i = iq[j];
-              const bool better = (zk[j] <= zc[j]) &
-                                  ((c > bconf_row[j]) | ((c == bconf_row[j]) & (i < bidx_row[j])));
+              const float z = zk[j];
+              const bool on = (z <= zc[j]) & (z < inf);
+              const bool better =
+                  on & ((c > bconf_row[j]) | ((c == bconf_row[j]) & (i < bidx_row[j])));
               bconf_row[j] = better ? c : bconf_row[j];
               bidx_row[j] = better ? i : bidx_row[j];
               bk_row[j] = better ? k : bk_row[j];
+              // The colour weight: the distance from the disc's centre to where
+              // the pixel's ray meets it, against its radius (the pixel's own
+              // centre, whose small disc need not reach the ray, keeps a weight
+              // above 0). Computed for every disc, then selected: the loop is
+              // vectorised (the library is built with -fno-trapping-math).
+              const float dx = rx0[j] * z - xq[j], dy = ry * z - yq[j], dz = z - zq[j];
+              const float w1 = 1.0f - (dx * dx + dy * dy + dz * dz) / r2q[j];
+              const float wb = on ? (w1 > 1e-3f ? w1 : 1e-3f) : 0.0f;
+              sw_row[j] += wb;
+              swi_row[j] += wb * iq_int[j];
             }
           }
           for (int j = 0; j < nu; ++j) {
             const int u = u0 + j;
             bkr[u] = bk_row[j];
             bzr[u] = zbest[u] < inf ? zk_all[static_cast<size_t>(bk_row[j]) * w + u] : inf;
+            bint[u] = blend && sw_row[j] > 0.0f ? swi_row[j] / sw_row[j] : -1.0f;
           }
         }
       }
@@ -495,7 +521,9 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
         V[u] = cv::Vec3f(rx * z, ry * z, z);
         N[u] = cv::Vec3f(n0, n1, n2);
         D[u] = z;
-        I[u] = gint[q];
+        // (The fallback's pixels, covered by no disc within
+        // max_splat_half_px, have no blend: the chosen disc's colour.)
+        I[u] = bint[u] >= 0.0f ? bint[u] : gint[q];
         ++valid;
       }
     }

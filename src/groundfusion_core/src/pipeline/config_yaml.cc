@@ -179,6 +179,7 @@ DenseSlamConfig parseNode(const YAML::Node& root, const std::string& source,
     s.readInt("hole_fill_half_px", &m.hole_fill_half_px);
     s.readBool("render_unstable", &m.render_unstable);
     s.readFloat("render_surface_sigmas", &m.render_surface_sigmas);
+    s.readBool("blend_colour", &m.blend_colour);
     s.readFloat("min_splat_radius_px", &m.min_splat_radius_px);
     s.checkUnknown();
   }

@@ -99,6 +99,14 @@ struct SurfelMapConfig {
   /// nearest one at a pixel are one surface, of which the most confident is
   /// rendered (so the noise-tail surfels fusion creates do not show through).
   float render_surface_sigmas = 6.0f;
+  /// predict(): the intensity of a pixel is the mean of the discs on its
+  /// surface that cover it, weighted by 1 - (distance from the disc's
+  /// centre / radius)^2 (false: the colour of the most confident disc, the
+  /// one whose depth and normal are rendered). Choosing by confidence shifts
+  /// the texture towards the surfels seen longest, which during a turn lie
+  /// on the side the camera turns away from: the photometric term then
+  /// over-estimates the rotation.
+  bool blend_colour = true;
   /// predict(): disc radius floor in pixels (fills the gaps between centres).
   float min_splat_radius_px = 1.5f;
 
