@@ -6,7 +6,8 @@ errors of the per-seed differences); a partial report; merging two studies,
 and a merge that would count a run twice; the truth_poses reference (its
 odometry from the true base path, its row in no claim); the sweep's variants file
 (bench/study/sweep.py), the extrinsic it passes and its results.json shared by
-sweeps side by side; the live-simulator latency
+sweeps side by side; the yaw-error analysis (bench/study/yaw_error.py) on a
+turn it over-estimates by a known fraction; the live-simulator latency
 report (bench/slam/latency_report.py, run by run_latency.sh). No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
 import argparse
@@ -26,6 +27,7 @@ sys.path.insert(0, os.path.join(REPO, 'bench', 'slam'))
 import latency_report  # noqa: E402
 import run_study  # noqa: E402  (bench/study is not a Python package)
 import sweep  # noqa: E402
+import yaw_error  # noqa: E402
 
 MODES = ['visual', 'odometry', 'fixed', 'adaptive', 'tight']
 
@@ -353,6 +355,79 @@ class StudyReportTest(unittest.TestCase):
             latency_report.main([out, '1', '2', empty])
         self.assertIn('cannot read ' + os.path.join(empty, 'summary.json'), str(cm.exception))
 
+
+    def test_yaw_error_separates_the_turns_from_the_straights(self):
+        # The camera looks along world x (optical z = world x, x = -y, y = -z),
+        # drives 30 frames, turns 40 frames at 10 mrad per frame, drives 30 more.
+        # The run over-estimates the turn by 1 % and drifts +5 urad per straight frame.
+        import math
+        import numpy as np
+        R0 = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+        def rz(a):
+            return np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0],
+                             [0.0, 0.0, 1.0]])
+
+        def quat(R):  # R -> x y z w (R is a rotation about z times R0: no half turn here)
+            w = math.sqrt(max(0.0, 1.0 + np.trace(R))) / 2.0
+            return ((R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),
+                    (R[1, 0] - R[0, 1]) / (4 * w), w)
+
+        ds, run = os.path.join(self.tmp, 'ds'), os.path.join(self.tmp, 'run')
+        os.makedirs(ds)
+        os.makedirs(run)
+        heading, err, pos = 0.0, 0.0, np.zeros(3)
+        T0 = None
+        with open(os.path.join(ds, 'groundtruth.txt'), 'w') as gt, \
+                open(os.path.join(run, 'trajectory.txt'), 'w') as est:
+            gt.write('# t tx ty tz qx qy qz qw\n')
+            for k in range(100):
+                if k > 0:
+                    if 30 <= k < 70:
+                        heading += 0.01
+                        err += 0.0001
+                    else:
+                        err += 5e-6
+                        pos = pos + 0.005 * np.array([math.cos(heading), math.sin(heading), 0.0])
+                T = np.eye(4)
+                T[:3, :3] = rz(heading) @ R0
+                T[:3, 3] = pos + np.array([0.0, 0.0, 1.6])
+                E = T.copy()
+                E[:3, :3] = rz(err) @ T[:3, :3]
+                if T0 is None:
+                    T0 = T
+                L = np.linalg.inv(T0) @ E  # the run's world is its first camera
+                t = k / 30.0
+                gt.write('%.6f %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n' % ((t, *T[:3, 3], *quat(T[:3, :3]))))
+                est.write('%.6f %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n' % ((t, *L[:3, 3], *quat(L[:3, :3]))))
+        r = yaw_error.analyse(yaw_error.read_poses(os.path.join(ds, 'groundtruth.txt')), run,
+                              np.array([0.0, 0.0, 1.0]), 0.002)
+        self.assertEqual(r['frames'], 100)
+        self.assertEqual(r['turn_frames'], 40)
+        self.assertAlmostEqual(r['turned_rad'], 0.4, places=9)
+        self.assertAlmostEqual(r['per_turn_urad'], 100.0, places=3)
+        self.assertAlmostEqual(r['per_turn_pct'], 1.0, places=5)
+        self.assertAlmostEqual(r['per_straight_urad'], 5.0, places=3)
+        self.assertAlmostEqual(r['final_mrad'], 4.0 + 59 * 0.005, places=5)
+        out = os.path.join(self.tmp, 'yaw.md')
+        yaw_error.main([ds, run, '--out', out])
+        with open(out) as f:
+            table = f.read()
+        self.assertIn('| %s | 100 | 0.400 |' % run, table)
+        self.assertIn('| 40 | +100.0 | +1.000 | +5.00 |', table)
+        # A run on another dataset (no common timestamp) and a broken line: named.
+        other = os.path.join(self.tmp, 'other')
+        os.makedirs(other)
+        with open(os.path.join(other, 'trajectory.txt'), 'w') as f:
+            f.write('100.0 0 0 0 0 0 0 1\n200.0 0 0 0 0 0 0 1\n')
+        with self.assertRaises(SystemExit) as cm:
+            yaw_error.main([ds, other])
+        self.assertIn(other + ': fewer than 2', str(cm.exception))
+        with open(os.path.join(other, 'trajectory.txt'), 'w') as f:
+            f.write('0.0 0 0 0 0 0 1\n')
+        with self.assertRaises(SystemExit) as cm:
+            yaw_error.main([ds, other])
+        self.assertIn(os.path.join(other, 'trajectory.txt') + ':1: expected 8 columns', str(cm.exception))
 
 if __name__ == '__main__':
     rostest.rosrun(PKG, 'bench_study', StudyReportTest)
