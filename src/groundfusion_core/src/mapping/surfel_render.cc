@@ -432,7 +432,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
               // the pixel's ray meets it, against its radius (the pixel's own
               // centre, whose small disc need not reach the ray, keeps a weight
               // above 0). Computed for every disc, then selected: the loop is
-              // vectorised (the library is built with -fno-trapping-math).
+              // vectorised (this file is built with -fno-trapping-math).
               const float dx = rx0[j] * z - xq[j], dy = ry * z - yq[j], dz = z - zq[j];
               const float w1 = 1.0f - (dx * dx + dy * dy + dz * dz) / r2q[j];
               const float wb = on ? (w1 > 1e-3f ? w1 : 1e-3f) : 0.0f;
