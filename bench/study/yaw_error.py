@@ -29,18 +29,8 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from disagreement import quat_matrix  # noqa: E402
 from run_study import write_or_print  # noqa: E402
-
-
-def quat_to_matrix(x, y, z, w):
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not n > 0.0:
-        raise ValueError("zero quaternion")
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def read_poses(path):
@@ -59,10 +49,12 @@ def read_poses(path):
                          f"got {len(v)}")
             try:
                 t, tx, ty, tz, qx, qy, qz, qw = (float(a) for a in v[:8])
-                T = np.eye(4)
-                T[:3, :3] = quat_to_matrix(qx, qy, qz, qw)
             except ValueError as e:
                 sys.exit(f"yaw_error: {path}:{n}: {e} in '{s}'")
+            if not qx * qx + qy * qy + qz * qz + qw * qw > 0.0:
+                sys.exit(f"yaw_error: {path}:{n}: zero quaternion in '{s}'")
+            T = np.eye(4)
+            T[:3, :3] = quat_matrix(qx, qy, qz, qw)
             T[:3, 3] = (tx, ty, tz)
             poses[round(t, 6)] = T
     if not poses:
