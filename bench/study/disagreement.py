@@ -39,7 +39,9 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 BINS_MM = [0.0, 0.5, 1.0, 2.0, 5.0, math.inf]
 
 
-def read_rows(path, ncols):
+def read_rows(path, ncols, prog="disagreement"):
+    """The first ncols numbers of each row of a whitespace table ('#' comments);
+    a bad row ends the program with a message naming prog, the file and the line."""
     rows = []
     with open(path) as f:
         for n, line in enumerate(f, 1):
@@ -48,13 +50,13 @@ def read_rows(path, ncols):
                 continue
             v = s.split()
             if len(v) < ncols:
-                sys.exit(f"disagreement: {path}:{n}: expected {ncols} columns, got {len(v)}")
+                sys.exit(f"{prog}: {path}:{n}: expected {ncols} columns, got {len(v)}")
             try:
                 rows.append([float(x) for x in v[:ncols]])
             except ValueError:
-                sys.exit(f"disagreement: {path}:{n}: not a number in '{s}'")
+                sys.exit(f"{prog}: {path}:{n}: not a number in '{s}'")
     if not rows:
-        sys.exit(f"disagreement: {path}: no rows")
+        sys.exit(f"{prog}: {path}: no rows")
     return np.array(rows)
 
 
@@ -67,10 +69,12 @@ def quat_matrix(qx, qy, qz, qw):
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def tum_poses(path):
+def tum_poses(path, prog="disagreement"):
     """{timestamp in microseconds: 4x4} of a TUM trajectory (t tx ty tz qx qy qz qw)."""
     poses = {}
-    for r in read_rows(path, 8):
+    for r in read_rows(path, 8, prog):
+        if not np.dot(r[4:8], r[4:8]) > 0.0:
+            sys.exit(f"{prog}: {path}: zero quaternion at t = {r[0]:.6f}")
         T = np.eye(4)
         T[:3, :3] = quat_matrix(*r[4:8])
         T[:3, 3] = r[1:4]

@@ -29,37 +29,15 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from disagreement import quat_matrix  # noqa: E402
+from disagreement import tum_poses  # noqa: E402
 from run_study import write_or_print  # noqa: E402
 
 
 def read_poses(path):
-    """{timestamp (rounded to 1 us): 4x4 pose} of a TUM trajectory file."""
+    """{timestamp in microseconds: 4x4 pose} of a TUM trajectory file."""
     if not os.path.isfile(path):
         sys.exit(f"yaw_error: {path}: no such file")
-    poses = {}
-    with open(path) as f:
-        for n, line in enumerate(f, 1):
-            s = line.strip()
-            if not s or s.startswith("#"):
-                continue
-            v = s.split()
-            if len(v) < 8:
-                sys.exit(f"yaw_error: {path}:{n}: expected 8 columns (t tx ty tz qx qy qz qw), "
-                         f"got {len(v)}")
-            try:
-                t, tx, ty, tz, qx, qy, qz, qw = (float(a) for a in v[:8])
-            except ValueError as e:
-                sys.exit(f"yaw_error: {path}:{n}: {e} in '{s}'")
-            if not qx * qx + qy * qy + qz * qz + qw * qw > 0.0:
-                sys.exit(f"yaw_error: {path}:{n}: zero quaternion in '{s}'")
-            T = np.eye(4)
-            T[:3, :3] = quat_matrix(qx, qy, qz, qw)
-            T[:3, 3] = (tx, ty, tz)
-            poses[round(t, 6)] = T
-    if not poses:
-        sys.exit(f"yaw_error: {path}: no poses")
-    return poses
+    return tum_poses(path, "yaw_error")
 
 
 def rotation_about(R, axis):
