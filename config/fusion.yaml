@@ -6,8 +6,8 @@ fusion:
   mode: adaptive          # visual | odometry | fixed | adaptive | tight
   weight_function: linear # linear: a = s d; exponential: a = 1 - exp(-s d)
   balance_scale: 200.0    # s, per unit of ||T_vis - T_odo||_F (a = a_max from d = 4 mm)
-  fixed_weight: 0.5       # a in the fixed mode
-  weight_min: 0.5         # a_min: agreeing motions are blended half and half (0: the paper's weight alone)
+  fixed_weight: 0.35      # a in the fixed mode (the best constant on the tuning seeds: bench/results/fusion_weight_retune.md)
+  weight_min: 0.1         # a_min: agreeing motions take a small part of odometry, the ramp starts at d = 0.5 mm (0: the paper's weight alone)
   weight_max: 0.8         # a_max < 1 keeps part of the visual correction (d also measures the drift from the map)
   weak_weight: 1.0        # adaptive: a >= this in the weak directions while the visual system is degenerate (not capped by weight_max; 0: the paper's weight only)
   weak_eigenvalue_ratio: 1.0e-3  # degenerate: an eigenvalue of the visual H below this times the largest

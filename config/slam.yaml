@@ -20,8 +20,8 @@ extrinsic_source: tf
 # Fusion of the base odometry with the visual estimate (DESIGN.md 2.4).
 fusion_mode: adaptive     # visual | odometry | fixed | adaptive | tight
 balance_scale: 200.0      # s: weight a = clamp(s * d, weight_min, weight_max); as config/fusion.yaml (these override it)
-fixed_weight: 0.5         # a in the fixed mode
-weight_min: 0.5
+fixed_weight: 0.35        # a in the fixed mode
+weight_min: 0.1
 weight_max: 0.8
 
 # In a fused mode, a frame without odometry at its stamp: skipped with an error

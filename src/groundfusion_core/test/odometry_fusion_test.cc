@@ -61,19 +61,23 @@ TEST(OdometryFusionTest, AdaptiveWeightGrowsWithDisagreement) {
 }
 
 // The shipped parameters (FusionConfig's defaults = config/fusion.yaml): when
-// the two motions agree within the frame-to-frame noise (d ~ 0.5 mm) the
-// weight is the floor a_min = 0.5, the blend of two estimates of similar
-// accuracy; a disagreement beyond the noise takes more from odometry, and a
-// clear one (a few mm in one frame: a pedestrian, a dropped frame) a_max =
-// 0.8, never all of it: d also measures the drift from the map, which only
-// the visual part corrects. A degenerate visual system takes weak_weight = 1.
-TEST(OdometryFusionTest, ShippedAdaptiveWeightBlendsAtAgreementAndTakesOdometryOnDisagreement) {
+// the two motions agree well within the frame-to-frame noise (d ~ 0.25 mm) the
+// weight is the floor a_min = 0.1, a small part of odometry (the paper's
+// form; bench/results/fusion_weight_retune.md chose it on tuning seeds); the
+// ramp s d starts at d = 0.5 mm, a disagreement beyond the noise takes more
+// from odometry, and a clear one (a few mm in one frame: a pedestrian, a
+// dropped frame) a_max = 0.8, never all of it: d also measures the drift from
+// the map, which only the visual part corrects. A degenerate visual system
+// takes weak_weight = 1.
+TEST(OdometryFusionTest, ShippedAdaptiveWeightIsSmallAtAgreementAndTakesOdometryOnDisagreement) {
   FusionConfig c;
   c.mode = FusionMode::kAdaptive;
-  EXPECT_EQ(c.weight_min, 0.5);
+  EXPECT_EQ(c.weight_min, 0.1);
   const SE3 T_odo = motion(0.007, 0.013);
-  const double d_noise = frobeniusDistance(motion(0.0075, 0.013), T_odo);  // 0.5 mm
-  EXPECT_EQ(fusionWeight(c, d_noise), 0.5);
+  const double d_noise = frobeniusDistance(motion(0.00725, 0.013), T_odo);  // 0.25 mm
+  EXPECT_EQ(fusionWeight(c, d_noise), 0.1);
+  const double d_ramp = frobeniusDistance(motion(0.007 + 0.3 / c.balance_scale, 0.013), T_odo);
+  EXPECT_NEAR(fusionWeight(c, d_ramp), 0.3, 1e-9);
   const double d_beyond = frobeniusDistance(motion(0.007 + 0.75 / c.balance_scale, 0.013), T_odo);
   EXPECT_NEAR(fusionWeight(c, d_beyond), 0.75, 1e-9);
   const double d_clear = frobeniusDistance(motion(0.007 + 2.0 / c.balance_scale, 0.013), T_odo);

@@ -112,8 +112,8 @@ TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
               "(max weight %.3f), odometry %.2f mm\n",
               ate_visual * 1e3, ate_adaptive * 1e3, w_adaptive, ate_paper * 1e3, w_paper, ate_odometry * 1e3);
   // A 3 % odometry error is a fraction of a mm per frame: no disagreement is
-  // seen (the weight stays small with a = 10 d and at its floor, the
-  // half-and-half blend, with the shipped a_min), and the result is not pulled
+  // seen (the weight stays small with a = 10 d and near its floor with the
+  // shipped a_min), and the result is not pulled
   // towards the odometry's drift.
   EXPECT_LT(w_paper, 0.2);
   EXPECT_LE(w_adaptive, FusionConfig().weight_min + 0.05);

@@ -285,7 +285,7 @@ class BadInputTest(unittest.TestCase):
         self.assertEqual(cfg['fusion_mode'], 'fixed')
         self.assertEqual(self.good_frames(1).fusion_mode, 'fixed')
         cfg = client.update_configuration({'weight_min': 0.9, 'weight_max': 0.1})
-        self.assertEqual((cfg['weight_min'], cfg['weight_max']), (0.5, 0.8))
+        self.assertEqual((cfg['weight_min'], cfg['weight_max']), (0.1, 0.8))
         self.assertTrue(self.logged('weight_min'))
         # The planar constraint's weight, from fusion_config (0.9) at start,
         # can be lowered at run time (a ramp); the mode service keeps it.

@@ -84,8 +84,8 @@ struct FusionConfig {
   // a_max = 1: d ~ 8 mm, a = 1 on 76 % of the frames, ATE 1.0 cm).
   // The paper's weight alone: a_min = 0, a_max = 1.
   double balance_scale = 200.0;  // s, per unit of Frobenius distance
-  double fixed_weight = 0.5;     // a in the fixed mode
-  double weight_min = 0.5;       // a_min
+  double fixed_weight = 0.35;    // a in the fixed mode
+  double weight_min = 0.1;       // a_min
   double weight_max = 0.8;       // a_max
   // Adaptive mode: while the visual normal equations of an iteration have an
   // eigenvalue below weak_eigenvalue_ratio times the largest (the tracker's
