@@ -72,12 +72,12 @@ const char* toString(WeightFunction f);
 struct FusionConfig {
   FusionMode mode = FusionMode::kAdaptive;
   WeightFunction weight_function = WeightFunction::kLinear;
-  // s and a_min as shipped (config/fusion.yaml), from bench/results/fusion_study.md:
-  // the per-frame odometry of the TurtleBot2 base is about as accurate as the
-  // visual motion (RPE per frame on office_loop 0.16 mm / 0.015 deg vs 0.32 mm /
-  // 0.011 deg), so agreeing motions are blended half and half (a_min = 0.5);
-  // d grows above the noise (~0.5 mm) when vision is disturbed, and from
-  // d = 2.5 mm the weight rises to a_max at d = 4 mm (s = 200). a_max < 1
+  // s, a_min and the fixed weight as shipped (config/fusion.yaml), chosen on
+  // tuning seeds (bench/results/fusion_weight_retune.md): agreeing motions take
+  // a small part of odometry (a_min = 0.1, the paper's form); the weight rises
+  // with d from d = 0.5 mm, about the frame-to-frame noise, when vision is
+  // disturbed, and reaches a_max at d = 4 mm (s = 200). A constant weight
+  // (fixed) needs 0.35 not to lose track where vision is disturbed. a_max < 1
   // keeps part of the visual correction: d also measures how far the pose has
   // drifted from the map, so a = 1 would refuse the correction that lowers d
   // and the pose would run away on odometry (seen in the live demo with
