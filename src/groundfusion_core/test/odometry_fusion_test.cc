@@ -201,6 +201,7 @@ TEST(OdometryFusionTest, PerDirectionFusionBlendsEachDirectionByItsWeight) {
 TEST(OdometryFusionTest, AdaptiveWeightCountsTheOdometryInterval) {
   FusionConfig c;
   c.mode = FusionMode::kAdaptive;
+  c.weight_min = 0.5;  // the floor the numbers below are worked out with (shipped: 0.1)
   EXPECT_NEAR(c.interval_period_s, 1.0 / 30.0, 1e-15);
   EXPECT_EQ(c.interval_power, 1.0);
   EXPECT_EQ(intervalPeriods(c, 0.0), 1.0);        // unknown interval: one period
