@@ -88,7 +88,7 @@ class DisagreementTest(unittest.TestCase):
         self.assertAlmostEqual(float(b[3]), 0.4, places=3)  # e_vis mm
         self.assertAlmostEqual(float(b[4]), 0.5, places=3)  # e_odo mm
         self.assertAlmostEqual(float(b[5]), 0.16 / (0.16 + 0.25), places=2)  # a* = 0.39
-        self.assertEqual(b[6], '0.50')  # the shipped weight at 0.64 mm: a_min
+        self.assertEqual(b[6], '0.13')  # the shipped weight at 0.64 mm: on the ramp, s d = 200 x 0.64 mm
         # Over 30 frames (even): no visual error, 15 mm of odometry error: a* = 0.
         thirty = self.rows(text, 30)
         a = thirty['all']
