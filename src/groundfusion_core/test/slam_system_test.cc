@@ -526,6 +526,13 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   SlamSystemConfig c;
   loadFusionConfig(GF_CONFIG_DIR "/fusion.yaml", &c);
   EXPECT_NO_THROW(c.validate());
+  // The weights are also FusionConfig's defaults (the tests of the shipped
+  // weight read the struct; the study and run_dataset read this file).
+  EXPECT_EQ(c.fusion.mode, FusionConfig().mode);
+  EXPECT_EQ(c.fusion.balance_scale, FusionConfig().balance_scale);
+  EXPECT_EQ(c.fusion.fixed_weight, FusionConfig().fixed_weight);
+  EXPECT_EQ(c.fusion.weight_min, FusionConfig().weight_min);
+  EXPECT_EQ(c.fusion.weight_max, FusionConfig().weight_max);
   EXPECT_EQ(c.fusion.weak_weight, FusionConfig().weak_weight);
   EXPECT_EQ(c.fusion.weak_eigenvalue_ratio, FusionConfig().weak_eigenvalue_ratio);
   EXPECT_EQ(c.fusion.weak_directions_only, FusionConfig().weak_directions_only);
