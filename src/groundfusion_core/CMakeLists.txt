@@ -4,7 +4,7 @@ project(groundfusion_core)
 # ROS-free core: catkin is used only to build, export and run gtests.
 find_package(catkin REQUIRED)
 find_package(Eigen3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(OpenMP REQUIRED)
 
 if(NOT CMAKE_BUILD_TYPE)
@@ -34,6 +34,7 @@ set(GF_CORE_LIBS
   groundfusion_fusion
   groundfusion_navmap
   groundfusion_system
+  groundfusion_calibration_core
 )
 
 find_package(octomap REQUIRED)
@@ -86,6 +87,7 @@ add_subdirectory(src/odometry)
 add_subdirectory(src/fusion)
 add_subdirectory(src/navmap)
 add_subdirectory(src/system)
+add_subdirectory(src/calibration)
 
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

@@ -226,6 +226,29 @@ DatasetSummary writeDataset(const Scenario& scenario_in, const std::string& scen
   writeText(tmp + "/intrinsics.txt", intr.str());
   writeText(tmp + "/extrinsics.yaml", ext.str());
   writeText(tmp + "/frames.txt", frames_hdr + frames_txt);
+  if (!sim.world().checkerboards.empty() && !gt_base.empty()) {
+    // The boards' poses, also in the base frame at the start pose: what a user
+    // measures for the known-board calibration (readExtrinsicYaml(file, name)
+    // reads that pose).
+    std::ostringstream cb;
+    cb << "# Checkerboards of the world. Board frame (OpenCV object frame): origin at the\n"
+       << "# first inner corner, x along a row (cols), y along a column (rows), z into the board.\n"
+       << "# translation_m / quaternion_xyzw: the board in base_footprint at the robot's start\n"
+       << "# pose (T_B0_board); world_translation_m / world_quaternion_xyzw: T_W_board.\n"
+       << std::setprecision(12);
+    const SE3 T_B0_W = gt_base.front().T.inverse();
+    for (const Checkerboard& b : sim.world().checkerboards) {
+      const SE3 T_B0_board = T_B0_W * b.T_W_board;
+      const Eigen::Vector3d& pw = b.T_W_board.translation();
+      const Eigen::Quaterniond qw = b.T_W_board.quaternion();
+      cb << b.name << ":\n  cols: " << b.cols << "\n  rows: " << b.rows
+         << "\n  square_size_m: " << b.square_size_m << "\n"
+         << poseYaml(T_B0_board) << "  world_translation_m: [" << pw.x() << ", " << pw.y() << ", "
+         << pw.z() << "]\n  world_quaternion_xyzw: [" << qw.x() << ", " << qw.y() << ", " << qw.z()
+         << ", " << qw.w() << "]\n";
+    }
+    writeText(tmp + "/checkerboards.yaml", cb.str());
+  }
   writeText(tmp + "/scenario.yaml", scenarioToYaml(sc, "world.yaml"));
   {
     std::ifstream w(sc.world_path, std::ios::binary);

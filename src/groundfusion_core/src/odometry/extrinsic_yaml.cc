@@ -79,6 +79,8 @@ void writeExtrinsicYaml(const std::string& path, const Extrinsic& ex) {
   os << "translation_m: [" << t.x() << ", " << t.y() << ", " << t.z() << "]\n";
   os << "rotation_xyzw: [" << q.x() << ", " << q.y() << ", " << q.z() << ", " << q.w() << "]\n";
   if (!ex.source.empty()) os << "source: \"" << ex.source << "\"\n";
+  os << ex.extra_yaml;
+  if (!ex.extra_yaml.empty() && ex.extra_yaml.back() != '\n') os << "\n";
   writeFileAtomically(path, os.str());
 }
 

@@ -62,6 +62,9 @@ struct Extrinsic {
   std::string child_frame = "camera_rgb_optical_frame";
   SE3 T_parent_child;
   std::string source;  // who wrote it (calibration, simulator nominal mount, ...)
+  /// Written after the pose keys verbatim (YAML lines, e.g. the calibration's
+  /// residuals block); not read back.
+  std::string extra_yaml;
 };
 
 /// Reads an extrinsic YAML; throws std::runtime_error naming the file and key.
