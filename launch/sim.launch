@@ -10,6 +10,9 @@
   <arg name="shutdown_when_done" default="false"/>
   <arg name="duration_s" default="0.0"/>
   <arg name="depth_encoding" default="16UC1"/>
+  <!-- The camera's static TF: "nominal" (the configured mount, what a robot's URDF says)
+       or "true" (with the scenario's mount error: the truth a calibration is checked against). -->
+  <arg name="camera_tf" default="nominal"/>
   <arg name="rviz" default="false"/>
   <!-- The renderer's OpenMP threads. 1 by default: next to the SLAM on two cores a
        two-thread render was no faster (~25 ms a frame either way) and waits for a second core. -->
@@ -28,6 +31,7 @@
     <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
     <param name="duration_s" value="$(arg duration_s)"/>
     <param name="depth_encoding" value="$(arg depth_encoding)"/>
+    <param name="camera_tf" type="str" value="$(arg camera_tf)"/>
     <!-- The renderer's OpenMP threads sleep between frames (the SLAM shares the cores). -->
     <env name="OMP_WAIT_POLICY" value="passive"/>
     <env name="OMP_NUM_THREADS" value="$(arg render_threads)"/>
