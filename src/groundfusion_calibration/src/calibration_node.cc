@@ -25,7 +25,6 @@
 #include <tf2_ros/static_transform_broadcaster.h>
 
 #include <cmath>
-#include <ctime>
 #include <memory>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
@@ -287,15 +286,8 @@ class CalibrationNode {
       *message = "calibration failed: " + r.message;
       return false;
     }
-    gf::Extrinsic out;
-    out.parent_frame = config_.parent_frame;
-    out.child_frame = config_.child_frame;
-    out.T_parent_child = r.T_B_C;
-    char when[32];
-    const std::time_t now = std::time(nullptr);
-    std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-    out.source = std::string("calibration_node ") + gf::toString(config_.calib.method) + ", " + when;
-    out.extra_yaml = gf::calibrationReportYaml(r, config_.calib);
+    const gf::Extrinsic out =
+        gf::calibratedExtrinsic(r, config_.calib, config_.parent_frame, config_.child_frame, "calibration_node");
     try {
       gf::writeExtrinsicYaml(config_.output, out);
     } catch (const std::exception& e) {

@@ -99,13 +99,8 @@ void expectNear(const SE3& a, const SE3& b, double mm, double deg) {
 
 // Each degree of freedom of the estimate within k posterior sigmas of the truth.
 void expectWithinSigmas(const ExtrinsicCalibrationResult& r, const SE3& truth, double k) {
-  const Eigen::Vector3d dt = r.T_B_C.translation() - truth.translation();
-  const Eigen::AngleAxisd aa(r.T_B_C.rotation() * truth.rotation().transpose());
-  const Eigen::Vector3d dw = aa.angle() * aa.axis();
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_LT(std::abs(dt[i]), k * r.sigma[i]) << "translation " << i;
-    EXPECT_LT(std::abs(dw[i]), k * r.sigma[3 + i]) << "rotation " << i;
-  }
+  const Eigen::Matrix<double, 6, 1> e = extrinsicError(r.T_B_C, truth);
+  for (int i = 0; i < 6; ++i) EXPECT_LT(std::abs(e[i]), k * r.sigma[i]) << "degree of freedom " << i;
 }
 
 TEST(ExtrinsicCalibrationTest, HandEyeWithTheFloorRecoversTheMount) {

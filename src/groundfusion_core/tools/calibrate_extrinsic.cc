@@ -15,7 +15,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <exception>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -225,26 +224,16 @@ int run(const Args& a) {
   if (!a.compare.empty()) {
     const gf::SE3 ref = readSpec(a.compare).T_parent_child;
     gf::extrinsicDifference(ref, res.T_B_C, &dt, &da);
-    const Eigen::Vector3d e = res.T_B_C.translation() - ref.translation();
-    const Eigen::AngleAxisd aa(res.T_B_C.rotation() * ref.rotation().transpose());
-    const Eigen::Vector3d rv = aa.angle() * aa.axis() * deg;
+    const Eigen::Matrix<double, 6, 1> e = gf::extrinsicError(res.T_B_C, ref);
     std::printf("error against %s: %.2f mm (x/y/z %+.2f / %+.2f / %+.2f mm), %.3f deg (about base "
                 "x/y/z %+.3f / %+.3f / %+.3f deg)\n",
-                a.compare.c_str(), dt * 1e3, e.x() * 1e3, e.y() * 1e3, e.z() * 1e3, da * deg, rv.x(),
-                rv.y(), rv.z());
+                a.compare.c_str(), dt * 1e3, e[0] * 1e3, e[1] * 1e3, e[2] * 1e3, da * deg, e[3] * deg,
+                e[4] * deg, e[5] * deg);
     gf::extrinsicDifference(ref, cfg.T_B_C_initial, &dt, &da);
     std::printf("(the initial extrinsic was %.2f mm, %.3f deg off)\n", dt * 1e3, da * deg);
   }
-  gf::Extrinsic out;
-  out.parent_frame = init.parent_frame;
-  out.child_frame = init.child_frame;
-  out.T_parent_child = res.T_B_C;
-  char when[32];
-  const std::time_t now = std::time(nullptr);
-  std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-  out.source = std::string("calibrate_extrinsic ") + gf::toString(a.method) + " on " + a.dataset +
-               ", " + when;
-  out.extra_yaml = gf::calibrationReportYaml(res, cfg);
+  const gf::Extrinsic out = gf::calibratedExtrinsic(res, cfg, init.parent_frame, init.child_frame,
+                                                    "calibrate_extrinsic on " + a.dataset + ":");
   gf::writeExtrinsicYaml(a.out, out);
   std::printf("wrote %s\n", a.out.c_str());
   return 0;

@@ -4,6 +4,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <iomanip>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -18,17 +19,6 @@ namespace groundfusion {
 namespace {
 
 [[noreturn]] void bad(const std::string& what) { throw std::invalid_argument(what); }
-
-Eigen::Matrix3d so3Exp(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  if (a < 1e-12) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
-Eigen::Vector3d so3Log(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
 
 bool finite(const SE3& T) { return T.matrix().allFinite(); }
 
@@ -633,6 +623,30 @@ std::string calibrationReportYaml(const ExtrinsicCalibrationResult& res,
 void extrinsicDifference(const SE3& a, const SE3& b, double* translation_m, double* angle_rad) {
   if (translation_m) *translation_m = (b.translation() - a.translation()).norm();
   if (angle_rad) *angle_rad = (a.inverse() * b).angle();
+}
+
+Eigen::Matrix<double, 6, 1> extrinsicError(const SE3& estimate, const SE3& reference) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = estimate.translation() - reference.translation();
+  e.tail<3>() = so3Log(estimate.rotation() * reference.rotation().transpose());
+  return e;
+}
+
+Extrinsic calibratedExtrinsic(const ExtrinsicCalibrationResult& result,
+                              const ExtrinsicCalibrationConfig& config, const std::string& parent_frame,
+                              const std::string& child_frame, const std::string& who) {
+  Extrinsic out;
+  out.parent_frame = parent_frame;
+  out.child_frame = child_frame;
+  out.T_parent_child = result.T_B_C;
+  char when[32];
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M UTC", &tm);
+  out.source = who + " " + toString(config.method) + ", " + when;
+  out.extra_yaml = calibrationReportYaml(result, config);
+  return out;
 }
 
 }  // namespace groundfusion

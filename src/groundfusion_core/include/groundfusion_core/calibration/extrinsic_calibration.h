@@ -48,6 +48,7 @@
 
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_core/odometry/camera_odometry.h"
 
 namespace groundfusion {
 
@@ -242,5 +243,17 @@ std::string calibrationReportYaml(const ExtrinsicCalibrationResult& result,
 /// Camera position and rotation difference between two extrinsics, for
 /// reports: translation (m) and rotation angle (rad) of a^-1 b.
 void extrinsicDifference(const SE3& a, const SE3& b, double* translation_m, double* angle_rad);
+
+/// The error of `estimate` against `reference` in the parameters of the
+/// result's sigmas: camera position difference (x, y, z, m, base frame), then
+/// the rotation vector of R_est R_ref^T (about the base's x, y, z, rad).
+Eigen::Matrix<double, 6, 1> extrinsicError(const SE3& estimate, const SE3& reference);
+
+/// The calibration file's contents (calibration/*.yaml, writeExtrinsicYaml):
+/// the solved T_B_C, the frame names, `source` = "<who> <method>, <UTC time>"
+/// and the report block.
+Extrinsic calibratedExtrinsic(const ExtrinsicCalibrationResult& result,
+                              const ExtrinsicCalibrationConfig& config, const std::string& parent_frame,
+                              const std::string& child_frame, const std::string& who);
 
 }  // namespace groundfusion
