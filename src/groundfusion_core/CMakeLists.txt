@@ -35,6 +35,7 @@ set(GF_CORE_LIBS
   groundfusion_navmap
   groundfusion_system
   groundfusion_calibration_core
+  groundfusion_motion
 )
 
 find_package(octomap REQUIRED)
@@ -88,6 +89,7 @@ add_subdirectory(src/fusion)
 add_subdirectory(src/navmap)
 add_subdirectory(src/system)
 add_subdirectory(src/calibration)
+add_subdirectory(src/motion)
 
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

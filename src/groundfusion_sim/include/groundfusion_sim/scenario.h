@@ -17,6 +17,7 @@
 
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_core/motion/drive_follower.h"
 #include "groundfusion_sim/config_error.h"
 #include "groundfusion_sim/world.h"
 
@@ -101,16 +102,8 @@ struct OdometryConfig {
 };
 
 /// One step of a scripted drive.
-struct DriveSegment {
-  enum class Type { kForward, kTurn, kArc, kWait, kGoto };
-  Type type = Type::kForward;
-  double distance_m = 0.0;   // kForward (negative: backwards)
-  double angle_rad = 0.0;    // kTurn, kArc (positive: counter-clockwise)
-  double radius_m = 0.0;     // kArc
-  double duration_s = 0.0;   // kWait
-  Eigen::Vector2d goal_m{0.0, 0.0};  // kGoto, in the world frame
-  double speed = 0.0;        // m/s (forward, arc, goto) or rad/s (turn); 0: default
-};
+// DriveSegment: groundfusion_core/motion/drive_follower.h (shared with the
+// movement-pattern executor).
 
 /// The scripted drive: segments (or waypoints, which become kGoto segments)
 /// followed closed-loop on the feedback pose.

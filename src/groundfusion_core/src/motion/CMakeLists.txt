@@ -1,0 +1,3 @@
+gf_add_library(groundfusion_motion drive_follower.cc movement_patterns.cc)
+target_link_libraries(groundfusion_motion PUBLIC groundfusion_geometry groundfusion_camera)
+gf_add_gtest(movement_patterns_test ${PROJECT_SOURCE_DIR}/test/movement_patterns_test.cc groundfusion_motion)
