@@ -5,6 +5,7 @@ find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
 
 add_message_files(FILES
   BumperEvent.msg
+  CliffEvent.msg
   TrackingHealth.msg
 )
 add_service_files(FILES

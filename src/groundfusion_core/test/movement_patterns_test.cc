@@ -174,6 +174,31 @@ TEST(MovementPatternsTest, StopIsImmediateAndResumeKeepsTheWaits) {
   EXPECT_NEAR(log.t_end - t_plain, 8.0, 0.5);
 }
 
+TEST(MovementPatternsTest, AHoldPausesAlsoInATurn) {
+  // The odometry (or the depth) stops arriving during the first circle.
+  Pattern1Config p;
+  p.spots = 1;
+  p.settle_s = 0.0;
+  PatternExecutor ex(pattern1Segments(p), limits());
+  Unicycle u;
+  ex.start(0.0, u.pose);
+  double t = 0.0, w_at_hold_end = 1.0;
+  bool saw_reason = false;
+  for (; t < 100.0 && ex.state() != PatternState::kDone; t += 0.02) {
+    const bool held = t >= 5.0 && t < 8.0;
+    const auto cmd = ex.update(t, u.pose, false, held ? "no odometry for 0.5 s" : "");
+    if (held && t > 7.0) {
+      w_at_hold_end = cmd.second;
+      saw_reason = saw_reason || ex.progress().find("paused: no odometry") != std::string::npos;
+    }
+    u.step(cmd.first, cmd.second, 0.02);
+  }
+  EXPECT_TRUE(saw_reason) << ex.progress();
+  EXPECT_EQ(w_at_hold_end, 0.0);  // braked to a stand within the hold
+  ASSERT_EQ(ex.state(), PatternState::kDone);
+  EXPECT_NEAR(u.pose.yaw, 2 * M_PI, 1.0 * kDeg);
+}
+
 // Depth of the floor and of a wall `wall_x_m` ahead (0: none) through the mount.
 cv::Mat syntheticDepth(const PinholeCamera& cam, const SE3& T_B_C, double wall_x_m) {
   cv::Mat d(cam.height, cam.width, CV_32FC1, cv::Scalar(0.0f));

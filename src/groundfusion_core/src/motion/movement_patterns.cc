@@ -189,12 +189,13 @@ void PatternExecutor::resume() {
 }
 
 std::pair<double, double> PatternExecutor::update(double t_s, const DrivePose2& odometry,
-                                                  bool obstacle_ahead) {
+                                                  bool obstacle_ahead, const std::string& hold) {
   const double dt = last_t_ < 0.0 ? 0.0 : std::max(0.0, t_s - last_t_);
   last_t_ = t_s;
   double tv = 0.0, tw = 0.0;
   if (state_ == PatternState::kPaused) {
-    if (obstacle_ahead) {
+    if (!hold.empty()) reason_ = hold;
+    if (obstacle_ahead || !hold.empty()) {
       clear_since_ = -1.0;
     } else {
       if (clear_since_ < 0.0) clear_since_ = t_s;
@@ -204,6 +205,12 @@ std::pair<double, double> PatternExecutor::update(double t_s, const DrivePose2& 
         held_since_ = -1.0;
       }
     }
+  }
+  if (state_ == PatternState::kRunning && !hold.empty()) {
+    state_ = PatternState::kPaused;
+    reason_ = hold;
+    held_since_ = t_s;
+    clear_since_ = -1.0;
   }
   if (state_ == PatternState::kRunning) {
     const auto cmd = follower_->command(t_s - time_offset_, odometry);

@@ -115,7 +115,10 @@ class PatternExecutor {
   /// also when braking for an obstacle (a pause: the base decelerates at
   /// max_accel_mps2 and resumes obstacle_clear_s after the way is clear).
   /// Time spent paused or stopped does not count towards the waits.
-  std::pair<double, double> update(double t_s, const DrivePose2& odometry, bool obstacle_ahead);
+  /// `hold` (non-empty: its reason) pauses like an obstacle, also in turns
+  /// (e.g. the odometry or the depth stopped arriving).
+  std::pair<double, double> update(double t_s, const DrivePose2& odometry, bool obstacle_ahead,
+                                   const std::string& hold = "");
 
   PatternState state() const { return state_; }
   const std::string& reason() const { return reason_; }  // of the last stop or pause
