@@ -37,28 +37,15 @@
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_core/odometry/odometry_buffer.h"
 #include "groundfusion_ros/conversions.h"
+#include "groundfusion_ros/ros_params.h"
 
 namespace gf = groundfusion;
 
 namespace {
 
-struct ParamError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-template <typename T>
-T param(const ros::NodeHandle& pnh, const std::string& name, const T& def) {
-  if (!pnh.hasParam(name)) return def;
-  T v;
-  if (!pnh.getParam(name, v)) {
-    throw ParamError("parameter " + pnh.resolveName(name) + " has the wrong type");
-  }
-  return v;
-}
-
-double yawOf(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-}
+using groundfusion_ros::param;
+using groundfusion_ros::yawOf;
+using ParamError = groundfusion_ros::ParameterError;
 
 struct Config {
   gf::CheckerboardSpec board;

@@ -29,26 +29,15 @@
 #include "groundfusion_msgs/BumperEvent.h"
 #include "groundfusion_msgs/CliffEvent.h"
 #include "groundfusion_ros/conversions.h"
+#include "groundfusion_ros/ros_params.h"
 
 namespace gf = groundfusion;
 
 namespace {
 
-struct ParamError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-template <typename T>
-T param(const ros::NodeHandle& pnh, const std::string& name, const T& def) {
-  if (!pnh.hasParam(name)) return def;
-  T v;
-  if (!pnh.getParam(name, v)) throw ParamError("parameter " + pnh.resolveName(name) + " has the wrong type");
-  return v;
-}
-
-double yawOf(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-}
+using groundfusion_ros::param;
+using groundfusion_ros::yawOf;
+using ParamError = groundfusion_ros::ParameterError;
 
 const char* side(uint8_t s) { return s == 0 ? "left" : s == 1 ? "centre" : s == 2 ? "right" : "?"; }
 
@@ -248,12 +237,15 @@ class PatternNode {
     }
     const gf::PatternState before = executor_->state();
     const auto cmd = executor_->update(now.toSec(), pose_, check_obstacles_ && blocked_, hold);
-    if (executor_->state() != gf::PatternState::kDone || before != gf::PatternState::kDone) {
+    // Once done, commands go on until one is zero (the ramp ends at a stand):
+    // the base must not keep the last small speed until its own timeout.
+    if (executor_->state() != gf::PatternState::kDone || last_cmd_nonzero_) {
       geometry_msgs::Twist t;
       t.linear.x = cmd.first;
       t.angular.z = cmd.second;
       cmd_pub_.publish(t);
     }
+    last_cmd_nonzero_ = cmd.first != 0.0 || cmd.second != 0.0;
     std::string p = executor_->progress();
     if (executor_->state() == gf::PatternState::kPaused && executor_->reason() == "obstacle ahead") {
       char buf[32];
@@ -270,7 +262,9 @@ class PatternNode {
     }
     if (executor_->state() == gf::PatternState::kDone && before != gf::PatternState::kDone) {
       ROS_INFO("patterns: %s done", description_.c_str());
-      if (shutdown_when_done_) ros::shutdown();
+    }
+    if (executor_->state() == gf::PatternState::kDone && !last_cmd_nonzero_ && shutdown_when_done_) {
+      ros::shutdown();
     }
   }
 
@@ -322,6 +316,7 @@ class PatternNode {
   double nearest_m_ = 0.0;
   double rate_hz_ = 20.0, odom_timeout_s_ = 0.5, depth_timeout_s_ = 1.0;
   bool autostart_ = true, started_ = false, shutdown_when_done_ = false;
+  bool last_cmd_nonzero_ = true;
   gf::DrivePose2 pose_;
   double last_yaw_ = 0.0, yaw_unwrapped_ = 0.0;
   ros::Time odom_stamp_, depth_stamp_, last_progress_stamp_;

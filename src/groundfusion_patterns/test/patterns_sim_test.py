@@ -122,6 +122,8 @@ class PatternsSimTest(unittest.TestCase):
             dt = t2 - t0 + 0.1
             self.assertLessEqual(abs(v2 - v0), 0.5 * dt + 1e-6, (t0, t2, v0, v2))
             self.assertLessEqual(abs(w2 - w0), 1.5 * dt + 1e-6, (t0, t2, w0, w2))
+        # It ends standing: the last command is zero (not the ramp's last small speed).
+        self.assertEqual(cmds[-1][1:], (0.0, 0.0))
         turning = [w for _, _, w in cmds if abs(w) > 0.3]
         self.assertGreater(len(turning), 100)  # it did turn (0.4 rad/s, the paper's speed)
 
@@ -131,7 +133,7 @@ class PatternsSimTest(unittest.TestCase):
         ext = rospy.get_param('~extrinsic')
         cases = [
             (['_pattern:=3', '_extrinsic:=' + ext], 'must be 1 or 2, got 3'),
-            (['_pattern:=one', '_extrinsic:=' + ext], 'pattern has the wrong type'),
+            (['_pattern:=one', '_extrinsic:=' + ext], 'pattern must be a int, got a string'),
             (['_spots:=0', '_extrinsic:=' + ext], 'spots must be >= 1'),
             ([], 'extrinsic: required'),
             (['_extrinsic:=/nonexistent.yaml'], 'cannot open'),

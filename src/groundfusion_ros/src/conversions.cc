@@ -119,4 +119,8 @@ geometry_msgs::Pose toPose(const groundfusion::SE3& T) {
   return p;
 }
 
+double yawOf(const geometry_msgs::Quaternion& q) {
+  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+}
+
 }  // namespace groundfusion_ros

@@ -20,54 +20,6 @@ std::string typeName(XmlRpc::XmlRpcValue::Type t) {
   }
 }
 
-// Reads `name` if set; an ill-typed value is an error, never silently ignored.
-// Ints are accepted where doubles are expected.
-class Reader {
- public:
-  explicit Reader(const ros::NodeHandle& nh) : nh_(nh) {}
-
-  void get(const std::string& name, std::string& out) const {
-    XmlRpc::XmlRpcValue v;
-    if (!fetch(name, v)) return;
-    if (v.getType() != XmlRpc::XmlRpcValue::TypeString) wrongType(name, v, "string");
-    out = static_cast<std::string>(v);
-  }
-  void get(const std::string& name, bool& out) const {
-    XmlRpc::XmlRpcValue v;
-    if (!fetch(name, v)) return;
-    if (v.getType() != XmlRpc::XmlRpcValue::TypeBoolean) wrongType(name, v, "bool");
-    out = static_cast<bool>(v);
-  }
-  void get(const std::string& name, int& out) const {
-    XmlRpc::XmlRpcValue v;
-    if (!fetch(name, v)) return;
-    if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) wrongType(name, v, "int");
-    out = static_cast<int>(v);
-  }
-  void get(const std::string& name, double& out) const {
-    XmlRpc::XmlRpcValue v;
-    if (!fetch(name, v)) return;
-    if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) {
-      out = static_cast<int>(v);
-    } else if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
-      out = static_cast<double>(v);
-    } else {
-      wrongType(name, v, "double");
-    }
-  }
-
- private:
-  bool fetch(const std::string& name, XmlRpc::XmlRpcValue& v) const {
-    return nh_.hasParam(name) && nh_.getParam(name, v);
-  }
-  [[noreturn]] void wrongType(const std::string& name, const XmlRpc::XmlRpcValue& v,
-                              const std::string& expected) const {
-    throw ParameterError("parameter " + nh_.resolveName(name) + " must be a " + expected +
-                         ", got a " + typeName(v.getType()));
-  }
-  const ros::NodeHandle& nh_;
-};
-
 template <typename T>
 std::string str(const T& v) {
   std::ostringstream os;
@@ -80,6 +32,53 @@ std::string str(const T& v) {
 }
 
 }  // namespace
+
+namespace {
+
+bool fetch(const ros::NodeHandle& nh, const std::string& name, XmlRpc::XmlRpcValue& v) {
+  return nh.hasParam(name) && nh.getParam(name, v);
+}
+
+[[noreturn]] void wrongType(const ros::NodeHandle& nh, const std::string& name, const XmlRpc::XmlRpcValue& v,
+                            const std::string& expected) {
+  throw ParameterError("parameter " + nh.resolveName(name) + " must be a " + expected + ", got a " +
+                       typeName(v.getType()));
+}
+
+}  // namespace
+
+void ParamReader::get(const std::string& name, std::string& out) const {
+  XmlRpc::XmlRpcValue v;
+  if (!fetch(nh_, name, v)) return;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeString) wrongType(nh_, name, v, "string");
+  out = static_cast<std::string>(v);
+}
+
+void ParamReader::get(const std::string& name, bool& out) const {
+  XmlRpc::XmlRpcValue v;
+  if (!fetch(nh_, name, v)) return;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeBoolean) wrongType(nh_, name, v, "bool");
+  out = static_cast<bool>(v);
+}
+
+void ParamReader::get(const std::string& name, int& out) const {
+  XmlRpc::XmlRpcValue v;
+  if (!fetch(nh_, name, v)) return;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) wrongType(nh_, name, v, "int");
+  out = static_cast<int>(v);
+}
+
+void ParamReader::get(const std::string& name, double& out) const {
+  XmlRpc::XmlRpcValue v;
+  if (!fetch(nh_, name, v)) return;
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) {
+    out = static_cast<int>(v);
+  } else if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) {
+    out = static_cast<double>(v);
+  } else {
+    wrongType(nh_, name, v, "double");
+  }
+}
 
 const std::vector<std::string>& fusionModeNames() {
   static const std::vector<std::string> kModes{"visual", "odometry", "fixed", "adaptive", "tight"};
@@ -207,7 +206,7 @@ std::vector<std::pair<std::string, std::string>> SlamNodeConfig::toKeyValues() c
 
 SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   SlamNodeConfig c;
-  const Reader r(pnh);
+  const ParamReader r(pnh);
   r.get("map_frame", c.map_frame);
   r.get("odom_frame", c.odom_frame);
   r.get("base_frame", c.base_frame);

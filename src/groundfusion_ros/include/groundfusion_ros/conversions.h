@@ -5,6 +5,7 @@
 #pragma once
 
 #include <geometry_msgs/Pose.h>
+#include <geometry_msgs/Quaternion.h>
 #include <geometry_msgs/Transform.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
@@ -29,5 +30,7 @@ bool cameraInfoToPinhole(const sensor_msgs::CameraInfo& msg, groundfusion::Pinho
 groundfusion::SE3 toSE3(const geometry_msgs::Transform& t);
 geometry_msgs::Transform toTransform(const groundfusion::SE3& T);
 geometry_msgs::Pose toPose(const groundfusion::SE3& T);
+/// The yaw (rad, about +z, in (-pi, pi]) of a quaternion, e.g. of nav_msgs/Odometry.
+double yawOf(const geometry_msgs::Quaternion& q);
 
 }  // namespace groundfusion_ros

@@ -93,6 +93,32 @@ struct SlamNodeConfig {
 /// A parameter of the wrong type throws ParameterError naming it and its type.
 SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh);
 
+/// Reads parameters of a node handle strictly: `get(name, out)` leaves `out`
+/// (the default) when the parameter is not set, and throws ParameterError
+/// naming it when its type is wrong (never ignored). Ints are accepted where
+/// doubles are expected. Shared by the SLAM, calibration and pattern nodes.
+class ParamReader {
+ public:
+  explicit ParamReader(const ros::NodeHandle& nh) : nh_(nh) {}
+  void get(const std::string& name, std::string& out) const;
+  void get(const std::string& name, bool& out) const;
+  void get(const std::string& name, int& out) const;
+  void get(const std::string& name, double& out) const;
+
+ private:
+  const ros::NodeHandle& nh_;
+};
+
+/// `name` if set (strictly typed, see ParamReader), else `def`.
+template <typename T>
+T param(const ros::NodeHandle& nh, const std::string& name, T def) {
+  ParamReader(nh).get(name, def);
+  return def;
+}
+inline std::string param(const ros::NodeHandle& nh, const std::string& name, const char* def) {
+  return param<std::string>(nh, name, def);
+}
+
 /// The fusion modes accepted by `fusion_mode`.
 const std::vector<std::string>& fusionModeNames();
 
