@@ -94,13 +94,8 @@ Config readConfig(const ros::NodeHandle& pnh) {
     if (c.board_pose_file.empty()) {
       bad("board_pose", "required by method known_board: FILE or FILE:BLOCK with the board in the base frame");
     }
-    const size_t colon = c.board_pose_file.rfind(':');
     try {
-      c.calib.T_B_board =
-          (colon == std::string::npos
-               ? gf::readExtrinsicYaml(c.board_pose_file)
-               : gf::readExtrinsicYaml(c.board_pose_file.substr(0, colon), c.board_pose_file.substr(colon + 1)))
-              .T_parent_child;
+      c.calib.T_B_board = gf::readExtrinsicSpec(c.board_pose_file).T_parent_child;
     } catch (const std::exception& e) {
       bad("board_pose", e.what());
     }

@@ -154,6 +154,10 @@ TEST(CameraOdometryTest, SimulatorExtrinsicBlocksLoad) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("no_such_block"), std::string::npos);
   }
+  // "FILE:BLOCK", as the tools and nodes take it.
+  EXPECT_NEAR(readExtrinsicSpec(path + ":true_T_B_C").T_parent_child.translation().x(), 0.01, 1e-15);
+  EXPECT_NEAR(readExtrinsicSpec(path + ":nominal_T_B_C").T_parent_child.angle(), M_PI / 2, 1e-12);
+  EXPECT_THROW(readExtrinsicSpec(path + ":no_such_block"), std::runtime_error);
   std::remove(path.c_str());
 }
 

@@ -135,13 +135,6 @@ Args parse(int argc, char** argv) {
   return a;
 }
 
-// FILE[:BLOCK] (the block is what follows the last ':').
-gf::Extrinsic readSpec(const std::string& spec) {
-  const size_t c = spec.rfind(':');
-  if (c == std::string::npos) return gf::readExtrinsicYaml(spec);
-  return gf::readExtrinsicYaml(spec.substr(0, c), spec.substr(c + 1));
-}
-
 bool fileExists(const std::string& p) {
   std::FILE* f = std::fopen(p.c_str(), "r");
   if (f) std::fclose(f);
@@ -163,9 +156,9 @@ int run(const Args& a) {
     initial = fileExists(a.dataset + "/extrinsics.yaml") ? a.dataset + "/extrinsics.yaml:nominal_T_B_C"
                                                          : "calibration/camera_to_base.yaml";
   }
-  const gf::Extrinsic init = readSpec(initial);
+  const gf::Extrinsic init = gf::readExtrinsicSpec(initial);
   cfg.T_B_C_initial = init.T_parent_child;
-  if (!a.board_pose.empty()) cfg.T_B_board = readSpec(a.board_pose).T_parent_child;
+  if (!a.board_pose.empty()) cfg.T_B_board = gf::readExtrinsicSpec(a.board_pose).T_parent_child;
 
   gf::OdometryBufferConfig oc;
   oc.buffer_length_s = 1e9;
@@ -222,7 +215,7 @@ int run(const Args& a) {
   std::printf("change from the initial extrinsic (%s): %.2f mm, %.3f deg\n", initial.c_str(), dt * 1e3,
               da * deg);
   if (!a.compare.empty()) {
-    const gf::SE3 ref = readSpec(a.compare).T_parent_child;
+    const gf::SE3 ref = gf::readExtrinsicSpec(a.compare).T_parent_child;
     gf::extrinsicDifference(ref, res.T_B_C, &dt, &da);
     const Eigen::Matrix<double, 6, 1> e = gf::extrinsicError(res.T_B_C, ref);
     std::printf("error against %s: %.2f mm (x/y/z %+.2f / %+.2f / %+.2f mm), %.3f deg (about base "

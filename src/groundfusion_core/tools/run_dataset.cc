@@ -212,18 +212,12 @@ int run(const Options& o) {
     sc.slam = cfg;
     if (!o.fusion_config.empty()) loadFusionConfig(o.fusion_config, &sc);
     sc.fusion.mode = fusionModeFromString(o.mode);
-    std::string ex_path = o.extrinsic, ex_block;
-    if (ex_path.empty()) {
-      ex_path = o.dataset + "/extrinsics.yaml";
-      ex_block = "nominal_T_B_C";
-    } else if (ex_path.find(':') != std::string::npos) {
-      ex_block = ex_path.substr(ex_path.find(':') + 1);
-      ex_path = ex_path.substr(0, ex_path.find(':'));
-    }
-    const Extrinsic ex = readExtrinsicYaml(ex_path, ex_block);
+    const std::string ex_spec =
+        o.extrinsic.empty() ? o.dataset + "/extrinsics.yaml:nominal_T_B_C" : o.extrinsic;
+    const Extrinsic ex = readExtrinsicSpec(ex_spec);
     system = std::make_unique<SlamSystem>(sc, ex.T_parent_child);
-    std::printf("run_dataset: SlamSystem, fusion mode %s, extrinsic from %s%s%s\n", o.mode.c_str(),
-                ex_path.c_str(), ex_block.empty() ? "" : ":", ex_block.c_str());
+    std::printf("run_dataset: SlamSystem, fusion mode %s, extrinsic from %s\n", o.mode.c_str(),
+                ex_spec.c_str());
   }
   // Only once every input and parameter has been read: a bad config leaves no
   // empty output folder behind.

@@ -68,6 +68,12 @@ Extrinsic readExtrinsicYaml(const std::string& path, const std::string& block) {
   return ex;
 }
 
+Extrinsic readExtrinsicSpec(const std::string& spec) {
+  const size_t colon = spec.rfind(':');
+  if (colon == std::string::npos) return readExtrinsicYaml(spec);
+  return readExtrinsicYaml(spec.substr(0, colon), spec.substr(colon + 1));
+}
+
 void writeExtrinsicYaml(const std::string& path, const Extrinsic& ex) {
   std::ostringstream os;
   os << std::setprecision(12);

@@ -72,6 +72,9 @@ struct Extrinsic {
 /// extrinsics.yaml has `nominal_T_B_C:` and `true_T_B_C:` blocks, whose
 /// rotation key is `quaternion_xyzw`; both spellings are accepted).
 Extrinsic readExtrinsicYaml(const std::string& path, const std::string& block = "");
+/// The same from "FILE" or "FILE:BLOCK" (the block after the last ':'), the
+/// form the tools and nodes take on their command lines and parameters.
+Extrinsic readExtrinsicSpec(const std::string& spec);
 /// Writes it atomically (temp file + rename).
 void writeExtrinsicYaml(const std::string& path, const Extrinsic& extrinsic);
 
