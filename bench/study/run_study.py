@@ -554,7 +554,7 @@ def main():
                            "--extrinsic", os.path.join(ds, "extrinsics.yaml") + ":true_T_B_C"]
                 cmd += ["--config", os.path.join(cfg_dir, "tracking.yaml"),
                         "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
-                        "--ply-stable-only", "--no-progress"]
+                        "--no-octomap", "--no-grid", "--no-progress"]
                 if args.max_frames:
                     cmd += ["--max-frames", str(args.max_frames)]
                 if os.path.exists(done_marker):

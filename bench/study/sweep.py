@@ -157,7 +157,7 @@ def run_variant(args, base, ds, name, v):
     write_yaml(ty, tracking)
     cmd = [rs.tool(args.devel, "groundfusion_core", "run_dataset"), ds, rd, "--mode", v["mode"],
            "--config", ty, "--fusion-config", fy,
-           "--ply-stable-only", "--no-progress"] + extrinsic_args(ds, v)
+           "--no-octomap", "--no-grid", "--no-progress"] + extrinsic_args(ds, v)
     if args.max_frames:
         cmd += ["--max-frames", str(args.max_frames)]
     rs.run(cmd, os.path.join(rd, "run.log"))

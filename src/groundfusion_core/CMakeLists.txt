@@ -36,6 +36,7 @@ set(GF_CORE_LIBS
   groundfusion_system
   groundfusion_calibration_core
   groundfusion_motion
+  groundfusion_mapper
 )
 
 find_package(octomap REQUIRED)
@@ -90,6 +91,7 @@ add_subdirectory(src/navmap)
 add_subdirectory(src/system)
 add_subdirectory(src/calibration)
 add_subdirectory(src/motion)
+add_subdirectory(src/mapper)
 
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

@@ -296,6 +296,42 @@ TEST(OctoMapConfigTest, Validation) {
   EXPECT_THROW(g.validate(), std::invalid_argument);
 }
 
+TEST(OctoMapComparisonTest, CountsEveryVoxelOfPrunedLeaves) {
+  octomap::OcTree a(0.1), b(0.1);
+  // A 0.8 m cube of free space (pruned into one leaf of 8^3 voxels) and an
+  // occupied voxel; b has the same, with one voxel of the cube occupied and
+  // one more voxel known elsewhere.
+  for (double x = 0.05; x < 0.8; x += 0.1) {
+    for (double y = 0.05; y < 0.8; y += 0.1) {
+      for (double z = 0.05; z < 0.8; z += 0.1) {
+        a.updateNode(x, y, z, false);
+        b.updateNode(x, y, z, false);
+      }
+    }
+  }
+  a.updateNode(2.05, 0.05, 0.05, true);
+  b.updateNode(2.05, 0.05, 0.05, true);
+  a.prune();
+  b.prune();
+  OctoMapComparison same = compareOctoMaps(a, b);
+  EXPECT_TRUE(same.identical());
+  EXPECT_EQ(same.known_a, 513u);
+  EXPECT_EQ(same.free_both, 512u);
+  EXPECT_EQ(same.occupied_both, 1u);
+  b.setNodeValue(0.35, 0.35, 0.35, b.getClampingThresMaxLog());
+  b.updateNode(-1.05, 0.05, 0.05, false);
+  const OctoMapComparison c = compareOctoMaps(a, b);
+  EXPECT_FALSE(c.identical());
+  EXPECT_EQ(c.free_a_occupied_b, 1u);
+  EXPECT_EQ(c.unknown_a_known_b, 1u);
+  EXPECT_EQ(c.known_b, 514u);
+  EXPECT_EQ(c.occupied_b, 2u);
+  EXPECT_EQ(c.occupied_b_far_from_a, 1u);  // inside a's free cube, no occupied voxel of a near
+  EXPECT_EQ(c.occupied_a_far_from_b, 0u);
+  octomap::OcTree coarse(0.2);
+  EXPECT_THROW(compareOctoMaps(a, coarse), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace groundfusion
 

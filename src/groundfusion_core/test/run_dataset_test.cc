@@ -122,10 +122,16 @@ TEST_F(RunDatasetTest, AdaptiveRunWritesItsOutputsAndCountsTheDroppedFrames) {
   const RunResult r =
       runTool(ds_ + " " + out + " --mode adaptive --extrinsic " + extrinsic_ + " --no-progress");
   ASSERT_EQ(r.status, 0) << r.output;
-  for (const char* f : {"trajectory.txt", "frames.csv", "summary.json", "map.ply"}) {
+  // The robot's set of maps.
+  for (const char* f : {"trajectory.txt", "frames.csv", "summary.json", "map.ply", "map.bt", "map.pgm",
+                        "map.yaml"}) {
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   }
-  EXPECT_EQ(readTrajectoryTum(out + "/trajectory.txt").size(), static_cast<size_t>(kFrames - 2));
+  const std::vector<StampedPose> traj = readTrajectoryTum(out + "/trajectory.txt");
+  ASSERT_EQ(traj.size(), static_cast<size_t>(kFrames - 2));
+  // In the map frame: the odometry frame at the first frame (z up).
+  EXPECT_LT(translationDistance(traj[0].T, basePose(0.0) * extrinsic()), 1e-6);
+  EXPECT_LT(translationDistance(traj.back().T, basePose(traj.back().t) * extrinsic()), 0.01);
   const std::string summary = slurp(out + "/summary.json");
   EXPECT_EQ(jsonNumber(summary, "frames"), kFrames - 2) << summary;
   EXPECT_EQ(jsonNumber(summary, "tracking_failures"), 0) << summary;
@@ -168,6 +174,11 @@ TEST_F(RunDatasetTest, VisualRunWithoutModeNeedsNoOdometry) {
   const RunResult r = runTool(ds_ + " " + out + " --no-progress --max-frames 10");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_EQ(readTrajectoryTum(out + "/trajectory.txt").size(), 10u);
+  // No extrinsic (none given, none in the dataset): the map frame is the
+  // first camera's, which has no up direction for a grid.
+  EXPECT_TRUE(fs::exists(out + "/map.bt"));
+  EXPECT_FALSE(fs::exists(out + "/map.pgm"));
+  EXPECT_NE(r.output.find("no grid"), std::string::npos) << r.output;
   // A fused mode without odometry.txt is refused by name.
   const RunResult fused = runTool(ds_ + " " + dir_ + "/out2 --mode fixed --extrinsic " + extrinsic_);
   EXPECT_EQ(fused.status, 1) << fused.output;
@@ -194,9 +205,10 @@ TEST_F(RunDatasetTest, BadInputIsNamedAndLeavesNoOutputFolder) {
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("no_such_dataset"), std::string::npos) << r.output;
   // Usage errors: exit 2.
-  r = runTool(ds_ + " " + out + " --track-only 2");
+  r = runTool(ds_ + " " + out + " --track-only two");
   EXPECT_EQ(r.status, 2) << r.output;
-  EXPECT_NE(r.output.find("--track-only needs --mode"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--track-only expects a non-negative integer, got 'two'"), std::string::npos)
+      << r.output;
   r = runTool(ds_ + " " + out + " --mode sideways");
   EXPECT_NE(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("sideways"), std::string::npos) << r.output;

@@ -1,43 +1,37 @@
-// run_dataset: the offline runner of the dense SLAM front end (tracking +
-// surfel map) on a TUM-layout RGB-D sequence, real or simulated.
+// run_dataset: the mapping runtime (Mapper, the one behind the robot's SLAM
+// nodelet) on a TUM-layout RGB-D sequence, real or simulated, offline.
 //
-//   run_dataset DATASET_DIR OUT_DIR [--config FILE] [--start N] [--max-frames N]
-//               [--no-ply] [--ply-stable-only] [--progress | --no-progress]
-//               [--mode visual|odometry|fixed|adaptive|tight] [--fusion-config FILE]
-//               [--track-only N]
-//               [--extrinsic FILE[:BLOCK]]
+//   run_dataset DATASET_DIR OUT_DIR [--config FILE] [--fusion-config FILE]
+//               [--mode visual|odometry|fixed|adaptive|tight] [--extrinsic FILE[:BLOCK]]
+//               [--start N] [--max-frames N] [--track-only N]
+//               [--no-ply] [--ply-all] [--no-octomap] [--no-grid]
+//               [--progress | --no-progress]
 //
-// With --mode, the frames go through the SlamSystem (odometry.txt of the
-// dataset fused with the visual estimate, failure detection and recovery);
-// without it, through the visual front end alone.
-//
-// Writes OUT_DIR/trajectory.txt (TUM format, T_W_C of each accepted frame),
-// OUT_DIR/map.ply (surfels with normals and colours), OUT_DIR/frames.csv (stage
-// times and health per frame) and OUT_DIR/summary.json; prints a summary with
-// frames per second and, when the dataset has ground truth, ATE and RPE.
-// See doc/run_dataset.md. Exit status: 0 success, 1 bad data, 2 bad usage.
+// The frames go through the Mapper with the dataset's odometry.txt (when it
+// has one) fused as the mode says (default `visual`: vision alone). Writes
+// into OUT_DIR the robot's map files (map.ply, map.bt, map.pgm + map.yaml,
+// trajectory.txt, all in the map frame; see mapper/map_export.h), plus
+// frames.csv (stage times and health per frame) and summary.json, all or
+// nothing; prints a summary with frames per second and, when the dataset has
+// ground truth, ATE and RPE. Exit status: 0 success, 1 bad data, 2 bad usage.
 #include <omp.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <exception>
-#include <memory>
-#include <sstream>
 #include <string>
 #include <sys/stat.h>
 #include <vector>
 
 #include "groundfusion_core/eval/trajectory_eval.h"
-#include "groundfusion_core/io/atomic_file.h"
+#include "groundfusion_core/io/json_writer.h"
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/io/tum_dataset.h"
+#include "groundfusion_core/mapper/mapper.h"
 #include "groundfusion_core/pipeline/config_yaml.h"
-#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
-#include "groundfusion_core/system/slam_system.h"
 
 namespace {
 
@@ -46,24 +40,29 @@ using namespace groundfusion;
 constexpr char kUsage[] =
     "usage: run_dataset DATASET_DIR OUT_DIR [options]\n"
     "  DATASET_DIR          TUM layout: rgb.txt, depth.txt, intrinsics.txt [groundtruth.txt]\n"
-    "  OUT_DIR              created if missing; gets trajectory.txt, map.ply, frames.csv,\n"
-    "                       summary.json\n"
+    "                       [odometry.txt] [extrinsics.yaml]\n"
+    "  OUT_DIR              created if missing; gets map.ply, map.bt, map.pgm, map.yaml,\n"
+    "                       trajectory.txt (map frame), frames.csv, summary.json\n"
     "  --config FILE        tracker/map parameters (YAML, e.g. config/tracking.yaml);\n"
     "                       default: the built-in defaults (the same values)\n"
+    "  --fusion-config FILE fusion / odometry / recovery parameters (config/fusion.yaml)\n"
+    "  --mode MODE          visual (default), odometry, fixed, adaptive or tight: how\n"
+    "                       odometry.txt is fused (all but visual need it)\n"
+    "  --extrinsic FILE[:BLOCK]  camera-to-base T_B_C (calibration YAML); default: the\n"
+    "                       dataset's extrinsics.yaml, block nominal_T_B_C (simulator);\n"
+    "                       without either the map frame is the first camera's (no grid)\n"
     "  --start N            skip the first N frames (default 0)\n"
     "  --max-frames N       process at most N frames (default: all)\n"
+    "  --track-only N       after each frame that updates the map, track the next N\n"
+    "                       without updating it, as the live nodelet does when it falls\n"
+    "                       behind (max_track_only_frames); default 0\n"
     "  --no-ply             do not write map.ply\n"
-    "  --ply-stable-only    write only stable surfels to map.ply\n"
+    "  --ply-all            map.ply with every surfel (default: the stable ones, as the robot;\n"
+    "                       --ply-stable-only, the default, is accepted for older scripts)\n"
+    "  --no-octomap         do not write map.bt\n"
+    "  --no-grid            do not write map.pgm / map.yaml\n"
     "  --progress           always draw the progress bar (default: when stderr is a tty)\n"
-    "  --no-progress        never draw it\n"
-    "  --mode MODE          run the SlamSystem with odometry fusion: visual, odometry,\n"
-    "                       fixed, adaptive or tight (needs odometry.txt in the dataset)\n"
-    "  --fusion-config FILE fusion / odometry / recovery parameters (config/fusion.yaml)\n"
-    "  --extrinsic FILE[:BLOCK]  camera-to-base T_B_C (calibration YAML); default: the\n"
-    "                       dataset's extrinsics.yaml, block nominal_T_B_C (simulator)\n"
-    "  --track-only N       with --mode: after each frame that updates the map, track\n"
-    "                       the next N without updating it, as the live nodelet does\n"
-    "                       when it falls behind (max_track_only_frames); default 0\n";
+    "  --no-progress        never draw it\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -71,9 +70,9 @@ struct UsageError : std::runtime_error {
 
 struct Options {
   std::string dataset, out_dir, config;
-  std::string mode, fusion_config, extrinsic;
+  std::string mode = "visual", fusion_config, extrinsic;
   long start = 0, max_frames = -1, track_only = 0;
-  bool ply = true, ply_stable_only = false;
+  bool ply = true, ply_all = false, octomap = true, grid = true;
   int progress = -1;  // -1 auto
 };
 
@@ -106,8 +105,14 @@ Options parseArgs(int argc, char** argv) {
       o.max_frames = parseCount(a, value());
     } else if (a == "--no-ply") {
       o.ply = false;
+    } else if (a == "--ply-all") {
+      o.ply_all = true;
     } else if (a == "--ply-stable-only") {
-      o.ply_stable_only = true;
+      o.ply_all = false;
+    } else if (a == "--no-octomap") {
+      o.octomap = false;
+    } else if (a == "--no-grid") {
+      o.grid = false;
     } else if (a == "--progress") {
       o.progress = 1;
     } else if (a == "--mode") {
@@ -132,7 +137,6 @@ Options parseArgs(int argc, char** argv) {
     }
   }
   if (pos.size() != 2) throw UsageError("expected DATASET_DIR and OUT_DIR");
-  if (o.track_only > 0 && o.mode.empty()) throw UsageError("--track-only needs --mode");
   o.dataset = pos[0];
   o.out_dir = pos[1];
   return o;
@@ -165,214 +169,217 @@ std::string csvHeader() {
          "planar,planar_correction_m,planar_correction_rad,floor_found,fusion_interval_periods\n";
 }
 
-std::string csvRow(size_t i, const FrameResult& r, const SystemFrameResult* sr) {
+std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
+  const SystemFrameResult& sr = m.slam;
+  const FrameResult& r = sr.frame;
   const TrackingHealth& h = r.tracking.health;
+  // Frames the Mapper skipped before the pipeline saw them carry its status.
+  const bool pipeline_ran = m.processed() || r.rejected();
   char buf[1024];
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
       "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f\n",
-      i, r.timestamp_s, toString(r.status), r.tracked ? toString(r.tracking.status) : "first",
-      r.times.preprocess_ms, r.times.tracking_ms, r.times.fusion_ms, r.times.prediction_ms,
-      r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio, h.rgb_inliers, h.icp_rmse_m,
-      h.rgb_rmse, h.final_error, h.min_eigenvalue, h.condition_number,
-      h.weakAxesString().empty() ? "-" : ("\"" + h.weakAxesString() + "\"").c_str(),
-      h.iterations[0], h.iterations[1], h.iterations[2], h.total_iterations, h.converged ? 1 : 0,
-      r.fusion.fused, r.fusion.created, r.fusion.removed_outliers, r.fusion.removed_free_space,
-      r.fusion.moved_inactive, r.map.active, r.map.inactive, r.map.stable_active,
-      r.map.memory_bytes / 1048576.0, sr ? toString(sr->state) : "-", sr && sr->odometry_used ? 1 : 0,
-      sr ? sr->fusion.weight : 0.0, sr ? sr->fusion.distance : 0.0,
-      sr ? sr->fusion.degenerate_iterations : 0, sr && sr->fusion.planar ? 1 : 0,
-      sr ? sr->fusion.planar_correction_m : 0.0, sr ? sr->fusion.planar_correction_rad : 0.0,
-      sr && sr->floor_found ? 1 : 0, sr ? sr->fusion.interval_periods : 1.0);
+      i, t, pipeline_ran ? toString(r.status) : toString(m.status),
+      r.tracked ? toString(r.tracking.status) : "first", r.times.preprocess_ms, r.times.tracking_ms,
+      r.times.fusion_ms, r.times.prediction_ms, r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio,
+      h.rgb_inliers, h.icp_rmse_m, h.rgb_rmse, h.final_error, h.min_eigenvalue, h.condition_number,
+      h.weakAxesString().empty() ? "-" : ("\"" + h.weakAxesString() + "\"").c_str(), h.iterations[0],
+      h.iterations[1], h.iterations[2], h.total_iterations, h.converged ? 1 : 0, r.fusion.fused,
+      r.fusion.created, r.fusion.removed_outliers, r.fusion.removed_free_space, r.fusion.moved_inactive,
+      r.map.active, r.map.inactive, r.map.stable_active, r.map.memory_bytes / 1048576.0,
+      m.processed() ? toString(sr.state) : "-", sr.odometry_used ? 1 : 0, sr.fusion.weight,
+      sr.fusion.distance, sr.fusion.degenerate_iterations, sr.fusion.planar ? 1 : 0,
+      sr.fusion.planar_correction_m, sr.fusion.planar_correction_rad, sr.floor_found ? 1 : 0,
+      sr.fusion.interval_periods);
   return buf;
 }
 
+// The Mapper's configuration from the options and the dataset; sets the
+// extrinsic (the dataset's nominal one by default).
+std::unique_ptr<Mapper> makeMapper(const Options& o, const TumDataset& ds) {
+  MapperConfig mc;
+  if (!o.config.empty()) mc.system.slam = loadDenseSlamConfig(o.config);
+  mc.system.slam.camera = ds.camera();
+  mc.system.slam.validate();  // with the dataset's camera
+  if (!o.fusion_config.empty()) loadFusionConfig(o.fusion_config, &mc.system);
+  mc.system.fusion.mode = fusionModeFromString(o.mode);
+  const bool fused = mc.system.fusion.mode != FusionMode::kVisual;
+  if (!ds.hasOdometry() && fused) {
+    throw std::runtime_error(o.dataset + ": --mode " + o.mode + " needs odometry.txt");
+  }
+  // Offline a frame without odometry is tracked visually (the SlamSystem says
+  // so); there is no camera streaming ahead of the base to wait for.
+  mc.require_odometry = false;
+  mc.exports.write_ply = o.ply;
+  mc.exports.write_octomap = o.octomap;
+  mc.exports.write_grid = o.grid;
+  auto mapper = std::make_unique<Mapper>(mc);
+  std::string spec = o.extrinsic;
+  if (spec.empty() && ::access((o.dataset + "/extrinsics.yaml").c_str(), F_OK) == 0) {
+    spec = o.dataset + "/extrinsics.yaml:nominal_T_B_C";
+  }
+  if (!spec.empty()) {
+    mapper->setExtrinsic(readExtrinsicSpec(spec).T_parent_child, true);
+  } else if (fused) {
+    throw std::runtime_error(o.dataset + ": --mode " + o.mode +
+                             " needs the camera-to-base extrinsic (--extrinsic, or extrinsics.yaml)");
+  } else {
+    mapper->setExtrinsic(SE3(), false);
+  }
+  std::printf("run_dataset: fusion mode %s, extrinsic %s\n", o.mode.c_str(),
+              spec.empty() ? "unknown (map frame = first camera)" : spec.c_str());
+  return mapper;
+}
+
+void printEvents(const MapperFrameResult& r, size_t i, double t, bool progress) {
+  const char* nl = progress ? "\n" : "";
+  for (const MapperEvent& e : r.events) std::fprintf(stderr, "%sframe %zu (t=%.6f): %s\n", nl, i, t, e.text.c_str());
+  if (!r.processed()) std::fprintf(stderr, "%sframe %zu (t=%.6f) skipped: %s\n", nl, i, t, r.problem.c_str());
+}
+
+// Trajectory accuracy against the dataset's ground truth: printed and added to the summary.
+void evaluateTrajectory(const TumDataset& ds, const std::vector<StampedPose>& est, JsonObject* json) {
+  const std::vector<StampedPose> gt = ds.groundTruthAtPairs();
+  if (gt.empty() || est.size() < 3) {
+    std::printf("no ground truth: ATE/RPE not computed\n");
+    return;
+  }
+  const AssociatedTrajectories a = associateTrajectories(gt, est);
+  if (a.size() < 3) return;
+  const AteResult ate = computeAte(a);
+  std::printf("ATE (SE3-aligned, %zu poses): rmse %.4f m, mean %.4f m, max %.4f m\n", a.size(),
+              ate.translation_m.rmse, ate.translation_m.mean, ate.translation_m.max);
+  json->add("ate_rmse_m", ate.translation_m.rmse).add("ate_max_m", ate.translation_m.max);
+  const RpeResult rpe = computeRpe(a.reference, a.estimate, RpeConfig());
+  std::printf("RPE (1 frame): rmse %.4f m, %.3f deg\n", rpe.translation_m.rmse, rpe.rotation_deg.rmse);
+  json->add("rpe_frame_rmse_m", rpe.translation_m.rmse).add("rpe_frame_rmse_deg", rpe.rotation_deg.rmse);
+  const double length = accumulatedDistances(a.reference).back();
+  json->add("path_length_m", length);
+  if (length >= 2.0) {
+    RpeConfig c;
+    c.delta = 1.0;
+    c.delta_unit = RpeDeltaUnit::kMeters;
+    const RpeResult d = computeRpe(a.reference, a.estimate, c);
+    std::printf("RPE (1 m of path, %zu pairs): rmse %.4f m, drift mean %.3f %% rmse %.3f %%\n",
+                d.pairs.size(), d.translation_m.rmse, d.drift_percent.mean, d.drift_percent.rmse);
+    json->add("rpe_1m_rmse_m", d.translation_m.rmse)
+        .add("drift_percent_mean", d.drift_percent.mean)
+        .add("drift_percent_rmse", d.drift_percent.rmse);
+  }
+  // End-to-end drift: the translation error of the last pose relative to the
+  // first, over the path length.
+  const SE3 E = (a.reference.front().T.inverse() * a.reference.back().T).inverse() *
+                (a.estimate.front().T.inverse() * a.estimate.back().T);
+  if (length > 0.0) {
+    std::printf("end-to-end drift: %.4f m over %.2f m of path (%.3f %%)\n", E.translation().norm(), length,
+                100.0 * E.translation().norm() / length);
+    json->add("end_drift_percent", 100.0 * E.translation().norm() / length);
+  }
+}
+
+struct RunTimes {
+  std::vector<double> total_ms, tracking_ms;
+  double pipeline_s = 0.0;
+};
+
+// Prints the run's figures and adds them to the summary.
+void summarise(const Options& o, const Mapper& mapper, size_t n, const RunTimes& times, JsonObject* json) {
+  const MapperStats& st = mapper.stats();
+  const double median = percentile(times.total_ms, 0.5), p90 = percentile(times.total_ms, 0.9);
+  const double fps = times.total_ms.empty() ? 0.0 : times.total_ms.size() / std::max(1e-9, times.pipeline_s);
+  json->add("dataset", o.dataset)
+      .add("frames", static_cast<unsigned long>(n))
+      .add("tracking_failures", st.failures)
+      .add("rejected_frames", st.frames_rejected)
+      .add("fps", fps)
+      .add("median_ms", median)
+      .add("p90_ms", p90)
+      .add("median_tracking_ms", percentile(times.tracking_ms, 0.5))
+      .add("threads", omp_get_max_threads());
+  mapper.addSummary(json);
+  std::printf("frames: %zu, %lu processed, %lu tracking failures, %lu rejected\n", n, st.frames_processed,
+              st.failures, st.frames_rejected);
+  if (const SlamSystem* sys = mapper.system()) {
+    const SlamSystemStats& ss = sys->stats();
+    std::printf("fusion %s: %d failures, %d recoveries, %d frames lost (%d fused at the odometry pose), "
+                "%d frames without odometry, %d odometry events\n",
+                o.mode.c_str(), ss.failures, ss.recoveries, ss.frames_lost, ss.frames_fused_at_odometry,
+                ss.odometry_unavailable, ss.odometry_events);
+    if (sys->fusionConfig().planar_weight > 0.0 && sys->fusionConfig().mode != FusionMode::kVisual) {
+      const FloorNormalEstimator& fl = sys->floorNormal();
+      const Eigen::Vector3d nf = fl.normal();
+      std::printf("planar constraint (weight %.2f): floor found in %d frames (%d refused), normal "
+                  "(%.5f, %.5f, %.5f), camera %.4f m above it\n",
+                  sys->fusionConfig().planar_weight, ss.floor_fits, ss.floor_refused, nf.x(), nf.y(), nf.z(),
+                  fl.heightM());
+    }
+    const SurfelMapStats ms = sys->map().stats();
+    std::printf("map: %zu active (%zu stable) + %zu inactive surfels, %.1f MB, %zu keyframes\n", ms.active,
+                ms.stable_active, ms.inactive, ms.memory_bytes / 1048576.0, mapper.keyframes().size());
+  }
+  std::printf("time per frame (pipeline, excl. image loading): median %.2f ms, p90 %.2f ms, %.1f fps on %d "
+              "threads\n",
+              median, p90, fps, omp_get_max_threads());
+}
+
 int run(const Options& o) {
-  TumDatasetConfig dc;
-  const TumDataset ds = TumDataset::load(o.dataset, dc);
-  DenseSlamConfig cfg;
-  if (!o.config.empty()) cfg = loadDenseSlamConfig(o.config);
-  cfg.camera = ds.camera();
-  const DenseSlamPipeline probe_check(cfg);  // validates with the dataset's camera
-  (void)probe_check;
+  const TumDataset ds = TumDataset::load(o.dataset, TumDatasetConfig());
+  std::unique_ptr<Mapper> mapper = makeMapper(o, ds);
   const size_t first = std::min<size_t>(o.start, ds.size());
   size_t last = ds.size();
   if (o.max_frames >= 0) last = std::min(last, first + static_cast<size_t>(o.max_frames));
   const size_t n = last - first;
   const bool progress = o.progress == 1 || (o.progress == -1 && ::isatty(2));
-
-  // With --mode: the SlamSystem (odometry fusion, failure and recovery).
-  std::unique_ptr<SlamSystem> system;
-  if (!o.mode.empty()) {
-    if (!ds.hasOdometry() && o.mode != "visual") {
-      throw std::runtime_error(o.dataset + ": --mode " + o.mode + " needs odometry.txt");
-    }
-    SlamSystemConfig sc;
-    sc.slam = cfg;
-    if (!o.fusion_config.empty()) loadFusionConfig(o.fusion_config, &sc);
-    sc.fusion.mode = fusionModeFromString(o.mode);
-    const std::string ex_spec =
-        o.extrinsic.empty() ? o.dataset + "/extrinsics.yaml:nominal_T_B_C" : o.extrinsic;
-    const Extrinsic ex = readExtrinsicSpec(ex_spec);
-    system = std::make_unique<SlamSystem>(sc, ex.T_parent_child);
-    std::printf("run_dataset: SlamSystem, fusion mode %s, extrinsic from %s\n", o.mode.c_str(),
-                ex_spec.c_str());
-  }
   // Only once every input and parameter has been read: a bad config leaves no
   // empty output folder behind.
   if (::mkdir(o.out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
-    throw std::runtime_error(o.out_dir + ": cannot create the output folder: " +
-                             std::strerror(errno));
+    throw std::runtime_error(o.out_dir + ": cannot create the output folder: " + std::strerror(errno));
   }
+  std::printf("run_dataset: %s, %zu frames (of %zu), camera %s\n", o.dataset.c_str(), n, ds.size(),
+              ds.camera().toString().c_str());
   const std::vector<OdometrySample>& odometry = ds.odometry();
   size_t next_odo = 0;
   constexpr double kOdometryLeadS = 0.03;  // odometry arrives before the image is processed
-
-  DenseSlamPipeline pipeline(cfg);
   std::string csv = csvHeader();
-  std::vector<double> total_ms, tracking_ms;
-  int failures = 0, rejected = 0;
-  double pipeline_s = 0.0, io_s = 0.0;
-  std::printf("run_dataset: %s, %zu frames (of %zu), camera %s\n", o.dataset.c_str(), n,
-              ds.size(), cfg.camera.toString().c_str());
+  RunTimes times;
   for (size_t i = first; i < last; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const RgbdFrame frame = ds.loadFrame(i);
-    const auto t1 = std::chrono::steady_clock::now();
-    SystemFrameResult sr;
-    if (system) {
-      while (next_odo < odometry.size() && odometry[next_odo].t <= frame.timestamp_s + kOdometryLeadS) {
-        const OdometryInsertResult ins = system->addOdometry(odometry[next_odo++]);
-        if (ins.event != OdometryEvent::kNone) {
-          std::fprintf(stderr, "%sodometry: %s\n", progress ? "\n" : "", ins.message.c_str());
-        }
-      }
-      const bool update_map = o.track_only == 0 || (i - first) % (o.track_only + 1) == 0;
-      sr = system->processFrame(frame, update_map);
-      for (const std::string& e : sr.events) {
-        std::fprintf(stderr, "%sframe %zu (t=%.6f): %s\n", progress ? "\n" : "", i,
-                     frame.timestamp_s, e.c_str());
+    MapperInput in;
+    in.frame = ds.loadFrame(i);
+    in.camera = ds.camera();
+    in.update_map = o.track_only == 0 || (i - first) % (o.track_only + 1) == 0;
+    const double t = in.frame.timestamp_s;
+    while (next_odo < odometry.size() && odometry[next_odo].t <= t + kOdometryLeadS) {
+      const OdometryInsertResult ins = mapper->addOdometry(odometry[next_odo++]);
+      if (ins.event != OdometryEvent::kNone) {
+        std::fprintf(stderr, "%sodometry: %s\n", progress ? "\n" : "", ins.message.c_str());
       }
     }
-    const FrameResult r = system ? sr.frame : pipeline.process(frame);
-    io_s += std::chrono::duration<double>(t1 - t0).count();
-    pipeline_s += r.times.total_ms / 1000.0;
-    csv += csvRow(i, r, system ? &sr : nullptr);
-    if (r.rejected()) {
-      ++rejected;
-      std::fprintf(stderr, "%sframe %zu (t=%.6f) skipped: %s\n", progress ? "\n" : "", i,
-                   r.timestamp_s, r.message.c_str());
-    } else {
-      total_ms.push_back(r.times.total_ms);
-      if (r.tracked) tracking_ms.push_back(r.times.tracking_ms);
-      if (r.status == FrameStatus::kTrackingFailed && !system) {
-        ++failures;
-        std::fprintf(stderr, "%sframe %zu (t=%.6f): %s\n", progress ? "\n" : "", i,
-                     r.timestamp_s, r.message.c_str());
-      }
+    const MapperFrameResult r = mapper->process(in);
+    printEvents(r, i, t, progress);
+    csv += csvRow(i, t, r);
+    if (r.processed()) {
+      times.total_ms.push_back(r.slam.frame.times.total_ms);
+      times.pipeline_s += r.slam.frame.times.total_ms / 1000.0;
+      if (r.slam.frame.tracked) times.tracking_ms.push_back(r.slam.frame.times.tracking_ms);
     }
-    if (progress) drawProgress(i - first + 1, n, (i - first + 1) / std::max(1e-9, pipeline_s));
+    if (progress) drawProgress(i - first + 1, n, times.total_ms.size() / std::max(1e-9, times.pipeline_s));
   }
   if (progress) std::fputc('\n', stderr);
 
-  std::vector<StampedPose> est;
-  if (system) {
-    est = system->trajectory();
-    failures = system->stats().failures;
-  } else {
-    for (const auto& e : pipeline.trajectory()) est.push_back({e.timestamp_s, e.T_W_C});
+  MapSnapshot snapshot = mapper->snapshot(true, !o.ply_all);
+  JsonObject json;
+  summarise(o, *mapper, n, times, &json);
+  evaluateTrajectory(ds, snapshot.trajectory_map, &json);
+  MapExportConfig exports = mapper->config().exports;
+  if (snapshot.surfels.size() == 0) {
+    std::fprintf(stderr, "run_dataset: the map is empty: no map.ply, map.bt or grid written\n");
+    exports.write_ply = exports.write_octomap = exports.write_grid = false;
   }
-  const SurfelMap& map = system ? system->map() : pipeline.map();
-  writeTrajectoryTum(o.out_dir + "/trajectory.txt", est,
-                     "groundfusion run_dataset: T_W_C of each frame, world = first camera");
-  writeFileAtomically(o.out_dir + "/frames.csv", csv);
-  if (o.ply) map.exportPly(o.out_dir + "/map.ply", o.ply_stable_only);
-
-  const SurfelMapStats ms = map.stats();
-  const double median = percentile(total_ms, 0.5), p90 = percentile(total_ms, 0.9);
-  const double fps = total_ms.empty() ? 0.0 : total_ms.size() / std::max(1e-9, pipeline_s);
-  std::ostringstream json;
-  json.precision(9);
-  json << "{\n  \"dataset\": \"" << o.dataset << "\",\n  \"frames\": " << n
-       << ",\n  \"tracking_failures\": " << failures << ",\n  \"rejected_frames\": " << rejected
-       << ",\n  \"fps\": " << fps << ",\n  \"median_ms\": " << median
-       << ",\n  \"p90_ms\": " << p90 << ",\n  \"median_tracking_ms\": "
-       << percentile(tracking_ms, 0.5) << ",\n  \"threads\": " << omp_get_max_threads()
-       << ",\n  \"surfels_active\": " << ms.active << ",\n  \"surfels_inactive\": " << ms.inactive
-       << ",\n  \"memory_mb\": " << ms.memory_bytes / 1048576.0;
-  std::printf("frames: %zu processed, %d tracking failures, %d rejected\n", n, failures, rejected);
-  if (system) {
-    const SlamSystemStats& st = system->stats();
-    std::printf("fusion %s: %d failures, %d recoveries, %d frames lost (%d fused at the odometry "
-                "pose), %d frames without odometry, %d odometry events\n",
-                o.mode.c_str(), st.failures, st.recoveries, st.frames_lost,
-                st.frames_fused_at_odometry, st.odometry_unavailable, st.odometry_events);
-    if (system->fusionConfig().planar_weight > 0.0) {
-      const FloorNormalEstimator& fl = system->floorNormal();
-      const Eigen::Vector3d n = fl.normal();
-      std::printf("planar constraint (weight %.2f): floor found in %d frames (%d refused), normal "
-                  "(%.5f, %.5f, %.5f), camera %.4f m above it\n",
-                  system->fusionConfig().planar_weight, st.floor_fits, st.floor_refused, n.x(),
-                  n.y(), n.z(), fl.heightM());
-    }
-    json << ",\n  \"mode\": \"" << o.mode << "\",\n  \"recoveries\": " << st.recoveries
-         << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"frames_fused_at_odometry\": "
-         << st.frames_fused_at_odometry << ",\n  \"floor_fits\": "
-         << st.floor_fits;
-  }
-  std::printf("time per frame (pipeline, excl. image loading %.1f ms/frame): median %.2f ms, "
-              "p90 %.2f ms, %.1f fps on %d threads\n",
-              n ? 1000.0 * io_s / n : 0.0, median, p90, fps, omp_get_max_threads());
-  std::printf("map: %zu active (%zu stable) + %zu inactive surfels, %.1f MB\n", ms.active,
-              ms.stable_active, ms.inactive, ms.memory_bytes / 1048576.0);
-
-  const std::vector<StampedPose> gt = ds.groundTruthAtPairs();
-  if (!gt.empty() && est.size() >= 3) {
-    const AssociatedTrajectories a = associateTrajectories(gt, est);
-    if (a.size() >= 3) {
-      const AteResult ate = computeAte(a);
-      std::printf("ATE (SE3-aligned, %zu poses): rmse %.4f m, mean %.4f m, max %.4f m\n",
-                  a.size(), ate.translation_m.rmse, ate.translation_m.mean, ate.translation_m.max);
-      json << ",\n  \"ate_rmse_m\": " << ate.translation_m.rmse
-           << ",\n  \"ate_max_m\": " << ate.translation_m.max;
-      const RpeResult rpe = computeRpe(a.reference, a.estimate, RpeConfig());
-      std::printf("RPE (1 frame): rmse %.4f m, %.3f deg\n", rpe.translation_m.rmse,
-                  rpe.rotation_deg.rmse);
-      json << ",\n  \"rpe_frame_rmse_m\": " << rpe.translation_m.rmse
-           << ",\n  \"rpe_frame_rmse_deg\": " << rpe.rotation_deg.rmse;
-      const std::vector<double> path = accumulatedDistances(a.reference);
-      const double length = path.back();
-      json << ",\n  \"path_length_m\": " << length;
-      if (length >= 2.0) {
-        RpeConfig c;
-        c.delta = 1.0;
-        c.delta_unit = RpeDeltaUnit::kMeters;
-        const RpeResult d = computeRpe(a.reference, a.estimate, c);
-        std::printf("RPE (1 m of path, %zu pairs): rmse %.4f m, drift mean %.3f %% rmse %.3f %%\n",
-                    d.pairs.size(), d.translation_m.rmse, d.drift_percent.mean,
-                    d.drift_percent.rmse);
-        json << ",\n  \"rpe_1m_rmse_m\": " << d.translation_m.rmse
-             << ",\n  \"drift_percent_mean\": " << d.drift_percent.mean
-             << ",\n  \"drift_percent_rmse\": " << d.drift_percent.rmse;
-      }
-      // End-to-end drift over the whole path (translation error of the last
-      // pose relative to the first, divided by the path length).
-      const SE3 E = (a.reference.front().T.inverse() * a.reference.back().T).inverse() *
-                    (a.estimate.front().T.inverse() * a.estimate.back().T);
-      if (length > 0.0) {
-        std::printf("end-to-end drift: %.4f m over %.2f m of path (%.3f %%)\n",
-                    E.translation().norm(), length, 100.0 * E.translation().norm() / length);
-        json << ",\n  \"end_drift_percent\": " << 100.0 * E.translation().norm() / length;
-      }
-    }
-  } else {
-    std::printf("no ground truth: ATE/RPE not computed\n");
-  }
-  json << "\n}\n";
-  writeFileAtomically(o.out_dir + "/summary.json", json.str());
-  std::printf("wrote %s/{trajectory.txt,frames.csv,summary.json%s}\n", o.out_dir.c_str(),
-              o.ply ? ",map.ply" : "");
+  const SaveResult saved =
+      saveMap(o.out_dir, snapshot, exports, {{"frames.csv", csv}, {"summary.json", json.str()}});
+  if (!saved.success) throw std::runtime_error(saved.message);
+  std::printf("wrote %s\n", saved.message.c_str());
   return 0;
 }
 

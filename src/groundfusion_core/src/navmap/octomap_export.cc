@@ -283,6 +283,83 @@ std::unique_ptr<octomap::OcTree> readOctoMapBinary(const std::string& path) {
   return tree;
 }
 
+namespace {
+
+// Calls f(key, occupied) for every finest-level voxel of the tree's leaves.
+template <typename F>
+void forEachVoxel(const octomap::OcTree& tree, F f) {
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const bool occupied = tree.isNodeOccupied(*it);
+    const octomap::OcTreeKey k = it.getKey();
+    const unsigned span = 1u << (max_depth - it.getDepth());
+    // The leaf's key is its centre; its voxels start half a span below.
+    const unsigned half = span / 2;
+    for (unsigned x = 0; x < span; ++x) {
+      for (unsigned y = 0; y < span; ++y) {
+        for (unsigned z = 0; z < span; ++z) {
+          f(octomap::OcTreeKey(k[0] - half + x, k[1] - half + y, k[2] - half + z), occupied);
+        }
+      }
+    }
+  }
+}
+
+// -1 unknown, 0 free, 1 occupied.
+int stateAt(const octomap::OcTree& tree, const octomap::OcTreeKey& key) {
+  const octomap::OcTreeNode* n = tree.search(key);
+  if (n == nullptr) return -1;
+  return tree.isNodeOccupied(n) ? 1 : 0;
+}
+
+// An occupied voxel of `tree` within one voxel of `key`.
+bool occupiedNear(const octomap::OcTree& tree, const octomap::OcTreeKey& key) {
+  for (int dx = -1; dx <= 1; ++dx) {
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dz = -1; dz <= 1; ++dz) {
+        const octomap::OcTreeKey k(key[0] + dx, key[1] + dy, key[2] + dz);
+        if (stateAt(tree, k) == 1) return true;
+      }
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+OctoMapComparison compareOctoMaps(const octomap::OcTree& a, const octomap::OcTree& b) {
+  if (std::abs(a.getResolution() - b.getResolution()) > 1e-9) {
+    throw std::invalid_argument("compareOctoMaps: the resolutions differ (" + std::to_string(a.getResolution()) +
+                                " and " + std::to_string(b.getResolution()) + " m)");
+  }
+  OctoMapComparison c;
+  forEachVoxel(a, [&](const octomap::OcTreeKey& k, bool occ) {
+    ++c.known_a;
+    c.occupied_a += occ;
+    const int sb = stateAt(b, k);
+    if (occ && sb != 1 && !occupiedNear(b, k)) ++c.occupied_a_far_from_b;
+    if (sb < 0) {
+      ++c.known_a_unknown_b;
+    } else if (occ && sb == 1) {
+      ++c.occupied_both;
+    } else if (!occ && sb == 0) {
+      ++c.free_both;
+    } else if (occ) {
+      ++c.occupied_a_free_b;
+    } else {
+      ++c.free_a_occupied_b;
+    }
+  });
+  forEachVoxel(b, [&](const octomap::OcTreeKey& k, bool occ) {
+    ++c.known_b;
+    c.occupied_b += occ;
+    const int sa = stateAt(a, k);
+    if (sa < 0) ++c.unknown_a_known_b;
+    if (occ && sa != 1 && !occupiedNear(a, k)) ++c.occupied_b_far_from_a;
+  });
+  return c;
+}
+
 bool OccupancyGrid2D::cellOf(double x_m, double y_m, int* cx, int* cy) const {
   const int x = static_cast<int>(std::floor((x_m - origin_x_m) / resolution_m));
   const int y = static_cast<int>(std::floor((y_m - origin_y_m) / resolution_m));

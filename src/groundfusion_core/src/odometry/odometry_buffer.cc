@@ -69,6 +69,13 @@ OdometryBuffer::OdometryBuffer(const OdometryBufferConfig& config) : config_(con
 double OdometryBuffer::newestTime() const { return samples_.empty() ? 0.0 : samples_.back().s.t; }
 double OdometryBuffer::oldestTime() const { return samples_.empty() ? 0.0 : samples_.front().s.t; }
 
+std::vector<OdometrySample> OdometryBuffer::samples() const {
+  std::vector<OdometrySample> out;
+  out.reserve(samples_.size());
+  for (const Entry& e : samples_) out.push_back(e.s);
+  return out;
+}
+
 void OdometryBuffer::clear() {
   samples_.clear();
   segment_ = 0;

@@ -248,48 +248,46 @@ bool SlamSystem::odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_o
   return true;
 }
 
-SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
-  SystemFrameResult out;
-  const FusionMode mode = hook_.config().mode;
-  const bool first = state_ == TrackingState::kInitializing;
-  if (first) update_map = true;
-
-  // 1. Odometry motion since the reference frame.
-  SE3 T_odo, T_odo_base;
+// 1. The odometry motion since the reference frame: the initial guess and the
+// fusion target. False (and the reason in out) when there is none.
+bool SlamSystem::setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SystemFrameResult* out) {
+  SE3 T_odo_base;
   bool have_odo = false;
-  if (mode != FusionMode::kVisual && !first) {
-    have_odo = odometryMotion(reference_time_s_, frame.timestamp_s, &T_odo, &T_odo_base,
-                              &out.odometry_message);
+  if (hook_.config().mode != FusionMode::kVisual && !first) {
+    have_odo = odometryMotion(reference_time_s_, frame.timestamp_s, T_odo, &T_odo_base, &out->odometry_message);
     if (!have_odo) {
-      out.odometry_message += "; tracking visually";
-      out.events.push_back(out.odometry_message);
+      out->odometry_message += "; tracking visually";
+      out->events.push_back(out->odometry_message);
     }
   }
-  out.odometry_used = have_odo;
+  out->odometry_used = have_odo;
   if (have_odo) {
-    hook_.setOdometryMotion(T_odo, T_odo_base, camera_odometry_.cameraToBase(),
+    hook_.setOdometryMotion(*T_odo, T_odo_base, camera_odometry_.cameraToBase(),
                             frame.timestamp_s - reference_time_s_);
   } else {
     hook_.clearOdometryMotion();
     hook_.resetRecord();
   }
-  // 1b. The planar constraint: the floor of this image (while the normal is
-  // not ready, then every planar_fit_every_frames-th frame) and the mean normal.
+  return have_odo;
+}
+
+// 1b. The planar constraint: the floor of this image (while the normal is not
+// ready, then every planar_fit_every_frames-th frame) and the mean normal.
+// True when the constraint applies to this frame.
+bool SlamSystem::updatePlanarConstraint(const RgbdFrame& frame, bool first, SystemFrameResult* out) {
   const FusionConfig& fc = hook_.config();
   const bool planar_mode =
-      fc.planar_weight > 0.0 && mode != FusionMode::kVisual && mode != FusionMode::kOdometry;
-  if (planar_mode &&
-      (!floor_.ready() || ++frames_since_floor_fit_ >= fc.planar_fit_every_frames)) {
+      fc.planar_weight > 0.0 && fc.mode != FusionMode::kVisual && fc.mode != FusionMode::kOdometry;
+  if (planar_mode && (!floor_.ready() || ++frames_since_floor_fit_ >= fc.planar_fit_every_frames)) {
     frames_since_floor_fit_ = 0;
     Eigen::Vector3d n_expected;
     double h_expected;
     expectedFloor(camera_odometry_.cameraToBase(), &n_expected, &h_expected);
-    const FloorPlane floor =
-        fitFloorPlane(frame.depth, config_.slam.camera, n_expected, h_expected, fc.floor);
+    const FloorPlane floor = fitFloorPlane(frame.depth, config_.slam.camera, n_expected, h_expected, fc.floor);
     if (floor.ok) {
       const int refused = floor_.refused();
-      out.floor_found = floor_.add(floor);
-      if (out.floor_found) ++stats_.floor_fits;
+      out->floor_found = floor_.add(floor);
+      if (out->floor_found) ++stats_.floor_fits;
       if (floor_.refused() > refused) ++stats_.floor_refused;
     }
   }
@@ -299,8 +297,69 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   } else {
     hook_.clearPlanarConstraint();
   }
+  return planar;
+}
 
-  // 2. Track (or place, in the odometry mode), fusing only while tracking well.
+// 2. What the pipeline does with the frame: track (not in the odometry mode),
+// fuse only while tracking well, and while lost extend the map where it
+// holds little of the view.
+DenseSlamProcessOptions SlamSystem::processOptions(bool first, bool have_odo, bool update_map) const {
+  DenseSlamPipeline::ProcessOptions options;
+  options.track = !(hook_.config().mode == FusionMode::kOdometry && have_odo);
+  options.fuse = update_map && (first || state_ == TrackingState::kTracking);
+  options.render = update_map;
+  const bool lost = state_ == TrackingState::kLost || state_ == TrackingState::kRecovering;
+  if (lost && have_odo && update_map) {
+    options.fuse_failed_below_coverage = config_.extend_below_coverage;
+    options.fuse_failed_confidence = static_cast<float>(config_.extend_confidence);
+  }
+  return options;
+}
+
+// 3. Failure and recovery: the state machine of the file comment.
+void SlamSystem::updateTrackingState(const FrameResult& fr, bool first, bool have_odo, SystemFrameResult* out) {
+  const bool vision_ok = fr.ok();
+  if (vision_ok) ++stats_.frames_tracked_ok;
+  if (first) return;
+  switch (state_) {
+    case TrackingState::kTracking:
+      if (!vision_ok) {
+        state_ = TrackingState::kLost;
+        ++stats_.failures;
+        out->events.push_back(std::string("tracking lost: ") + fr.message +
+                              (have_odo ? "; carrying the pose on odometry" : "; keeping the last pose"));
+      }
+      break;
+    case TrackingState::kLost:
+    case TrackingState::kRecovering:
+      if (vision_ok) {
+        ++good_frames_;
+        state_ = good_frames_ >= config_.recover_after_frames ? TrackingState::kTracking
+                                                              : TrackingState::kRecovering;
+        if (state_ == TrackingState::kTracking) {
+          ++stats_.recoveries;
+          good_frames_ = 0;
+          out->events.push_back("tracking re-acquired");
+        }
+      } else {
+        good_frames_ = 0;
+        state_ = TrackingState::kLost;
+      }
+      break;
+    case TrackingState::kInitializing:
+      break;
+  }
+}
+
+SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
+  SystemFrameResult out;
+  const FusionMode mode = hook_.config().mode;
+  const bool first = state_ == TrackingState::kInitializing;
+  if (first) update_map = true;
+  SE3 T_odo;
+  const bool have_odo = setOdometryTarget(frame, first, &T_odo, &out);
+  const bool planar = updatePlanarConstraint(frame, first, &out);
+
   SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
   // While lost the pose is carried on odometry alone, whose motion goes through
   // the nominal extrinsic: over a turn its tilt drifts off the plane the camera
@@ -310,25 +369,15 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   if (planar && have_odo && state_ != TrackingState::kTracking) {
     guess = projectToPlanarMotion(guess, floor_.normal());
   }
-  DenseSlamPipeline::ProcessOptions options;
-  options.track = !(mode == FusionMode::kOdometry && have_odo);
-  options.fuse = update_map && (first || state_ == TrackingState::kTracking);
-  options.render = update_map;
-  const bool lost = state_ == TrackingState::kLost || state_ == TrackingState::kRecovering;
-  if (lost && have_odo && update_map) {
-    options.fuse_failed_below_coverage = config_.extend_below_coverage;
-    options.fuse_failed_confidence = static_cast<float>(config_.extend_confidence);
-  }
-  FrameResult fr =
-      pipeline_->process(frame, &guess, have_odo || planar ? &hook_ : nullptr, options);
+  FrameResult fr = pipeline_->process(frame, &guess, have_odo || planar ? &hook_ : nullptr,
+                                      processOptions(first, have_odo, update_map));
   out.fusion = hook_.record();
   if (fr.rejected()) {
     ++stats_.frames_rejected;
     out.frame = fr;
     out.state = state_;
     out.T_W_C = pipeline_->lastPose();
-    out.events.push_back(std::string("frame rejected (") + toString(fr.status) +
-                         "): " + fr.message);
+    out.events.push_back(std::string("frame rejected (") + toString(fr.status) + "): " + fr.message);
     return out;
   }
   ++stats_.frames;
@@ -337,8 +386,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
     std::ostringstream os;
     os.precision(2);
     os << "lost where the map holds " << 100.0 * fr.reference_coverage
-       << " % of the view: fused at the odometry pose (confidence x" << config_.extend_confidence
-       << ")";
+       << " % of the view: fused at the odometry pose (confidence x" << config_.extend_confidence << ")";
     out.events.push_back(os.str());
   }
   if (first) {
@@ -346,41 +394,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
     if (q.ok()) camera_odometry_.setOrigin(q.T_O_B);
     state_ = TrackingState::kTracking;
   }
-
-  // 3. Failure and recovery.
-  const bool vision_ok = fr.ok();
-  if (vision_ok) ++stats_.frames_tracked_ok;
-  if (!first) {
-    switch (state_) {
-      case TrackingState::kTracking:
-        if (!vision_ok) {
-          state_ = TrackingState::kLost;
-          ++stats_.failures;
-          out.events.push_back(
-              std::string("tracking lost: ") + fr.message +
-              (have_odo ? "; carrying the pose on odometry" : "; keeping the last pose"));
-        }
-        break;
-      case TrackingState::kLost:
-      case TrackingState::kRecovering:
-        if (vision_ok) {
-          ++good_frames_;
-          state_ = good_frames_ >= config_.recover_after_frames ? TrackingState::kTracking
-                                                                : TrackingState::kRecovering;
-          if (state_ == TrackingState::kTracking) {
-            ++stats_.recoveries;
-            good_frames_ = 0;
-            out.events.push_back("tracking re-acquired");
-          }
-        } else {
-          good_frames_ = 0;
-          state_ = TrackingState::kLost;
-        }
-        break;
-      case TrackingState::kInitializing:
-        break;
-    }
-  }
+  updateTrackingState(fr, first, have_odo, &out);
   if (state_ != TrackingState::kTracking) ++stats_.frames_lost;
   if (!have_odo && mode != FusionMode::kVisual && !first) ++stats_.odometry_unavailable;
 
@@ -389,6 +403,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   // While vision is unreliable, re-render the map at the carried pose so the
   // next frame is tracked from there (the pipeline keeps the last good
   // reference otherwise).
+  const bool vision_ok = fr.ok();
   if (!vision_ok && !first && !fr.fused_at_guess) pipeline_->renderReference(out.T_W_C);
   if (update_map || !vision_ok) {
     reference_pose_ = out.T_W_C;  // the pipeline's prediction is rendered there
@@ -398,8 +413,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   }
   if (have_odo) {
     const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
-    if (q.ok() && camera_odometry_.hasOrigin())
-      out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
+    if (q.ok() && camera_odometry_.hasOrigin()) out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
   }
   out.state = state_;
   out.frame = fr;

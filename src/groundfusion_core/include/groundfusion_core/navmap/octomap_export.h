@@ -98,6 +98,29 @@ void writeOctoMapBinary(const octomap::OcTree& tree, const std::string& path);
 /// Reads a .bt file; throws std::runtime_error naming the path if unreadable.
 std::unique_ptr<octomap::OcTree> readOctoMapBinary(const std::string& path);
 
+/// How two OctoMaps of one resolution agree, voxel by voxel at the finest
+/// level (pruned leaves expanded): each voxel is unknown (not in the tree),
+/// free or occupied in each.
+struct OctoMapComparison {
+  size_t known_a = 0, known_b = 0;        // voxels free or occupied in a, in b
+  size_t occupied_a = 0, occupied_b = 0;
+  size_t occupied_both = 0;
+  size_t free_both = 0;
+  size_t occupied_a_free_b = 0, free_a_occupied_b = 0;
+  size_t known_a_unknown_b = 0, unknown_a_known_b = 0;
+  /// Occupied voxels of one with no occupied voxel of the other within one
+  /// voxel (the 27-neighbourhood): more than a surface that moved across a
+  /// voxel boundary.
+  size_t occupied_a_far_from_b = 0, occupied_b_far_from_a = 0;
+
+  /// Every voxel has the same state in both.
+  bool identical() const {
+    return occupied_a_free_b == 0 && free_a_occupied_b == 0 && known_a_unknown_b == 0 && unknown_a_known_b == 0;
+  }
+};
+/// Throws std::invalid_argument when the resolutions differ.
+OctoMapComparison compareOctoMaps(const octomap::OcTree& a, const octomap::OcTree& b);
+
 struct OccupancyGridConfig {
   double floor_z_m = 0.0;              // floor height in the output frame
   double min_obstacle_height_m = 0.05; // band start above the floor

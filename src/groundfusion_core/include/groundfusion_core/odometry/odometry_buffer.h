@@ -17,6 +17,7 @@
 #include <cstddef>
 #include <deque>
 #include <string>
+#include <vector>
 
 #include "groundfusion_core/geometry/se3.h"
 #include "groundfusion_core/io/trajectory_io.h"
@@ -77,6 +78,8 @@ class OdometryBuffer {
   OdometryQuery poseAt(double t_s) const;
 
   size_t size() const { return samples_.size(); }
+  /// The stored samples, oldest first.
+  std::vector<OdometrySample> samples() const;
   bool empty() const { return samples_.empty(); }
   double newestTime() const;
   double oldestTime() const;

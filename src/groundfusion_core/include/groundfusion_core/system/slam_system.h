@@ -132,10 +132,17 @@ class SlamSystem {
   /// Reported pose per processed frame (rejected frames are not in it).
   const std::vector<StampedPose>& trajectory() const { return trajectory_; }
   const SE3& extrinsic() const { return camera_odometry_.cameraToBase(); }
+  /// The odometry received so far (addOdometry).
+  const OdometryBuffer& odometry() const { return odometry_; }
 
  private:
   bool odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_odo_base,
                       std::string* why) const;
+  // The steps of processFrame (see the file comment).
+  bool setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SystemFrameResult* out);
+  bool updatePlanarConstraint(const RgbdFrame& frame, bool first, SystemFrameResult* out);
+  DenseSlamProcessOptions processOptions(bool first, bool have_odo, bool update_map) const;
+  void updateTrackingState(const FrameResult& fr, bool first, bool have_odo, SystemFrameResult* out);
 
   SlamSystemConfig config_;
   std::unique_ptr<DenseSlamPipeline> pipeline_;

@@ -1,0 +1,301 @@
+#include "groundfusion_core/mapper/mapper.h"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace groundfusion {
+
+namespace {
+
+std::string stamp(double t) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6f", t);
+  return buf;
+}
+
+MapperEvent event(MapperEvent::Level level, const std::string& text, bool throttle = false) {
+  MapperEvent e;
+  e.level = level;
+  e.text = text;
+  e.throttle = throttle;
+  return e;
+}
+
+}  // namespace
+
+const char* toString(MapperFrameStatus status) {
+  switch (status) {
+    case MapperFrameStatus::kProcessed: return "processed";
+    case MapperFrameStatus::kWaitingForOdometry: return "waiting_for_odometry";
+    case MapperFrameStatus::kRejected: return "rejected";
+  }
+  return "unknown";
+}
+
+void SchedulingConfig::validate() const {
+  auto fail = [](const std::string& w) { throw std::invalid_argument("SchedulingConfig: " + w); };
+  if (!std::isfinite(track_only_backlog_s)) fail("track_only_backlog_s must be finite (<= 0 disables)");
+  if (max_track_only_frames < 1) fail("max_track_only_frames must be >= 1");
+  if (max_queued_frames < 1 || max_queued_frames > 30) fail("max_queued_frames must be in [1, 30]");
+}
+
+void MapperConfig::validate() const {
+  system.validate();
+  keyframes.validate();
+  scheduling.validate();
+  exports.validate();
+  if (!(odometry_startup_wait_s >= 0.0) || !std::isfinite(odometry_startup_wait_s)) {
+    throw std::invalid_argument("MapperConfig: odometry_startup_wait_s must be >= 0");
+  }
+  if (!(time_reset_back_s > 0.0) || !std::isfinite(time_reset_back_s)) {
+    throw std::invalid_argument("MapperConfig: time_reset_back_s must be > 0");
+  }
+}
+
+Mapper::Mapper(const MapperConfig& config) : config_(config), keyframes_(config.keyframes) {
+  config_.validate();
+}
+
+void Mapper::setExtrinsic(const SE3& T_B_C, bool known) {
+  if (system_) return;  // fixed for the running map
+  T_B_C_ = T_B_C;
+  has_extrinsic_ = true;
+  extrinsic_known_ = known;
+}
+
+OdometryInsertResult Mapper::addOdometry(const OdometrySample& sample) {
+  if (system_) return system_->addOdometry(sample);
+  // Before the map starts: kept (as long as the buffer would keep them) and
+  // handed to the system when it starts; checked then.
+  OdometryInsertResult r;
+  if (!early_odometry_.empty() && sample.t < early_odometry_.back().t - config_.system.odometry.time_jump_back_s) {
+    early_odometry_.clear();
+  }
+  early_odometry_.push_back(sample);
+  while (early_odometry_.front().t < sample.t - config_.system.odometry.buffer_length_s) {
+    early_odometry_.pop_front();
+  }
+  return r;
+}
+
+void Mapper::reset() {
+  if (system_) {
+    failures_base_ += system_->stats().failures;
+    recoveries_base_ += system_->stats().recoveries;
+    // The odometry received so far serves the next map's first frame (after
+    // time went back, the buffer holds only the new time line: it clears
+    // itself on a jump back).
+    const std::vector<OdometrySample> kept = system_->odometry().samples();
+    early_odometry_.assign(kept.begin(), kept.end());
+  }
+  system_.reset();
+  keyframes_.clear();
+  last_stamp_s_ = 0.0;
+  has_last_stamp_ = false;
+  odometry_wait_start_s_ = -1.0;
+  track_only_run_ = 0;
+  logged_state_ = TrackingState::kInitializing;
+  ++stats_.map_resets;
+}
+
+void Mapper::setFusionConfig(const FusionConfig& fusion) {
+  fusion.validate();
+  if (system_) system_->setFusionConfig(fusion);
+  config_.system.fusion = fusion;
+}
+
+bool Mapper::shouldUpdateMap(double backlog_s) const {
+  const SchedulingConfig& s = config_.scheduling;
+  return s.track_only_backlog_s <= 0.0 || backlog_s <= s.track_only_backlog_s ||
+         track_only_run_ >= s.max_track_only_frames;
+}
+
+bool Mapper::resetIfTimeWentBack(double stamp_s, MapperFrameResult* result) {
+  if (!has_last_stamp_ || stamp_s + config_.time_reset_back_s >= last_stamp_s_) return false;
+  const std::string what = "time went backwards from " + stamp(last_stamp_s_) + " to " + stamp(stamp_s) +
+                           " (e.g. a looping rosbag): map reset";
+  reset();
+  T_map_odom_ = SE3();  // a new session: the odometry restarts with the bag
+  result->map_reset = true;
+  result->events.push_back(event(MapperEvent::Level::kError, what));
+  return true;
+}
+
+void Mapper::reject(const std::string& why, MapperFrameResult* result) {
+  ++stats_.frames_rejected;
+  result->status = MapperFrameStatus::kRejected;
+  result->problem = why;
+}
+
+bool Mapper::startSystem(const MapperInput& in, MapperFrameResult* result) {
+  if (system_) {
+    if (in.camera.width != camera_.width || in.camera.height != camera_.height) {
+      reject("the camera changed size from " + camera_.toString() + " to " + in.camera.toString(), result);
+      return false;
+    }
+    if (in.camera_frame != camera_frame_) {
+      reject("the images' frame changed from '" + camera_frame_ + "' to '" + in.camera_frame + "'", result);
+      return false;
+    }
+    return true;
+  }
+  if (!has_extrinsic_) {
+    reject("no camera extrinsic (camera-to-base transform) to start the map with", result);
+    return false;
+  }
+  SlamSystemConfig c = config_.system;
+  c.slam.camera = in.camera;
+  try {
+    system_ = std::make_unique<SlamSystem>(c, T_B_C_);
+  } catch (const std::exception& e) {
+    reject(std::string("cannot start the SLAM system: ") + e.what(), result);
+    return false;
+  }
+  for (const OdometrySample& s : early_odometry_) system_->addOdometry(s);
+  early_odometry_.clear();
+  camera_ = in.camera;
+  camera_frame_ = in.camera_frame;
+  map_level_ = extrinsic_known_;
+  result->events.push_back(event(MapperEvent::Level::kInfo,
+                                 "SLAM started: camera " + in.camera.toString() +
+                                     (in.camera_frame.empty() ? "" : " in frame " + in.camera_frame) +
+                                     ", fusion mode " + toString(c.fusion.mode)));
+  return true;
+}
+
+bool Mapper::checkOdometry(const MapperInput& in, const OdometryQuery& q, MapperFrameResult* result) {
+  if (q.ok() || config_.system.fusion.mode == FusionMode::kVisual) return true;
+  const std::string why = std::string("no odometry at the image stamp (") + toString(q.status) + "): " + q.message +
+                          (in.odometry_problem.empty() ? "" : "; " + in.odometry_problem);
+  const double t = in.frame.timestamp_s;
+  if (!has_last_stamp_ && config_.require_odometry) {
+    // Start-up: the camera often streams before the base's first odometry.
+    if (odometry_wait_start_s_ < 0.0) odometry_wait_start_s_ = t;
+    if (t - odometry_wait_start_s_ <= config_.odometry_startup_wait_s) {
+      ++stats_.frames_waiting_for_odometry;
+      result->status = MapperFrameStatus::kWaitingForOdometry;
+      result->problem = "waiting for odometry before the first frame: " + why;
+      result->events.push_back(event(MapperEvent::Level::kWarning, result->problem, true));
+      return false;
+    }
+  }
+  if (config_.require_odometry) {
+    reject(why, result);
+    return false;
+  }
+  return true;  // tracked visually; the SlamSystem says so in its events
+}
+
+void Mapper::reportSystemEvents(const SystemFrameResult& r, MapperFrameResult* result) {
+  // A change of tracking state (lost, re-acquired) is always told; the events
+  // of other frames (odometry unavailable, every frame while it lasts) are
+  // throttled. One throttled channel for both would swallow a re-acquisition
+  // that comes soon after the failure.
+  const bool changed = r.state != logged_state_;
+  for (const std::string& e : r.events) {
+    const bool good = changed && r.state == TrackingState::kTracking;
+    result->events.push_back(event(good ? MapperEvent::Level::kInfo : MapperEvent::Level::kWarning, e, !changed));
+  }
+  logged_state_ = r.state;
+}
+
+MapperFrameResult Mapper::process(const MapperInput& in) {
+  MapperFrameResult result;
+  ++stats_.frames_in;
+  const double t = in.frame.timestamp_s;
+  if (!std::isfinite(t)) {
+    reject("image stamp " + stamp(t) + " is not a finite time", &result);
+    return result;
+  }
+  resetIfTimeWentBack(t, &result);
+  if (has_last_stamp_ && t <= last_stamp_s_) {
+    reject("image stamp " + stamp(t) + " is not after the last processed " + stamp(last_stamp_s_) +
+               " (time going backwards)",
+           &result);
+    return result;
+  }
+  const bool first = !system_ || !has_last_stamp_;
+  if (!startSystem(in, &result)) return result;
+  const OdometryQuery q = system_->odometry().poseAt(t);
+  if (!checkOdometry(in, q, &result)) return result;
+  result.odometry_at_frame = q.ok();
+  if (q.ok()) result.T_O_B = q.T_O_B;
+  if (first) {
+    // A new map continues from the current map -> odom correction (identity at the start).
+    T_map_W_ = T_map_odom_ * (q.ok() ? q.T_O_B : SE3()) * T_B_C_;
+    result.map_started = true;
+  }
+
+  const SystemFrameResult r = system_->processFrame(in.frame, in.update_map);
+  if (r.frame.rejected()) {
+    result.slam = r;
+    reject(r.frame.message, &result);
+    return result;
+  }
+  result.status = MapperFrameStatus::kProcessed;
+  result.slam = r;
+  reportSystemEvents(r, &result);
+  ++stats_.frames_processed;
+  if (in.update_map || first) {
+    track_only_run_ = 0;
+  } else {
+    ++track_only_run_;
+    ++stats_.frames_track_only;
+  }
+  stats_.failures = failures_base_ + system_->stats().failures;
+  stats_.recoveries = recoveries_base_ + system_->stats().recoveries;
+  last_stamp_s_ = t;
+  has_last_stamp_ = true;
+  odometry_wait_start_s_ = -1.0;
+  if (r.fused) result.keyframe_added = keyframes_.maybeAdd(r.T_W_C, camera_, in.frame.depth);
+  result.T_map_C = T_map_W_ * r.T_W_C;
+  if (q.ok()) {
+    // map -> odom such that map -> odom -> base equals the SLAM estimate.
+    T_map_odom_ = result.T_map_C * T_B_C_.inverse() * q.T_O_B.inverse();
+    result.T_map_odom = T_map_odom_;
+  }
+  return result;
+}
+
+MapSnapshot Mapper::snapshot(bool with_surfels, bool stable_only) const {
+  MapSnapshot s;
+  s.T_map_W = T_map_W_;
+  s.map_frame_is_level = map_level_;
+  s.keyframes = keyframes_.keyframes();  // shallow cv::Mat copies: stored keyframes are never written
+  if (!system_) return s;
+  const SurfelMapStats ms = system_->map().stats();
+  s.surfels_total = ms.active + ms.inactive;
+  if (with_surfels) s.surfels = copySurfels(system_->map(), stable_only);
+  s.trajectory_map.reserve(system_->trajectory().size());
+  for (const StampedPose& p : system_->trajectory()) s.trajectory_map.push_back({p.t, T_map_W_ * p.T});
+  return s;
+}
+
+void Mapper::addSummary(JsonObject* json) const {
+  json->add("mode", toString(config_.system.fusion.mode))
+      .add("frames_in", stats_.frames_in)
+      .add("frames_processed", stats_.frames_processed)
+      .add("frames_rejected", stats_.frames_rejected)
+      .add("frames_waiting_for_odometry", stats_.frames_waiting_for_odometry)
+      .add("frames_track_only", stats_.frames_track_only)
+      .add("frames_dropped", stats_.frames_dropped)
+      .add("failures", stats_.failures)
+      .add("recoveries", stats_.recoveries)
+      .add("map_resets", stats_.map_resets)
+      .add("keyframes", static_cast<unsigned long>(keyframes_.size()));
+  if (!system_) return;
+  const SlamSystemStats& st = system_->stats();
+  const SurfelMapStats ms = system_->map().stats();
+  json->add("frames_lost", st.frames_lost)
+      .add("frames_fused_at_odometry", st.frames_fused_at_odometry)
+      .add("frames_without_odometry", st.odometry_unavailable)
+      .add("odometry_events", st.odometry_events)
+      .add("floor_fits", st.floor_fits)
+      .add("surfels_active", static_cast<unsigned long>(ms.active))
+      .add("surfels_inactive", static_cast<unsigned long>(ms.inactive))
+      .add("surfels_stable_active", static_cast<unsigned long>(ms.stable_active))
+      .add("memory_mb", ms.memory_bytes / 1048576.0);
+}
+
+}  // namespace groundfusion
