@@ -1,5 +1,6 @@
 # Parameters of the groundfusion SLAM nodelet (private namespace).
-# Loaded by launch/slam.launch; every key is documented in README.md.
+# Loaded by launch/slam.launch; every key is documented in docs/nodes/slam.md.
+# The values here are the node's defaults (a test checks that they agree).
 
 # REP-105 frames.
 map_frame: map
@@ -17,12 +18,10 @@ tf_wait_s: 0.1
 # calibration YAML path (see calibration/).
 extrinsic_source: tf
 
-# Fusion of the base odometry with the visual estimate (DESIGN.md 2.4).
-fusion_mode: adaptive     # visual | odometry | fixed | adaptive | tight
-balance_scale: 200.0      # s: weight a = clamp(s * d, weight_min, weight_max); as config/fusion.yaml (these override it)
-fixed_weight: 0.35        # a in the fixed mode
-weight_min: 0.1
-weight_max: 0.8
+# The fusion of the base odometry with the visual estimate (fusion_mode,
+# balance_scale, fixed_weight, weight_min, weight_max) is configured in
+# config/fusion.yaml (~fusion_config); ROS parameters of those names, given by
+# a launch file or dynamic_reconfigure, override it.
 
 # In a fused mode, a frame without odometry at its stamp: skipped with an error
 # (true) or tracked visually with a warning (false).

@@ -9,18 +9,18 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
-  groundfusion_core groundfusion_ros roscpp sensor_msgs nav_msgs std_msgs std_srvs geometry_msgs
+  groundfusion_core groundfusion_ros_common roscpp sensor_msgs nav_msgs std_msgs std_srvs geometry_msgs
   message_filters tf2_ros)
 
 catkin_package(
-  CATKIN_DEPENDS groundfusion_core groundfusion_ros roscpp sensor_msgs nav_msgs std_msgs std_srvs
+  CATKIN_DEPENDS groundfusion_core groundfusion_ros_common roscpp sensor_msgs nav_msgs std_msgs std_srvs
     geometry_msgs message_filters tf2_ros
 )
 
 include_directories(${catkin_INCLUDE_DIRS})
 
 # The node is thin: parameters to the core's config structs, messages to core
-# types (groundfusion_ros's conversions), the result to a YAML file and TF.
+# types (groundfusion_ros_common's conversions), the result to a YAML file and TF.
 add_executable(calibration_node src/calibration_node.cc)
 target_link_libraries(calibration_node ${catkin_LIBRARIES})
 add_dependencies(calibration_node ${catkin_EXPORTED_TARGETS})

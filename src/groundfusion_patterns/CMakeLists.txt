@@ -9,11 +9,11 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
-  groundfusion_core groundfusion_msgs groundfusion_ros roscpp sensor_msgs nav_msgs geometry_msgs
+  groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp sensor_msgs nav_msgs geometry_msgs
   std_msgs std_srvs)
 
 catkin_package(
-  CATKIN_DEPENDS groundfusion_core groundfusion_msgs groundfusion_ros roscpp sensor_msgs nav_msgs
+  CATKIN_DEPENDS groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp sensor_msgs nav_msgs
     geometry_msgs std_msgs std_srvs
 )
 

@@ -15,7 +15,7 @@
   <buildtool_depend>catkin</buildtool_depend>
   <depend>groundfusion_core</depend>
   <depend>groundfusion_msgs</depend>
-  <depend>groundfusion_ros</depend>
+  <depend>groundfusion_ros_common</depend>
   <depend>roscpp</depend>
   <depend>sensor_msgs</depend>
   <depend>nav_msgs</depend>

@@ -9,29 +9,33 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
-  groundfusion_core groundfusion_msgs roscpp nodelet pluginlib diagnostic_msgs std_msgs std_srvs
+  groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs std_msgs std_srvs
   sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters tf2_ros dynamic_reconfigure)
 find_package(octomap REQUIRED)
 
 # The fusion parameters on dynamic_reconfigure (Python generator, Debian's
 # python3-dynamic-reconfigure): generates groundfusion_ros/SlamFusionConfig.h.
+# Its defaults are read from config/fusion.yaml: regenerate when that changes.
 generate_dynamic_reconfigure_options(cfg/SlamFusion.cfg)
+add_custom_command(OUTPUT ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_INCLUDE_DESTINATION}/SlamFusionConfig.h APPEND
+  DEPENDS ${PROJECT_SOURCE_DIR}/../../config/fusion.yaml)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES groundfusion_ros_params groundfusion_map_outputs groundfusion_slam_nodelet
-  CATKIN_DEPENDS groundfusion_core groundfusion_msgs roscpp nodelet pluginlib diagnostic_msgs std_msgs
+  CATKIN_DEPENDS groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs std_msgs
     std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters tf2_ros
     dynamic_reconfigure
 )
 
 include_directories(include ${catkin_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 
-# Parameter loading (ROS params -> config structs), shared by nodelets and tests.
-add_library(groundfusion_ros_params src/ros_params.cc src/conversions.cc)
+# The SLAM node's parameters (ROS params -> MapperConfig), its health and diagnostics.
+add_library(groundfusion_ros_params src/ros_params.cc src/slam_status.cc)
 target_link_libraries(groundfusion_ros_params ${catkin_LIBRARIES})
+add_dependencies(groundfusion_ros_params ${catkin_EXPORTED_TARGETS} ${PROJECT_NAME}_gencfg)
 
-# Map outputs from a snapshot: cloud, markers, grid, save to a directory.
+# Map messages from a snapshot: cloud, markers, grid.
 add_library(groundfusion_map_outputs src/map_outputs.cc)
 target_link_libraries(groundfusion_map_outputs ${catkin_LIBRARIES} ${OCTOMAP_LIBRARIES})
 add_dependencies(groundfusion_map_outputs ${catkin_EXPORTED_TARGETS})
@@ -67,9 +71,7 @@ if(CATKIN_ENABLE_TESTING)
   # Parameter mapping: every shipped config loads; bad values are refused by name.
   add_rostest_gtest(ros_params_test test/ros_params.test test/ros_params_test.cc)
   target_link_libraries(ros_params_test groundfusion_ros_params ${catkin_LIBRARIES})
-  catkin_add_gtest(conversions_test test/conversions_test.cc)
-  target_link_libraries(conversions_test groundfusion_ros_params ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
-  # Cloud / markers / grid messages and the all-or-nothing save.
+  # Cloud / markers / grid messages.
   catkin_add_gtest(map_outputs_test test/map_outputs_test.cc)
   target_link_libraries(map_outputs_test groundfusion_map_outputs ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
   # The nodelet loads in a manager, reads config/slam.yaml and unloads cleanly.
@@ -79,6 +81,8 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/slam_sim.test DEPENDENCIES groundfusion_slam_nodelet evaluate_octomap)
   # Bad input on every topic, services, dynamic_reconfigure, the standalone node.
   add_rostest(test/slam_bad_input.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
+  # run_dataset and the nodelet on the same frames: same trajectory, same OctoMap.
+  add_rostest(test/mapper_equivalence.test DEPENDENCIES groundfusion_slam_nodelet)
   # launch/replay.launch with a rosbag written by tum_player.py --to-bag.
   add_rostest(test/replay_bag.test DEPENDENCIES groundfusion_slam_nodelet)
   # launch/robot.launch with the simulator standing in for the robot's drivers.

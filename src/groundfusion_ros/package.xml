@@ -13,6 +13,7 @@
   <buildtool_depend>catkin</buildtool_depend>
   <depend>groundfusion_core</depend>
   <depend>groundfusion_msgs</depend>
+  <depend>groundfusion_ros_common</depend>
   <depend>roscpp</depend>
   <depend>nodelet</depend>
   <depend>pluginlib</depend>

@@ -94,7 +94,7 @@ endif()
 # The live simulator node: thin over Simulator, speaking the Kobuki and OpenNI2
 # topics. Finding catkin again with the ROS components only affects what follows.
 find_package(catkin REQUIRED COMPONENTS
-  groundfusion_core groundfusion_msgs roscpp nav_msgs sensor_msgs geometry_msgs
+  groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nav_msgs sensor_msgs geometry_msgs
   rosgraph_msgs tf2_ros visualization_msgs std_msgs)
 add_executable(sim_node ros/sim_node.cc)
 target_include_directories(sim_node PRIVATE ${catkin_INCLUDE_DIRS})

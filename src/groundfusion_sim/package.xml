@@ -24,6 +24,7 @@
   <depend>liboctomap-dev</depend>
   <depend>eigen</depend>
   <depend>groundfusion_msgs</depend>
+  <depend>groundfusion_ros_common</depend>
   <depend>roscpp</depend>
   <depend>nav_msgs</depend>
   <depend>sensor_msgs</depend>

@@ -36,8 +36,8 @@
 #include "groundfusion_core/calibration/extrinsic_calibration.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_core/odometry/odometry_buffer.h"
-#include "groundfusion_ros/conversions.h"
-#include "groundfusion_ros/ros_params.h"
+#include "groundfusion_ros_common/conversions.h"
+#include "groundfusion_ros_common/param_reader.h"
 
 namespace gf = groundfusion;
 

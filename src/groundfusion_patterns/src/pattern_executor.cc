@@ -28,8 +28,8 @@
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_msgs/BumperEvent.h"
 #include "groundfusion_msgs/CliffEvent.h"
-#include "groundfusion_ros/conversions.h"
-#include "groundfusion_ros/ros_params.h"
+#include "groundfusion_ros_common/conversions.h"
+#include "groundfusion_ros_common/param_reader.h"
 
 namespace gf = groundfusion;
 

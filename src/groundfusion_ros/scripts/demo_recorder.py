@@ -220,7 +220,15 @@ class Recorder(object):
             'realtime_factor_achieved': ((span[1][1] - span[0][1]) / (span[1][0] - span[0][0])
                                          if span[0] and span[1][0] > span[0][0] else None),
         }
-        write_atomic(os.path.join(self.out_dir, 'summary.json'), json.dumps(summary, indent=2) + '\n')
+        # The map's own summary (written by save_map) with the run's figures added.
+        saved = os.path.join(self.out_dir, 'summary.json')
+        if res.success and os.path.exists(saved):
+            try:
+                with open(saved) as f:
+                    summary = {**json.load(f), **summary}
+            except (OSError, ValueError) as e:
+                rospy.logwarn('demo_recorder: cannot read the map summary %s (%s); writing the run\'s alone', saved, e)
+        write_atomic(saved, json.dumps(summary, indent=2) + '\n')
         if not res.success:
             rospy.logerr('demo_recorder: save failed: %s', res.message)
         rospy.loginfo('demo_recorder: %s', res.message)

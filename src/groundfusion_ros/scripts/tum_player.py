@@ -10,7 +10,11 @@ when the dataset has odometry.txt, odom -> base_footprint at every sample.
 Without odometry.txt, run the nodelet with fusion_mode:=visual.
 
 Parameters (~): dataset (required, folder), rate (real-time factor, > 0,
-default 1.0), start_time_s (stamp offset when the dataset's stamps are
+default 1.0), lockstep_topic (a groundfusion_msgs/TrackingHealth topic, e.g.
+/slam/health: each frame is published only once the previous one's health
+came, as fast as the SLAM takes them, so that none waits or is dropped and the
+run does not depend on the machine's speed; rate is then ignored; default ''),
+lockstep_timeout_s (wall seconds to wait for a health, default 30), start_time_s (stamp offset when the dataset's stamps are
 small, default 0: the dataset's own stamps), loop (bool: replay from the
 start, time then goes backwards as with a looping rosbag), camera_frame,
 base_frame, odom_frame. Depth PNGs are converted to metres with the
@@ -31,6 +35,7 @@ warning."""
 import argparse
 import os
 import sys
+import threading
 import time
 
 import numpy as np
@@ -194,7 +199,8 @@ class Dataset:
                 log_error('%s is %s, expected a 16-bit single-channel image of %dx%d; frame skipped'
                           % (depth_file, d.shape, colour.shape[1], colour.shape[0]))
                 continue
-            dm = (d.astype(np.float32) / self.scale)
+            # As run_dataset converts it (OpenCV's convertTo: float32 times the float32 reciprocal).
+            dm = d.astype(np.float32) * np.float32(1.0 / self.scale)
             img = Image(height=colour.shape[0], width=colour.shape[1], encoding='rgb8', step=colour.shape[1] * 3,
                         data=colour.tobytes())
             img.header.stamp, img.header.frame_id = stamp, camera_frame
@@ -203,6 +209,32 @@ class Dataset:
             dimg.header.stamp, dimg.header.frame_id = stamp, camera_frame
             info.header.stamp = stamp
             yield stamp, 'frame', (img, dimg, info)
+
+
+class Lockstep:
+    """The stamps of the health messages a SLAM node published for its frames."""
+
+    def __init__(self, topic):
+        from groundfusion_msgs.msg import TrackingHealth  # only this mode needs the messages
+        self.cv = threading.Condition()
+        self.stamps = set()
+        self.sub = rospy.Subscriber(topic, TrackingHealth, self.on_health, queue_size=50)
+
+    def on_health(self, msg):
+        with self.cv:
+            self.stamps.add(msg.header.stamp)
+            self.cv.notify_all()
+
+    def wait(self, stamp, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        with self.cv:
+            while stamp not in self.stamps and not rospy.is_shutdown():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self.cv.wait(min(left, 0.1))
+            self.stamps.discard(stamp)
+            return True
 
 
 RGB_TOPIC, DEPTH_TOPIC, INFO_TOPIC = ('/camera/rgb/image_raw', '/camera/depth_registered/image_raw',
@@ -253,8 +285,13 @@ def play():
     camera_frame = rospy.get_param('~camera_frame', 'camera_rgb_optical_frame')
     base_frame = rospy.get_param('~base_frame', 'base_footprint')
     odom_frame = rospy.get_param('~odom_frame', 'odom')
+    lockstep_topic = rospy.get_param('~lockstep_topic', '')
+    lockstep_timeout_s = float(rospy.get_param('~lockstep_timeout_s', 30.0))
     if not rate > 0.0:
         fail('~rate must be > 0, got %r' % rate)
+    if not lockstep_timeout_s > 0.0:
+        fail('~lockstep_timeout_s must be > 0, got %r' % lockstep_timeout_s)
+    answered = Lockstep(lockstep_topic) if lockstep_topic else None
     ds = Dataset(dataset)
     offset = ds.usable_offset(offset, rospy.logwarn)
     rospy.loginfo('tum_player: %d frames from %s at %.2fx real time%s', len(ds.pairs), dataset, rate,
@@ -266,6 +303,15 @@ def play():
     static_tf = tf2_ros.StaticTransformBroadcaster()
     tf_pub = tf2_ros.TransformBroadcaster()
     time.sleep(0.5)  # let subscribers connect
+    if answered is not None:
+        # In lockstep every frame must reach the SLAM: wait for it to subscribe.
+        deadline = time.monotonic() + lockstep_timeout_s
+        while (min(p.get_num_connections() for p in (rgb_pub, depth_pub, info_pub)) == 0 or
+               answered.sub.get_num_connections() == 0) and not rospy.is_shutdown():
+            if time.monotonic() > deadline:
+                fail('lockstep: nothing subscribed to the images or published %s within %.0f s'
+                     % (lockstep_topic, lockstep_timeout_s))
+            time.sleep(0.05)
     while not rospy.is_shutdown():
         clock_pub.publish(Clock(clock=rospy.Time.from_sec(ds.t0 + offset)))
         static_tf.sendTransform(transform(rospy.Time.from_sec(ds.t0 + offset), base_frame, camera_frame,
@@ -276,9 +322,10 @@ def play():
             if kind == 'odom':
                 tf_pub.sendTransform(payload)
                 continue
-            due = wall0 + (stamp.to_sec() - offset - ds.t0) / rate
-            while time.monotonic() < due and not rospy.is_shutdown():
-                time.sleep(min(0.005, due - time.monotonic()) if due > time.monotonic() else 0)
+            if answered is None:
+                due = wall0 + (stamp.to_sec() - offset - ds.t0) / rate
+                while time.monotonic() < due and not rospy.is_shutdown():
+                    time.sleep(min(0.005, due - time.monotonic()) if due > time.monotonic() else 0)
             if rospy.is_shutdown():
                 return
             clock_pub.publish(Clock(clock=stamp))
@@ -286,6 +333,9 @@ def play():
             rgb_pub.publish(img)
             depth_pub.publish(dimg)
             info_pub.publish(info)
+            if answered is not None and not answered.wait(stamp, lockstep_timeout_s):
+                rospy.logerr('tum_player: no health on %s for the frame at %.6f within %.0f s; going on',
+                             lockstep_topic, stamp.to_sec(), lockstep_timeout_s)
         if not loop:
             break
     rospy.loginfo('tum_player: done')

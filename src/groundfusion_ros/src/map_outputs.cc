@@ -1,26 +1,19 @@
 #include "groundfusion_ros/map_outputs.h"
 
 #include <sensor_msgs/PointField.h>
-#include <stdlib.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <map>
 #include <Eigen/Geometry>
-#include <sstream>
-#include <system_error>
 #include <unordered_map>
 #include <vector>
 
-#include "groundfusion_core/io/atomic_file.h"
 
 namespace groundfusion_ros {
 
 namespace gf = groundfusion;
-namespace fs = std::filesystem;
 
 namespace {
 
@@ -31,11 +24,6 @@ void addField(sensor_msgs::PointCloud2* cloud, const std::string& name, uint32_t
   f.datatype = sensor_msgs::PointField::FLOAT32;
   f.count = 1;
   cloud->fields.push_back(f);
-}
-
-template <typename T>
-void put(std::string* out, const T& v) {
-  out->append(reinterpret_cast<const char*>(&v), sizeof(T));
 }
 
 // Height colour map: blue (low) -> cyan -> green -> yellow -> red (high).
@@ -73,15 +61,15 @@ std::vector<CloudPoint> voxelPoints(const MapSnapshot& s, double voxel_m) {
   };
   std::unordered_map<uint64_t, size_t> index;
   std::vector<Sum> sums;
-  index.reserve(s.positions_W.size() / 4 + 1);
+  index.reserve(s.surfels.positions_W.size() / 4 + 1);
   const double inv = 1.0 / voxel_m;
   // 21 bits a coordinate (wrapping): +-10 km at 1 cm.
   auto cell = [inv](float v) {
     return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv))) & 0x1FFFFFu;
   };
-  for (size_t i = 0; i < s.positions_W.size(); ++i) {
-    const Eigen::Vector3f p = R * s.positions_W[i] + t;
-    const Eigen::Vector3f n = R * s.normals_W[i];
+  for (size_t i = 0; i < s.surfels.positions_W.size(); ++i) {
+    const Eigen::Vector3f p = R * s.surfels.positions_W[i] + t;
+    const Eigen::Vector3f n = R * s.surfels.normals_W[i];
     const uint64_t key = (cell(p.x()) << 42) | (cell(p.y()) << 21) | cell(p.z());
     auto [it, added] = index.emplace(key, sums.size());
     if (added) {
@@ -91,7 +79,7 @@ std::vector<CloudPoint> voxelPoints(const MapSnapshot& s, double voxel_m) {
     Sum& sum = sums[it->second];
     sum.p += p.cast<double>();
     sum.n += n.cast<double>();
-    sum.rgb += Eigen::Vector3d(s.colours[i][0], s.colours[i][1], s.colours[i][2]);
+    sum.rgb += Eigen::Vector3d(s.surfels.colours[i][0], s.surfels.colours[i][1], s.surfels.colours[i][2]);
     ++sum.count;
   }
   out.reserve(sums.size());
@@ -124,7 +112,7 @@ sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& 
   addField(&cloud, "normal_z", 24);
   cloud.point_step = 28;
   cloud.height = 1;
-  cloud.width = static_cast<uint32_t>(voxels ? points.size() : s.positions_W.size());
+  cloud.width = static_cast<uint32_t>(voxels ? points.size() : s.surfels.positions_W.size());
   cloud.row_step = cloud.point_step * cloud.width;
   cloud.is_bigendian = false;
   cloud.is_dense = true;
@@ -140,38 +128,11 @@ sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& 
   } else {  // every surfel, straight into the message
     const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
     const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
-    for (size_t i = 0; i < s.positions_W.size(); ++i) {
-      put(i, R * s.positions_W[i] + t, R * s.normals_W[i], s.colours[i]);
+    for (size_t i = 0; i < s.surfels.positions_W.size(); ++i) {
+      put(i, R * s.surfels.positions_W[i] + t, R * s.surfels.normals_W[i], s.surfels.colours[i]);
     }
   }
   return cloud;
-}
-
-std::string formatPly(const MapSnapshot& s) {
-  std::ostringstream header;
-  header << "ply\nformat binary_little_endian 1.0\n"
-         << "comment groundfusion stable surfels in the ROS map frame\n"
-         << "element vertex " << s.positions_W.size() << "\n"
-         << "property float x\nproperty float y\nproperty float z\n"
-         << "property float nx\nproperty float ny\nproperty float nz\n"
-         << "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
-  std::string out = header.str();
-  out.reserve(out.size() + s.positions_W.size() * 27);
-  const Eigen::Matrix3f R = s.T_map_W.rotation().cast<float>();
-  const Eigen::Vector3f t = s.T_map_W.translation().cast<float>();
-  for (size_t i = 0; i < s.positions_W.size(); ++i) {
-    const Eigen::Vector3f p = R * s.positions_W[i] + t;
-    const Eigen::Vector3f n = R * s.normals_W[i];
-    for (int k = 0; k < 3; ++k) put(&out, p[k]);
-    for (int k = 0; k < 3; ++k) put(&out, n[k]);
-    for (int k = 0; k < 3; ++k) put(&out, s.colours[i][k]);
-  }
-  return out;
-}
-
-std::unique_ptr<octomap::OcTree> buildMapOctoMap(const MapSnapshot& s, const gf::OctoMapConfig& config,
-                                                 gf::OctoMapStats* stats) {
-  return gf::buildOctoMap(s.positions_W, s.keyframes, s.T_map_W, config, stats);
 }
 
 visualization_msgs::MarkerArray octomapMarkers(const octomap::OcTree& tree, const std::string& frame_id,
@@ -224,84 +185,6 @@ nav_msgs::OccupancyGrid toOccupancyGridMsg(const gf::OccupancyGrid2D& grid, cons
   msg.info.origin.orientation.w = 1.0;
   msg.data = grid.data;
   return msg;
-}
-
-FloorFit fitFloor(const MapSnapshot& s, double floor_z_m) {
-  return gf::fitMapFloor(s.positions_W, s.normals_W, s.T_map_W, floor_z_m);
-}
-
-MapSnapshot levelled(const MapSnapshot& s, const FloorFit& fit) {
-  MapSnapshot out = s;
-  if (fit.ok) out.T_map_W = fit.T_level_map * s.T_map_W;
-  return out;
-}
-
-SaveResult saveMapFiles(const std::string& directory, const MapSnapshot& s,
-                        const gf::OctoMapConfig& octomap_config,
-                        const gf::OccupancyGridConfig& grid_config) {
-  SaveResult result;
-  if (directory.empty()) {
-    result.message = "save_map: the request's directory is empty";
-    return result;
-  }
-  std::error_code ec;
-  const fs::path dir = fs::absolute(fs::path(directory), ec);
-  if (ec) {
-    result.message = "save_map: bad directory '" + directory + "': " + ec.message();
-    return result;
-  }
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir)) {
-    result.message = "save_map: cannot create directory " + dir.string() + ": " +
-                     (ec ? ec.message() : std::string("exists and is not a directory"));
-    return result;
-  }
-  std::string tmpl = (dir / ".groundfusion_save.XXXXXX").string();
-  if (mkdtemp(tmpl.data()) == nullptr) {
-    result.message = "save_map: cannot write to " + dir.string() + ": " + std::strerror(errno);
-    return result;
-  }
-  const fs::path tmp(tmpl);
-  const std::vector<std::string> names{"map.ply", "map.bt", "map.pgm", "map.yaml", "trajectory.txt"};
-  try {
-    gf::writeFileAtomically((tmp / "map.ply").string(), formatPly(s));
-    gf::OctoMapStats stats;
-    const std::unique_ptr<octomap::OcTree> tree = buildMapOctoMap(s, octomap_config, &stats);
-    gf::writeOctoMapBinary(*tree, (tmp / "map.bt").string());
-    const FloorFit floor = fitFloor(s, grid_config.floor_z_m);
-    // The grid of the floor-levelled voxels (no second tree, no copy of the surfels).
-    const gf::OccupancyGrid2D grid =
-        floor.ok ? gf::projectToGrid(gf::classifyVoxels(s.positions_W, s.keyframes, floor.T_level_map * s.T_map_W,
-                                                        octomap_config),
-                                     grid_config)
-                 : gf::projectToGrid(*tree, grid_config);
-    gf::writeMapServerFiles(grid, (tmp / "map").string());
-    gf::writeTrajectoryTum((tmp / "trajectory.txt").string(), s.trajectory_map,
-                           "groundfusion camera poses T_map_C: timestamp tx ty tz qx qy qz qw");
-    for (const std::string& n : names) {
-      fs::rename(tmp / n, dir / n);  // same filesystem: atomic per file
-      result.files.push_back((dir / n).string());
-    }
-    fs::remove_all(tmp, ec);
-    std::ostringstream msg;
-    msg << "saved to " << dir.string() << ": " << s.positions_W.size() << " stable surfels, "
-        << stats.occupied_leaves << " occupied / " << stats.free_leaves << " free OctoMap leaves at "
-        << octomap_config.resolution_m << " m, grid " << grid.width << "x" << grid.height << ", "
-        << s.trajectory_map.size() << " poses; grid levelled on the floor: "
-        << (floor.ok ? "tilt " + std::to_string(floor.tilt_deg) + " deg from " + std::to_string(floor.points) +
-                           " floor surfels"
-                     : std::string("no (too little floor)"));
-    result.success = true;
-    result.message = msg.str();
-  } catch (const std::exception& e) {
-    // Files already moved (a rename failing midway) are removed too: all or nothing.
-    for (const std::string& f : result.files) fs::remove(f, ec);
-    result.files.clear();
-    fs::remove_all(tmp, ec);
-    result.success = false;
-    result.message = std::string("save_map to ") + dir.string() + " failed: " + e.what();
-  }
-  return result;
 }
 
 }  // namespace groundfusion_ros

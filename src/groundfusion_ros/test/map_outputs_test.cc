@@ -1,6 +1,9 @@
 // Map outputs from a synthetic snapshot: a wall of surfels seen by two keyframes.
-// Cloud layout and values, markers, the grid message, and the all-or-nothing save.
+// Cloud layout and values, markers and the grid message (the files: the
+// core's map_export_test).
 #include "groundfusion_ros/map_outputs.h"
+
+#include "groundfusion_core/mapper/map_export.h"
 
 #include <gtest/gtest.h>
 #include <tuple>
@@ -27,9 +30,9 @@ MapSnapshot makeSnapshot() {
   for (double y = -1.0; y <= 1.0; y += 0.02) {
     for (double z = 0.0; z <= 1.5; z += 0.02) {
       const Eigen::Vector3d p_map(2.0, y, z);
-      s.positions_W.push_back((T_W_map * p_map).cast<float>());
-      s.normals_W.push_back((T_W_map.rotation() * Eigen::Vector3d(-1, 0, 0)).cast<float>());
-      s.colours.push_back({200, 100, 50});
+      s.surfels.positions_W.push_back((T_W_map * p_map).cast<float>());
+      s.surfels.normals_W.push_back((T_W_map.rotation() * Eigen::Vector3d(-1, 0, 0)).cast<float>());
+      s.surfels.colours.push_back({200, 100, 50});
     }
   }
   gf::PinholeCamera cam;
@@ -58,20 +61,14 @@ MapSnapshot makeSnapshot() {
     s.keyframes.push_back(kf);
     s.trajectory_map.push_back({10.0 + y0, T_map_C});
   }
-  s.surfels_total = s.positions_W.size();
+  s.surfels_total = s.surfels.positions_W.size();
   return s;
-}
-
-std::string makeTempDir() {
-  std::string t = (fs::temp_directory_path() / "map_outputs_test.XXXXXX").string();
-  EXPECT_NE(mkdtemp(t.data()), nullptr);
-  return t;
 }
 
 TEST(MapOutputsTest, PointCloudLayoutAndMapFrame) {
   const MapSnapshot s = makeSnapshot();
   const sensor_msgs::PointCloud2 c = toPointCloud2(s, "map", ros::Time(12.5));
-  ASSERT_EQ(c.width, s.positions_W.size());
+  ASSERT_EQ(c.width, s.surfels.positions_W.size());
   ASSERT_EQ(c.point_step, 28u);
   ASSERT_EQ(c.data.size(), 28u * c.width);
   ASSERT_EQ(c.fields.size(), 7u);
@@ -101,9 +98,9 @@ TEST(MapOutputsTest, PointCloudVoxelsAverageTheirSurfels) {
   for (int k = 0; k <= 100; ++k) {
     for (int j = 0; j <= 75; ++j) {
       const Eigen::Vector3d p_map(2.013, -0.987 + 0.02 * k, 0.011 + 0.02 * j);
-      s.positions_W.push_back((T_W_map * p_map).cast<float>());
-      s.normals_W.push_back((T_W_map.rotation() * Eigen::Vector3d(-1, 0, 0)).cast<float>());
-      s.colours.push_back({200, 100, 50});
+      s.surfels.positions_W.push_back((T_W_map * p_map).cast<float>());
+      s.surfels.normals_W.push_back((T_W_map.rotation() * Eigen::Vector3d(-1, 0, 0)).cast<float>());
+      s.surfels.colours.push_back({200, 100, 50});
     }
   }
   const sensor_msgs::PointCloud2 all = toPointCloud2(s, "map", ros::Time(1.0));
@@ -111,7 +108,7 @@ TEST(MapOutputsTest, PointCloudVoxelsAverageTheirSurfels) {
   // surfels' map coordinates, each one point inside its voxel.
   const double voxel = 0.05;
   std::set<std::tuple<int, int, int>> cells;
-  for (const Eigen::Vector3f& p_W : s.positions_W) {
+  for (const Eigen::Vector3f& p_W : s.surfels.positions_W) {
     const Eigen::Vector3d p = s.T_map_W * p_W.cast<double>();
     cells.insert({static_cast<int>(std::floor(p.x() / voxel)), static_cast<int>(std::floor(p.y() / voxel)),
                   static_cast<int>(std::floor(p.z() / voxel))});
@@ -141,7 +138,7 @@ TEST(MapOutputsTest, OctoMapMarkersAndGrid) {
   gf::OctoMapConfig oc;
   oc.ray_step_px = 2;
   gf::OctoMapStats stats;
-  const auto tree = buildMapOctoMap(s, oc, &stats);
+  const auto tree = gf::buildMapOctoMap(s, oc, &stats);
   ASSERT_GT(stats.occupied_leaves, 100u);
   ASSERT_GT(stats.free_leaves, 100u);
   // The wall is occupied at x = 2, in front of it free.
@@ -176,85 +173,6 @@ TEST(MapOutputsTest, OctoMapMarkersAndGrid) {
   };
   EXPECT_EQ(cell(2.01, 0.0), 100);
   EXPECT_EQ(cell(1.2, 0.0), 0);
-}
-
-TEST(MapOutputsTest, SaveWritesAllFiles) {
-  const MapSnapshot s = makeSnapshot();
-  const std::string dir = makeTempDir() + "/new/maps";  // created on save
-  const SaveResult r = saveMapFiles(dir, s, gf::OctoMapConfig(), gf::OccupancyGridConfig());
-  ASSERT_TRUE(r.success) << r.message;
-  EXPECT_EQ(r.files.size(), 5u);
-  for (const char* f : {"map.ply", "map.bt", "map.pgm", "map.yaml", "trajectory.txt"}) {
-    EXPECT_TRUE(fs::is_regular_file(fs::path(dir) / f)) << f;
-    EXPECT_GT(fs::file_size(fs::path(dir) / f), 0u) << f;
-  }
-  // Nothing else is left behind (the temporary folder is gone).
-  size_t entries = 0;
-  for (const auto& e : fs::directory_iterator(dir)) entries += e.is_regular_file() || e.is_directory();
-  EXPECT_EQ(entries, 5u);
-  const auto tree = gf::readOctoMapBinary(dir + "/map.bt");
-  EXPECT_TRUE(tree->isNodeOccupied(tree->search(2.01, 0.0, 0.7)));
-  std::ifstream ply(dir + "/map.ply");
-  std::string magic;
-  ply >> magic;
-  EXPECT_EQ(magic, "ply");
-  fs::remove_all(fs::path(dir).parent_path().parent_path());
-}
-
-TEST(MapOutputsTest, UnwritableDirectoryLeavesNothing) {
-  const MapSnapshot s = makeSnapshot();
-  const std::string base = makeTempDir();
-  // A regular file where a folder is expected: unwritable even for root.
-  std::ofstream(base + "/not_a_dir") << "x";
-  const SaveResult r = saveMapFiles(base + "/not_a_dir/maps", s, gf::OctoMapConfig(), gf::OccupancyGridConfig());
-  EXPECT_FALSE(r.success);
-  EXPECT_NE(r.message.find("not_a_dir"), std::string::npos) << r.message;
-  EXPECT_TRUE(r.files.empty());
-  size_t entries = 0;
-  for (const auto& e : fs::recursive_directory_iterator(base)) entries += e.exists();
-  EXPECT_EQ(entries, 1u);  // only the file we made
-  const SaveResult e = saveMapFiles("", s, gf::OctoMapConfig(), gf::OccupancyGridConfig());
-  EXPECT_FALSE(e.success);
-  EXPECT_NE(e.message.find("empty"), std::string::npos);
-  fs::remove_all(base);
-}
-
-TEST(MapOutputsTest, FloorFitLevelsATiltedFloor) {
-  // A floor tilted by 0.8 deg about x and 0.5 deg about y, 1 cm high, with a
-  // table top at 0.7 m that must not be taken for floor.
-  MapSnapshot s;
-  const double ax = 0.8 * M_PI / 180.0, ay = 0.5 * M_PI / 180.0;
-  const Eigen::Vector3d n = Eigen::Vector3d(-std::tan(ay), std::tan(ax), 1.0).normalized();
-  for (double x = -2.0; x <= 2.0; x += 0.05) {
-    for (double y = -2.0; y <= 2.0; y += 0.05) {
-      const double z = 0.01 + std::tan(ay) * x - std::tan(ax) * y;
-      s.positions_W.emplace_back(x, y, z);
-      s.normals_W.push_back(n.cast<float>());
-      s.colours.push_back({1, 2, 3});
-      if (std::abs(x) < 0.5 && std::abs(y) < 0.5) {
-        s.positions_W.emplace_back(x, y, 0.7);
-        s.normals_W.emplace_back(0.0f, 0.0f, 1.0f);
-        s.colours.push_back({1, 2, 3});
-      }
-    }
-  }
-  const FloorFit fit = fitFloor(s, 0.0);
-  ASSERT_TRUE(fit.ok);
-  EXPECT_NEAR(fit.tilt_deg, std::acos(n.z()) * 180.0 / M_PI, 1e-3);
-  EXPECT_GT(fit.points, 6000u);
-  const MapSnapshot l = levelled(s, fit);
-  for (const Eigen::Vector3d& p_map : {Eigen::Vector3d(-2.0, -2.0, 0.01 - 2 * std::tan(ay) + 2 * std::tan(ax)),
-                                      Eigen::Vector3d(2.0, 2.0, 0.01 + 2 * std::tan(ay) - 2 * std::tan(ax))}) {
-    EXPECT_NEAR((l.T_map_W * p_map).z(), 0.0, 1e-6);
-  }
-  // Too little floor: not ok, and levelled() leaves the frame alone.
-  MapSnapshot few = s;
-  few.positions_W.resize(100);
-  few.normals_W.resize(100);
-  few.colours.resize(100);
-  const FloorFit none = fitFloor(few, 0.0);
-  EXPECT_FALSE(none.ok);
-  EXPECT_TRUE(levelled(few, none).T_map_W.matrix().isApprox(few.T_map_W.matrix()));
 }
 
 }  // namespace

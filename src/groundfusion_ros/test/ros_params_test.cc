@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
+#include <algorithm>
+
 namespace groundfusion_ros {
 namespace {
 
@@ -13,29 +15,65 @@ ros::NodeHandle freshNamespace(const std::string& name) {
   return nh;
 }
 
-TEST(RosParamsTest, ShippedConfigLoads) {
+TEST(RosParamsTest, ShippedConfigLoadsAndStatesTheDefaults) {
   ros::NodeHandle nh("shipped");
-  ASSERT_TRUE(nh.hasParam("fusion_mode")) << "config/slam.yaml was not loaded by the .test file";
+  ASSERT_TRUE(nh.hasParam("map_frame")) << "config/slam.yaml was not loaded by the .test file";
   const SlamNodeConfig c = loadSlamNodeConfig(nh);
-  std::string mode;
-  nh.getParam("fusion_mode", mode);
-  EXPECT_EQ(c.fusion_mode, mode);
-  EXPECT_EQ(c.base_frame, "base_footprint");
+  EXPECT_EQ(c.ros.base_frame, "base_footprint");
   // Every key of the file is one the loader knows (no typo silently ignored).
-  XmlRpc::XmlRpcValue all;
-  ASSERT_TRUE(nh.getParam("", all));
-  const auto known = c.toKeyValues();
-  for (auto it = all.begin(); it != all.end(); ++it) {
-    bool found = false;
-    for (const auto& kv : known) found |= kv.first == it->first;
-    EXPECT_TRUE(found) << "config/slam.yaml has a key the loader ignores: " << it->first;
+  EXPECT_TRUE(c.unknown.empty()) << "config/slam.yaml has a key the loader ignores: " << c.unknown.front();
+  // The file documents the defaults, it does not restate them differently:
+  // every value it sets is the one the node has without it.
+  const SlamNodeConfig defaults = loadSlamNodeConfig(freshNamespace("shipped_defaults"));
+  ASSERT_EQ(c.effective.size(), defaults.effective.size());
+  for (size_t i = 0; i < c.effective.size(); ++i) {
+    EXPECT_EQ(c.effective[i], defaults.effective[i]) << "config/slam.yaml's " << c.effective[i].first
+                                                     << " differs from the default";
+  }
+  // The fusion weights live in config/fusion.yaml alone: a copy here would
+  // override that file (and did).
+  for (const char* key : {"fusion_mode", "balance_scale", "fixed_weight", "weight_min", "weight_max"}) {
+    EXPECT_FALSE(nh.hasParam(key)) << "config/slam.yaml sets " << key << ", which belongs to config/fusion.yaml";
   }
 }
 
-TEST(RosParamsTest, DefaultsWhenUnset) {
+TEST(RosParamsTest, WithoutParametersTheNodeRunsFusionYamlsWeights) {
+  // A node started with no parameter file at all.
   const SlamNodeConfig c = loadSlamNodeConfig(freshNamespace("defaults"));
-  EXPECT_EQ(c.map_frame, "map");
-  EXPECT_EQ(c.fusion_mode, "adaptive");
+  EXPECT_EQ(c.ros.map_frame, "map");
+  std::string fusion_yaml;
+  ASSERT_TRUE(ros::NodeHandle("~").getParam("fusion_yaml", fusion_yaml));
+  groundfusion::SlamSystemConfig shipped;
+  groundfusion::loadFusionConfig(fusion_yaml, &shipped);
+  const groundfusion::FusionConfig& f = c.mapper.system.fusion;
+  EXPECT_EQ(f.mode, shipped.fusion.mode);
+  EXPECT_EQ(f.balance_scale, shipped.fusion.balance_scale);
+  EXPECT_EQ(f.fixed_weight, shipped.fusion.fixed_weight);
+  EXPECT_EQ(f.weight_min, shipped.fusion.weight_min);
+  EXPECT_EQ(f.weight_max, shipped.fusion.weight_max);
+  EXPECT_EQ(f.planar_weight, shipped.fusion.planar_weight);
+  EXPECT_EQ(f.weak_weight, shipped.fusion.weak_weight);
+  EXPECT_EQ(f.interval_power, shipped.fusion.interval_power);
+  // The ROS parameters override the file, which overrides the core.
+  ros::NodeHandle nh = freshNamespace("override");
+  nh.setParam("fusion_config", fusion_yaml);
+  nh.setParam("fixed_weight", 0.6);
+  const SlamNodeConfig o = loadSlamNodeConfig(nh);
+  EXPECT_EQ(o.mapper.system.fusion.fixed_weight, 0.6);
+  EXPECT_EQ(o.mapper.system.fusion.weight_min, shipped.fusion.weight_min);
+}
+
+TEST(RosParamsTest, MisspeltParametersAreNamed) {
+  ros::NodeHandle nh = freshNamespace("misspelt");
+  nh.setParam("weight_mni", 0.2);
+  nh.setParam("keyframe_distance", 0.5);
+  nh.setParam("map_frame", "world");
+  const SlamNodeConfig c = loadSlamNodeConfig(nh);
+  EXPECT_EQ(c.unknown, (std::vector<std::string>{"keyframe_distance", "weight_mni"}));
+  EXPECT_EQ(c.ros.map_frame, "world");
+  const auto it = std::find(c.effective.begin(), c.effective.end(),
+                            std::pair<std::string, std::string>("map_frame", "world"));
+  EXPECT_NE(it, c.effective.end());
 }
 
 TEST(RosParamsTest, WrongTypeNamesParameter) {
@@ -53,7 +91,7 @@ TEST(RosParamsTest, WrongTypeNamesParameter) {
 TEST(RosParamsTest, IntAcceptedForDouble) {
   ros::NodeHandle nh = freshNamespace("int_double");
   nh.setParam("balance_scale", 2);
-  EXPECT_DOUBLE_EQ(loadSlamNodeConfig(nh).balance_scale, 2.0);
+  EXPECT_DOUBLE_EQ(loadSlamNodeConfig(nh).mapper.system.fusion.balance_scale, 2.0);
 }
 
 TEST(RosParamsTest, ContradictoryWeightsRefused) {

@@ -18,6 +18,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+import yaml
 from geometry_msgs.msg import TransformStamped
 from groundfusion_msgs.msg import TrackingHealth
 from groundfusion_msgs.srv import SaveMap, SetFusionMode
@@ -250,6 +251,20 @@ class BadInputTest(unittest.TestCase):
         # The standalone node runs the same nodelet with its own names.
         rospy.wait_for_service('/slam_standalone/save_map', timeout=20.0)
         rospy.wait_for_service('/slam_standalone/set_fusion_mode', timeout=5.0)
+        self.check_defaults_are_fusion_yamls()
+
+    def check_defaults_are_fusion_yamls(self):
+        # The standalone node was started without any parameter file: it runs
+        # config/fusion.yaml's fusion, and so do dynamic_reconfigure's defaults.
+        from groundfusion_ros.cfg import SlamFusionConfig
+        with open(rospy.get_param('~fusion_yaml')) as f:
+            shipped = yaml.safe_load(f)['fusion']
+        live = dynamic_reconfigure.client.Client('/slam_standalone', timeout=10.0).get_configuration(timeout=5.0)
+        for key, name in (('fusion_mode', 'mode'), ('balance_scale', 'balance_scale'),
+                          ('fixed_weight', 'fixed_weight'), ('weight_min', 'weight_min'),
+                          ('weight_max', 'weight_max'), ('planar_weight', 'planar_weight')):
+            self.assertEqual(live[key], shipped[name], key)
+            self.assertEqual(SlamFusionConfig.defaults[key], shipped[name], key)
 
     def check_services(self):
         # Save to an unwritable directory: an error in the response, no file.
@@ -266,7 +281,7 @@ class BadInputTest(unittest.TestCase):
             res = save(os.path.join(tmp, 'ok'))
             self.assertTrue(res.success, res.message)
             self.assertEqual(sorted(os.listdir(os.path.join(tmp, 'ok'))),
-                             ['map.bt', 'map.pgm', 'map.ply', 'map.yaml', 'trajectory.txt'])
+                             ['map.bt', 'map.pgm', 'map.ply', 'map.yaml', 'summary.json', 'trajectory.txt'])
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
 

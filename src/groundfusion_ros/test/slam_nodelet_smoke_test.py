@@ -35,9 +35,10 @@ class SlamNodeletSmokeTest(unittest.TestCase):
         self.assertEqual(status.level, DiagnosticStatus.OK, status.message)
         values = {kv.key: kv.value for kv in status.values}
         expected = rospy.get_param('~expected')
-        for key in ('fusion_mode', 'map_frame', 'odom_frame', 'base_frame',
-                    'extrinsic_source'):
+        for key in ('map_frame', 'odom_frame', 'base_frame', 'extrinsic_source'):
             self.assertEqual(values[key], str(expected[key]), key)
+        # The fusion parameters are config/fusion.yaml's (the core's defaults).
+        self.assertEqual(values['fusion_mode'], 'adaptive')
         # The launch file overrides one value: the nodelet must report the override.
         self.assertEqual(float(values['diagnostics_period_s']), 0.2)
 

@@ -137,7 +137,7 @@ class SlamSimTest(unittest.TestCase):
         out = os.path.join(tmp, 'map')
         res = rospy.ServiceProxy('/slam/save_map', SaveMap)(out)
         self.assertTrue(res.success, res.message)
-        names = ('map.ply', 'map.bt', 'map.pgm', 'map.yaml', 'trajectory.txt')
+        names = ('map.ply', 'map.bt', 'map.pgm', 'map.yaml', 'trajectory.txt', 'summary.json')
         for n in names:
             self.assertGreater(os.path.getsize(os.path.join(out, n)), 0, n)
         self.assertEqual(sorted(os.listdir(out)), sorted(names))

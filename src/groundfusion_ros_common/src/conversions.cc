@@ -1,4 +1,4 @@
-#include "groundfusion_ros/conversions.h"
+#include "groundfusion_ros_common/conversions.h"
 
 #include <cmath>
 #include <cstring>

@@ -18,6 +18,8 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include "groundfusion_msgs/BumperEvent.h"
+#include "groundfusion_ros_common/conversions.h"
+#include "groundfusion_ros_common/param_reader.h"
 #include "groundfusion_sim/scene_mesh.h"
 
 namespace groundfusion {
@@ -25,26 +27,13 @@ namespace sim {
 
 namespace {
 
-geometry_msgs::Pose toPose(const SE3& T) {
-  geometry_msgs::Pose p;
-  p.position.x = T.translation().x();
-  p.position.y = T.translation().y();
-  p.position.z = T.translation().z();
-  const Eigen::Quaterniond q = T.quaternion();
-  p.orientation.w = q.w();
-  p.orientation.x = q.x();
-  p.orientation.y = q.y();
-  p.orientation.z = q.z();
-  return p;
-}
-
 geometry_msgs::TransformStamped toTransform(const SE3& T, const ros::Time& stamp,
                                             const std::string& parent, const std::string& child) {
   geometry_msgs::TransformStamped tf;
   tf.header.stamp = stamp;
   tf.header.frame_id = parent;
   tf.child_frame_id = child;
-  const geometry_msgs::Pose p = toPose(T);
+  const geometry_msgs::Pose p = groundfusion_ros::toPose(T);
   tf.transform.translation.x = p.position.x;
   tf.transform.translation.y = p.position.y;
   tf.transform.translation.z = p.position.z;
@@ -57,36 +46,29 @@ bool fileExists(const std::string& path) {
   return stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
 }
 
-template <typename T>
-void readParam(const ros::NodeHandle& pnh, const std::string& name, T& value) {
-  if (!pnh.hasParam(name)) return;
-  if (!pnh.getParam(name, value)) {
-    throw std::invalid_argument("parameter " + pnh.resolveName(name) + " has the wrong type");
-  }
-}
-
 }  // namespace
 
 SimNodeConfig SimNodeConfig::load(const ros::NodeHandle& pnh) {
   SimNodeConfig c;
-  readParam(pnh, "scenario", c.scenario);
-  readParam(pnh, "world", c.world);
-  readParam(pnh, "realtime_factor", c.realtime_factor);
-  readParam(pnh, "max_lag_s", c.max_lag_s);
-  readParam(pnh, "drive_script", c.drive_script);
-  readParam(pnh, "shutdown_when_done", c.shutdown_when_done);
-  readParam(pnh, "cmd_timeout_s", c.cmd_timeout_s);
-  readParam(pnh, "start_time_s", c.start_time_s);
-  readParam(pnh, "duration_s", c.duration_s);
-  readParam(pnh, "depth_encoding", c.depth_encoding);
-  readParam(pnh, "camera_tf", c.camera_tf);
-  readParam(pnh, "path_publish_period_s", c.path_publish_period_s);
-  readParam(pnh, "odom_frame", c.odom_frame);
-  readParam(pnh, "base_frame", c.base_frame);
-  readParam(pnh, "camera_link_frame", c.camera_link_frame);
-  readParam(pnh, "optical_frame", c.optical_frame);
-  readParam(pnh, "gt_world_frame", c.gt_world_frame);
-  readParam(pnh, "gt_base_frame", c.gt_base_frame);
+  groundfusion_ros::ParamReader r(pnh);
+  r.get("scenario", c.scenario);
+  r.get("world", c.world);
+  r.get("realtime_factor", c.realtime_factor);
+  r.get("max_lag_s", c.max_lag_s);
+  r.get("drive_script", c.drive_script);
+  r.get("shutdown_when_done", c.shutdown_when_done);
+  r.get("cmd_timeout_s", c.cmd_timeout_s);
+  r.get("start_time_s", c.start_time_s);
+  r.get("duration_s", c.duration_s);
+  r.get("depth_encoding", c.depth_encoding);
+  r.get("camera_tf", c.camera_tf);
+  r.get("path_publish_period_s", c.path_publish_period_s);
+  r.get("odom_frame", c.odom_frame);
+  r.get("base_frame", c.base_frame);
+  r.get("camera_link_frame", c.camera_link_frame);
+  r.get("optical_frame", c.optical_frame);
+  r.get("gt_world_frame", c.gt_world_frame);
+  r.get("gt_base_frame", c.gt_base_frame);
 
   auto bad = [&](const std::string& name, const std::string& why) {
     throw std::invalid_argument("parameter " + pnh.resolveName(name) + ": " + why);
@@ -221,7 +203,7 @@ void SimNode::publishOdometry(const ros::Time& stamp) {
   msg.header.stamp = stamp;
   msg.header.frame_id = config_.odom_frame;
   msg.child_frame_id = config_.base_frame;
-  msg.pose.pose = toPose(T_O_B);
+  msg.pose.pose = groundfusion_ros::toPose(T_O_B);
   msg.twist.twist.linear.x = o.v_mps;
   msg.twist.twist.angular.z = o.w_radps;
   // Kobuki-like covariances: x, y, yaw small; z, roll, pitch unobserved (large).
@@ -248,7 +230,7 @@ void SimNode::publishGroundTruth(const ros::Time& stamp) {
   gt.header.stamp = stamp;
   gt.header.frame_id = config_.gt_world_frame;
   gt.child_frame_id = config_.gt_base_frame;
-  gt.pose.pose = toPose(T_W_B);
+  gt.pose.pose = groundfusion_ros::toPose(T_W_B);
   const auto vw = sim_->groundTruthVelocity();
   gt.twist.twist.linear.x = vw.first;
   gt.twist.twist.angular.z = vw.second;
@@ -258,7 +240,7 @@ void SimNode::publishGroundTruth(const ros::Time& stamp) {
   geometry_msgs::PoseStamped cam;
   cam.header.stamp = stamp;
   cam.header.frame_id = config_.gt_world_frame;
-  cam.pose = toPose(sim_->groundTruthCameraPose());
+  cam.pose = groundfusion_ros::toPose(sim_->groundTruthCameraPose());
   gt_camera_pub_.publish(cam);
 
   if (config_.path_publish_period_s > 0.0) {

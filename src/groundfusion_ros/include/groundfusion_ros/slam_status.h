@@ -1,0 +1,72 @@
+// What the SLAM nodelet reports about itself, as messages: the per-frame
+// ~health (groundfusion_msgs/TrackingHealth) and its text marker for rviz,
+// /diagnostics, and the input watchdog that names a silent input topic.
+// Pure functions of the Mapper's state, except InputWatchdog (thread-safe).
+#pragma once
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <groundfusion_msgs/TrackingHealth.h>
+#include <ros/time.h>
+#include <visualization_msgs/Marker.h>
+
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "groundfusion_core/mapper/mapper.h"
+#include "groundfusion_ros/ros_params.h"
+
+namespace groundfusion_ros {
+
+/// The last processed frame and the timings around it.
+struct SlamStatus {
+  groundfusion::SystemFrameResult last;  // of the last processed frame
+  groundfusion::SE3 T_map_C;             // its pose
+  double latency_s = 0.0;                // image stamp -> pose published (ROS time)
+  double arrival_delay_s = 0.0;          // image stamp -> synchronised (ROS time)
+  double queue_wait_s = 0.0;             // synchronised -> processing started (wall time)
+  std::string last_problem;              // of the last skipped frame or a silent input
+  groundfusion::MapFloorFit floor;       // of the last background export
+};
+
+/// The ~health message of a frame (`problem` empty: processed).
+groundfusion_msgs::TrackingHealth healthMessage(const groundfusion::Mapper& mapper, const SlamStatus& status,
+                                                const std::string& map_frame, const ros::Time& stamp,
+                                                const std::string& problem);
+/// The health as text above the camera, green while tracking, red otherwise.
+visualization_msgs::Marker healthText(const groundfusion_msgs::TrackingHealth& health,
+                                      const groundfusion::SE3& T_map_C);
+/// The configuration and tracking statuses; mapper may be null (not configured).
+diagnostic_msgs::DiagnosticArray diagnostics(const std::string& name, const SlamNodeConfig& config,
+                                             const groundfusion::Mapper* mapper, const SlamStatus& status,
+                                             const std::string& config_error, const ros::Time& stamp);
+
+/// Says whether to log a problem now: at most once per kThrottleS for each
+/// kind of problem (the text up to its first ':' or digit), so that different
+/// problems in a row are all named. Not thread-safe.
+class ProblemThrottle {
+ public:
+  bool shouldLog(const std::string& why);
+  static constexpr double kThrottleS = 2.0;
+
+ private:
+  std::map<std::string, ros::WallTime> logged_;
+};
+
+/// Which inputs arrive: one topic publishing while another is silent (no
+/// camera_info, say) means no synchronised frame, silently.
+class InputWatchdog {
+ public:
+  enum Input { kRgb, kDepth, kInfo, kSynced };
+  void seen(Input input);
+  /// What is missing, when inputs arrive but no frame synchronised for
+  /// kSilentS; "" when all is well (or nothing arrives at all).
+  std::string problem(const SlamRosConfig& config) const;
+  static constexpr double kSilentS = 2.0;
+
+ private:
+  mutable std::mutex mutex_;
+  ros::WallTime seen_[4];
+};
+
+}  // namespace groundfusion_ros

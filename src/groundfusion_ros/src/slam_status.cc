@@ -1,0 +1,188 @@
+#include "groundfusion_ros/slam_status.h"
+
+#include <cstdio>
+#include <vector>
+
+namespace gf = groundfusion;
+
+namespace groundfusion_ros {
+
+groundfusion_msgs::TrackingHealth healthMessage(const gf::Mapper& mapper, const SlamStatus& s,
+                                                const std::string& map_frame, const ros::Time& stamp,
+                                                const std::string& problem) {
+  groundfusion_msgs::TrackingHealth h;
+  h.header.stamp = stamp;
+  h.header.frame_id = map_frame;
+  h.fusion_mode = gf::toString(mapper.config().system.fusion.mode);
+  const gf::SlamSystem* system = mapper.system();
+  h.state = system ? gf::toString(system->state()) : "initializing";
+  h.problem = problem;
+  if (problem.empty()) {
+    const gf::TrackingHealth& th = s.last.frame.tracking.health;
+    h.weight = s.last.fusion.weight;
+    h.distance = s.last.fusion.distance;
+    h.icp_inlier_ratio = th.icp_inlier_ratio;
+    h.icp_rmse_m = th.icp_rmse_m;
+    h.odometry_used = s.last.odometry_used;
+    h.fused = s.last.fused;
+    h.processing_time_s = s.last.frame.times.total_ms * 1e-3;
+    h.latency_s = s.latency_s;
+    h.arrival_delay_s = s.arrival_delay_s;
+    h.queue_wait_s = s.queue_wait_s;
+  }
+  const gf::MapperStats& st = mapper.stats();
+  h.frames_in = static_cast<uint32_t>(st.frames_in);
+  h.frames_processed = static_cast<uint32_t>(st.frames_processed);
+  h.frames_dropped = static_cast<uint32_t>(st.frames_dropped);
+  h.frames_track_only = static_cast<uint32_t>(st.frames_track_only);
+  h.frames_rejected = static_cast<uint32_t>(st.frames_rejected);
+  h.frames_waiting_for_odometry = static_cast<uint32_t>(st.frames_waiting_for_odometry);
+  h.failures = static_cast<uint32_t>(st.failures);
+  h.recoveries = static_cast<uint32_t>(st.recoveries);
+  if (system) {
+    const gf::SurfelMapStats ms = system->map().stats();
+    h.surfels = ms.active + ms.inactive;
+  }
+  return h;
+}
+
+visualization_msgs::Marker healthText(const groundfusion_msgs::TrackingHealth& h, const gf::SE3& T_map_C) {
+  visualization_msgs::Marker m;
+  m.header = h.header;
+  m.ns = "health";
+  m.type = visualization_msgs::Marker::TEXT_VIEW_FACING;
+  m.action = visualization_msgs::Marker::ADD;
+  m.pose.position.x = T_map_C.translation().x();
+  m.pose.position.y = T_map_C.translation().y();
+  m.pose.position.z = T_map_C.translation().z() + 0.4;
+  m.pose.orientation.w = 1.0;
+  m.scale.z = 0.12;
+  m.color.a = 1.0f;
+  const bool ok = h.problem.empty() && h.state == "tracking";
+  m.color.r = ok ? 0.6f : 1.0f;
+  m.color.g = ok ? 1.0f : 0.4f;
+  m.color.b = ok ? 0.6f : 0.3f;
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "%s | %s a=%.2f d=%.3f | ICP inliers %.2f rmse %.1f mm | %.0f ms\n%u in, %u done (%u track-only), "
+                "%u dropped, %u bad",
+                h.state.c_str(), h.fusion_mode.c_str(), h.weight, h.distance, h.icp_inlier_ratio, h.icp_rmse_m * 1e3,
+                h.processing_time_s * 1e3, h.frames_in, h.frames_processed, h.frames_track_only, h.frames_dropped,
+                h.frames_rejected);
+  m.text = h.problem.empty() ? text : "skipped: " + h.problem;
+  return m;
+}
+
+namespace {
+
+void add(diagnostic_msgs::DiagnosticStatus& s, const std::string& k, const std::string& v) {
+  diagnostic_msgs::KeyValue kv;
+  kv.key = k;
+  kv.value = v;
+  s.values.push_back(kv);
+}
+
+diagnostic_msgs::DiagnosticStatus trackingStatus(const std::string& name, const gf::Mapper& mapper,
+                                                 const SlamStatus& s) {
+  diagnostic_msgs::DiagnosticStatus track;
+  track.name = name + ": tracking";
+  track.hardware_id = "groundfusion";
+  const gf::SlamSystem* system = mapper.system();
+  if (!system) {
+    track.level = diagnostic_msgs::DiagnosticStatus::WARN;
+    track.message = s.last_problem.empty() ? "waiting for RGB-D input" : s.last_problem;
+  } else {
+    const bool ok = system->state() == gf::TrackingState::kTracking;
+    track.level = ok ? diagnostic_msgs::DiagnosticStatus::OK : diagnostic_msgs::DiagnosticStatus::WARN;
+    track.message = gf::toString(system->state());
+    const gf::TrackingHealth& h = s.last.frame.tracking.health;
+    add(track, "state", gf::toString(system->state()));
+    add(track, "fusion_weight", std::to_string(s.last.fusion.weight));
+    add(track, "fusion_distance", std::to_string(s.last.fusion.distance));
+    add(track, "fusion_interval_periods", std::to_string(s.last.fusion.interval_periods));
+    add(track, "icp_inlier_ratio", std::to_string(h.icp_inlier_ratio));
+    add(track, "icp_rmse_m", std::to_string(h.icp_rmse_m));
+    add(track, "odometry_used", s.last.odometry_used ? "true" : "false");
+    add(track, "frames_fused_at_odometry", std::to_string(system->stats().frames_fused_at_odometry));
+    add(track, "floor_tilt_deg", s.floor.ok ? std::to_string(s.floor.tilt_deg) : "n/a (no floor fit yet)");
+    if (system->fusionConfig().planar_weight > 0.0) {
+      add(track, "planar_constraint",
+          s.last.fusion.planar ? "on" : (system->floorNormal().ready() ? "ready" : "waiting for floor fits"));
+      add(track, "planar_floor_fits", std::to_string(system->stats().floor_fits));
+      add(track, "planar_floor_refused", std::to_string(system->stats().floor_refused));
+      add(track, "planar_correction_m", std::to_string(s.last.fusion.planar_correction_m));
+    } else {
+      add(track, "planar_constraint", "off");
+    }
+  }
+  const gf::MapperStats& st = mapper.stats();
+  add(track, "failures", std::to_string(st.failures));
+  add(track, "recoveries", std::to_string(st.recoveries));
+  add(track, "keyframes", std::to_string(mapper.keyframes().size()));
+  add(track, "frames_in", std::to_string(st.frames_in));
+  add(track, "frames_processed", std::to_string(st.frames_processed));
+  add(track, "frames_dropped_busy", std::to_string(st.frames_dropped));
+  add(track, "frames_track_only", std::to_string(st.frames_track_only));
+  add(track, "frames_rejected", std::to_string(st.frames_rejected));
+  add(track, "frames_waiting_for_odometry", std::to_string(st.frames_waiting_for_odometry));
+  if (!s.last_problem.empty()) add(track, "last_problem", s.last_problem);
+  return track;
+}
+
+}  // namespace
+
+diagnostic_msgs::DiagnosticArray diagnostics(const std::string& name, const SlamNodeConfig& config,
+                                             const gf::Mapper* mapper, const SlamStatus& s,
+                                             const std::string& config_error, const ros::Time& stamp) {
+  diagnostic_msgs::DiagnosticArray array;
+  array.header.stamp = stamp;
+  diagnostic_msgs::DiagnosticStatus status;
+  status.name = name + ": configuration";
+  status.hardware_id = "groundfusion";
+  if (!mapper) {
+    status.level = diagnostic_msgs::DiagnosticStatus::ERROR;
+    status.message = config_error;
+    array.status.push_back(status);
+    return array;
+  }
+  status.level = diagnostic_msgs::DiagnosticStatus::OK;
+  status.message = "configured";
+  for (const auto& [key, value] : config.effective) add(status, key, value);
+  array.status.push_back(status);
+  array.status.push_back(trackingStatus(name, *mapper, s));
+  return array;
+}
+
+bool ProblemThrottle::shouldLog(const std::string& why) {
+  const std::string kind = why.substr(0, why.find_first_of(":0123456789"));
+  const ros::WallTime now = ros::WallTime::now();
+  auto it = logged_.find(kind);
+  if (it != logged_.end() && (now - it->second).toSec() < kThrottleS) return false;
+  logged_[kind] = now;
+  return true;
+}
+
+void InputWatchdog::seen(Input input) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  seen_[input] = ros::WallTime::now();
+}
+
+std::string InputWatchdog::problem(const SlamRosConfig& c) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const ros::WallTime now = ros::WallTime::now();
+  auto recent = [&](Input i) { return !seen_[i].isZero() && (now - seen_[i]).toSec() < kSilentS; };
+  if (recent(kSynced) || !(recent(kRgb) || recent(kDepth) || recent(kInfo))) return "";
+  std::vector<std::string> silent;
+  if (!recent(kRgb)) silent.push_back("colour (" + c.rgb_topic + ")");
+  if (!recent(kDepth)) silent.push_back("depth (" + c.depth_topic + ")");
+  if (!recent(kInfo)) silent.push_back("camera_info (" + c.camera_info_topic + ")");
+  if (silent.empty()) {
+    return "colour, depth and camera_info arrive but never synchronise (stamps differ by more than "
+           "max_sync_dt_s = " + std::to_string(c.max_sync_dt_s) + " s?)";
+  }
+  std::string p = "no synchronised frame for " + std::to_string(kSilentS) + " s: nothing on";
+  for (size_t i = 0; i < silent.size(); ++i) p += (i ? ", " : " ") + silent[i];
+  return p;
+}
+
+}  // namespace groundfusion_ros
