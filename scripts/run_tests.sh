@@ -10,6 +10,10 @@ bash scripts/build.sh
 
 # Old results survive between runs: remove them so only this run is counted.
 rm -rf build/*/test_results
+# The Markdown's relative links (README.md, docs/, bench/, src/): one test case in
+# the count below; a broken link is printed here and fails the run at the end.
+/usr/bin/python3 scripts/check_links.py --junit build/docs_links/test_results/docs_links/docs_links.xml \
+  || echo "check_links.py: broken links in the Markdown (listed above); counted as a failure below"
 set +e
 catkin test --no-status -j1 > logs/catkin_test.log 2>&1
 test_rc=$?
