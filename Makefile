@@ -1,10 +1,11 @@
 # groundfusion: the two commands of the README, and the rest.
-#   make test   install Debian packages, build, run every gtest and rostest
+#   make test   install Debian packages, build, check the Markdown links, run every gtest and rostest
 #   make demo   the simulated TurtleBot2 mapping office_loop, headless, with its accuracy
 #   make bench  benchmarks, results in bench/results/
+#   make docs   the images of README.md / docs/ from one run of the demo (scripts/make_docs.sh)
 SHELL := /bin/bash
 
-.PHONY: all deps build test demo bench clean
+.PHONY: all deps build test demo bench docs clean
 
 all: build
 
@@ -22,6 +23,9 @@ demo:
 
 bench: build
 	bash bench/run_all.sh
+
+docs:
+	bash scripts/make_docs.sh
 
 clean:
 	rm -rf build devel logs install
