@@ -1,5 +1,5 @@
 # Parameters of the groundfusion SLAM nodelet (private namespace).
-# Loaded by launch/slam.launch; every key is documented in README.md.
+# Loaded by launch/slam.launch; every key is documented in docs/nodes/slam_nodelet.md.
 
 # REP-105 frames.
 map_frame: map

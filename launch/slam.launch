@@ -5,7 +5,7 @@
            [start_manager:=false  (load into an existing manager, e.g. the camera's)]
            [extrinsic_source:=tf | calibration/camera_to_base.yaml]
            [shutdown_octomap_path:=/tmp/map.bt]
-       Topics, services and parameters: README.md, "groundfusion_ros/SlamNodelet". -->
+       Topics, services and parameters: docs/nodes/slam_nodelet.md. -->
   <arg name="manager" default="slam_manager"/>
   <arg name="start_manager" default="true"/>
   <arg name="config" default="$(dirname)/../config/slam.yaml"/>

@@ -7,8 +7,8 @@
 #   bash scripts/demo.sh [OUT_DIR]     (default /tmp/groundfusion_demo)
 # Environment: GF_DEMO_SCENARIO (office_loop), GF_DEMO_RTF (simulator real-time
 # factor, 1.0: real time; the SLAM tracks most frames and fuses about half,
-# dropping the rest, see README; < 1 slows the simulator so that more frames are
-# fused), GF_DEMO_SKIP_BUILD=1 to skip install + build.
+# dropping the rest, see docs/nodes/slam_nodelet.md; < 1 slows the simulator so
+# that more frames are fused), GF_DEMO_SKIP_BUILD=1 to skip install + build.
 set -eo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-/tmp/groundfusion_demo}"

@@ -3,7 +3,7 @@
 # there are two or more; otherwise runs it as it is. The demo's launch-prefix for
 # the simulator: with the SLAM under SCHED_IDLE (run_idle.sh) beside it, a
 # single-threaded renderer that keeps its CPU held real time in every run
-# measured (README, "The demo").
+# measured (bench/results/slam_realtime.md).
 #   scripts/run_pinned.sh COMMAND [ARGS...]
 if [ "$#" -eq 0 ]; then
   echo "run_pinned.sh: no command given" >&2
