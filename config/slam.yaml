@@ -1,5 +1,5 @@
 # Parameters of the groundfusion SLAM nodelet (private namespace).
-# Loaded by launch/slam.launch; every key is documented in docs/nodes/slam.md.
+# Loaded by launch/slam.launch; every key is documented in docs/nodes/slam_nodelet.md.
 # The values here are the node's defaults (a test checks that they agree).
 
 # REP-105 frames.
