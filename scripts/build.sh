@@ -7,7 +7,9 @@ source scripts/env.sh
 mkdir -p logs
 # PIPESTATUS right after the pipeline (a `|| true` would replace it with true's).
 set +e
-catkin build --no-status --summarize "$@" 2>&1 | tee logs/catkin_build.log | \
+# -j2 as the committed profile has it: catkin writes the jobs of each command
+# line back into .catkin_tools/profiles/default/build.yaml (none given: none).
+catkin build --no-status --summarize -j2 "$@" 2>&1 | tee logs/catkin_build.log | \
   grep -E "^(Starting|Finished|Failed|Errors|Warnings)|error:|warning:"
 rc=${PIPESTATUS[0]}
 set -e

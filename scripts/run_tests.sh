@@ -6,6 +6,9 @@ set -eo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
 source scripts/env.sh
+# What git says of the tree now: the build and the tests must not change it.
+mkdir -p logs
+/usr/bin/python3 scripts/check_tree_unchanged.py --save logs/tree_before.txt
 bash scripts/build.sh
 
 # Old results survive between runs: remove them so only this run is counted.
@@ -23,6 +26,9 @@ if [ $test_rc -ne 0 ]; then
   echo "catkin test exited with $test_rc; the end of logs/catkin_test.log:"
   tail -n 60 logs/catkin_test.log
 fi
+/usr/bin/python3 scripts/check_tree_unchanged.py --compare logs/tree_before.txt \
+  --junit build/tree_unchanged/test_results/tree_unchanged/tree_unchanged.xml \
+  || echo "check_tree_unchanged.py: the build or the tests changed the source tree; counted as a failure below"
 set +e
 /usr/bin/python3 scripts/summarize_tests.py build
 sum_rc=$?

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "groundfusion_core/io/ply_writer.h"
 #include "groundfusion_sim/materials.h"
 
 namespace groundfusion {
@@ -177,25 +178,17 @@ std::vector<SurfacePoint> sampleWorldSurface(const SceneMesh& mesh, double spaci
 }
 
 void writePly(const std::string& path, const std::vector<SurfacePoint>& points) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot write " + path);
-  f << "ply\nformat binary_little_endian 1.0\n"
-    << "comment groundfusion_sim world ground truth: visible static surfaces, world frame, metres\n"
-    << "element vertex " << points.size() << "\n"
-    << "property float x\nproperty float y\nproperty float z\n"
-    << "property float nx\nproperty float ny\nproperty float nz\n"
-    << "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
-  std::vector<char> buf;
-  buf.reserve(points.size() * 27);
+  PlyCloud c;
+  c.comment = "groundfusion_sim world ground truth: visible static surfaces, world frame, metres";
+  c.positions.reserve(points.size());
+  c.normals.reserve(points.size());
+  c.colours.reserve(points.size());
   for (const auto& p : points) {
-    const float v[6] = {p.position_m.x(), p.position_m.y(), p.position_m.z(),
-                        p.normal.x(),     p.normal.y(),     p.normal.z()};
-    const char* b = reinterpret_cast<const char*>(v);
-    buf.insert(buf.end(), b, b + sizeof(v));
-    buf.insert(buf.end(), p.rgb, p.rgb + 3);
+    c.positions.push_back(p.position_m);
+    c.normals.push_back(p.normal);
+    c.colours.push_back({p.rgb[0], p.rgb[1], p.rgb[2]});
   }
-  f.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-  if (!f) throw std::runtime_error("failed writing " + path);
+  groundfusion::writePly(path, c);
 }
 
 octomap::OcTree* buildOccupancy(const SceneMesh& mesh, double resolution_m, size_t* occupied) {
