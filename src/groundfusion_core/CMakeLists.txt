@@ -25,6 +25,7 @@ add_compile_options(-fno-math-errno)
 set(GF_CORE_LIBS
   groundfusion_geometry
   groundfusion_camera
+  groundfusion_config
   groundfusion_io
   groundfusion_eval
   groundfusion_tracking
@@ -79,6 +80,7 @@ endfunction()
 
 add_subdirectory(src/geometry)
 add_subdirectory(src/camera)
+add_subdirectory(src/config)
 add_subdirectory(src/io)
 add_subdirectory(src/eval)
 add_subdirectory(src/tracking)
