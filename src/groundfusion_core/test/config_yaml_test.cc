@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "groundfusion_core/config/config_reader.h"
+
 namespace groundfusion {
 namespace {
 
@@ -52,6 +54,16 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_FLOAT_EQ(c.max_depth_m, d.max_depth_m);
 }
 
+// A default exists once, in the structs: every value the shipped file sets is
+// the struct's own (the file documents the defaults).
+TEST(ConfigYamlTest, EveryValueOfTheShippedTrackingYamlIsTheStructDefault) {
+  ConfigReader r = ConfigReader::fromFile(std::string(GF_CONFIG_DIR) + "/tracking.yaml");
+  DenseSlamConfig c;
+  readDenseSlamConfig(r, &c);
+  r.finish();
+  EXPECT_EQ(r.changed(), std::vector<std::string>()) << "keys whose value is not the default";
+}
+
 TEST(ConfigYamlTest, ReadsValuesAndKeepsDefaultsForMissingKeys) {
   const DenseSlamConfig c = parseDenseSlamConfig(
       "tracker:\n  w_rgb: 0.0\n  robust_kernel: none\n  num_levels: 2\n"
@@ -80,7 +92,7 @@ TEST(ConfigYamlTest, ErrorsNameFileLineKeyAndExpectedType) {
   EXPECT_NE(e.find("an integer"), std::string::npos) << e;
 
   e = errorOf("tracker:\n  robust_kernel: cauchy\n");
-  EXPECT_NE(e.find("'huber' or 'none'"), std::string::npos) << e;
+  EXPECT_NE(e.find("one of huber, none, got 'cauchy'"), std::string::npos) << e;
 
   e = errorOf("tracker:\n  iterations_per_level: 5\n");
   EXPECT_NE(e.find("list of integers"), std::string::npos) << e;
@@ -89,13 +101,14 @@ TEST(ConfigYamlTest, ErrorsNameFileLineKeyAndExpectedType) {
   EXPECT_NE(e.find("unknown key 'map.max_surfel'"), std::string::npos) << e;
 
   e = errorOf("trackr:\n  w_rgb: 1\n");
-  EXPECT_NE(e.find("unknown section 'trackr'"), std::string::npos) << e;
+  EXPECT_NE(e.find("test.yaml:1: trackr: expected a known key (map, pipeline, tracker)"),
+            std::string::npos) << e;
 
   e = errorOf("pipeline:\n  bilateral_filter: maybe\n");
   EXPECT_NE(e.find("true or false"), std::string::npos) << e;
 
   e = errorOf("tracker: [1, 2\n");
-  EXPECT_NE(e.find("YAML syntax error"), std::string::npos) << e;
+  EXPECT_NE(e.find("expected valid YAML, got a syntax error"), std::string::npos) << e;
 }
 
 TEST(ConfigYamlTest, ValuesRejectedByValidationNameTheField) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "groundfusion_core/config/config_reader.h"
 #include "groundfusion_core/eval/trajectory_eval.h"
 #include "synthetic_drive.h"
 #include "synthetic_scene.h"
@@ -543,6 +544,15 @@ TEST_F(SlamSystemTest, ShippedFusionConfigLoadsAndBadKeysAreNamed) {
   EXPECT_EQ(c.fusion.floor.band_sigmas, FusionConfig().floor.band_sigmas);
   EXPECT_EQ(c.extend_below_coverage, SlamSystemConfig().extend_below_coverage);
   EXPECT_EQ(c.extend_confidence, SlamSystemConfig().extend_confidence);
+  {
+    // Every value of the file is the struct's default, but the period, which
+    // the file writes rounded (0.0333333 for 1 / 30).
+    ConfigReader r = ConfigReader::fromFile(GF_CONFIG_DIR "/fusion.yaml");
+    SlamSystemConfig d;
+    readSlamSystemConfig(r, &d);
+    r.finish();
+    EXPECT_EQ(r.changed(), std::vector<std::string>{"fusion.interval_period_s"});
+  }
   const std::string path = "/tmp/gf_fusion_config_test_" + std::to_string(getpid()) + ".yaml";
   // Loads `text` from the file; the error it throws ("" and a test failure if none).
   auto loadError = [&](const std::string& text) -> std::string {

@@ -1,8 +1,9 @@
 gf_add_library(groundfusion_mapping
   surfel_map.cc
+  surfel_map_config.cc
   surfel_render.cc)
 target_link_libraries(groundfusion_mapping PUBLIC groundfusion_tracking groundfusion_camera
-  groundfusion_geometry)
+  groundfusion_geometry groundfusion_config)
 # FP exception flags are never read: lets predict()'s branch-free per-pixel
 # loops (the colour blend's weights) vectorise; values are unchanged (no
 # reassociation).

@@ -1,69 +1,33 @@
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
+#include "groundfusion_core/config/config_reader.h"
 #include "groundfusion_core/io/atomic_file.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 
 namespace groundfusion {
 
-namespace {
-[[noreturn]] void fail(const std::string& path, const std::string& key, const std::string& what) {
-  throw std::runtime_error(path + ": key '" + key + "': " + what);
-}
-
-std::vector<double> readVector(const YAML::Node& root, const std::string& path, const std::string& key,
-                               size_t n) {
-  const YAML::Node node = root[key];
-  if (!node) fail(path, key, "missing (expected a list of " + std::to_string(n) + " numbers)");
-  if (!node.IsSequence() || node.size() != n) {
-    fail(path, key, "expected a list of " + std::to_string(n) + " numbers");
-  }
-  std::vector<double> v;
-  for (const auto& e : node) {
-    double x;
-    try {
-      x = e.as<double>();
-    } catch (const YAML::Exception&) {
-      fail(path, key, "expected numbers, got '" + e.as<std::string>("?") + "'");
-    }
-    if (!std::isfinite(x)) fail(path, key, "values must be finite");
-    v.push_back(x);
-  }
-  return v;
-}
-}  // namespace
-
 Extrinsic readExtrinsicYaml(const std::string& path, const std::string& block) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot open the extrinsic file");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML (" + e.msg + ", line " +
-                             std::to_string(e.mark.line + 1) + ")");
-  }
-  if (!root.IsMap()) throw std::runtime_error(path + ": expected a YAML mapping");
-  if (!block.empty() && (!root[block] || !root[block].IsMap())) {
-    fail(path, block, "missing (expected a mapping)");
-  }
-  const YAML::Node node = block.empty() ? root : root[block];
+  ConfigReader root = ConfigReader::fromFile(path);
+  if (!block.empty() && !root.has(block)) root.fail(block, "a mapping (the block is missing)");
+  ConfigReader r = block.empty() ? root : root.section(block);
   Extrinsic ex;
-  if (node["parent_frame"]) ex.parent_frame = node["parent_frame"].as<std::string>();
-  if (node["child_frame"]) ex.child_frame = node["child_frame"].as<std::string>();
-  if (node["source"]) ex.source = node["source"].as<std::string>();
-  const auto t = readVector(node, path, "translation_m", 3);
-  const std::string rot_key = node["quaternion_xyzw"] && !node["rotation_xyzw"] ? "quaternion_xyzw"
-                                                                               : "rotation_xyzw";
-  const auto q = readVector(node, path, rot_key, 4);
+  r.get("parent_frame", &ex.parent_frame);
+  r.get("child_frame", &ex.child_frame);
+  r.get("source", &ex.source);
+  const std::vector<double> t = r.numbers("translation_m", 3);
+  // The simulator's blocks spell the rotation quaternion_xyzw.
+  const std::string rot_key =
+      r.has("quaternion_xyzw") && !r.has("rotation_xyzw") ? "quaternion_xyzw" : "rotation_xyzw";
+  const std::vector<double> q = r.numbers(rot_key, 4);
   const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
   if (std::abs(norm - 1.0) > 1e-3) {
-    fail(path, rot_key, "quaternion norm is " + std::to_string(norm) + " (expected 1)");
+    r.fail(rot_key, "a unit quaternion", "norm " + std::to_string(norm));
   }
+  // Other keys (the calibration's report, the other blocks) are not
+  // interpreted, so finish() is not called.
   ex.T_parent_child = SE3(Eigen::Quaterniond(q[3], q[0], q[1], q[2]), Eigen::Vector3d(t[0], t[1], t[2]));
   return ex;
 }

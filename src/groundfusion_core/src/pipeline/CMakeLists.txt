@@ -1,10 +1,8 @@
-find_package(yaml-cpp REQUIRED)
-
 gf_add_library(groundfusion_pipeline
   config_yaml.cc
   dense_slam_pipeline.cc)
 target_link_libraries(groundfusion_pipeline PUBLIC groundfusion_tracking groundfusion_mapping
-  yaml-cpp)
+  groundfusion_config)
 
 # Offline runner: TUM-layout dataset in, trajectory, map and per-frame log out.
 add_executable(run_dataset ${PROJECT_SOURCE_DIR}/tools/run_dataset.cc)

@@ -1,7 +1,6 @@
-find_package(yaml-cpp REQUIRED)
-gf_add_library(groundfusion_system slam_system.cc)
+gf_add_library(groundfusion_system slam_system.cc slam_system_config.cc)
 target_link_libraries(groundfusion_system PUBLIC groundfusion_pipeline groundfusion_fusion
-  groundfusion_odometry yaml-cpp)
+  groundfusion_odometry groundfusion_config)
 gf_add_gtest(slam_system_test ${PROJECT_SOURCE_DIR}/test/slam_system_test.cc groundfusion_system
   groundfusion_eval)
 if(TARGET slam_system_test)

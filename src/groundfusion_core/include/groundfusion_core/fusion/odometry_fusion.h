@@ -136,6 +136,12 @@ struct FusionConfig {
   void validate() const;
 };
 
+class ConfigReader;
+/// Reads the fusion's keys (the `fusion:` block of config/fusion.yaml) from
+/// `reader` onto *config (absent keys keep its values) and validates it.
+/// Throws ConfigError naming the file, line and key.
+void readFusionConfig(ConfigReader& reader, FusionConfig* config);
+
 /// ||A - B||_F of the 4x4 matrices.
 double frobeniusDistance(const SE3& a, const SE3& b);
 /// The weight a for a disagreement d under the config's mode and weight

@@ -114,6 +114,12 @@ struct SurfelMapConfig {
   void validate() const;
 };
 
+class ConfigReader;
+/// Reads the map's keys (the `map:` block of config/tracking.yaml) from
+/// `reader` onto *config (absent keys keep its values) and validates it.
+/// Throws ConfigError naming the file, line and key.
+void readSurfelMapConfig(ConfigReader& reader, SurfelMapConfig* config);
+
 /// Structure-of-arrays surfel storage.
 struct SurfelArray {
   std::vector<float> px, py, pz;         // position, world, metres

@@ -35,6 +35,12 @@ struct OdometryBufferConfig {
   void validate() const;
 };
 
+class ConfigReader;
+/// Reads the odometry buffer's keys (the `odometry:` block of
+/// config/fusion.yaml) from `reader` onto *config (absent keys keep its
+/// values) and validates it. Throws ConfigError naming the file, line and key.
+void readOdometryBufferConfig(ConfigReader& reader, OdometryBufferConfig* config);
+
 enum class OdometryEvent {
   kNone,
   kDuplicate,       // same stamp as a stored sample: ignored

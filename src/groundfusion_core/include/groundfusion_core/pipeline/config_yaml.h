@@ -1,14 +1,15 @@
-// Loads the tracker, map and pipeline parameters from YAML (yaml-cpp).
+// Loads the tracker, map and pipeline parameters from YAML.
 //
 // File layout (config/tracking.yaml is the shipped default):
 //   pipeline: {min_depth_m, max_depth_m, bilateral_filter, ...}
 //   tracker:  {num_levels, iterations_per_level: [finest, ..., coarsest],
-//              w_rgb, robust_kernel: huber|none, ...}
-//   map:      {max_surfels, confidence_stable, ...}
+//              w_rgb, robust_kernel: huber|none, ...}   (readDenseTrackerConfig)
+//   map:      {max_surfels, confidence_stable, ...}     (readSurfelMapConfig)
 // Every key is optional (missing keys keep the struct defaults); unknown keys,
-// values of the wrong type and values rejected by validate() raise
-// std::runtime_error naming the file, the line, the key and what was expected.
-// The camera is not read here: it comes from the dataset or camera_info.
+// values of the wrong type and values rejected by validate() raise a
+// ConfigError (a std::runtime_error) naming the file, the line, the key and
+// what was expected. The camera is not read here: it comes from the dataset
+// or camera_info.
 #pragma once
 
 #include <string>
@@ -24,5 +25,11 @@ DenseSlamConfig loadDenseSlamConfig(const std::string& path,
 /// The same, from YAML text; `source_name` names it in error messages.
 DenseSlamConfig parseDenseSlamConfig(const std::string& yaml_text, const std::string& source_name,
                                      const DenseSlamConfig& defaults = DenseSlamConfig());
+
+class ConfigReader;
+/// Reads the sections of tracking.yaml (pipeline, tracker, map) from the
+/// file's top-level `reader` onto *config and validates it (with a
+/// placeholder camera); unknown keys are reported by reader.finish().
+void readDenseSlamConfig(ConfigReader& reader, DenseSlamConfig* config);
 
 }  // namespace groundfusion

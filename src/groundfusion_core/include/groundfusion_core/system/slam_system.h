@@ -60,11 +60,20 @@ struct SlamSystemConfig {
   void validate() const;
 };
 
-/// Loads the `fusion:` and `odometry:` sections of a YAML file (config/fusion.yaml)
-/// onto `defaults`; the tracker/map sections are read by loadDenseSlamConfig.
-/// Throws std::runtime_error naming the file, key and what was expected, and
-/// then leaves `config` unchanged.
+/// Loads the `fusion:`, `odometry:` and `recovery:` sections of a YAML file
+/// (config/fusion.yaml) onto `config`; the tracker/map sections are read by
+/// loadDenseSlamConfig. Throws ConfigError (a std::runtime_error) naming the
+/// file, line, key and what was expected, and then leaves `config` unchanged.
 void loadFusionConfig(const std::string& path, SlamSystemConfig* config);
+
+class ConfigReader;
+/// Reads the recovery keys (the `recovery:` block of config/fusion.yaml) from
+/// `reader` onto *config (absent keys keep its values).
+void readRecoveryConfig(ConfigReader& reader, SlamSystemConfig* config);
+/// Reads the sections of config/fusion.yaml (fusion, odometry, recovery) from
+/// the file's top-level `reader` onto *config; unknown keys are reported by
+/// reader.finish().
+void readSlamSystemConfig(ConfigReader& reader, SlamSystemConfig* config);
 
 enum class TrackingState {
   kInitializing,  // no frame yet

@@ -92,6 +92,12 @@ struct DenseTrackerConfig {
   void validate() const;
 };
 
+class ConfigReader;
+/// Reads the tracker's keys (the `tracker:` block of config/tracking.yaml)
+/// from `reader` onto *config (absent keys keep its values) and validates it.
+/// Throws ConfigError naming the file, line and key.
+void readDenseTrackerConfig(ConfigReader& reader, DenseTrackerConfig* config);
+
 /// The current frame prepared for tracking: per level, its camera, vertices,
 /// normals and intensity (images as in pinhole_camera.h).
 struct TrackingFrame {
