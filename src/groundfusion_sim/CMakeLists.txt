@@ -7,7 +7,6 @@ find_package(catkin REQUIRED COMPONENTS groundfusion_core)
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(OpenMP REQUIRED)
-find_package(yaml-cpp REQUIRED)
 find_package(octomap REQUIRED)
 
 if(NOT CMAKE_BUILD_TYPE)
@@ -39,8 +38,6 @@ include_directories(include ${catkin_INCLUDE_DIRS})
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 
 add_library(groundfusion_sim_core
-  src/config_error.cc
-  src/yaml_util.cc
   src/world.cc
   src/scenario.cc
   src/materials.cc
@@ -54,7 +51,7 @@ add_library(groundfusion_sim_core
   src/dataset_writer.cc
 )
 target_link_libraries(groundfusion_sim_core PUBLIC
-  ${catkin_LIBRARIES} ${OpenCV_LIBS} yaml-cpp ${OCTOMAP_LIBRARIES} OpenMP::OpenMP_CXX)
+  ${catkin_LIBRARIES} ${OpenCV_LIBS} ${OCTOMAP_LIBRARIES} OpenMP::OpenMP_CXX)
 target_compile_definitions(groundfusion_sim_core PRIVATE
   GF_SIM_CONFIG_DIR="${GF_SIM_CONFIG_DIR}")
 set_target_properties(groundfusion_sim_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -19,7 +19,6 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <depend>groundfusion_core</depend>
-  <depend>yaml-cpp</depend>
   <depend>libopencv-dev</depend>
   <depend>liboctomap-dev</depend>
   <depend>eigen</depend>

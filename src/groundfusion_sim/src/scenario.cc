@@ -1,14 +1,13 @@
 #include "groundfusion_sim/scenario.h"
 
 #include <sys/stat.h>
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <iomanip>
 #include <sstream>
 
-#include "yaml_util.h"
+#include "groundfusion_core/config/config_reader.h"
 
 #ifndef GF_SIM_CONFIG_DIR
 #define GF_SIM_CONFIG_DIR "config"
@@ -17,8 +16,6 @@
 namespace groundfusion {
 namespace sim {
 namespace {
-
-using yaml::MapReader;
 
 bool isFile(const std::string& path) {
   struct stat st;
@@ -39,15 +36,14 @@ std::string dirName(const std::string& path) {
 }
 
 // A quantity written as a number (in the default unit) or "<number> <unit>".
-double quantity(const YAML::Node& node, const std::string& file, const std::string& key,
-                const std::string& what, const std::vector<std::pair<std::string, double>>& units) {
+double quantity(ConfigReader& r, const std::string& key, const std::string& what,
+                const std::vector<std::pair<std::string, double>>& units) {
   std::string expected = what + " as a number or '<number> <unit>' with unit";
   for (size_t i = 0; i < units.size(); ++i) expected += (i ? ", " : " ") + units[i].first;
-  if (!node.IsScalar()) throw ConfigError(file, key, expected, yaml::describe(node));
-  const std::string s = node.Scalar();
+  const std::string s = r.scalar(key, expected);
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str() || !std::isfinite(v)) throw ConfigError(file, key, expected, yaml::describe(node));
+  if (end == s.c_str() || !std::isfinite(v)) r.fail(key, expected, r.describe(key));
   std::string unit(end);
   unit.erase(0, unit.find_first_not_of(' '));
   unit.erase(unit.find_last_not_of(' ') + 1);
@@ -55,48 +51,45 @@ double quantity(const YAML::Node& node, const std::string& file, const std::stri
   for (const auto& u : units) {
     if (u.first == unit) return v * u.second;
   }
-  throw ConfigError(file, key, expected, "unit '" + unit + "'");
+  r.fail(key, expected, "unit '" + unit + "'");
 }
 
 const std::vector<std::pair<std::string, double>> kLength = {{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}};
 const std::vector<std::pair<std::string, double>> kAngle = {{"deg", M_PI / 180.0}, {"rad", 1.0}};
 const std::vector<std::pair<std::string, double>> kTime = {{"s", 1.0}, {"min", 60.0}};
 
-DriveSegment parseSegment(const YAML::Node& n, const std::string& file, const std::string& key) {
-  if (!n.IsMap()) {
-    throw ConfigError(file, key,
-                      "a segment map such as {forward: 1.0 m}, {turn: 90 deg}, "
-                      "{arc: {radius_m: 1, angle_deg: 90}}, {wait: 2 s} or {goto: [x, y]}",
-                      yaml::describe(n));
-  }
-  MapReader r(n, file, key);
+const char kSegmentExpected[] =
+    "a segment map such as {forward: 1.0 m}, {turn: 90 deg}, "
+    "{arc: {radius_m: 1, angle_deg: 90}}, {wait: 2 s} or {goto: [x, y]}";
+
+DriveSegment parseSegment(ConfigReader& r) {
   DriveSegment s;
   int kinds = 0;
   if (r.has("forward")) {
     ++kinds;
     s.type = DriveSegment::Type::kForward;
-    s.distance_m = quantity(r.node("forward"), file, r.path("forward"), "a distance", kLength);
+    s.distance_m = quantity(r, "forward", "a distance", kLength);
   }
   if (r.has("turn")) {
     ++kinds;
     s.type = DriveSegment::Type::kTurn;
-    s.angle_rad = quantity(r.node("turn"), file, r.path("turn"), "an angle", kAngle);
+    s.angle_rad = quantity(r, "turn", "an angle", kAngle);
     if (r.has("speed_radps")) s.speed = r.positive("speed_radps");
   }
   if (r.has("arc")) {
     ++kinds;
     s.type = DriveSegment::Type::kArc;
-    MapReader a(r.node("arc"), file, r.path("arc"));
+    ConfigReader a = r.section("arc");
     s.radius_m = a.positive("radius_m");
     s.angle_rad = a.degrees("angle_deg", 0.0);
-    if (s.angle_rad == 0.0) throw ConfigError(file, a.path("angle_deg"), "a non-zero angle in degrees");
+    if (s.angle_rad == 0.0) a.fail("angle_deg", "a non-zero angle in degrees");
     a.finish();
   }
   if (r.has("wait")) {
     ++kinds;
     s.type = DriveSegment::Type::kWait;
-    s.duration_s = quantity(r.node("wait"), file, r.path("wait"), "a duration", kTime);
-    if (s.duration_s < 0) throw ConfigError(file, r.path("wait"), "a duration >= 0");
+    s.duration_s = quantity(r, "wait", "a duration", kTime);
+    if (s.duration_s < 0) r.fail("wait", "a duration >= 0");
   }
   if (r.has("goto")) {
     ++kinds;
@@ -104,7 +97,7 @@ DriveSegment parseSegment(const YAML::Node& n, const std::string& file, const st
     s.goal_m = r.vec2("goto");
   }
   if (kinds != 1) {
-    throw ConfigError(file, key, "exactly one of forward, turn, arc, wait, goto", yaml::describe(n));
+    r.fail("", "exactly one of forward, turn, arc, wait, goto", r.describe(""));
   }
   if (s.type != DriveSegment::Type::kTurn && s.type != DriveSegment::Type::kWait) {
     if (r.has("speed_mps")) s.speed = r.positive("speed_mps");
@@ -122,16 +115,7 @@ std::string defaultConfigDir() {
 }
 
 Scenario loadScenario(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path, "", "a readable YAML file", "a missing or unreadable file");
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(path, "line " + std::to_string(e.mark.line + 1), "valid YAML", e.msg);
-  }
-  const std::string& f = path;
-  MapReader r(root, f, "");
+  ConfigReader r = ConfigReader::fromFile(path);
   Scenario sc;
   sc.file = path;
   sc.name = r.string("name");
@@ -162,34 +146,27 @@ Scenario loadScenario(const std::string& path) {
   if (sc.world_path.empty()) {
     std::string tried;
     for (const auto& c : candidates) tried += (tried.empty() ? "" : ", ") + c;
-    throw ConfigError(f, "world", "an existing world file (tried " + tried + ")", "'" + world + "'");
+    r.fail("world", "an existing world file (tried " + tried + ")", "'" + world + "'");
   }
   sc.world = loadWorld(sc.world_path);
 
-  {
-    const YAML::Node seed = r.node("seed");
-    if (seed.IsDefined() && !seed.IsNull()) {
-      const std::string s = seed.IsScalar() ? seed.Scalar() : "";
-      char* end = nullptr;
-      const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
-      if (s.empty() || s[0] == '-' || *end != '\0') {
-        throw ConfigError(f, "seed", "a non-negative integer", yaml::describe(seed));
-      }
-      sc.seed = v;
+  if (r.has("seed")) {
+    const std::string s = r.scalar("seed", "a non-negative integer");
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+    if (s.empty() || s[0] == '-' || *end != '\0') {
+      r.fail("seed", "a non-negative integer", r.describe("seed"));
     }
+    sc.seed = v;
+  } else {
+    r.skip("seed");
   }
   sc.duration_s = r.nonNegative("duration_s", 0.0);
   sc.settle_s = r.nonNegative("settle_s", sc.settle_s);
-  {
-    const YAML::Node d = yaml::sequence(r.node("difficulties"), f, "difficulties");
-    for (size_t i = 0; i < d.size(); ++i) {
-      if (!d[i].IsScalar()) throw ConfigError(f, yaml::indexed("difficulties", i), "a tag string");
-      sc.difficulties.push_back(d[i].Scalar());
-    }
-  }
+  sc.difficulties = r.strings("difficulties");
 
   {  // camera
-    MapReader c(r.node("camera"), f, "camera");
+    ConfigReader c = r.section("camera");
     CameraConfig& cam = sc.camera;
     cam.rate_hz = c.positive("rate_hz", cam.rate_hz);
     cam.intrinsics.width = c.integer("width", cam.intrinsics.width, 16, 4096);
@@ -199,16 +176,16 @@ Scenario loadScenario(const std::string& path) {
     cam.intrinsics.cx = c.number("cx", (cam.intrinsics.width - 1) / 2.0);
     cam.intrinsics.cy = c.number("cy", (cam.intrinsics.height - 1) / 2.0);
     {
-      MapReader m(c.node("mount"), f, "camera.mount");
+      ConfigReader m = c.section("mount");
       cam.mount_xyz_m = m.vec3("xyz_m", cam.mount_xyz_m);
       cam.mount_rpy_rad = m.vec3("rpy_deg", cam.mount_rpy_rad * 180.0 / M_PI) * M_PI / 180.0;
       m.finish();
       if (cam.mount_xyz_m.z() <= 0.0) {
-        throw ConfigError(f, "camera.mount.xyz_m", "a camera above the floor (z > 0)");
+        m.fail("xyz_m", "a camera above the floor (z > 0)");
       }
     }
     {
-      MapReader m(c.node("mount_error"), f, "camera.mount_error");
+      ConfigReader m = c.section("mount_error");
       cam.mount_error_xyz_m = m.vec3("xyz_m", cam.mount_error_xyz_m);
       cam.mount_error_rpy_rad = m.vec3("rpy_deg", cam.mount_error_rpy_rad) * M_PI / 180.0;
       m.finish();
@@ -220,18 +197,18 @@ Scenario loadScenario(const std::string& path) {
     try {
       cam.intrinsics.validate();
     } catch (const std::exception& e) {
-      throw ConfigError(f, "camera", "valid intrinsics", e.what());
+      c.fail("", "valid intrinsics", e.what());
     }
   }
 
   {  // depth noise
-    MapReader d(r.node("depth_noise"), f, "depth_noise");
+    ConfigReader d = r.section("depth_noise");
     DepthNoiseConfig& n = sc.depth_noise;
     n.enabled = d.boolean("enabled", n.enabled);
     n.min_range_m = d.nonNegative("min_range_m", n.min_range_m);
     n.max_range_m = d.positive("max_range_m", n.max_range_m);
     if (n.max_range_m <= n.min_range_m) {
-      throw ConfigError(f, "depth_noise.max_range_m", "max_range_m > min_range_m");
+      d.fail("max_range_m", "max_range_m > min_range_m");
     }
     n.sigma_a_m = d.nonNegative("sigma_a_m", n.sigma_a_m);
     n.sigma_b_per_m = d.nonNegative("sigma_b_per_m", n.sigma_b_per_m);
@@ -248,14 +225,14 @@ Scenario loadScenario(const std::string& path) {
     n.grazing_start_deg = d.inRange("grazing_start_deg", n.grazing_start_deg, 0.0, 90.0);
     n.grazing_max_deg = d.inRange("grazing_max_deg", n.grazing_max_deg, 0.0, 90.0);
     if (n.grazing_max_deg < n.grazing_start_deg) {
-      throw ConfigError(f, "depth_noise.grazing_max_deg", "grazing_max_deg >= grazing_start_deg");
+      d.fail("grazing_max_deg", "grazing_max_deg >= grazing_start_deg");
     }
     n.random_dropout_prob = d.inRange("random_dropout_prob", n.random_dropout_prob, 0.0, 1.0);
     d.finish();
   }
 
   {  // colour noise
-    MapReader c(r.node("color_noise"), f, "color_noise");
+    ConfigReader c = r.section("color_noise");
     ColorNoiseConfig& n = sc.color_noise;
     n.enabled = c.boolean("enabled", n.enabled);
     n.sigma_const = c.inRange("sigma_const", n.sigma_const, 0.0, 0.5);
@@ -265,10 +242,10 @@ Scenario loadScenario(const std::string& path) {
   }
 
   {  // robot
-    MapReader b(r.node("robot"), f, "robot");
+    ConfigReader b = r.section("robot");
     RobotConfig& rb = sc.robot;
     {
-      MapReader s(b.node("start"), f, "robot.start");
+      ConfigReader s = b.section("start");
       rb.start_x_m = s.number("x_m", rb.start_x_m);
       rb.start_y_m = s.number("y_m", rb.start_y_m);
       rb.start_yaw_rad = s.degrees("yaw_deg", rb.start_yaw_rad);
@@ -285,11 +262,11 @@ Scenario loadScenario(const std::string& path) {
   }
 
   {  // odometry
-    MapReader o(r.node("odometry"), f, "odometry");
+    ConfigReader o = r.section("odometry");
     OdometryConfig& od = sc.odometry;
     od.rate_hz = o.positive("rate_hz", od.rate_hz);
     if (od.rate_hz > sc.robot.physics_rate_hz) {
-      throw ConfigError(f, "odometry.rate_hz", "a rate <= robot.physics_rate_hz");
+      o.fail("rate_hz", "a rate <= robot.physics_rate_hz");
     }
     od.wheel_separation_m = o.positive("wheel_separation_m", od.wheel_separation_m);
     od.left_scale_error = o.inRange("left_scale_error", od.left_scale_error, -0.5, 0.5);
@@ -305,11 +282,11 @@ Scenario loadScenario(const std::string& path) {
     o.finish();
   }
   if (sc.camera.rate_hz > sc.robot.physics_rate_hz) {
-    throw ConfigError(f, "camera.rate_hz", "a rate <= robot.physics_rate_hz");
+    r.section("camera").fail("rate_hz", "a rate <= robot.physics_rate_hz");
   }
 
   {  // drive
-    MapReader d(r.node("drive"), f, "drive");
+    ConfigReader d = r.section("drive");
     DriveConfig& dr = sc.drive;
     dr.feedback = d.oneOf("feedback", dr.feedback, {"odometry", "ground_truth"});
     dr.linear_speed_mps = d.positive("linear_speed_mps", dr.linear_speed_mps);
@@ -318,46 +295,41 @@ Scenario loadScenario(const std::string& path) {
     dr.position_tolerance_m = d.positive("position_tolerance_m", dr.position_tolerance_m);
     dr.angle_tolerance_rad = d.positive("angle_tolerance_deg", dr.angle_tolerance_rad * 180 / M_PI) *
                              M_PI / 180.0;
-    const YAML::Node segs = yaml::sequence(d.node("segments"), f, "drive.segments");
-    for (size_t i = 0; i < segs.size(); ++i) {
-      dr.segments.push_back(parseSegment(segs[i], f, yaml::indexed("drive.segments", i)));
-    }
-    const YAML::Node wps = yaml::sequence(d.node("waypoints"), f, "drive.waypoints");
-    for (size_t i = 0; i < wps.size(); ++i) {
-      const std::string k = yaml::indexed("drive.waypoints", i);
-      if (!wps[i].IsSequence() || wps[i].size() != 2) throw ConfigError(f, k, "a point [x, y]", yaml::describe(wps[i]));
+    std::vector<ConfigReader> segs = d.sections("segments", kSegmentExpected);
+    for (ConfigReader& seg : segs) dr.segments.push_back(parseSegment(seg));
+    for (const Eigen::Vector2d& p : d.points2("waypoints")) {
       DriveSegment s;
       s.type = DriveSegment::Type::kGoto;
-      s.goal_m = Eigen::Vector2d(yaml::scalarNumber(wps[i][0], f, k), yaml::scalarNumber(wps[i][1], f, k));
+      s.goal_m = p;
       dr.segments.push_back(s);
     }
-    for (size_t i = 0; i < dr.segments.size(); ++i) {
+    // Only the listed segments carry a speed (the waypoints' is 0).
+    for (size_t i = 0; i < segs.size(); ++i) {
       const DriveSegment& s = dr.segments[i];
-      const double limit = s.type == DriveSegment::Type::kTurn ? sc.robot.max_w_radps : sc.robot.max_v_mps;
+      const bool turn = s.type == DriveSegment::Type::kTurn;
+      const double limit = turn ? sc.robot.max_w_radps : sc.robot.max_v_mps;
       if (s.speed > limit) {
-        throw ConfigError(f, yaml::indexed("drive.segments", i) + ".speed",
-                          "a speed within the robot's limit (" + std::to_string(limit) + ")",
-                          std::to_string(s.speed));
+        segs[i].fail(turn ? "speed_radps" : "speed_mps",
+                     "a speed within the robot's limit (" + std::to_string(limit) + ")",
+                     std::to_string(s.speed));
       }
     }
     if (dr.linear_speed_mps > sc.robot.max_v_mps) {
-      throw ConfigError(f, "drive.linear_speed_mps", "a speed <= robot.max_v_mps");
+      d.fail("linear_speed_mps", "a speed <= robot.max_v_mps");
     }
     if (dr.angular_speed_radps > sc.robot.max_w_radps) {
-      throw ConfigError(f, "drive.angular_speed_radps", "a rate <= robot.max_w_radps");
+      d.fail("angular_speed_radps", "a rate <= robot.max_w_radps");
     }
     d.finish();
   }
 
   {  // frame drops
-    MapReader d(r.node("frame_drops"), f, "frame_drops");
+    ConfigReader d = r.section("frame_drops");
     DropConfig& dc = sc.drops;
     dc.probability = d.inRange("probability", dc.probability, 0.0, 1.0);
     dc.run_start_probability = d.inRange("run_start_probability", dc.run_start_probability, 0.0, 1.0);
     dc.run_length = d.integer("run_length", dc.run_length, 1, 100000);
-    const YAML::Node runs = yaml::sequence(d.node("runs"), f, "frame_drops.runs");
-    for (size_t i = 0; i < runs.size(); ++i) {
-      MapReader rr(runs[i], f, yaml::indexed("frame_drops.runs", i));
+    for (ConfigReader rr : d.sections("runs")) {
       DropRun run;
       run.start_s = rr.nonNegative("start_s", 0.0);
       run.frames = rr.integer("frames", run.frames, 1, 1000000);
@@ -368,14 +340,12 @@ Scenario loadScenario(const std::string& path) {
   }
 
   {  // pedestrians
-    MapReader p(r.node("pedestrians"), f, "pedestrians");
+    ConfigReader p = r.section("pedestrians");
     sc.world_pedestrians = p.boolean("use_world", true);
-    const YAML::Node extra = yaml::sequence(p.node("extra"), f, "pedestrians.extra");
-    for (size_t i = 0; i < extra.size(); ++i) {
-      const std::string k = yaml::indexed("pedestrians.extra", i);
-      Pedestrian ped = parsePedestrian(extra[i], f, k);
+    for (ConfigReader e : p.sections("extra")) {
+      Pedestrian ped = parsePedestrian(e);
       if (!ped.material.empty() && !sc.world.materials.count(ped.material)) {
-        throw ConfigError(f, k + ".material", "a material of the world", "unknown material '" + ped.material + "'");
+        e.fail("material", "a material of the world", "unknown material '" + ped.material + "'");
       }
       sc.pedestrians.push_back(ped);
     }
@@ -383,7 +353,7 @@ Scenario loadScenario(const std::string& path) {
   }
   r.finish();
   if (sc.duration_s <= 0.0 && sc.drive.segments.empty()) {
-    throw ConfigError(f, "duration_s", "a positive duration when there is no drive script");
+    r.fail("duration_s", "a positive duration when there is no drive script");
   }
   return sc;
 }

@@ -1,19 +1,15 @@
 #include "groundfusion_sim/world.h"
 
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
-#include "yaml_util.h"
+#include "groundfusion_core/config/config_reader.h"
 
 namespace groundfusion {
 namespace sim {
 namespace {
-
-using yaml::MapReader;
 
 const std::vector<std::string> kMaterialTypes = {"paint",  "wood",  "brick", "carpet",
                                                  "tiles",  "poster", "noise", "checker"};
@@ -28,9 +24,7 @@ MaterialType materialType(const std::string& s) {
   throw std::logic_error("unreachable material type " + s);
 }
 
-Material parseMaterial(const std::string& name, const YAML::Node& node, const std::string& file,
-                       const std::string& key) {
-  MapReader r(node, file, key);
+Material parseMaterial(const std::string& name, ConfigReader r) {
   Material m;
   m.name = name;
   m.type = materialType(r.oneOf("type", "paint", kMaterialTypes));
@@ -87,8 +81,8 @@ Material parseMaterial(const std::string& name, const YAML::Node& node, const st
       m.element_size_m = {0.45, 0.35};
       break;
   }
-  m.color = r.color("color", m.color);
-  m.color2 = r.color("color2", m.color2);
+  m.color = r.colour("color", m.color);
+  m.color2 = r.colour("color2", m.color2);
   m.scale_m = r.positive("scale_m", m.scale_m);
   m.element_size_m = r.vec2("element_size_m", m.element_size_m, true);
   m.gap_m = r.nonNegative("gap_m", m.gap_m);
@@ -100,56 +94,45 @@ Material parseMaterial(const std::string& name, const YAML::Node& node, const st
 
 class WorldParser {
  public:
-  WorldParser(const std::string& file) : file_(file) {}
-
-  std::string materialRef(MapReader& r, const std::string& k, const World& w, bool required,
+  std::string materialRef(ConfigReader& r, const std::string& k, const World& w, bool required,
                           const std::string& def = "") {
     if (!r.has(k)) {
-      r.node(k);
-      if (required && def.empty()) {
-        throw ConfigError(file_, r.path(k), "the name of a material (required key is missing)");
-      }
+      r.skip(k);
+      if (required && def.empty()) r.fail(k, "the name of a material (required key is missing)");
       return def;
     }
     const std::string name = r.string(k);
     if (!w.materials.count(name)) {
       std::string known;
       for (const auto& m : w.materials) known += (known.empty() ? "" : ", ") + m.first;
-      throw ConfigError(file_, r.path(k), "a material defined under 'materials' (" + known + ")",
-                        "unknown material '" + name + "'");
+      r.fail(k, "a material defined under 'materials' (" + known + ")",
+             "unknown material '" + name + "'");
     }
     return name;
   }
 
-  Room room(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Room room(ConfigReader r, const World& w) {
     Room room;
     room.name = r.string("name", "");
     room.min_m = r.vec2("min_m");
     room.max_m = r.vec2("max_m");
     if (!(room.max_m.x() > room.min_m.x() && room.max_m.y() > room.min_m.y())) {
-      throw ConfigError(file_, r.path("max_m"), "max_m greater than min_m in x and y",
-                        yaml::describe(n["max_m"]));
+      r.fail("max_m", "max_m greater than min_m in x and y", r.describe("max_m"));
     }
     room.height_m = r.positive("height_m", room.height_m);
     room.wall_thickness_m = r.positive("wall_thickness_m", room.wall_thickness_m);
     const std::string wall = materialRef(r, "wall_material", w, true);
     for (auto& m : room.wall_materials) m = wall;
-    if (r.has("wall_materials")) {
-      MapReader wm(r.node("wall_materials"), file_, r.path("wall_materials"));
+    {  // absent: every side has wall_material
+      ConfigReader wm = r.section("wall_materials");
       const char* kSides[4] = {"south", "east", "north", "west"};
       for (int i = 0; i < 4; ++i) room.wall_materials[i] = materialRef(wm, kSides[i], w, false, wall);
       wm.finish();
-    } else {
-      r.node("wall_materials");
     }
     room.floor_material = materialRef(r, "floor_material", w, true);
     room.has_ceiling = r.boolean("ceiling", true);
     room.ceiling_material = materialRef(r, "ceiling_material", w, false, wall);
-    const YAML::Node doors = yaml::sequence(r.node("doorways"), file_, r.path("doorways"));
-    for (size_t i = 0; i < doors.size(); ++i) {
-      const std::string dk = yaml::indexed(r.path("doorways"), i);
-      MapReader d(doors[i], file_, dk);
+    for (ConfigReader d : r.sections("doorways")) {
       Doorway door;
       door.wall = d.oneOf("wall", "", {"south", "east", "north", "west"});
       door.center_m = d.number("center_m");
@@ -162,11 +145,10 @@ class WorldParser {
       if (door.center_m - door.width_m / 2 < lo - 1e-9 || door.center_m + door.width_m / 2 > hi + 1e-9) {
         std::ostringstream e;
         e << "a doorway inside the wall (center_m +- width_m/2 within [" << lo << ", " << hi << "])";
-        throw ConfigError(file_, dk + ".center_m", e.str(), yaml::describe(doors[i]["center_m"]));
+        d.fail("center_m", e.str(), d.describe("center_m"));
       }
       if (door.height_m > room.height_m) {
-        throw ConfigError(file_, dk + ".height_m", "a doorway no higher than the room",
-                          yaml::describe(doors[i]["height_m"]));
+        d.fail("height_m", "a doorway no higher than the room", d.describe("height_m"));
       }
       room.doorways.push_back(door);
     }
@@ -174,25 +156,20 @@ class WorldParser {
     return room;
   }
 
-  Wall wall(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Wall wall(ConfigReader r, const World& w) {
     Wall wall;
     wall.name = r.string("name", "");
     wall.from_m = r.vec2("from_m");
     wall.to_m = r.vec2("to_m");
     const double length = (wall.to_m - wall.from_m).norm();
     if (!(length > 1e-6)) {
-      throw ConfigError(file_, r.path("to_m"), "a point different from from_m",
-                        yaml::describe(n["to_m"]));
+      r.fail("to_m", "a point different from from_m", r.describe("to_m"));
     }
     wall.thickness_m = r.positive("thickness_m", wall.thickness_m);
     wall.height_m = r.positive("height_m", wall.height_m);
     wall.base_z_m = r.nonNegative("base_z_m", 0.0);
     wall.material = materialRef(r, "material", w, true);
-    const YAML::Node ops = yaml::sequence(r.node("openings"), file_, r.path("openings"));
-    for (size_t i = 0; i < ops.size(); ++i) {
-      const std::string ok = yaml::indexed(r.path("openings"), i);
-      MapReader o(ops[i], file_, ok);
+    for (ConfigReader o : r.sections("openings")) {
       WallOpening op;
       op.center_m = o.number("center_m");
       op.width_m = o.positive("width_m", op.width_m);
@@ -200,12 +177,10 @@ class WorldParser {
       op.sill_m = o.nonNegative("sill_m", 0.0);
       o.finish();
       if (op.center_m - op.width_m / 2 < -1e-9 || op.center_m + op.width_m / 2 > length + 1e-9) {
-        throw ConfigError(file_, ok + ".center_m", "an opening within the wall's length",
-                          yaml::describe(ops[i]["center_m"]));
+        o.fail("center_m", "an opening within the wall's length", o.describe("center_m"));
       }
       if (op.sill_m >= op.height_m || op.height_m > wall.height_m + 1e-9) {
-        throw ConfigError(file_, ok + ".height_m",
-                          "sill_m < height_m <= the wall's height", yaml::describe(ops[i]));
+        o.fail("height_m", "sill_m < height_m <= the wall's height", o.describe(""));
       }
       wall.openings.push_back(op);
     }
@@ -213,8 +188,7 @@ class WorldParser {
     return wall;
   }
 
-  Box box(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Box box(ConfigReader r, const World& w) {
     Box b;
     b.name = r.string("name", "");
     b.position_m = r.vec2("position_m");
@@ -228,8 +202,7 @@ class WorldParser {
     return b;
   }
 
-  Table table(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Table table(ConfigReader r, const World& w) {
     Table t;
     t.name = r.string("name", "");
     t.position_m = r.vec2("position_m");
@@ -243,20 +216,18 @@ class WorldParser {
     t.material = materialRef(r, "material", w, true);
     t.leg_material = materialRef(r, "leg_material", w, false, t.material);
     if (t.top_thickness_m >= t.height_m) {
-      throw ConfigError(file_, r.path("top_thickness_m"), "a top thinner than the table's height",
-                        yaml::describe(n["top_thickness_m"]));
+      r.fail("top_thickness_m", "a top thinner than the table's height",
+             r.describe("top_thickness_m"));
     }
     if (2 * (t.leg_inset_m + t.leg_width_m) > std::min(t.size_m.x(), t.size_m.y())) {
-      throw ConfigError(file_, r.path("leg_width_m"),
-                        "legs (2 * (leg_inset_m + leg_width_m)) that fit under the top",
-                        yaml::describe(n["leg_width_m"]));
+      r.fail("leg_width_m", "legs (2 * (leg_inset_m + leg_width_m)) that fit under the top",
+             r.describe("leg_width_m"));
     }
     r.finish();
     return t;
   }
 
-  Shelf shelf(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Shelf shelf(ConfigReader r, const World& w) {
     Shelf s;
     s.name = r.string("name", "");
     s.position_m = r.vec2("position_m");
@@ -270,16 +241,14 @@ class WorldParser {
     s.seed = static_cast<std::uint32_t>(r.integer("seed", 0, 0, 1 << 30));
     if ((s.levels + 1) * s.board_thickness_m >= s.size_m.z() ||
         4 * s.board_thickness_m >= s.size_m.x()) {
-      throw ConfigError(file_, r.path("board_thickness_m"),
-                        "boards thin enough for the shelf's size and levels",
-                        yaml::describe(n["board_thickness_m"]));
+      r.fail("board_thickness_m", "boards thin enough for the shelf's size and levels",
+             r.describe("board_thickness_m"));
     }
     r.finish();
     return s;
   }
 
-  Cylinder cylinder(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Cylinder cylinder(ConfigReader r, const World& w) {
     Cylinder c;
     c.name = r.string("name", "");
     c.position_m = r.vec2("position_m");
@@ -292,8 +261,7 @@ class WorldParser {
     return c;
   }
 
-  Poster poster(const YAML::Node& n, const std::string& key, const World& w) {
-    MapReader r(n, file_, key);
+  Poster poster(ConfigReader r, const World& w) {
     Poster p;
     p.name = r.string("name", "");
     p.center_m = r.vec3("center_m");
@@ -306,8 +274,7 @@ class WorldParser {
     return p;
   }
 
-  Checkerboard checkerboard(const YAML::Node& n, const std::string& key) {
-    MapReader r(n, file_, key);
+  Checkerboard checkerboard(ConfigReader r) {
     Checkerboard b;
     b.name = r.string("name", "");
     b.cols = r.integer("cols", b.cols, 2, 64);
@@ -317,10 +284,10 @@ class WorldParser {
     b.thickness_m = r.positive("thickness_m", b.thickness_m);
     const bool has_pose = r.has("pose");
     if (has_pose && (r.has("center_m") || r.has("yaw_deg") || r.has("tilt_deg"))) {
-      throw ConfigError(file_, r.path("pose"), "either pose or center_m/yaw_deg/tilt_deg, not both");
+      r.fail("pose", "either pose or center_m/yaw_deg/tilt_deg, not both");
     }
     if (has_pose) {
-      MapReader p(r.node("pose"), file_, r.path("pose"));
+      ConfigReader p = r.section("pose");
       const Eigen::Vector3d xyz = p.vec3("xyz_m");
       const Eigen::Vector3d rpy = p.vec3("rpy_deg", Eigen::Vector3d::Zero()) * M_PI / 180.0;
       p.finish();
@@ -330,13 +297,12 @@ class WorldParser {
                                     .toRotationMatrix();
       b.T_W_board = SE3(R, xyz);
     } else {
-      r.node("pose");
+      r.skip("pose");
       const Eigen::Vector3d c = r.vec3("center_m");
       const double yaw = r.degrees("yaw_deg", 0.0);
       const double tilt = r.degrees("tilt_deg", 0.0);
       if (std::abs(tilt) > M_PI / 2 - 0.01) {
-        throw ConfigError(file_, r.path("tilt_deg"), "a tilt in (-89.4, 89.4) degrees",
-                          yaml::describe(n["tilt_deg"]));
+        r.fail("tilt_deg", "a tilt in (-89.4, 89.4) degrees", r.describe("tilt_deg"));
       }
       // Front normal n; the board frame's z points into the board (-n).
       const Eigen::Vector3d normal(std::cos(yaw) * std::cos(tilt), std::sin(yaw) * std::cos(tilt),
@@ -353,9 +319,6 @@ class WorldParser {
     r.finish();
     return b;
   }
-
- private:
-  std::string file_;
 };
 
 double pathLength(const Pedestrian& p) {
@@ -367,35 +330,21 @@ double pathLength(const Pedestrian& p) {
 
 }  // namespace
 
-Pedestrian parsePedestrian(const YAML::Node& node, const std::string& file,
-                           const std::string& key) {
-  MapReader r(node, file, key);
+Pedestrian parsePedestrian(ConfigReader& r) {
   Pedestrian p;
   p.name = r.string("name", "");
-  const YAML::Node path = r.node("path_m");
-  if (!path.IsSequence() || path.size() < 2) {
-    throw ConfigError(file, r.path("path_m"), "a list of at least 2 points [x, y]",
-                      yaml::describe(path));
-  }
-  for (size_t i = 0; i < path.size(); ++i) {
-    const std::string pk = yaml::indexed(r.path("path_m"), i);
-    if (!path[i].IsSequence() || path[i].size() != 2) {
-      throw ConfigError(file, pk, "a point [x, y]", yaml::describe(path[i]));
-    }
-    p.path_m.emplace_back(yaml::scalarNumber(path[i][0], file, pk),
-                          yaml::scalarNumber(path[i][1], file, pk));
-  }
+  p.path_m = r.points2("path_m", 2);
   p.speed_mps = r.positive("speed_mps", p.speed_mps);
   p.loop = r.boolean("loop", false);
   p.once = r.boolean("once", false);
-  if (p.loop && p.once) throw ConfigError(file, r.path("once"), "either loop or once, not both");
+  if (p.loop && p.once) r.fail("once", "either loop or once, not both");
   p.start_time_s = r.nonNegative("start_time_s", 0.0);
   p.height_m = r.inRange("height_m", p.height_m, 0.5, 2.5);
   p.material = r.string("material", "");
   p.seed = static_cast<std::uint32_t>(r.integer("seed", 0, 0, 1 << 30));
   r.finish();
   if (!(pathLength(p) > 1e-6)) {
-    throw ConfigError(file, r.path("path_m"), "a path of non-zero length");
+    r.fail("path_m", "a path of non-zero length");
   }
   return p;
 }
@@ -438,60 +387,46 @@ const Material& World::material(const std::string& name) const {
   return it->second;
 }
 
-World parseWorld(const YAML::Node& root, const std::string& file) {
-  MapReader r(root, file, "");
+World parseWorld(ConfigReader& r) {
   World w;
-  w.file = file;
+  w.file = r.file();
   w.name = r.string("name");
   w.description = r.string("description", "");
-  r.node("frame");  // free-text documentation of the frame, not interpreted
+  r.skip("frame");  // free-text documentation of the frame, not interpreted
 
-  const YAML::Node mats = r.node("materials");
-  if (!mats.IsDefined() || !mats.IsMap() || mats.size() == 0) {
-    throw ConfigError(file, "materials", "a map of material name -> {type, color, ...}",
-                      yaml::describe(mats));
-  }
-  for (auto it = mats.begin(); it != mats.end(); ++it) {
-    const std::string name = it->first.as<std::string>();
-    w.materials[name] = parseMaterial(name, it->second, file, "materials." + name);
-  }
+  const std::string materials_expected = "a map of material name -> {type, color, ...}";
+  ConfigReader mats = r.section("materials", materials_expected);
+  if (mats.empty()) r.fail("materials", materials_expected, r.describe("materials"));
+  for (const std::string& name : mats.keys()) w.materials[name] = parseMaterial(name, mats.section(name));
 
-  WorldParser p(file);
-  auto each = [&](const std::string& k, auto&& fn) {
-    const YAML::Node list = yaml::sequence(r.node(k), file, k);
-    for (size_t i = 0; i < list.size(); ++i) fn(list[i], yaml::indexed(k, i));
-  };
-  each("rooms", [&](const YAML::Node& n, const std::string& k) { w.rooms.push_back(p.room(n, k, w)); });
-  each("walls", [&](const YAML::Node& n, const std::string& k) { w.walls.push_back(p.wall(n, k, w)); });
-  each("boxes", [&](const YAML::Node& n, const std::string& k) { w.boxes.push_back(p.box(n, k, w)); });
-  each("tables", [&](const YAML::Node& n, const std::string& k) { w.tables.push_back(p.table(n, k, w)); });
-  each("shelves", [&](const YAML::Node& n, const std::string& k) { w.shelves.push_back(p.shelf(n, k, w)); });
-  each("cylinders", [&](const YAML::Node& n, const std::string& k) { w.cylinders.push_back(p.cylinder(n, k, w)); });
-  each("posters", [&](const YAML::Node& n, const std::string& k) { w.posters.push_back(p.poster(n, k, w)); });
-  each("checkerboards", [&](const YAML::Node& n, const std::string& k) { w.checkerboards.push_back(p.checkerboard(n, k)); });
-  each("pedestrians", [&](const YAML::Node& n, const std::string& k) {
-    Pedestrian ped = parsePedestrian(n, file, k);
+  WorldParser p;
+  for (ConfigReader e : r.sections("rooms")) w.rooms.push_back(p.room(e, w));
+  for (ConfigReader e : r.sections("walls")) w.walls.push_back(p.wall(e, w));
+  for (ConfigReader e : r.sections("boxes")) w.boxes.push_back(p.box(e, w));
+  for (ConfigReader e : r.sections("tables")) w.tables.push_back(p.table(e, w));
+  for (ConfigReader e : r.sections("shelves")) w.shelves.push_back(p.shelf(e, w));
+  for (ConfigReader e : r.sections("cylinders")) w.cylinders.push_back(p.cylinder(e, w));
+  for (ConfigReader e : r.sections("posters")) w.posters.push_back(p.poster(e, w));
+  for (ConfigReader e : r.sections("checkerboards")) w.checkerboards.push_back(p.checkerboard(e));
+  for (ConfigReader e : r.sections("pedestrians")) {
+    Pedestrian ped = parsePedestrian(e);
     if (!ped.material.empty() && !w.materials.count(ped.material)) {
-      throw ConfigError(file, k + ".material", "a material defined under 'materials'",
-                        "unknown material '" + ped.material + "'");
+      e.fail("material", "a material defined under 'materials'",
+             "unknown material '" + ped.material + "'");
     }
     w.pedestrians.push_back(ped);
-  });
-  if (w.rooms.empty() && w.walls.empty()) {
-    throw ConfigError(file, "rooms", "at least one room (or wall)");
   }
+  if (w.rooms.empty() && w.walls.empty()) r.fail("rooms", "at least one room (or wall)");
 
-  MapReader l(r.node("lighting"), file, "lighting");
+  ConfigReader l = r.section("lighting");
   w.lighting.ambient = l.inRange("ambient", w.lighting.ambient, 0.0, 2.0);
   w.lighting.sun_intensity = l.inRange("sun_intensity", w.lighting.sun_intensity, 0.0, 2.0);
   w.lighting.sun_direction = l.vec3("sun_direction", w.lighting.sun_direction);
   if (!(w.lighting.sun_direction.norm() > 1e-9)) {
-    throw ConfigError(file, "lighting.sun_direction", "a non-zero direction vector");
+    l.fail("sun_direction", "a non-zero direction vector");
   }
   w.lighting.sun_direction.normalize();
-  const YAML::Node lights = yaml::sequence(l.node("lights"), file, "lighting.lights");
-  for (size_t i = 0; i < lights.size(); ++i) {
-    MapReader lr(lights[i], file, yaml::indexed("lighting.lights", i));
+  for (ConfigReader lr : l.sections("lights")) {
     PointLight pl;
     pl.position_m = lr.vec3("position_m");
     pl.intensity = lr.inRange("intensity", pl.intensity, 0.0, 5.0);
@@ -505,15 +440,8 @@ World parseWorld(const YAML::Node& root, const std::string& file) {
 }
 
 World loadWorld(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path, "", "a readable YAML file", "a missing or unreadable file");
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(path, "line " + std::to_string(e.mark.line + 1), "valid YAML", e.msg);
-  }
-  return parseWorld(root, path);
+  ConfigReader r = ConfigReader::fromFile(path);
+  return parseWorld(r);
 }
 
 std::vector<Eigen::Vector3d> checkerboardCornersWorld(const Checkerboard& board) {

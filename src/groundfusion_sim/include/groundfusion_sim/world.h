@@ -12,7 +12,7 @@
 // src/groundfusion_sim/README.md.
 //
 // Plain data, no threading concerns. loadWorld() validates everything and throws
-// ConfigError naming the file, the key and what was expected.
+// ConfigError naming the file, the line, the key and what was expected.
 #pragma once
 
 #include <Eigen/Core>
@@ -24,8 +24,8 @@
 #include "groundfusion_core/geometry/se3.h"
 #include "groundfusion_sim/config_error.h"
 
-namespace YAML {
-class Node;
+namespace groundfusion {
+class ConfigReader;
 }
 
 namespace groundfusion {
@@ -218,14 +218,14 @@ struct World {
   const Material& material(const std::string& name) const;
 };
 
-/// Parses and validates a world file. Throws ConfigError(file, key, expected).
+/// Parses and validates a world file. Throws ConfigError naming the file,
+/// the line, the key and what was expected.
 World loadWorld(const std::string& path);
-/// Same from a parsed node; `file` is used in error messages only.
-World parseWorld(const YAML::Node& root, const std::string& file);
+/// Same from the top level of a world file (its file names the world).
+World parseWorld(ConfigReader& root);
 
 /// Parses one pedestrian entry (shared with the scenario's extra pedestrians).
-Pedestrian parsePedestrian(const YAML::Node& node, const std::string& file,
-                           const std::string& key);
+Pedestrian parsePedestrian(ConfigReader& entry);
 
 /// Position (x, y) and heading of a pedestrian at time t_s.
 void pedestrianState(const Pedestrian& p, double t_s, Eigen::Vector2d* position_m,
