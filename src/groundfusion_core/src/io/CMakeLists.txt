@@ -1,5 +1,6 @@
 gf_add_library(groundfusion_io
   atomic_file.cc
+  command_line.cc
   text_table.cc
   timestamp_association.cc
   trajectory_io.cc
@@ -11,3 +12,4 @@ gf_add_gtest(tum_dataset_test ${PROJECT_SOURCE_DIR}/test/tum_dataset_test.cc gro
 gf_add_gtest(trajectory_io_test ${PROJECT_SOURCE_DIR}/test/trajectory_io_test.cc groundfusion_io)
 gf_add_gtest(timestamp_association_test ${PROJECT_SOURCE_DIR}/test/timestamp_association_test.cc
   groundfusion_io)
+gf_add_gtest(command_line_test ${PROJECT_SOURCE_DIR}/test/command_line_test.cc groundfusion_io)
