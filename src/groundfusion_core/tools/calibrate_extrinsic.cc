@@ -12,16 +12,16 @@
 //
 // Exit status: 0 on success, 1 for unreadable inputs or a failed calibration,
 // 2 for bad arguments. OUT.yaml is written atomically, and only on success.
+#include <climits>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <exception>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "groundfusion_core/calibration/extrinsic_calibration.h"
+#include "groundfusion_core/io/command_line.h"
 #include "groundfusion_core/io/dataset_error.h"
 #include "groundfusion_core/io/tum_dataset.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
@@ -30,6 +30,7 @@
 namespace {
 
 namespace gf = groundfusion;
+using gf::UsageError;
 
 constexpr char kUsage[] =
     "usage: calibrate_extrinsic DATASET OUT.yaml [options]\n"
@@ -50,10 +51,6 @@ constexpr char kUsage[] =
     "  --compare F:BLOCK   also print the difference to this extrinsic (e.g. the simulator's\n"
     "                      DATASET/extrinsics.yaml:true_T_B_C)\n";
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
 struct Args {
   std::string dataset, out;
   gf::CalibrationMethod method = gf::CalibrationMethod::kHandEye;
@@ -64,61 +61,32 @@ struct Args {
   bool floor = true;
 };
 
-double number(const std::string& flag, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !std::isfinite(x)) {
-    throw UsageError(flag + ": expected a number, got '" + v + "'");
-  }
-  return x;
-}
-
 Args parse(int argc, char** argv) {
   Args a;
   std::vector<std::string> pos;
-  for (int i = 1; i < argc; ++i) {
-    const std::string s = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw UsageError(s + " needs a value");
-      return argv[++i];
-    };
-    if (s == "-h" || s == "--help") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (s == "--method") {
-      try {
-        a.method = gf::calibrationMethodFromString(value());
-      } catch (const std::invalid_argument& e) {
-        throw UsageError(std::string("--method: ") + e.what());
-      }
-    } else if (s == "--board") {
-      const std::string v = value();
-      const size_t x = v.find('x');
-      if (x == std::string::npos) throw UsageError("--board: expected COLSxROWS, got '" + v + "'");
-      a.board.cols = static_cast<int>(number("--board", v.substr(0, x)));
-      a.board.rows = static_cast<int>(number("--board", v.substr(x + 1)));
-    } else if (s == "--square") {
-      a.board.square_size_m = number(s, value());
-    } else if (s == "--board-pose") {
-      a.board_pose = value();
-    } else if (s == "--initial") {
-      a.initial = value();
-    } else if (s == "--compare") {
-      a.compare = value();
-    } else if (s == "--views-per-stop") {
-      a.views_per_stop = static_cast<int>(number(s, value()));
-      if (a.views_per_stop < 1) throw UsageError("--views-per-stop must be >= 1");
-    } else if (s == "--max-time") {
-      a.max_time_s = number(s, value());
-    } else if (s == "--no-floor") {
-      a.floor = false;
-    } else if (!s.empty() && s[0] == '-') {
-      throw UsageError("unknown option " + s);
-    } else {
-      pos.push_back(s);
-    }
-  }
-  if (pos.size() != 2) throw UsageError("expected DATASET and OUT.yaml");
+  gf::CommandLine cli("calibrate_extrinsic", kUsage);
+  cli.option("--method", [&](const std::string& v) { a.method = gf::calibrationMethodFromString(v); })
+      .option("--board",
+              [&](const std::string& v) {
+                const size_t x = v.find('x');
+                if (x == std::string::npos) {
+                  throw UsageError("--board: expected COLSxROWS, got '" + v + "'");
+                }
+                auto side = [](const std::string& n) {
+                  return static_cast<int>(gf::CommandLine::parseInteger("--board", n, 1, INT_MAX));
+                };
+                a.board.cols = side(v.substr(0, x));
+                a.board.rows = side(v.substr(x + 1));
+              })
+      .number("--square", &a.board.square_size_m)
+      .string("--board-pose", &a.board_pose)
+      .string("--initial", &a.initial)
+      .string("--compare", &a.compare)
+      .integer("--views-per-stop", &a.views_per_stop, 1, INT_MAX)
+      .number("--max-time", &a.max_time_s)
+      .flag("--no-floor", &a.floor, false)
+      .positionals(&pos, 2, 2, "DATASET and OUT.yaml");
+  cli.parse(argc, argv);
   a.dataset = pos[0];
   a.out = pos[1];
   try {
@@ -235,17 +203,5 @@ int run(const Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  Args a;
-  try {
-    a = parse(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "calibrate_extrinsic: %s\n\n%s", e.what(), kUsage);
-    return 2;
-  }
-  try {
-    return run(a);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "calibrate_extrinsic: %s\n", e.what());
-    return 1;
-  }
+  return gf::runTool("calibrate_extrinsic", kUsage, [&] { return run(parse(argc, argv)); });
 }

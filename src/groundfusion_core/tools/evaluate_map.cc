@@ -17,12 +17,8 @@
 //   evaluate_map MAP.ply TRUTH.ply --identity ...   (map already in the truth's frame)
 //
 // Exit status: 0 on success, 1 for unreadable inputs, 2 for bad arguments.
-#include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
-#include <exception>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -30,12 +26,14 @@
 #include "groundfusion_core/eval/map_accuracy.h"
 #include "groundfusion_core/eval/trajectory_eval.h"
 #include "groundfusion_core/io/atomic_file.h"
+#include "groundfusion_core/io/command_line.h"
 #include "groundfusion_core/io/dataset_error.h"
 #include "groundfusion_core/io/trajectory_io.h"
 
 namespace {
 
 namespace gf = groundfusion;
+using gf::UsageError;
 
 constexpr char kUsage[] =
     "usage: evaluate_map MAP.ply TRUTH.ply (--gt GT.txt --est EST.txt | --identity) [options]\n"
@@ -56,20 +54,6 @@ constexpr char kUsage[] =
     "  --table-band M    points within M of the top's height (default 0.10 m)\n"
     "  --json FILE       also write the results as JSON (atomically)\n";
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-double parseNumber(const std::string& what, const std::string& text) {
-  double v = 0.0;
-  const char* end = text.data() + text.size();
-  const auto r = std::from_chars(text.data(), end, v);
-  if (r.ec != std::errc() || r.ptr != end || !std::isfinite(v)) {
-    throw UsageError(what + " expects a number, got '" + text + "'");
-  }
-  return v;
-}
-
 gf::TableTop parseTable(const std::string& text) {
   std::vector<std::string> f;
   std::stringstream ss(text);
@@ -80,10 +64,11 @@ gf::TableTop parseTable(const std::string& text) {
   }
   gf::TableTop t;
   t.name = f[0];
-  t.center_m = {parseNumber("--table CX", f[1]), parseNumber("--table CY", f[2])};
-  t.size_m = {parseNumber("--table SX", f[3]), parseNumber("--table SY", f[4])};
-  t.yaw_rad = parseNumber("--table YAW_DEG", f[5]) * M_PI / 180.0;
-  t.height_m = parseNumber("--table H", f[6]);
+  auto number = gf::CommandLine::parseNumber;
+  t.center_m = {number("--table CX", f[1]), number("--table CY", f[2])};
+  t.size_m = {number("--table SX", f[3]), number("--table SY", f[4])};
+  t.yaw_rad = number("--table YAW_DEG", f[5]) * M_PI / 180.0;
+  t.height_m = number("--table H", f[6]);
   if (!(t.size_m.x() > 0.0 && t.size_m.y() > 0.0)) throw UsageError("--table size must be > 0");
   return t;
 }
@@ -101,50 +86,25 @@ struct Options {
 Options parseArgs(int argc, char** argv) {
   Options o;
   std::vector<std::string> positional;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (a == "--gt") {
-      o.gt_path = value();
-    } else if (a == "--est") {
-      o.est_path = value();
-    } else if (a == "--align") {
-      const std::string v = value();
-      if (v != "first" && v != "se3") throw UsageError("--align expects first or se3, got " + v);
-      o.align_se3 = v == "se3";
-    } else if (a == "--identity") {
-      o.identity = true;
-    } else if (a == "--max-distance") {
-      o.max_distance_m = parseNumber(a, value());
-      if (!(o.max_distance_m > 0.0)) throw UsageError("--max-distance must be > 0");
-    } else if (a == "--truth-spacing") {
-      o.truth_spacing_m = parseNumber(a, value());
-      if (!(o.truth_spacing_m >= 0.0)) throw UsageError("--truth-spacing must be >= 0");
-    } else if (a == "--table") {
-      o.tables.push_back(parseTable(value()));
-    } else if (a == "--table-margin") {
-      o.table_margin_m = parseNumber(a, value());
-    } else if (a == "--table-band") {
-      o.table_band_m = parseNumber(a, value());
-      if (!(o.table_band_m > 0.0)) throw UsageError("--table-band must be > 0");
-    } else if (a == "--json") {
-      o.json_path = value();
-    } else if (a.size() > 1 && a[0] == '-') {
-      throw UsageError("unknown option " + a);
-    } else {
-      positional.push_back(a);
-    }
-  }
-  if (positional.size() != 2) {
-    throw UsageError("expected MAP.ply and TRUTH.ply, got " + std::to_string(positional.size()) +
-                     " file arguments");
-  }
+  gf::CommandLine cli("evaluate_map", kUsage);
+  cli.string("--gt", &o.gt_path)
+      .string("--est", &o.est_path)
+      .option("--align",
+              [&](const std::string& v) {
+                if (v != "first" && v != "se3") {
+                  throw UsageError("--align expects first or se3, got " + v);
+                }
+                o.align_se3 = v == "se3";
+              })
+      .flag("--identity", &o.identity)
+      .positive("--max-distance", &o.max_distance_m)
+      .nonNegative("--truth-spacing", &o.truth_spacing_m)
+      .option("--table", [&](const std::string& v) { o.tables.push_back(parseTable(v)); })
+      .number("--table-margin", &o.table_margin_m)
+      .positive("--table-band", &o.table_band_m)
+      .string("--json", &o.json_path)
+      .positionals(&positional, 2, 2, "MAP.ply and TRUTH.ply");
+  cli.parse(argc, argv);
   o.map_path = positional[0];
   o.truth_path = positional[1];
   if (o.identity && (!o.gt_path.empty() || !o.est_path.empty())) {
@@ -232,17 +192,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  Options o;
-  try {
-    o = parseArgs(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "evaluate_map: %s\n\n%s", e.what(), kUsage);
-    return 2;
-  }
-  try {
-    return run(o);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "evaluate_map: error: %s\n", e.what());
-    return 1;
-  }
+  return gf::runTool("evaluate_map", kUsage, [&] { return run(parseArgs(argc, argv)); });
 }

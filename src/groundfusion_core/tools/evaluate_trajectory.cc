@@ -10,16 +10,14 @@
 //
 // Exit status: 0 on success, 1 for unreadable or unusable trajectories, 2 for
 // bad command-line arguments.
-#include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
-#include <exception>
 #include <string>
 #include <vector>
 
 #include "groundfusion_core/eval/trajectory_eval.h"
+#include "groundfusion_core/io/command_line.h"
 #include "groundfusion_core/io/trajectory_io.h"
 
 namespace {
@@ -33,6 +31,7 @@ using groundfusion::RpeResult;
 using groundfusion::SE3;
 using groundfusion::Sim3Transform;
 using groundfusion::StampedPose;
+using groundfusion::UsageError;
 
 constexpr char kUsage[] =
     "usage: evaluate_trajectory GT EST [options]\n"
@@ -60,70 +59,25 @@ struct Options {
   std::string save_aligned;
 };
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-double parseNumber(const std::string& option, const char* text) {
-  const char* end = text + std::strlen(text);
-  double v = 0.0;
-  const auto r = std::from_chars(text, end, v);
-  if (r.ec != std::errc() || r.ptr != end || !std::isfinite(v)) {
-    throw UsageError(option + " expects a number, got '" + text + "'");
-  }
-  return v;
-}
-
 Options parseArgs(int argc, char** argv) {
   Options o;
   std::vector<std::string> positional;
   bool no_align = false, sim3 = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (a == "--max-dt") {
-      o.association.max_dt_s = parseNumber(a, value());
-      if (o.association.max_dt_s < 0.0) throw UsageError("--max-dt must be >= 0");
-    } else if (a == "--offset") {
-      o.association.offset_s = parseNumber(a, value());
-    } else if (a == "--evo-association") {
-      o.association.one_to_one = false;
-    } else if (a == "--no-align") {
-      no_align = true;
-    } else if (a == "--sim3") {
-      sim3 = true;
-    } else if (a == "--rpe-delta") {
-      o.rpe.delta = parseNumber(a, value());
-    } else if (a == "--rpe-unit") {
-      try {
-        o.rpe.delta_unit = groundfusion::parseRpeDeltaUnit(value());
-      } catch (const std::invalid_argument& e) {
-        throw UsageError(std::string("--rpe-unit: ") + e.what());
-      }
-    } else if (a == "--rpe-all-pairs") {
-      o.rpe.all_pairs = true;
-    } else if (a == "--rpe-pairs-from-estimate") {
-      o.rpe.pairs_from_reference = false;
-    } else if (a == "--no-rpe") {
-      o.run_rpe = false;
-    } else if (a == "--save-aligned") {
-      o.save_aligned = value();
-    } else if (a.size() > 1 && a[0] == '-') {
-      throw UsageError("unknown option " + a);
-    } else {
-      positional.push_back(a);
-    }
-  }
-  if (positional.size() != 2) {
-    throw UsageError("expected 2 trajectory files (GT EST), got " +
-                     std::to_string(positional.size()));
-  }
+  groundfusion::CommandLine cli("evaluate_trajectory", kUsage);
+  cli.nonNegative("--max-dt", &o.association.max_dt_s)
+      .number("--offset", &o.association.offset_s)
+      .flag("--evo-association", &o.association.one_to_one, false)
+      .flag("--no-align", &no_align)
+      .flag("--sim3", &sim3)
+      .number("--rpe-delta", &o.rpe.delta)
+      .option("--rpe-unit",
+              [&](const std::string& v) { o.rpe.delta_unit = groundfusion::parseRpeDeltaUnit(v); })
+      .flag("--rpe-all-pairs", &o.rpe.all_pairs)
+      .flag("--rpe-pairs-from-estimate", &o.rpe.pairs_from_reference, false)
+      .flag("--no-rpe", &o.run_rpe, false)
+      .string("--save-aligned", &o.save_aligned)
+      .positionals(&positional, 2, 2, "2 trajectory files (GT EST)");
+  cli.parse(argc, argv);
   if (no_align && sim3) throw UsageError("--no-align and --sim3 exclude each other");
   o.gt_path = positional[0];
   o.est_path = positional[1];
@@ -223,17 +177,6 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  Options options;
-  try {
-    options = parseArgs(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "evaluate_trajectory: %s\n\n%s", e.what(), kUsage);
-    return 2;
-  }
-  try {
-    return run(options);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "evaluate_trajectory: error: %s\n", e.what());
-    return 1;
-  }
+  return groundfusion::runTool("evaluate_trajectory", kUsage,
+                               [&] { return run(parseArgs(argc, argv)); });
 }

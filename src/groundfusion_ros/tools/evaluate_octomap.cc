@@ -23,12 +23,12 @@
 //              estimated occupied voxels;
 //  recall    = observed true voxels with an estimated occupied voxel within the
 //              tolerance / all observed true voxels.
-// Exit status 0 on success, 2 on bad arguments or unreadable files.
+// Exit status 0 on success, 1 on unreadable or unusable files, 2 on bad arguments.
 #include <octomap/OcTree.h>
 
+#include <climits>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -39,6 +39,7 @@
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/eval/alignment.h"
 #include "groundfusion_core/io/atomic_file.h"
+#include "groundfusion_core/io/command_line.h"
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/navmap/octomap_export.h"
 
@@ -46,14 +47,11 @@ namespace gf = groundfusion;
 
 namespace {
 
-int usage(const std::string& why) {
-  std::cerr << "evaluate_octomap: " << why << "\n"
-            << "usage: evaluate_octomap --estimate map.bt --truth world_occupancy.bt --trajectory "
-               "trajectory.txt\n         --groundtruth groundtruth.txt --camera W H FX FY CX CY "
-               "[--tolerance-voxels 1]\n         [--frame-step 5] [--pixel-step 8] [--min-range 0.5] "
-               "[--max-range 4.0] [--max-dt 0.02] [--json OUT]\n";
-  return 2;
-}
+constexpr char kUsage[] =
+    "usage: evaluate_octomap --estimate map.bt --truth world_occupancy.bt --trajectory "
+    "trajectory.txt\n         --groundtruth groundtruth.txt --camera W H FX FY CX CY "
+    "[--tolerance-voxels 1]\n         [--frame-step 5] [--pixel-step 8] [--min-range 0.5] "
+    "[--max-range 4.0] [--max-dt 0.02] [--json OUT]\n";
 
 // Occupied voxels at the finest resolution (pruned leaves expanded).
 std::vector<octomap::OcTreeKey> occupiedKeys(const octomap::OcTree& tree) {
@@ -94,133 +92,118 @@ bool occupiedNear(const octomap::OcTree& tree, const octomap::point3d& p, int to
 octomap::point3d toPoint(const Eigen::Vector3d& v) { return octomap::point3d(v.x(), v.y(), v.z()); }
 Eigen::Vector3d toEigen(const octomap::point3d& p) { return Eigen::Vector3d(p.x(), p.y(), p.z()); }
 
+int run(int argc, char** argv) {
+  std::string est_path, truth_path, traj_path, gt_path, json_path;
+  gf::PinholeCamera cam;
+  int tol = 1, frame_step = 5, pixel_step = 8;
+  double min_range = 0.5, max_range = 4.0, max_dt = 0.02;
+  gf::CommandLine cli("evaluate_octomap", kUsage);
+  cli.string("--estimate", &est_path)
+      .string("--truth", &truth_path)
+      .string("--trajectory", &traj_path)
+      .string("--groundtruth", &gt_path)
+      .string("--json", &json_path)
+      .integer("--tolerance-voxels", &tol, 0, INT_MAX)
+      .integer("--frame-step", &frame_step, 1, INT_MAX)
+      .integer("--pixel-step", &pixel_step, 1, INT_MAX)
+      .nonNegative("--min-range", &min_range)
+      .positive("--max-range", &max_range)
+      .nonNegative("--max-dt", &max_dt)
+      .option("--camera", 6, [&](const std::vector<std::string>& v) {
+        cam.width = static_cast<int>(gf::CommandLine::parseInteger("--camera W", v[0], 1, INT_MAX));
+        cam.height = static_cast<int>(gf::CommandLine::parseInteger("--camera H", v[1], 1, INT_MAX));
+        cam.fx = gf::CommandLine::parseNumber("--camera FX", v[2]);
+        cam.fy = gf::CommandLine::parseNumber("--camera FY", v[3]);
+        cam.cx = gf::CommandLine::parseNumber("--camera CX", v[4]);
+        cam.cy = gf::CommandLine::parseNumber("--camera CY", v[5]);
+        cam.validate();
+      });
+  cli.parse(argc, argv);
+  if (est_path.empty() || truth_path.empty() || traj_path.empty() || gt_path.empty() ||
+      !cli.given("--camera")) {
+    throw gf::UsageError("--estimate, --truth, --trajectory, --groundtruth and --camera are required");
+  }
+  if (!(max_range > min_range)) throw gf::UsageError("need --min-range < --max-range");
+  const std::unique_ptr<octomap::OcTree> est = gf::readOctoMapBinary(est_path);
+  const std::unique_ptr<octomap::OcTree> truth = gf::readOctoMapBinary(truth_path);
+  if (std::abs(est->getResolution() - truth->getResolution()) > 1e-6) {
+    std::cerr << "evaluate_octomap: resolutions differ: " << est_path << " " << est->getResolution() << " m, "
+              << truth_path << " " << truth->getResolution() << " m\n";
+    return 1;
+  }
+  const std::vector<gf::StampedPose> traj = gf::readTrajectoryTum(traj_path);
+  const std::vector<gf::StampedPose> gt = gf::readTrajectoryTum(gt_path);
+  // Associate by stamp, align map -> world on the camera positions.
+  std::vector<Eigen::Vector3d> src, dst;
+  std::vector<gf::SE3> gt_at_frames;
+  for (const gf::StampedPose& p : traj) {
+    const std::optional<gf::SE3> g = gf::interpolatePose(gt, p.t, max_dt);
+    if (!g) continue;
+    src.push_back(p.T.translation());
+    dst.push_back(g->translation());
+    gt_at_frames.push_back(*g);
+  }
+  if (src.size() < 3) {
+    std::cerr << "evaluate_octomap: only " << src.size() << " poses of " << traj_path
+              << " have ground truth within " << max_dt << " s in " << gt_path << "\n";
+    return 1;
+  }
+  const gf::SE3 T_world_map = gf::umeyamaAlignment(src, dst, false).rigid();
+  const gf::SE3 T_map_world = T_world_map.inverse();
+
+  // Observed true voxels: first hits of rays from the true camera poses.
+  std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> observed;
+  size_t rays = 0;
+  for (size_t f = 0; f < gt_at_frames.size(); f += frame_step) {
+    const gf::SE3& T = gt_at_frames[f];
+    const octomap::point3d origin = toPoint(T.translation());
+    for (int v = pixel_step / 2; v < cam.height; v += pixel_step) {
+      for (int u = pixel_step / 2; u < cam.width; u += pixel_step) {
+        const Eigen::Vector3d d_c((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+        const Eigen::Vector3d d_w = T.rotation() * d_c.normalized();
+        octomap::point3d hit;
+        ++rays;
+        if (!truth->castRay(origin, toPoint(d_w), hit, true, max_range / std::max(1e-6, d_c.normalized().z())))
+          continue;
+        // Range along the optical axis, as the depth sensor measures it.
+        const double z = (T.rotation().transpose() * (toEigen(hit) - T.translation())).z();
+        if (z < min_range || z > max_range) continue;
+        observed.insert(truth->coordToKey(hit));
+      }
+    }
+  }
+  // Precision over the estimate.
+  const std::vector<octomap::OcTreeKey> est_keys = occupiedKeys(*est);
+  size_t est_hits = 0;
+  for (const octomap::OcTreeKey& k : est_keys) {
+    const Eigen::Vector3d p_map = toEigen(est->keyToCoord(k));
+    if (occupiedNear(*truth, toPoint(T_world_map * p_map), tol)) ++est_hits;
+  }
+  // Recall over the observed truth.
+  size_t obs_hits = 0;
+  for (const octomap::OcTreeKey& k : observed) {
+    const Eigen::Vector3d p_world = toEigen(truth->keyToCoord(k));
+    if (occupiedNear(*est, toPoint(T_map_world * p_world), tol)) ++obs_hits;
+  }
+  const double precision = est_keys.empty() ? 0.0 : static_cast<double>(est_hits) / est_keys.size();
+  const double recall = observed.empty() ? 0.0 : static_cast<double>(obs_hits) / observed.size();
+  std::ostringstream js;
+  js << "{\n  \"resolution_m\": " << est->getResolution() << ",\n  \"tolerance_voxels\": " << tol
+     << ",\n  \"estimated_occupied\": " << est_keys.size() << ",\n  \"estimated_matched\": " << est_hits
+     << ",\n  \"observed_truth\": " << observed.size() << ",\n  \"observed_matched\": " << obs_hits
+     << ",\n  \"truth_occupied_total\": " << occupiedKeys(*truth).size() << ",\n  \"rays\": " << rays
+     << ",\n  \"frames_used\": " << (gt_at_frames.size() + frame_step - 1) / frame_step
+     << ",\n  \"precision\": " << precision << ",\n  \"recall\": " << recall << "\n}\n";
+  std::printf("OctoMap at %.3f m (tolerance %d voxel): precision %.3f (%zu of %zu estimated occupied cells), "
+              "recall %.3f (%zu of %zu observed true cells)\n",
+              est->getResolution(), tol, precision, est_hits, est_keys.size(), recall, obs_hits,
+              observed.size());
+  if (!json_path.empty()) gf::writeFileAtomically(json_path, js.str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string est_path, truth_path, traj_path, gt_path, json_path;
-  gf::PinholeCamera cam;
-  bool have_cam = false;
-  int tol = 1, frame_step = 5, pixel_step = 8;
-  double min_range = 0.5, max_range = 4.0, max_dt = 0.02;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto need = [&](int n) {
-      if (i + n >= argc) throw std::invalid_argument(a + " needs " + std::to_string(n) + " value(s)");
-    };
-    try {
-      if (a == "--estimate") { need(1); est_path = argv[++i]; }
-      else if (a == "--truth") { need(1); truth_path = argv[++i]; }
-      else if (a == "--trajectory") { need(1); traj_path = argv[++i]; }
-      else if (a == "--groundtruth") { need(1); gt_path = argv[++i]; }
-      else if (a == "--json") { need(1); json_path = argv[++i]; }
-      else if (a == "--tolerance-voxels") { need(1); tol = std::stoi(argv[++i]); }
-      else if (a == "--frame-step") { need(1); frame_step = std::stoi(argv[++i]); }
-      else if (a == "--pixel-step") { need(1); pixel_step = std::stoi(argv[++i]); }
-      else if (a == "--min-range") { need(1); min_range = std::stod(argv[++i]); }
-      else if (a == "--max-range") { need(1); max_range = std::stod(argv[++i]); }
-      else if (a == "--max-dt") { need(1); max_dt = std::stod(argv[++i]); }
-      else if (a == "--camera") {
-        need(6);
-        cam.width = std::stoi(argv[++i]);
-        cam.height = std::stoi(argv[++i]);
-        cam.fx = std::stod(argv[++i]);
-        cam.fy = std::stod(argv[++i]);
-        cam.cx = std::stod(argv[++i]);
-        cam.cy = std::stod(argv[++i]);
-        have_cam = true;
-      } else {
-        return usage("unknown argument " + a);
-      }
-    } catch (const std::exception& e) {
-      return usage(std::string("bad value for ") + a + ": " + e.what());
-    }
-  }
-  if (est_path.empty() || truth_path.empty() || traj_path.empty() || gt_path.empty() || !have_cam) {
-    return usage("--estimate, --truth, --trajectory, --groundtruth and --camera are required");
-  }
-  if (tol < 0 || frame_step < 1 || pixel_step < 1 || !(min_range >= 0.0) || !(max_range > min_range)) {
-    return usage("need --tolerance-voxels >= 0, --frame-step >= 1, --pixel-step >= 1, 0 <= min-range < max-range");
-  }
-  try {
-    cam.validate();
-    const std::unique_ptr<octomap::OcTree> est = gf::readOctoMapBinary(est_path);
-    const std::unique_ptr<octomap::OcTree> truth = gf::readOctoMapBinary(truth_path);
-    if (std::abs(est->getResolution() - truth->getResolution()) > 1e-6) {
-      std::cerr << "evaluate_octomap: resolutions differ: " << est_path << " " << est->getResolution() << " m, "
-                << truth_path << " " << truth->getResolution() << " m\n";
-      return 2;
-    }
-    const std::vector<gf::StampedPose> traj = gf::readTrajectoryTum(traj_path);
-    const std::vector<gf::StampedPose> gt = gf::readTrajectoryTum(gt_path);
-    // Associate by stamp, align map -> world on the camera positions.
-    std::vector<Eigen::Vector3d> src, dst;
-    std::vector<gf::SE3> gt_at_frames;
-    for (const gf::StampedPose& p : traj) {
-      const std::optional<gf::SE3> g = gf::interpolatePose(gt, p.t, max_dt);
-      if (!g) continue;
-      src.push_back(p.T.translation());
-      dst.push_back(g->translation());
-      gt_at_frames.push_back(*g);
-    }
-    if (src.size() < 3) {
-      std::cerr << "evaluate_octomap: only " << src.size() << " poses of " << traj_path
-                << " have ground truth within " << max_dt << " s in " << gt_path << "\n";
-      return 2;
-    }
-    const gf::SE3 T_world_map = gf::umeyamaAlignment(src, dst, false).rigid();
-    const gf::SE3 T_map_world = T_world_map.inverse();
-
-    // Observed true voxels: first hits of rays from the true camera poses.
-    std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> observed;
-    size_t rays = 0;
-    for (size_t f = 0; f < gt_at_frames.size(); f += frame_step) {
-      const gf::SE3& T = gt_at_frames[f];
-      const octomap::point3d origin = toPoint(T.translation());
-      for (int v = pixel_step / 2; v < cam.height; v += pixel_step) {
-        for (int u = pixel_step / 2; u < cam.width; u += pixel_step) {
-          const Eigen::Vector3d d_c((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
-          const Eigen::Vector3d d_w = T.rotation() * d_c.normalized();
-          octomap::point3d hit;
-          ++rays;
-          if (!truth->castRay(origin, toPoint(d_w), hit, true, max_range / std::max(1e-6, d_c.normalized().z())))
-            continue;
-          // Range along the optical axis, as the depth sensor measures it.
-          const double z = (T.rotation().transpose() * (toEigen(hit) - T.translation())).z();
-          if (z < min_range || z > max_range) continue;
-          observed.insert(truth->coordToKey(hit));
-        }
-      }
-    }
-    // Precision over the estimate.
-    const std::vector<octomap::OcTreeKey> est_keys = occupiedKeys(*est);
-    size_t est_hits = 0;
-    for (const octomap::OcTreeKey& k : est_keys) {
-      const Eigen::Vector3d p_map = toEigen(est->keyToCoord(k));
-      if (occupiedNear(*truth, toPoint(T_world_map * p_map), tol)) ++est_hits;
-    }
-    // Recall over the observed truth.
-    size_t obs_hits = 0;
-    for (const octomap::OcTreeKey& k : observed) {
-      const Eigen::Vector3d p_world = toEigen(truth->keyToCoord(k));
-      if (occupiedNear(*est, toPoint(T_map_world * p_world), tol)) ++obs_hits;
-    }
-    const double precision = est_keys.empty() ? 0.0 : static_cast<double>(est_hits) / est_keys.size();
-    const double recall = observed.empty() ? 0.0 : static_cast<double>(obs_hits) / observed.size();
-    std::ostringstream js;
-    js << "{\n  \"resolution_m\": " << est->getResolution() << ",\n  \"tolerance_voxels\": " << tol
-       << ",\n  \"estimated_occupied\": " << est_keys.size() << ",\n  \"estimated_matched\": " << est_hits
-       << ",\n  \"observed_truth\": " << observed.size() << ",\n  \"observed_matched\": " << obs_hits
-       << ",\n  \"truth_occupied_total\": " << occupiedKeys(*truth).size() << ",\n  \"rays\": " << rays
-       << ",\n  \"frames_used\": " << (gt_at_frames.size() + frame_step - 1) / frame_step
-       << ",\n  \"precision\": " << precision << ",\n  \"recall\": " << recall << "\n}\n";
-    std::printf("OctoMap at %.3f m (tolerance %d voxel): precision %.3f (%zu of %zu estimated occupied cells), "
-                "recall %.3f (%zu of %zu observed true cells)\n",
-                est->getResolution(), tol, precision, est_hits, est_keys.size(), recall, obs_hits,
-                observed.size());
-    if (!json_path.empty()) gf::writeFileAtomically(json_path, js.str());
-  } catch (const std::exception& e) {
-    std::cerr << "evaluate_octomap: " << e.what() << "\n";
-    return 2;
-  }
-  return 0;
+  return gf::runTool("evaluate_octomap", kUsage, [&] { return run(argc, argv); });
 }
