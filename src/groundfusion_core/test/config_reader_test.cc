@@ -245,8 +245,7 @@ TEST(ConfigReaderTest, SyntaxErrorsAndMissingFiles) {
   EXPECT_TRUE(contains(e.what(), "expected valid YAML, got a syntax error at line")) << e.what();
 
   e = errorOf([] { ConfigReader::fromFile("/nonexistent/x.yaml"); });
-  EXPECT_EQ(std::string(e.what()),
-            "/nonexistent/x.yaml: expected a readable YAML file, got a missing or unreadable file");
+  EXPECT_EQ(std::string(e.what()), "/nonexistent/x.yaml: cannot open the file (missing or unreadable)");
   e = errorOf([] { ConfigReader::fromFile("/tmp"); });
   EXPECT_EQ(e.file(), "/tmp");
 

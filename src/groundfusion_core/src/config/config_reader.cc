@@ -173,7 +173,7 @@ ConfigReader ConfigReader::fromFile(const std::string& path) {
   std::stringstream text;
   if (f) text << f.rdbuf();
   if (!f.is_open() || f.bad()) {
-    throw ConfigError(path, 0, "", "expected a readable YAML file, got a missing or unreadable file");
+    throw ConfigError(path, 0, "", "cannot open the file (missing or unreadable)");
   }
   return fromText(text.str(), path);
 }
