@@ -1,10 +1,8 @@
-find_package(yaml-cpp REQUIRED)
-
 gf_add_library(groundfusion_pipeline
   config_yaml.cc
   dense_slam_pipeline.cc)
 target_link_libraries(groundfusion_pipeline PUBLIC groundfusion_tracking groundfusion_mapping
-  yaml-cpp)
+  groundfusion_config)
 
 gf_add_gtest(dense_slam_pipeline_test ${PROJECT_SOURCE_DIR}/test/dense_slam_pipeline_test.cc
   groundfusion_pipeline groundfusion_io groundfusion_eval)
