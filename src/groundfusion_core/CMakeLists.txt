@@ -27,6 +27,7 @@ set(GF_CORE_LIBS
   groundfusion_camera
   groundfusion_io
   groundfusion_eval
+  groundfusion_prediction
   groundfusion_tracking
   groundfusion_mapping
   groundfusion_pipeline
@@ -81,6 +82,7 @@ add_subdirectory(src/geometry)
 add_subdirectory(src/camera)
 add_subdirectory(src/io)
 add_subdirectory(src/eval)
+add_subdirectory(src/prediction)
 add_subdirectory(src/tracking)
 add_subdirectory(src/mapping)
 add_subdirectory(src/pipeline)

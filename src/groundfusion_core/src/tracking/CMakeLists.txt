@@ -1,7 +1,6 @@
-gf_add_library(groundfusion_tracking
-  dense_tracker.cc
-  model_prediction.cc)
-target_link_libraries(groundfusion_tracking PUBLIC groundfusion_camera groundfusion_geometry)
+gf_add_library(groundfusion_tracking dense_tracker.cc)
+target_link_libraries(groundfusion_tracking PUBLIC groundfusion_prediction groundfusion_camera
+  groundfusion_geometry)
 
 gf_add_gtest(dense_tracker_test ${PROJECT_SOURCE_DIR}/test/dense_tracker_test.cc
   groundfusion_tracking groundfusion_mapping)

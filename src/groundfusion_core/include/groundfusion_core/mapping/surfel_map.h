@@ -39,7 +39,7 @@
 
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/geometry/se3.h"
-#include "groundfusion_core/tracking/model_prediction.h"
+#include "groundfusion_core/prediction/model_prediction.h"
 
 namespace groundfusion {
 

@@ -26,7 +26,7 @@
 #include "groundfusion_core/geometry/se3.h"
 #include "groundfusion_core/mapping/surfel_map.h"
 #include "groundfusion_core/tracking/dense_tracker.h"
-#include "groundfusion_core/tracking/model_prediction.h"
+#include "groundfusion_core/prediction/model_prediction.h"
 
 namespace groundfusion {
 

@@ -1,4 +1,4 @@
-#include "groundfusion_core/tracking/model_prediction.h"
+#include "groundfusion_core/prediction/model_prediction.h"
 
 #include <cmath>
 #include <limits>

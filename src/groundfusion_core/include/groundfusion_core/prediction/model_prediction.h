@@ -1,6 +1,8 @@
 // What the map predicts a camera sees: per-pixel vertices, normals, colour
 // intensity and depth rendered from the active surfels at a given pose, and the
-// image pyramid of that prediction that the tracker aligns against.
+// image pyramid of that prediction that the tracker aligns against. Produced
+// by mapping (SurfelMap::predict) and read by tracking (DenseTracker), it is a
+// module of its own so that neither of the two depends on the other.
 //
 // Units and image types follow pinhole_camera.h: vertices and normals are in
 // the coordinates of the predicted camera (T_W_C below), metres; invalid
