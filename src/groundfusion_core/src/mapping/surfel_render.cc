@@ -31,6 +31,11 @@
 // The chosen centres are kept as a structure of arrays on a padded pixel
 // grid, so that pass 3 runs along each row with contiguous vector loads and
 // no bounds checks; it evaluates every (pixel, neighbour offset) pair once.
+//
+// predict() runs the passes in order, each a function below: zBufferCentres
+// (passes 1 and 2), layOutCentreGrid, dropFloatingCentres and renderDiscs
+// (pass 3, whose per-row sweeps are the functions of the anonymous
+// namespace, on a DiscGrid).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -40,6 +45,10 @@
 
 namespace groundfusion {
 namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kMinZ = 0.05f;  // nearest rendered depth, metres
 
 // Round to nearest (faster than std::lround; |x| far below the int range).
 inline int fastRound(float x) {
@@ -73,13 +82,367 @@ inline void atomicMin(T* slot, T key) {
   }
 }
 
+// What pass 3 reads: the chosen centres on the padded grid (the arrays of
+// RenderScratch, camera coordinates; z = +inf where there is no centre), the
+// neighbour offsets, and the parameters of the sweeps. Offsets k < K lie
+// within max_splat_half_px (k = 0 is the pixel itself), K <= k < K_fill form
+// the fallback's ring up to hole_fill_half_px; dist[k] is the offset's
+// Chebyshev distance in pixels.
+struct DiscGrid {
+  const float *z, *limit, *half, *px, *py, *nx, *ny, *nz, *np, *radius2, *confidence,
+      *intensity;
+  const int32_t* index;
+  int w = 0;                   // image width
+  int P = 0, W = 0;            // padding and row pitch (w + 2 P) of the grid
+  int K = 0, K_fill = 0;
+  std::vector<ptrdiff_t> offset;  // K_fill grid offsets
+  std::vector<float> dist;        // K_fill distances
+  std::vector<float> ray_x;       // (u - cx) / fx per column
+  float noise_a = 0.0f, noise_b = 0.0f;  // depth noise model (SurfelMapConfig)
+  float band_sigmas = 0.0f;              // render_surface_sigmas
+  bool blend = true;                     // blend_colour
+  // Grid index of pixel (0, v).
+  size_t rowBase(int v) const { return static_cast<size_t>(v + P) * W + P; }
+};
+
+// Depth band behind the nearest disc that belongs to the same surface: 5 mm
+// plus `sigmas` of the depth noise a + b (z - 0.4)^2.
+inline float surfaceBand(float z, float noise_a, float noise_b, float sigmas) {
+  const float d = z - 0.4f;
+  return 0.005f + sigmas * (noise_a + noise_b * d * d);
+}
+
+// The neighbour offsets of a grid of row pitch W (see DiscGrid).
+void layOutOffsets(int hmax, int hfill, int W, DiscGrid* g) {
+  g->K = (2 * hmax + 1) * (2 * hmax + 1);
+  g->K_fill = (2 * hfill + 1) * (2 * hfill + 1);
+  g->offset.assign(g->K_fill, 0);
+  g->dist.assign(g->K_fill, 0.0f);
+  int k = 1;
+  for (int ring = 1; ring <= 2; ++ring) {
+    for (int dv = -hfill; dv <= hfill; ++dv) {
+      for (int du = -hfill; du <= hfill; ++du) {
+        const int d = std::max(std::abs(dv), std::abs(du));
+        if (d == 0 || (ring == 1) != (d <= hmax)) continue;
+        g->offset[k] = static_cast<ptrdiff_t>(dv) * W + du;
+        g->dist[k] = static_cast<float>(d);
+        ++k;
+      }
+    }
+  }
+}
+
+// One thread's row buffers of pass 3.
+//
+// The per-row sweeps below are forced inline into pass 3's row loop, where
+// these buffers are allocated: with the allocation in view the compiler can
+// tell that they alias nothing else and vectorises the sweeps' loops as it
+// would inline code (out of line, the last loop of chooseDiscs stays scalar).
+struct RowBuffers {
+  RowBuffers(int K, int w)
+      : zk(static_cast<size_t>(K) * w), zbest(w), z(w), blend(w), k(w) {}
+  std::vector<float> zk;     // per offset k < K: depth of its disc at each pixel, +inf = none
+  std::vector<float> zbest;  // nearest covering disc
+  std::vector<float> z;      // the cut, then the chosen disc's depth (+inf = none)
+  std::vector<float> blend;  // the blended intensity (-1: none)
+  std::vector<int32_t> k;    // offset of the chosen disc
+};
+
+// Sweep A, the pixel's own centre: its plane if that is near the centre's
+// depth, else the centre's depth. With a stable centre of its own, only
+// neighbours clearly in front of it (nearer than `limit`, a nearer surface)
+// can change the result.
+[[gnu::always_inline]] inline void sweepOwnCentre(const DiscGrid& g, float ry, size_t base,
+                                                  RowBuffers* rb) {
+  const int w = g.w;
+  const float* __restrict__ rxs = g.ray_x.data();
+  const float noise_a = g.noise_a, noise_b = g.noise_b;
+  const float* __restrict__ z0 = g.z + base;
+  float* __restrict__ zk = rb->zk.data();
+  float* __restrict__ zbest = rb->zbest.data();
+  const float *__restrict__ nx0 = g.nx + base, *__restrict__ ny0 = g.ny + base,
+              *__restrict__ nz0 = g.nz + base, *__restrict__ np0 = g.np + base;
+#pragma omp simd
+  for (int u = 0; u < w; ++u) {
+    const float rx = rxs[u];
+    const float ray2 = rx * rx + ry * ry + 1.0f;
+    // za = +inf (no centre) gives zk = +inf without a test.
+    const float za = z0[u];
+    const float denom = nx0[u] * rx + ny0[u] * ry + nz0[u];
+    const bool facing = denom * denom > 0.04f * ray2;
+    const float zp = np0[u] / denom;
+    const float da = za - 0.4f;
+    const float sig = noise_a + noise_b * da * da;
+    const float tol = 0.005f + 3.0f * sig;
+    const bool plane = facing & (zp > kMinZ) & (zp - za < tol) & (za - zp < tol);
+    const float zkv = plane ? zp : za;
+    zk[u] = zkv;
+    zbest[u] = zkv;
+  }
+}
+
+// Sweep A, the neighbours within max_splat_half_px: ray (rx, ry, 1) meets the
+// disc's plane at depth z = n.p / n.ray; |n.ray| > 0.2 |ray| (squared) and
+// within the radius of the centre. Keeps each disc's depth and the nearest.
+[[gnu::always_inline]] inline void sweepNeighbours(const DiscGrid& g, float ry, size_t base,
+                                                   RowBuffers* rb) {
+  const int w = g.w, K = g.K;
+  const ptrdiff_t* offset = g.offset.data();
+  const float* dist = g.dist.data();
+  const float* __restrict__ rxs = g.ray_x.data();
+  const float *__restrict__ gz = g.z, *__restrict__ ghalf = g.half, *__restrict__ gpx = g.px,
+              *__restrict__ gpy = g.py, *__restrict__ gnx = g.nx, *__restrict__ gny = g.ny,
+              *__restrict__ gnz = g.nz, *__restrict__ gnp = g.np, *__restrict__ gr2 = g.radius2;
+  const float* __restrict__ zlim = g.limit + base;
+  float* __restrict__ zk_all = rb->zk.data();
+  float* __restrict__ zbest = rb->zbest.data();
+  for (int k = 1; k < K; ++k) {
+    const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k];
+    const float d = dist[k];
+    const float *__restrict__ zq = gz + o, *__restrict__ hq = ghalf + o,
+                *__restrict__ xq = gpx + o, *__restrict__ yq = gpy + o,
+                *__restrict__ nxq = gnx + o, *__restrict__ nyq = gny + o,
+                *__restrict__ nzq = gnz + o, *__restrict__ npq = gnp + o,
+                *__restrict__ r2q = gr2 + o;
+    float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w;
+#pragma omp simd
+    for (int u = 0; u < w; ++u) {
+      const float rx = rxs[u];
+      const float ray2 = rx * rx + ry * ry + 1.0f;
+      const float denom = nxq[u] * rx + nyq[u] * ry + nzq[u];
+      const float z = npq[u] / denom;
+      const float dx = rx * z - xq[u], dy = ry * z - yq[u], dz = z - zq[u];
+      const bool ok = (zq[u] < zlim[u]) & (hq[u] >= d) & (denom * denom > 0.04f * ray2) &
+                      (z > kMinZ) & (dx * dx + dy * dy + dz * dz <= r2q[u]);
+      zk[u] = ok ? z : kInf;
+      zbest[u] = std::min(zbest[u], zk[u]);
+    }
+  }
+}
+
+// Sweep B: of the discs on the nearest surface (within band() behind the
+// nearest), the most confident (ties: the lower index), and the blended
+// intensity of those discs. Pixels without a disc (zbest = +inf) choose
+// garbage that is not used.
+[[gnu::always_inline]] inline void chooseDiscs(const DiscGrid& g, float ry, size_t base,
+                                               RowBuffers* rb) {
+  const int w = g.w, K = g.K;
+  const ptrdiff_t* offset = g.offset.data();
+  const float* __restrict__ rxs = g.ray_x.data();
+  const float *__restrict__ gz = g.z, *__restrict__ gpx = g.px, *__restrict__ gpy = g.py,
+              *__restrict__ gr2 = g.radius2, *__restrict__ gconf = g.confidence,
+              *__restrict__ gint = g.intensity;
+  const int32_t* __restrict__ gidx = g.index;
+  const float noise_a = g.noise_a, noise_b = g.noise_b, band_sigmas = g.band_sigmas;
+  const bool blend = g.blend;
+  const float* __restrict__ zk_all = rb->zk.data();
+  const float* __restrict__ zbest = rb->zbest.data();
+  float* __restrict__ bzr = rb->z.data();
+  float* __restrict__ bint = rb->blend.data();
+  int32_t* __restrict__ bkr = rb->k.data();
+  float* __restrict__ zcut = bzr;  // the cut, then the chosen depth
+#pragma omp simd
+  for (int u = 0; u < w; ++u) {
+    const float zn = zbest[u];
+    const float dn = zn - 0.4f;
+    zcut[u] = zn + (0.005f + band_sigmas * (noise_a + noise_b * dn * dn));
+  }
+  float bconf_row[1024], sw_row[1024], swi_row[1024];
+  int32_t bidx_row[1024], bk_row[1024];
+  for (int u0 = 0; u0 < w; u0 += 1024) {
+    const int nu = std::min(1024, w - u0);
+#pragma omp simd
+    for (int j = 0; j < nu; ++j) {
+      bconf_row[j] = -1.0f;
+      bidx_row[j] = 0;
+      bk_row[j] = 0;
+      sw_row[j] = 0.0f;
+      swi_row[j] = 0.0f;
+    }
+    const float* __restrict__ zc = zcut + u0;
+    const float* __restrict__ rx0 = rxs + u0;
+    for (int k = 0; k < K; ++k) {
+      const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k] + u0;
+      const float* __restrict__ cq = gconf + o;
+      const int32_t* __restrict__ iq = gidx + o;
+      const float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w + u0;
+      const float *__restrict__ xq = gpx + o, *__restrict__ yq = gpy + o,
+                  *__restrict__ zq = gz + o, *__restrict__ r2q = gr2 + o,
+                  *__restrict__ iq_int = gint + o;
+#pragma omp simd
+      for (int j = 0; j < nu; ++j) {
+        const float c = cq[j];
+        const int32_t i = iq[j];
+        const float z = zk[j];
+        const bool on = (z <= zc[j]) & (z < kInf);
+        const bool better =
+            on & ((c > bconf_row[j]) | ((c == bconf_row[j]) & (i < bidx_row[j])));
+        bconf_row[j] = better ? c : bconf_row[j];
+        bidx_row[j] = better ? i : bidx_row[j];
+        bk_row[j] = better ? k : bk_row[j];
+        // The colour weight: the distance from the disc's centre to where
+        // the pixel's ray meets it, against its radius (the pixel's own
+        // centre, whose small disc need not reach the ray, keeps a weight
+        // above 0). Computed for every disc, then selected: the loop is
+        // vectorised (this file is built with -fno-trapping-math).
+        const float dx = rx0[j] * z - xq[j], dy = ry * z - yq[j], dz = z - zq[j];
+        const float w1 = 1.0f - (dx * dx + dy * dy + dz * dz) / r2q[j];
+        const float wb = on ? (w1 > 1e-3f ? w1 : 1e-3f) : 0.0f;
+        sw_row[j] += wb;
+        swi_row[j] += wb * iq_int[j];
+      }
+    }
+    for (int j = 0; j < nu; ++j) {
+      const int u = u0 + j;
+      bkr[u] = bk_row[j];
+      bzr[u] = zbest[u] < kInf ? zk_all[static_cast<size_t>(bk_row[j]) * w + u] : kInf;
+      bint[u] = blend && sw_row[j] > 0.0f ? swi_row[j] / sw_row[j] : -1.0f;
+    }
+  }
+}
+
+// Fallback for the pixels no disc within max_splat_half_px covers: the discs
+// of the centres in the ring up to hole_fill_half_px, with the same tests and
+// choice.
+[[gnu::always_inline]] inline void fillHoles(const DiscGrid& g, float ry, size_t base,
+                                             RowBuffers* rb) {
+  const int w = g.w, K = g.K, K_fill = g.K_fill;
+  const ptrdiff_t* offset = g.offset.data();
+  const float* dist = g.dist.data();
+  const float* __restrict__ rxs = g.ray_x.data();
+  const float *__restrict__ gz = g.z, *__restrict__ ghalf = g.half, *__restrict__ gpx = g.px,
+              *__restrict__ gpy = g.py, *__restrict__ gnx = g.nx, *__restrict__ gny = g.ny,
+              *__restrict__ gnz = g.nz, *__restrict__ gnp = g.np, *__restrict__ gr2 = g.radius2,
+              *__restrict__ gconf = g.confidence;
+  const int32_t* __restrict__ gidx = g.index;
+  const float noise_a = g.noise_a, noise_b = g.noise_b, band_sigmas = g.band_sigmas;
+  float* __restrict__ bzr = rb->z.data();
+  int32_t* __restrict__ bkr = rb->k.data();
+  struct Candidate {
+    float z;
+    int k;
+  };
+  Candidate cand[(2 * 8 + 1) * (2 * 8 + 1)];
+  for (int u = 0; u < w; ++u) {
+    if (bzr[u] < kInf) continue;
+    const float rx = rxs[u];
+    const float ray2 = rx * rx + ry * ry + 1.0f;
+    float zb = kInf;
+    int nc = 0;
+    for (int k = K; k < K_fill; ++k) {
+      const size_t q = base + offset[k] + u;
+      const float zq = gz[q];
+      if (!(zq < kInf) || ghalf[q] < dist[k]) continue;
+      const float denom = gnx[q] * rx + gny[q] * ry + gnz[q];
+      const float z = gnp[q] / denom;
+      const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - zq;
+      if (denom * denom > 0.04f * ray2 && z > kMinZ && dx * dx + dy * dy + dz * dz <= gr2[q]) {
+        cand[nc++] = {z, k};
+        zb = std::min(zb, z);
+      }
+    }
+    if (nc == 0) continue;
+    const float zcut = zb + surfaceBand(zb, noise_a, noise_b, band_sigmas);
+    float bconf = -1.0f;
+    int32_t bidx = 0;
+    for (int j = 0; j < nc; ++j) {
+      if (cand[j].z > zcut) continue;
+      const size_t q = base + offset[cand[j].k] + u;
+      const float c = gconf[q];
+      const int32_t i = gidx[q];
+      if (c > bconf || (c == bconf && i < bidx)) {
+        bconf = c;
+        bidx = i;
+        bzr[u] = cand[j].z;
+        bkr[u] = cand[j].k;
+      }
+    }
+  }
+}
+
+// Writes row v of the prediction from the chosen discs; returns its pixels
+// with a surface.
+[[gnu::always_inline]] inline int writeRow(const DiscGrid& g, int v, float ry, size_t base,
+                                           const RowBuffers& rb, ModelPrediction* pred) {
+  const int w = g.w;
+  const ptrdiff_t* offset = g.offset.data();
+  const float* __restrict__ rxs = g.ray_x.data();
+  const float *__restrict__ gnx = g.nx, *__restrict__ gny = g.ny, *__restrict__ gnz = g.nz,
+              *__restrict__ gint = g.intensity;
+  const float* __restrict__ z0 = g.z + base;
+  const float* __restrict__ bzr = rb.z.data();
+  const float* __restrict__ bint = rb.blend.data();
+  const int32_t* __restrict__ bkr = rb.k.data();
+  cv::Vec3f* V = pred->vertices.ptr<cv::Vec3f>(v);
+  cv::Vec3f* N = pred->normals.ptr<cv::Vec3f>(v);
+  float* I = pred->intensity.ptr<float>(v);
+  float* D = pred->depth.ptr<float>(v);
+  int32_t* X = pred->index.ptr<int32_t>(v);
+  const int32_t* idx0 = g.index + base;
+  int valid = 0;
+  for (int u = 0; u < w; ++u) {
+    X[u] = z0[u] < kInf ? idx0[u] : -1;
+    const float z = bzr[u];
+    if (!(z < kInf)) {
+      V[u] = cv::Vec3f(kNaN, kNaN, kNaN);
+      N[u] = cv::Vec3f(kNaN, kNaN, kNaN);
+      D[u] = 0.0f;
+      I[u] = 0.0f;
+      continue;
+    }
+    const size_t q = base + offset[bkr[u]] + u;
+    const float rx = rxs[u];
+    float n0 = gnx[q], n1 = gny[q], n2 = gnz[q];
+    if (n0 * rx + n1 * ry + n2 > 0.0f) {  // face the camera
+      n0 = -n0;
+      n1 = -n1;
+      n2 = -n2;
+    }
+    V[u] = cv::Vec3f(rx * z, ry * z, z);
+    N[u] = cv::Vec3f(n0, n1, n2);
+    D[u] = z;
+    // (The fallback's pixels, covered by no disc within
+    // max_splat_half_px, have no blend: the chosen disc's colour.)
+    I[u] = bint[u] >= 0.0f ? bint[u] : gint[q];
+    ++valid;
+  }
+  return valid;
+}
+
 }  // namespace
+
+// The camera, the pose and the parameters of one predict() call.
+struct SurfelMap::RenderView {
+  RenderView(const PinholeCamera& camera, const SE3& T_W_C, const SurfelMapConfig& config)
+      : w(camera.width),
+        h(camera.height),
+        npix(static_cast<size_t>(camera.width) * camera.height),
+        fx(float(camera.fx)),
+        fy(float(camera.fy)),
+        cx(float(camera.cx)),
+        cy(float(camera.cy)),
+        hmax(config.max_splat_half_px),
+        hfill(std::max(config.max_splat_half_px, config.hole_fill_half_px)),
+        c_stable(config.confidence_stable),
+        band_sigmas(config.render_surface_sigmas) {
+    const SE3 T_C_W = T_W_C.inverse();
+    R = T_C_W.rotation().cast<float>();
+    t = T_C_W.translation().cast<float>();
+  }
+
+  int w, h;
+  size_t npix;
+  Eigen::Matrix3f R;  // world to camera
+  Eigen::Vector3f t;
+  float fx, fy, cx, cy;
+  int hmax;   // max_splat_half_px
+  int hfill;  // the fallback's footprint cap (>= hmax), the grid's padding
+  float c_stable;
+  float band_sigmas;
+};
 
 ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C) const {
   const int w = camera.width, h = camera.height;
-  const size_t npix = static_cast<size_t>(w) * h;
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  const float inf = std::numeric_limits<float>::infinity();
   ModelPrediction pred;
   pred.camera = camera;
   pred.T_W_C = T_W_C;
@@ -90,29 +453,33 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   pred.intensity.create(h, w, CV_32FC1);
   pred.depth.create(h, w, CV_32FC1);
   pred.index.create(h, w, CV_32SC1);
-  const size_t n = active_.size();
-  if (n == 0) {
-    pred.vertices.setTo(cv::Scalar(nan, nan, nan));
-    pred.normals.setTo(cv::Scalar(nan, nan, nan));
+  if (active_.size() == 0) {
+    pred.vertices.setTo(cv::Scalar(kNaN, kNaN, kNaN));
+    pred.normals.setTo(cv::Scalar(kNaN, kNaN, kNaN));
     pred.intensity.setTo(0.0f);
     pred.depth.setTo(0.0f);
     pred.index.setTo(-1);
     return pred;
   }
+  const RenderView view(camera, T_W_C, config_);
+  zBufferCentres(view);
+  layOutCentreGrid(view);
+  dropFloatingCentres(view);
+  pred.valid_pixels = renderDiscs(view, &pred);
+  return pred;
+}
 
-  const SE3 T_C_W = T_W_C.inverse();
-  const Eigen::Matrix3f R = T_C_W.rotation().cast<float>();
-  const Eigen::Vector3f t = T_C_W.translation().cast<float>();
-  const float fx = float(camera.fx), fy = float(camera.fy), cx = float(camera.cx),
-              cy = float(camera.cy);
-  const float ifx = 1.0f / fx, ify = 1.0f / fy, afx = std::fabs(fx);
-  const float min_z = 0.05f;
-  const int hmax = config_.max_splat_half_px;
+// Passes 1 and 2: the most confident centre on each pixel's nearest surface,
+// as a confidence key per pixel in render_scratch_.choice.
+void SurfelMap::zBufferCentres(const RenderView& view) const {
+  const int w = view.w, h = view.h;
+  const size_t npix = view.npix, n = active_.size();
+  const Eigen::Matrix3f& R = view.R;
+  const Eigen::Vector3f& t = view.t;
+  const float fx = view.fx, fy = view.fy, cx = view.cx, cy = view.cy;
   const bool unstable = config_.render_unstable;
-  const float c_stable = config_.confidence_stable;
-  const float band_sigmas = config_.render_surface_sigmas;
-  const float min_r_px = config_.min_splat_radius_px;
-  const bool blend = config_.blend_colour;
+  const float c_stable = view.c_stable;
+  const float band_sigmas = view.band_sigmas;
   // Depth band behind the nearest centre that belongs to the same surface.
   auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
 
@@ -148,7 +515,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     const float x = R(0, 0) * px[i] + R(0, 1) * py[i] + R(0, 2) * pz[i] + t(0);
     const float y = R(1, 0) * px[i] + R(1, 1) * py[i] + R(1, 2) * pz[i] + t(1);
     const float z = R(2, 0) * px[i] + R(2, 1) * py[i] + R(2, 2) * pz[i] + t(2);
-    if (!(z >= min_z)) continue;
+    if (!(z >= kMinZ)) continue;
     const float iz = 1.0f / z;
     const int u = fastRound(fx * x * iz + cx), v = fastRound(fy * y * iz + cy);
     if (u < 0 || v < 0 || u >= w || v >= h) continue;
@@ -167,25 +534,38 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     if (proj_z[i] > zmin + band(zmin)) continue;
     atomicMin<uint64_t>(cb + pix, confidenceKey(conf[i], static_cast<uint32_t>(i)));
   }
+}
 
-  // The chosen centre of each pixel in camera coordinates, on the padded
-  // grid (the padding is laid out once per image size and never written).
-  const int hfill = std::max(hmax, config_.hole_fill_half_px);
+// The chosen centre of each pixel in camera coordinates, on the padded grid
+// of render_scratch_ (the padding is laid out once per image size and never
+// written).
+void SurfelMap::layOutCentreGrid(const RenderView& view) const {
+  const int w = view.w, h = view.h;
+  const Eigen::Matrix3f& R = view.R;
+  const Eigen::Vector3f& t = view.t;
+  const float afx = std::fabs(view.fx);
+  const float c_stable = view.c_stable;
+  const float band_sigmas = view.band_sigmas;
+  const float min_r_px = config_.min_splat_radius_px;
+  auto band = [&](float z) { return 0.005f + band_sigmas * depthSigma(z); };
+  const int hfill = view.hfill;
   const int P = hfill, W = w + 2 * P;
   const size_t ngrid = static_cast<size_t>(W) * (h + 2 * P);
+  RenderScratch& s = render_scratch_;
   if (s.width != w || s.height != h || s.pad != P) {
     for (auto* a : {&s.z, &s.limit, &s.half, &s.px, &s.py, &s.nx, &s.ny, &s.nz, &s.np, &s.radius2,
                     &s.confidence, &s.intensity}) {
       a->assign(ngrid, 0.0f);
     }
     s.index.assign(ngrid, -1);
-    std::fill(s.z.begin(), s.z.end(), inf);
-    std::fill(s.limit.begin(), s.limit.end(), inf);
+    std::fill(s.z.begin(), s.z.end(), kInf);
+    std::fill(s.limit.begin(), s.limit.end(), kInf);
     std::fill(s.half.begin(), s.half.end(), -1.0f);
     s.width = w;
     s.height = h;
     s.pad = P;
   }
+  const uint64_t* cb = s.choice.data();
   float* __restrict__ gz = s.z.data();
   float* __restrict__ glimit = s.limit.data();
   float* __restrict__ ghalf = s.half.data();
@@ -210,8 +590,8 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
       const uint64_t key = cb[row + u];
       const size_t g = grow + u;
       if (key == kEmpty) {
-        gz[g] = inf;
-        glimit[g] = inf;
+        gz[g] = kInf;
+        glimit[g] = kInf;
         continue;
       }
       const uint32_t i = static_cast<uint32_t>(key & 0xffffffffu);
@@ -234,302 +614,117 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
       gnp[g] = nn.x() * p.x() + nn.y() * p.y() + nn.z() * p.z();
       gr2[g] = radius_m * radius_m;
       gconf[g] = std::max(hs.confidence, 0.0f);
-      glimit[g] = hs.confidence >= c_stable ? p.z() - band(p.z()) : inf;
+      glimit[g] = hs.confidence >= c_stable ? p.z() - band(p.z()) : kInf;
       gint[g] = (0.299f * red[i] + 0.587f * green[i] + 0.114f * blue[i]) / 255.0f;
       gidx[g] = static_cast<int32_t>(i);
     }
   }
+}
 
-  // Unstable centres floating alone in front of a surface (no other centre
-  // within hole_fill_half_px within 5 mm + 3 depth-noise sigmas of their
-  // depth, some farther behind) are not
-  // rendered: a single measurement in the tail of the depth noise (beyond
-  // noise_tail_sigmas of the surface) would otherwise be drawn as a disc in
-  // front of the fused surface. Fusion removes them once they are seen
-  // through; the prediction of the frame that created one must not show it.
-  {
-    std::vector<size_t> drops;
+// Unstable centres floating alone in front of a surface (no other centre
+// within hole_fill_half_px within 5 mm + 3 depth-noise sigmas of their
+// depth, some farther behind) are not rendered: a single measurement in the
+// tail of the depth noise (beyond noise_tail_sigmas of the surface) would
+// otherwise be drawn as a disc in front of the fused surface. Fusion removes
+// them once they are seen through; the prediction of the frame that created
+// one must not show it.
+void SurfelMap::dropFloatingCentres(const RenderView& view) const {
+  const int w = view.w, h = view.h;
+  const int hfill = view.hfill;
+  const int P = hfill, W = w + 2 * P;
+  const float c_stable = view.c_stable;
+  RenderScratch& s = render_scratch_;
+  float* __restrict__ gz = s.z.data();
+  float* __restrict__ glimit = s.limit.data();
+  const float* __restrict__ gconf = s.confidence.data();
+  std::vector<size_t> drops;
 #pragma omp parallel
-    {
-      std::vector<size_t> local;
-#pragma omp for schedule(dynamic, 8) nowait
-      for (int v = 0; v < h; ++v) {
-        const size_t grow = static_cast<size_t>(v + P) * W + P;
-        for (int u = 0; u < w; ++u) {
-          const size_t g = grow + u;
-          const float za = gz[g];
-          if (!(za < inf) || gconf[g] >= c_stable) continue;
-          const float b = 0.005f + 3.0f * depthSigma(za);
-          bool supported = false, behind = false;
-          for (int dv = -hfill; dv <= hfill && !supported; ++dv) {
-            const float* zrow = gz + static_cast<ptrdiff_t>(g) + static_cast<ptrdiff_t>(dv) * W;
-            for (int du = -hfill; du <= hfill; ++du) {
-              const float zq = zrow[du];
-              if ((dv == 0 && du == 0) || !(zq < inf)) continue;
-              if (zq - za <= b && za - zq <= b) {
-                supported = true;
-                break;
-              }
-              behind |= zq > za + b;
-            }
-          }
-          if (!supported && behind) local.push_back(g);
-        }
-      }
-#pragma omp critical
-      drops.insert(drops.end(), local.begin(), local.end());
-    }
-    for (const size_t g : drops) {
-      gz[g] = inf;
-      glimit[g] = inf;
-    }
-  }
-
-  // Pass 3 (per pixel, vectorised along each row): the discs covering the
-  // pixel are its own centre's and those of its neighbours within their
-  // footprint. Sweep A evaluates every (neighbour offset, pixel) pair once
-  // and keeps the depth of each covering disc (+inf: does not cover) and the
-  // nearest; sweep B chooses the most confident disc on the nearest surface.
-  // Offsets within max_splat_half_px (k < K, k = 0 is the pixel itself),
-  // then the fallback's ring (K <= k < K_fill).
-  const int K = (2 * hmax + 1) * (2 * hmax + 1);
-  const int K_fill = (2 * hfill + 1) * (2 * hfill + 1);
-  std::vector<ptrdiff_t> offset(K_fill);
-  std::vector<float> dist(K_fill);
   {
-    int k = 1;
-    offset[0] = 0;
-    dist[0] = 0.0f;
-    for (int ring = 1; ring <= 2; ++ring) {
-      for (int dv = -hfill; dv <= hfill; ++dv) {
-        for (int du = -hfill; du <= hfill; ++du) {
-          const int d = std::max(std::abs(dv), std::abs(du));
-          if (d == 0 || (ring == 1) != (d <= hmax)) continue;
-          offset[k] = static_cast<ptrdiff_t>(dv) * W + du;
-          dist[k] = static_cast<float>(d);
-          ++k;
+    std::vector<size_t> local;
+#pragma omp for schedule(dynamic, 8) nowait
+    for (int v = 0; v < h; ++v) {
+      const size_t grow = static_cast<size_t>(v + P) * W + P;
+      for (int u = 0; u < w; ++u) {
+        const size_t g = grow + u;
+        const float za = gz[g];
+        if (!(za < kInf) || gconf[g] >= c_stable) continue;
+        const float b = 0.005f + 3.0f * depthSigma(za);
+        bool supported = false, behind = false;
+        for (int dv = -hfill; dv <= hfill && !supported; ++dv) {
+          const float* zrow = gz + static_cast<ptrdiff_t>(g) + static_cast<ptrdiff_t>(dv) * W;
+          for (int du = -hfill; du <= hfill; ++du) {
+            const float zq = zrow[du];
+            if ((dv == 0 && du == 0) || !(zq < kInf)) continue;
+            if (zq - za <= b && za - zq <= b) {
+              supported = true;
+              break;
+            }
+            behind |= zq > za + b;
+          }
         }
+        if (!supported && behind) local.push_back(g);
       }
     }
+#pragma omp critical
+    drops.insert(drops.end(), local.begin(), local.end());
   }
-  std::vector<float> ray_x(w);
-  for (int u = 0; u < w; ++u) ray_x[u] = (u - cx) * ifx;
-  const float* __restrict__ rxs = ray_x.data();
-  const float noise_a = config_.depth_noise_a_m, noise_b = config_.depth_noise_b_per_m;
+  for (const size_t g : drops) {
+    gz[g] = kInf;
+    glimit[g] = kInf;
+  }
+}
+
+// Pass 3 (per pixel, vectorised along each row): the discs covering the
+// pixel are its own centre's and those of its neighbours within their
+// footprint. Sweep A evaluates every (neighbour offset, pixel) pair once and
+// keeps the depth of each covering disc (+inf: does not cover) and the
+// nearest; sweep B chooses the most confident disc on the nearest surface;
+// the fallback fills the pixels left uncovered. Writes the prediction's
+// images and returns its pixels with a surface.
+int SurfelMap::renderDiscs(const RenderView& view, ModelPrediction* pred) const {
+  const int w = view.w, h = view.h;
+  const RenderScratch& s = render_scratch_;
+  DiscGrid g;
+  g.z = s.z.data();
+  g.limit = s.limit.data();
+  g.half = s.half.data();
+  g.px = s.px.data();
+  g.py = s.py.data();
+  g.nx = s.nx.data();
+  g.ny = s.ny.data();
+  g.nz = s.nz.data();
+  g.np = s.np.data();
+  g.radius2 = s.radius2.data();
+  g.confidence = s.confidence.data();
+  g.intensity = s.intensity.data();
+  g.index = s.index.data();
+  g.w = w;
+  g.P = view.hfill;
+  g.W = w + 2 * g.P;
+  layOutOffsets(view.hmax, view.hfill, g.W, &g);
+  g.ray_x.resize(w);
+  const float ifx = 1.0f / view.fx, ify = 1.0f / view.fy, cx = view.cx, cy = view.cy;
+  for (int u = 0; u < w; ++u) g.ray_x[u] = (u - cx) * ifx;
+  g.noise_a = config_.depth_noise_a_m;
+  g.noise_b = config_.depth_noise_b_per_m;
+  g.band_sigmas = view.band_sigmas;
+  g.blend = config_.blend_colour;
   int valid = 0;
 #pragma omp parallel reduction(+ : valid)
   {
-    std::vector<float> zbuf(static_cast<size_t>(K) * w), zbest_row(w), bz_row(w);
-    std::vector<float> blend_row(w);  // the blended intensity (-1: none)
-    float* __restrict__ bint = blend_row.data();
-    std::vector<int32_t> bk_row(w);
-    float* __restrict__ zk_all = zbuf.data();
-    float* __restrict__ zbest = zbest_row.data();
-    float* __restrict__ bzr = bz_row.data();
-    int32_t* __restrict__ bkr = bk_row.data();
+    RowBuffers rb(g.K, w);
 #pragma omp for schedule(dynamic, 8)
     for (int v = 0; v < h; ++v) {
       const float ry = (v - cy) * ify;
-      const size_t base = static_cast<size_t>(v + P) * W + P;
-      const float* __restrict__ z0 = gz + base;
-      const float* __restrict__ zlim = glimit + base;
-      // Sweep A, the pixel's own centre: its plane if that is near the
-      // centre's depth, else the centre's depth. With a stable centre of its
-      // own, only neighbours clearly in front of it (nearer than `limit`, a
-      // nearer surface) can change the result.
-      {
-        float* __restrict__ zk = zk_all;
-        const float *__restrict__ nx0 = gnx + base, *__restrict__ ny0 = gny + base,
-                    *__restrict__ nz0 = gnz + base, *__restrict__ np0 = gnp + base;
-#pragma omp simd
-        for (int u = 0; u < w; ++u) {
-          const float rx = rxs[u];
-          const float ray2 = rx * rx + ry * ry + 1.0f;
-          // za = +inf (no centre) gives zk = +inf without a test.
-          const float za = z0[u];
-          const float denom = nx0[u] * rx + ny0[u] * ry + nz0[u];
-          const bool facing = denom * denom > 0.04f * ray2;
-          const float zp = np0[u] / denom;
-          const float da = za - 0.4f;
-          const float sig = noise_a + noise_b * da * da;
-          const float tol = 0.005f + 3.0f * sig;
-          const bool plane = facing & (zp > min_z) & (zp - za < tol) & (za - zp < tol);
-          const float zkv = plane ? zp : za;
-          zk[u] = zkv;
-          zbest[u] = zkv;
-        }
-      }
-      // Sweep A, the neighbours: ray (rx, ry, 1) meets the disc's plane at
-      // depth z = n.p / n.ray; |n.ray| > 0.2 |ray| (squared) and within the
-      // radius of the centre.
-      for (int k = 1; k < K; ++k) {
-        const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k];
-        const float d = dist[k];
-        const float *__restrict__ zq = gz + o, *__restrict__ hq = ghalf + o,
-                    *__restrict__ xq = gpx + o, *__restrict__ yq = gpy + o,
-                    *__restrict__ nxq = gnx + o, *__restrict__ nyq = gny + o,
-                    *__restrict__ nzq = gnz + o, *__restrict__ npq = gnp + o,
-                    *__restrict__ r2q = gr2 + o;
-        float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w;
-#pragma omp simd
-        for (int u = 0; u < w; ++u) {
-          const float rx = rxs[u];
-          const float ray2 = rx * rx + ry * ry + 1.0f;
-          const float denom = nxq[u] * rx + nyq[u] * ry + nzq[u];
-          const float z = npq[u] / denom;
-          const float dx = rx * z - xq[u], dy = ry * z - yq[u], dz = z - zq[u];
-          const bool ok = (zq[u] < zlim[u]) & (hq[u] >= d) & (denom * denom > 0.04f * ray2) &
-                          (z > min_z) & (dx * dx + dy * dy + dz * dz <= r2q[u]);
-          zk[u] = ok ? z : inf;
-          zbest[u] = std::min(zbest[u], zk[u]);
-        }
-      }
-      // Sweep B: of the discs on the nearest surface (within band() behind
-      // the nearest), the most confident (ties: the lower index). Pixels
-      // without a disc (zbest = +inf) choose garbage that is not used.
-      {
-        float* __restrict__ zcut = bzr;  // the cut, then the chosen depth
-#pragma omp simd
-        for (int u = 0; u < w; ++u) {
-          const float zn = zbest[u];
-          const float dn = zn - 0.4f;
-          zcut[u] = zn + (0.005f + band_sigmas * (noise_a + noise_b * dn * dn));
-        }
-        float bconf_row[1024], sw_row[1024], swi_row[1024];
-        int32_t bidx_row[1024], bk_row[1024];
-        for (int u0 = 0; u0 < w; u0 += 1024) {
-          const int nu = std::min(1024, w - u0);
-#pragma omp simd
-          for (int j = 0; j < nu; ++j) {
-            bconf_row[j] = -1.0f;
-            bidx_row[j] = 0;
-            bk_row[j] = 0;
-            sw_row[j] = 0.0f;
-            swi_row[j] = 0.0f;
-          }
-          const float* __restrict__ zc = zcut + u0;
-          const float* __restrict__ rx0 = rxs + u0;
-          for (int k = 0; k < K; ++k) {
-            const ptrdiff_t o = static_cast<ptrdiff_t>(base) + offset[k] + u0;
-            const float* __restrict__ cq = gconf + o;
-            const int32_t* __restrict__ iq = gidx + o;
-            const float* __restrict__ zk = zk_all + static_cast<size_t>(k) * w + u0;
-            const float *__restrict__ xq = gpx + o, *__restrict__ yq = gpy + o,
-                        *__restrict__ zq = gz + o, *__restrict__ r2q = gr2 + o,
-                        *__restrict__ iq_int = gint + o;
-#pragma omp simd
-            for (int j = 0; j < nu; ++j) {
-              const float c = cq[j];
-              const int32_t i = iq[j];
-              const float z = zk[j];
-              const bool on = (z <= zc[j]) & (z < inf);
-              const bool better =
-                  on & ((c > bconf_row[j]) | ((c == bconf_row[j]) & (i < bidx_row[j])));
-              bconf_row[j] = better ? c : bconf_row[j];
-              bidx_row[j] = better ? i : bidx_row[j];
-              bk_row[j] = better ? k : bk_row[j];
-              // The colour weight: the distance from the disc's centre to where
-              // the pixel's ray meets it, against its radius (the pixel's own
-              // centre, whose small disc need not reach the ray, keeps a weight
-              // above 0). Computed for every disc, then selected: the loop is
-              // vectorised (this file is built with -fno-trapping-math).
-              const float dx = rx0[j] * z - xq[j], dy = ry * z - yq[j], dz = z - zq[j];
-              const float w1 = 1.0f - (dx * dx + dy * dy + dz * dz) / r2q[j];
-              const float wb = on ? (w1 > 1e-3f ? w1 : 1e-3f) : 0.0f;
-              sw_row[j] += wb;
-              swi_row[j] += wb * iq_int[j];
-            }
-          }
-          for (int j = 0; j < nu; ++j) {
-            const int u = u0 + j;
-            bkr[u] = bk_row[j];
-            bzr[u] = zbest[u] < inf ? zk_all[static_cast<size_t>(bk_row[j]) * w + u] : inf;
-            bint[u] = blend && sw_row[j] > 0.0f ? swi_row[j] / sw_row[j] : -1.0f;
-          }
-        }
-      }
-      // Fallback for the pixels no disc within max_splat_half_px covers:
-      // the discs of the centres in the ring up to hole_fill_half_px, with
-      // the same tests and choice.
-      if (K_fill > K) {
-        struct Candidate {
-          float z;
-          int k;
-        };
-        Candidate cand[(2 * 8 + 1) * (2 * 8 + 1)];
-        for (int u = 0; u < w; ++u) {
-          if (bzr[u] < inf) continue;
-          const float rx = rxs[u];
-          const float ray2 = rx * rx + ry * ry + 1.0f;
-          float zb = inf;
-          int nc = 0;
-          for (int k = K; k < K_fill; ++k) {
-            const size_t q = base + offset[k] + u;
-            const float zq = gz[q];
-            if (!(zq < inf) || ghalf[q] < dist[k]) continue;
-            const float denom = gnx[q] * rx + gny[q] * ry + gnz[q];
-            const float z = gnp[q] / denom;
-            const float dx = rx * z - gpx[q], dy = ry * z - gpy[q], dz = z - zq;
-            if (denom * denom > 0.04f * ray2 && z > min_z && dx * dx + dy * dy + dz * dz <= gr2[q]) {
-              cand[nc++] = {z, k};
-              zb = std::min(zb, z);
-            }
-          }
-          if (nc == 0) continue;
-          const float zcut = zb + band(zb);
-          float bconf = -1.0f;
-          int32_t bidx = 0;
-          for (int j = 0; j < nc; ++j) {
-            if (cand[j].z > zcut) continue;
-            const size_t q = base + offset[cand[j].k] + u;
-            const float c = gconf[q];
-            const int32_t i = gidx[q];
-            if (c > bconf || (c == bconf && i < bidx)) {
-              bconf = c;
-              bidx = i;
-              bzr[u] = cand[j].z;
-              bkr[u] = cand[j].k;
-            }
-          }
-        }
-      }
-      // Output.
-      cv::Vec3f* V = pred.vertices.ptr<cv::Vec3f>(v);
-      cv::Vec3f* N = pred.normals.ptr<cv::Vec3f>(v);
-      float* I = pred.intensity.ptr<float>(v);
-      float* D = pred.depth.ptr<float>(v);
-      int32_t* X = pred.index.ptr<int32_t>(v);
-      const int32_t* idx0 = gidx + base;
-      for (int u = 0; u < w; ++u) {
-        X[u] = z0[u] < inf ? idx0[u] : -1;
-        const float z = bzr[u];
-        if (!(z < inf)) {
-          V[u] = cv::Vec3f(nan, nan, nan);
-          N[u] = cv::Vec3f(nan, nan, nan);
-          D[u] = 0.0f;
-          I[u] = 0.0f;
-          continue;
-        }
-        const size_t q = base + offset[bkr[u]] + u;
-        const float rx = rxs[u];
-        float n0 = gnx[q], n1 = gny[q], n2 = gnz[q];
-        if (n0 * rx + n1 * ry + n2 > 0.0f) {  // face the camera
-          n0 = -n0;
-          n1 = -n1;
-          n2 = -n2;
-        }
-        V[u] = cv::Vec3f(rx * z, ry * z, z);
-        N[u] = cv::Vec3f(n0, n1, n2);
-        D[u] = z;
-        // (The fallback's pixels, covered by no disc within
-        // max_splat_half_px, have no blend: the chosen disc's colour.)
-        I[u] = bint[u] >= 0.0f ? bint[u] : gint[q];
-        ++valid;
-      }
+      const size_t base = g.rowBase(v);
+      sweepOwnCentre(g, ry, base, &rb);
+      sweepNeighbours(g, ry, base, &rb);
+      chooseDiscs(g, ry, base, &rb);
+      if (g.K_fill > g.K) fillHoles(g, ry, base, &rb);
+      valid += writeRow(g, v, ry, base, rb, pred);
     }
   }
-  pred.valid_pixels = valid;
-  return pred;
+  return valid;
 }
 
 }  // namespace groundfusion

@@ -208,6 +208,18 @@ class SurfelMap {
   void maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
                 int frame_index, FusionStats* stats);
 
+  // predict()'s passes (surfel_render.cc), in order, each on render_scratch_.
+  struct RenderView;  // the camera, pose and parameters of one predict() call
+  // Passes 1 and 2: the most confident centre on each pixel's nearest surface.
+  void zBufferCentres(const RenderView& view) const;
+  // The chosen centres in camera coordinates on the padded grid.
+  void layOutCentreGrid(const RenderView& view) const;
+  // Unstable centres floating alone in front of a surface leave the grid.
+  void dropFloatingCentres(const RenderView& view) const;
+  // Pass 3: the discs covering each pixel; writes the images, returns the
+  // pixels with a surface.
+  int renderDiscs(const RenderView& view, ModelPrediction* pred) const;
+
   // Scratch of predict(), kept between calls to avoid reallocation.
   struct RenderScratch {
     std::vector<uint32_t> depth_bits;         // per pixel: nearest centre depth's float bits
