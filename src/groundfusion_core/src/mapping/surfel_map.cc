@@ -67,6 +67,29 @@ size_t capacityBytes(const std::vector<T>& v) {
   return v.capacity() * sizeof(T);
 }
 
+// fuse()'s argument checks: std::invalid_argument naming the first bad one.
+void checkFuseInputs(const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
+                     const PinholeCamera& camera, int frame_index, int last_frame_index,
+                     float confidence_scale) {
+  if (!(confidence_scale > 0.0f && confidence_scale <= 1.0f)) {
+    throw std::invalid_argument("SurfelMap::fuse: confidence_scale must be in (0, 1], got " +
+                                std::to_string(confidence_scale));
+  }
+  if (vertices.type() != CV_32FC3 || normals.type() != CV_32FC3 || rgb.type() != CV_8UC3) {
+    throw std::invalid_argument(
+        "SurfelMap::fuse: vertices and normals must be CV_32FC3 and rgb CV_8UC3");
+  }
+  if (vertices.size() != normals.size() || vertices.size() != rgb.size() ||
+      vertices.cols != camera.width || vertices.rows != camera.height) {
+    throw std::invalid_argument("SurfelMap::fuse: vertices, normals, rgb and camera sizes differ");
+  }
+  if (frame_index <= last_frame_index) {
+    throw std::invalid_argument("SurfelMap::fuse: frame index " + std::to_string(frame_index) +
+                                " is not after the last fused frame " +
+                                std::to_string(last_frame_index));
+  }
+}
+
 }  // namespace
 
 void SurfelMapConfig::validate() const {
@@ -193,90 +216,15 @@ SurfelMapStats SurfelMap::stats() const {
   return s;
 }
 
-FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
-                            const PinholeCamera& camera, const SE3& T_W_C, double timestamp_s,
-                            int frame_index, const ModelPrediction* association,
-                            float confidence_scale) {
-  if (!(confidence_scale > 0.0f && confidence_scale <= 1.0f)) {
-    throw std::invalid_argument("SurfelMap::fuse: confidence_scale must be in (0, 1], got " +
-                                std::to_string(confidence_scale));
-  }
-  if (vertices.type() != CV_32FC3 || normals.type() != CV_32FC3 || rgb.type() != CV_8UC3) {
-    throw std::invalid_argument(
-        "SurfelMap::fuse: vertices and normals must be CV_32FC3 and rgb CV_8UC3");
-  }
-  if (vertices.size() != normals.size() || vertices.size() != rgb.size() ||
-      vertices.cols != camera.width || vertices.rows != camera.height) {
-    throw std::invalid_argument("SurfelMap::fuse: vertices, normals, rgb and camera sizes differ");
-  }
-  if (frame_index <= last_frame_index_) {
-    throw std::invalid_argument("SurfelMap::fuse: frame index " + std::to_string(frame_index) +
-                                " is not after the last fused frame " +
-                                std::to_string(last_frame_index_));
-  }
-  FusionStats stats;
-  const int w = vertices.cols, h = vertices.rows;
-  const int npix = w * h;
-  const bool assoc_ok = association != nullptr && !association->index.empty() &&
-                        association->map_generation == generation_ &&
-                        association->index.type() == CV_32SC1;
-  stats.associated = assoc_ok;
-  const SE3 T_R_C = assoc_ok ? association->T_W_C.inverse() * T_W_C : SE3();
-  const PinholeCamera rcam = assoc_ok ? association->camera : camera;
-  const Eigen::Matrix3f Rwc = T_W_C.rotation().cast<float>();
-  const Eigen::Vector3f twc = T_W_C.translation().cast<float>();
-  const Eigen::Matrix3f Rrc = T_R_C.rotation().cast<float>();
-  const Eigen::Vector3f trc = T_R_C.translation().cast<float>();
-  const float cos_gate_rad = config_.association_max_angle_deg * float(M_PI) / 180.0f;
-  // The widened gate min(1.4, gate + atan(x)) reaches its cap 1.4 rad from
-  // x >= tan(1.4 - gate) (x >= 0 always; a gate above 1.4 is always capped).
-  const float cos_gate = std::cos(cos_gate_rad), sin_gate = std::sin(cos_gate_rad);
-  const float cos_clamp = std::cos(1.4f);
-  const float x_clamp = cos_gate_rad < 1.4f ? std::tan(1.4f - cos_gate_rad) : 0.0f;
-  const float inv_norm = 1.0f / std::sqrt(float(camera.cx * camera.cx + camera.cy * camera.cy));
-  const float inv_2s2 = 1.0f / (2.0f * config_.weight_sigma * config_.weight_sigma);
-  const float f_mean = 0.5f * float(std::fabs(camera.fx) + std::fabs(camera.fy));
+// The inputs and derived quantities of one fuse() call: the frame, its pose
+// relative to the prediction it is associated with, the association gates,
+// and pointers into the map's per-pixel and per-surfel scratch (sized for
+// this frame by the constructor).
+struct SurfelMap::FuseFrame {
+  FuseFrame(SurfelMap& map, const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
+            const PinholeCamera& camera, const SE3& T_W_C, double timestamp_s, int frame_index,
+            const ModelPrediction* association, float confidence_scale);
 
-  // Radial measurement weights exp(-gamma^2 / 2 sigma^2), gamma the distance
-  // from the principal point normalised by its distance to the corner.
-  const PinholeCamera& lc = weight_lut_camera_;
-  if (weight_lut_.size() != static_cast<size_t>(npix) || lc.width != camera.width ||
-      lc.height != camera.height || lc.cx != camera.cx || lc.cy != camera.cy) {
-    weight_lut_.resize(npix);
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const float du = float(x - camera.cx), dv = float(y - camera.cy);
-        const float gamma2 = (du * du + dv * dv) * inv_norm * inv_norm;
-        weight_lut_[y * w + x] = std::exp(-gamma2 * inv_2s2);
-      }
-    }
-    weight_lut_camera_ = camera;
-  }
-
-  // Pass 1: per-pixel measurement and association. The per-pixel scratch is
-  // kept between frames; every entry that is read is written first.
-  FuseScratch& fs = fuse_scratch_;
-  fs.assoc.resize(npix);
-  fs.meas.resize(static_cast<size_t>(npix));
-  fs.ref_px.resize(npix);
-  fs.best_score.resize(npix);
-  int32_t* assoc = fs.assoc.data();
-  Measurement* meas = fs.meas.data();
-  int32_t* ref_px = fs.ref_px.data();
-  float* best_score = fs.best_score.data();
-  fs.second.resize(npix);
-  fs.second_score.resize(npix);
-  int32_t* second = fs.second.data();
-  float* second_score = fs.second_score.data();
-  if (claims_.size() < active_.size()) claims_.resize(active_.size(), ~uint64_t(0));
-  if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
-  const uint32_t stamp = ++taken_stamp_;
-  uint32_t* taken = taken_.data();
-  const HotSurfel* hot = hot_.data();
-  const int rw = rcam.width, rh = rcam.height;
-  const size_t n_active = active_.size();
-  const float near_miss_sigmas = config_.noise_tail_sigmas;
-  const float centre_accept = config_.association_centre_accept_score;
   // Best surfel for pixel `pix` among the index map's 3x3 neighbourhood of
   // (ur, vr): compatible normal, within the noise along the normal, and
   // nearest to the pixel's ray; with `check_taken`, surfels taken in round 1
@@ -285,107 +233,289 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   // measurement is then the tail of the depth noise about that surfel.
   // With second_out (round 1), the runner-up is also returned (kNoSurfel:
   // none; kUnknown: the centre was accepted without searching the 3x3).
-  auto search = [&](int pix, int ur, int vr, bool check_taken, float* score_out,
-                    int32_t* second_out, float* second_score_out) {
-    const Measurement& m = meas[pix];
-    const float zm = m.depth_m;
-    const float sig = depthSigma(zm);
-    const float max_dn = std::max(config_.association_min_distance_m,
-                                  config_.association_sigmas * sig);
-    const float max_dn_tail = std::max(max_dn, near_miss_sigmas * sig);
-    // Normals of far, noisy depth are noisy: widen the angle gate by the
-    // angle of the depth noise over a 4-pixel baseline.
-    // cos(min(1.4, gate + atan(x))) without libm calls:
-    // cos(gate + atan(x)) = (cos(gate) - x sin(gate)) / sqrt(1 + x^2).
-    const float xg = sig * f_mean / (4.0f * zm);
-    const float cos_assoc =
-        xg >= x_clamp ? cos_clamp : (cos_gate - xg * sin_gate) / std::sqrt(1.0f + xg * xg);
-    // Gates of surfel si: 0 fails, 1 noise tail (beyond the association
-    // gate, within noise_tail_sigmas), 2 passes with *score set to the
-    // lateral distance to the ray over the radius, squared (ranking by the
-    // distance along the normal would let noisy surfels attract like-signed
-    // noise).
-    auto gate = [&](int32_t si, float* score) -> int {
-      const HotSurfel& hs = hot[si];
-      if (hs.n[0] * m.n[0] + hs.n[1] * m.n[1] + hs.n[2] * m.n[2] < cos_assoc) return 0;
-      const float dx = m.p[0] - hs.p[0], dy = m.p[1] - hs.p[1], dz = m.p[2] - hs.p[2];
-      const float dn = hs.n[0] * dx + hs.n[1] * dy + hs.n[2] * dz;
-      const float adn = std::fabs(dn);
-      if (adn > max_dn_tail) return 0;
-      const float lat2 = dx * dx + dy * dy + dz * dz - dn * dn;
-      const float rs = std::max(hs.radius_m, m.radius_m);
-      if (lat2 > 4.0f * rs * rs) return 0;
-      if (adn > max_dn) return 1;
-      *score = lat2 / (rs * rs);
-      return 2;
-    };
-    if (second_out != nullptr && centre_accept > 0.0f) {
-      // Most pixels move < 1 px between frames: a surfel at the pixel
-      // itself that passes every gate close to the ray is taken as is.
-      const int32_t si = association->index.ptr<int32_t>(vr)[ur];
-      float score;
-      if (si >= 0 && si < static_cast<int32_t>(n_active) && gate(si, &score) == 2 &&
-          score < centre_accept) {
-        *score_out = score;
-        *second_out = kUnknown;
-        return si;
-      }
-    }
-    float best_score_local = std::numeric_limits<float>::max();
-    float second_score_local = std::numeric_limits<float>::max();
-    int32_t best = kNoSurfel, second = kNoSurfel;
-    bool near_miss = false;
-    for (int yy = vr - 1; yy <= vr + 1; ++yy) {
-      if (yy < 0 || yy >= rh) continue;
-      const int32_t* idx = association->index.ptr<int32_t>(yy);
-      for (int xx = ur - 1; xx <= ur + 1; ++xx) {
-        if (xx < 0 || xx >= rw) continue;
-        const int32_t si = idx[xx];
-        if (si < 0 || si >= static_cast<int32_t>(n_active)) continue;
-        if (check_taken && taken[si] == stamp) continue;
-        float score;
-        const int g = gate(si, &score);
-        if (g == 0) continue;
-        if (g == 1) {
-          near_miss = true;
-          continue;
-        }
-        if (score < best_score_local) {
-          second_score_local = best_score_local;
-          second = best;
-          best_score_local = score;
-          best = si;
-        } else if (score < second_score_local) {
-          second_score_local = score;
-          second = si;
-        }
-      }
-    }
-    *score_out = best_score_local;
-    if (second_out != nullptr) {
-      *second_out = second;
-      *second_score_out = second_score_local;
-    }
-    return best < 0 && near_miss ? kCovered : best;
-  };
+  // (search and claim are forced inline into the per-pixel loops of rounds 1
+  // and 2, as the code was written there, specialised for each.)
+  [[gnu::always_inline]] inline int32_t search(int pix, int ur, int vr, bool check_taken,
+                                               float* score_out, int32_t* second_out,
+                                               float* second_score_out) const;
   // Claims surfel s for pixel pix: the lowest (score, pixel) wins, whatever
   // the thread order.
-  auto claim = [&](int pix, int32_t si, float score) {
-    const uint32_t qscore = static_cast<uint32_t>(std::min(score, 1e4f) * 1e5f);
-    const uint64_t key = (static_cast<uint64_t>(qscore) << 32) | static_cast<uint32_t>(pix);
-    uint64_t* slot = &claims_[si];
-    uint64_t cur = __atomic_load_n(slot, __ATOMIC_RELAXED);
-    while (key < cur && !__atomic_compare_exchange_n(slot, &cur, key, true, __ATOMIC_RELAXED,
-                                                     __ATOMIC_RELAXED)) {
-    }
+  [[gnu::always_inline]] inline void claim(int pix, int32_t si, float score) const;
+
+  const SurfelMap& map;
+  const cv::Mat& vertices;
+  const cv::Mat& normals;
+  cv::Mat rgb_c;           // rgb, continuous
+  const uint8_t* colour;   // rgb_c's pixels
+  const PinholeCamera& camera;
+  double timestamp_s;
+  int frame_index;
+  float confidence_scale;
+  int w, h, npix;
+  const ModelPrediction* association;
+  bool assoc_ok;           // the prediction's index map is usable
+  PinholeCamera rcam;      // the prediction's camera (this frame's without association)
+  int rw, rh;
+  size_t n_active;         // active surfels before this frame's new ones
+  Eigen::Matrix3f Rwc, Rrc;  // this camera in the world and in the prediction's camera
+  Eigen::Vector3f twc, trc;
+  // The normal angle gate: cos / sin of association_max_angle_deg, the cosine
+  // of its 1.4 rad cap, and the x = tan(1.4 - gate) from which it is capped.
+  float cos_gate, sin_gate, cos_clamp, x_clamp;
+  float f_mean;            // mean focal length, pixels
+  float near_miss_sigmas;  // noise_tail_sigmas
+  float centre_accept;     // association_centre_accept_score
+  // Per pixel (FuseScratch).
+  int32_t* assoc;
+  Measurement* meas;
+  int32_t* ref_px;
+  float* best_score;
+  int32_t* second;
+  float* second_score;
+  // Per active surfel.
+  uint64_t* claims;
+  uint32_t* taken;
+  uint32_t stamp;          // taken[s] == stamp: taken in this frame
+  const HotSurfel* hot;
+};
+
+SurfelMap::FuseFrame::FuseFrame(SurfelMap& m, const cv::Mat& vertices_in,
+                                const cv::Mat& normals_in, const cv::Mat& rgb,
+                                const PinholeCamera& camera_in, const SE3& T_W_C,
+                                double timestamp_s_in, int frame_index_in,
+                                const ModelPrediction* association_in, float confidence_scale_in)
+    : map(m),
+      vertices(vertices_in),
+      normals(normals_in),
+      rgb_c(rgb.isContinuous() ? rgb : rgb.clone()),
+      colour(rgb_c.ptr<uint8_t>(0)),
+      camera(camera_in),
+      timestamp_s(timestamp_s_in),
+      frame_index(frame_index_in),
+      confidence_scale(confidence_scale_in),
+      w(vertices_in.cols),
+      h(vertices_in.rows),
+      npix(vertices_in.cols * vertices_in.rows),
+      association(association_in) {
+  assoc_ok = association != nullptr && !association->index.empty() &&
+             association->map_generation == m.generation_ &&
+             association->index.type() == CV_32SC1;
+  const SE3 T_R_C = assoc_ok ? association->T_W_C.inverse() * T_W_C : SE3();
+  rcam = assoc_ok ? association->camera : camera;
+  Rwc = T_W_C.rotation().cast<float>();
+  twc = T_W_C.translation().cast<float>();
+  Rrc = T_R_C.rotation().cast<float>();
+  trc = T_R_C.translation().cast<float>();
+  const float cos_gate_rad = m.config_.association_max_angle_deg * float(M_PI) / 180.0f;
+  // The widened gate min(1.4, gate + atan(x)) reaches its cap 1.4 rad from
+  // x >= tan(1.4 - gate) (x >= 0 always; a gate above 1.4 is always capped).
+  cos_gate = std::cos(cos_gate_rad);
+  sin_gate = std::sin(cos_gate_rad);
+  cos_clamp = std::cos(1.4f);
+  x_clamp = cos_gate_rad < 1.4f ? std::tan(1.4f - cos_gate_rad) : 0.0f;
+  f_mean = 0.5f * float(std::fabs(camera.fx) + std::fabs(camera.fy));
+
+  // The per-pixel scratch is kept between frames; every entry that is read
+  // is written first.
+  FuseScratch& fs = m.fuse_scratch_;
+  fs.assoc.resize(npix);
+  fs.meas.resize(static_cast<size_t>(npix));
+  fs.ref_px.resize(npix);
+  fs.best_score.resize(npix);
+  assoc = fs.assoc.data();
+  meas = fs.meas.data();
+  ref_px = fs.ref_px.data();
+  best_score = fs.best_score.data();
+  fs.second.resize(npix);
+  fs.second_score.resize(npix);
+  second = fs.second.data();
+  second_score = fs.second_score.data();
+  if (m.claims_.size() < m.active_.size()) m.claims_.resize(m.active_.size(), ~uint64_t(0));
+  if (m.taken_.size() < m.active_.size()) m.taken_.resize(m.active_.size(), 0);
+  claims = m.claims_.data();
+  stamp = ++m.taken_stamp_;
+  taken = m.taken_.data();
+  hot = m.hot_.data();
+  rw = rcam.width;
+  rh = rcam.height;
+  n_active = m.active_.size();
+  near_miss_sigmas = m.config_.noise_tail_sigmas;
+  centre_accept = m.config_.association_centre_accept_score;
+}
+
+int32_t SurfelMap::FuseFrame::search(int pix, int ur, int vr, bool check_taken,
+                                     float* score_out, int32_t* second_out,
+                                     float* second_score_out) const {
+  const SurfelMapConfig& config = map.config_;
+  const Measurement& m = meas[pix];
+  const float zm = m.depth_m;
+  const float sig = map.depthSigma(zm);
+  const float max_dn = std::max(config.association_min_distance_m,
+                                config.association_sigmas * sig);
+  const float max_dn_tail = std::max(max_dn, near_miss_sigmas * sig);
+  // Normals of far, noisy depth are noisy: widen the angle gate by the
+  // angle of the depth noise over a 4-pixel baseline.
+  // cos(min(1.4, gate + atan(x))) without libm calls:
+  // cos(gate + atan(x)) = (cos(gate) - x sin(gate)) / sqrt(1 + x^2).
+  const float xg = sig * f_mean / (4.0f * zm);
+  const float cos_assoc =
+      xg >= x_clamp ? cos_clamp : (cos_gate - xg * sin_gate) / std::sqrt(1.0f + xg * xg);
+  // Gates of surfel si: 0 fails, 1 noise tail (beyond the association
+  // gate, within noise_tail_sigmas), 2 passes with *score set to the
+  // lateral distance to the ray over the radius, squared (ranking by the
+  // distance along the normal would let noisy surfels attract like-signed
+  // noise).
+  auto gate = [&](int32_t si, float* score) -> int {
+    const HotSurfel& hs = hot[si];
+    if (hs.n[0] * m.n[0] + hs.n[1] * m.n[1] + hs.n[2] * m.n[2] < cos_assoc) return 0;
+    const float dx = m.p[0] - hs.p[0], dy = m.p[1] - hs.p[1], dz = m.p[2] - hs.p[2];
+    const float dn = hs.n[0] * dx + hs.n[1] * dy + hs.n[2] * dz;
+    const float adn = std::fabs(dn);
+    if (adn > max_dn_tail) return 0;
+    const float lat2 = dx * dx + dy * dy + dz * dz - dn * dn;
+    const float rs = std::max(hs.radius_m, m.radius_m);
+    if (lat2 > 4.0f * rs * rs) return 0;
+    if (adn > max_dn) return 1;
+    *score = lat2 / (rs * rs);
+    return 2;
   };
+  if (second_out != nullptr && centre_accept > 0.0f) {
+    // Most pixels move < 1 px between frames: a surfel at the pixel
+    // itself that passes every gate close to the ray is taken as is.
+    const int32_t si = association->index.ptr<int32_t>(vr)[ur];
+    float score;
+    if (si >= 0 && si < static_cast<int32_t>(n_active) && gate(si, &score) == 2 &&
+        score < centre_accept) {
+      *score_out = score;
+      *second_out = kUnknown;
+      return si;
+    }
+  }
+  float best_score_local = std::numeric_limits<float>::max();
+  float second_score_local = std::numeric_limits<float>::max();
+  int32_t best = kNoSurfel, second = kNoSurfel;
+  bool near_miss = false;
+  for (int yy = vr - 1; yy <= vr + 1; ++yy) {
+    if (yy < 0 || yy >= rh) continue;
+    const int32_t* idx = association->index.ptr<int32_t>(yy);
+    for (int xx = ur - 1; xx <= ur + 1; ++xx) {
+      if (xx < 0 || xx >= rw) continue;
+      const int32_t si = idx[xx];
+      if (si < 0 || si >= static_cast<int32_t>(n_active)) continue;
+      if (check_taken && taken[si] == stamp) continue;
+      float score;
+      const int g = gate(si, &score);
+      if (g == 0) continue;
+      if (g == 1) {
+        near_miss = true;
+        continue;
+      }
+      if (score < best_score_local) {
+        second_score_local = best_score_local;
+        second = best;
+        best_score_local = score;
+        best = si;
+      } else if (score < second_score_local) {
+        second_score_local = score;
+        second = si;
+      }
+    }
+  }
+  *score_out = best_score_local;
+  if (second_out != nullptr) {
+    *second_out = second;
+    *second_score_out = second_score_local;
+  }
+  return best < 0 && near_miss ? kCovered : best;
+}
+
+void SurfelMap::FuseFrame::claim(int pix, int32_t si, float score) const {
+  const uint32_t qscore = static_cast<uint32_t>(std::min(score, 1e4f) * 1e5f);
+  const uint64_t key = (static_cast<uint64_t>(qscore) << 32) | static_cast<uint32_t>(pix);
+  uint64_t* slot = &claims[si];
+  uint64_t cur = __atomic_load_n(slot, __ATOMIC_RELAXED);
+  while (key < cur && !__atomic_compare_exchange_n(slot, &cur, key, true, __ATOMIC_RELAXED,
+                                                   __ATOMIC_RELAXED)) {
+  }
+}
+
+FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, const cv::Mat& rgb,
+                            const PinholeCamera& camera, const SE3& T_W_C, double timestamp_s,
+                            int frame_index, const ModelPrediction* association,
+                            float confidence_scale) {
+  checkFuseInputs(vertices, normals, rgb, camera, frame_index, last_frame_index_,
+                  confidence_scale);
+  FusionStats stats;
+  updateWeightLut(camera);
+  const FuseFrame f(*this, vertices, normals, rgb, camera, T_W_C, timestamp_s, frame_index,
+                    association, confidence_scale);
+  stats.associated = f.assoc_ok;
+  stats.measurements = measureAndAssociate(f);
+  if (f.assoc_ok) resolveClaims(f);
+  fuseWinners(f, &stats);
+  createSurfels(f, &stats);
+  frame_poses_[frame_index] = T_W_C;
+  last_frame_index_ = frame_index;
+  recent_fused_frames_.push_back(frame_index);
+  const size_t keep_fused =
+      static_cast<size_t>(std::max(config_.unstable_timeout_frames, config_.active_window_frames)) + 1;
+  while (recent_fused_frames_.size() > keep_fused) recent_fused_frames_.pop_front();
+  maintain(vertices, camera, T_W_C, frame_index, &stats);
+  ++generation_;
+  return stats;
+}
+
+// Radial measurement weights exp(-gamma^2 / 2 sigma^2), gamma the distance
+// from the principal point normalised by its distance to the corner; kept
+// while the camera's size and principal point stay the same.
+void SurfelMap::updateWeightLut(const PinholeCamera& camera) {
+  const int w = camera.width, h = camera.height;
+  const int npix = w * h;
+  const PinholeCamera& lc = weight_lut_camera_;
+  if (weight_lut_.size() == static_cast<size_t>(npix) && lc.width == camera.width &&
+      lc.height == camera.height && lc.cx == camera.cx && lc.cy == camera.cy) {
+    return;
+  }
+  const float inv_norm = 1.0f / std::sqrt(float(camera.cx * camera.cx + camera.cy * camera.cy));
+  const float inv_2s2 = 1.0f / (2.0f * config_.weight_sigma * config_.weight_sigma);
+  weight_lut_.resize(npix);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const float du = float(x - camera.cx), dv = float(y - camera.cy);
+      const float gamma2 = (du * du + dv * dv) * inv_norm * inv_norm;
+      weight_lut_[y * w + x] = std::exp(-gamma2 * inv_2s2);
+    }
+  }
+  weight_lut_camera_ = camera;
+}
+
+// Pass 1: each pixel's measurement in the world frame (Measurement) and,
+// with an association, its best surfel near where it projects into the
+// prediction (round 1: the claims). Returns the pixels with a measurement.
+int SurfelMap::measureAndAssociate(const FuseFrame& f) {
+  const int w = f.w, h = f.h;
+  const bool assoc_ok = f.assoc_ok;
+  const PinholeCamera& rcam = f.rcam;
+  const int rw = f.rw, rh = f.rh;
+  const Eigen::Matrix3f& Rwc = f.Rwc;
+  const Eigen::Vector3f& twc = f.twc;
+  const Eigen::Matrix3f& Rrc = f.Rrc;
+  const Eigen::Vector3f& trc = f.trc;
+  const float f_mean = f.f_mean;
+  const float confidence_scale = f.confidence_scale;
+  int32_t* assoc = f.assoc;
+  Measurement* meas = f.meas;
+  int32_t* ref_px = f.ref_px;
+  float* best_score = f.best_score;
+  int32_t* second = f.second;
+  float* second_score = f.second_score;
   int measurements = 0;
   // (Dynamic schedules: the work per row or surfel depends on the scene;
   // every result below is independent of the order.)
 #pragma omp parallel for schedule(dynamic, 4) reduction(+ : measurements)
   for (int y = 0; y < h; ++y) {
-    const cv::Vec3f* V = vertices.ptr<cv::Vec3f>(y);
-    const cv::Vec3f* N = normals.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* V = f.vertices.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* N = f.normals.ptr<cv::Vec3f>(y);
     for (int x = 0; x < w; ++x) {
       const int pix = y * w + x;
       assoc[pix] = kSkip;
@@ -419,7 +549,7 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       const int vr = static_cast<int>(fastRound(rcam.fy * pr.y() / pr.z() + rcam.cy));
       if (ur < 0 || vr < 0 || ur >= rw || vr >= rh) continue;
       const int32_t best =
-          search(pix, ur, vr, false, &best_score[pix], &second[pix], &second_score[pix]);
+          f.search(pix, ur, vr, false, &best_score[pix], &second[pix], &second_score[pix]);
       if (best == kCovered) {
         assoc[pix] = kNoiseTail;
         continue;
@@ -427,56 +557,72 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
       ref_px[pix] = static_cast<int32_t>(vr * rw + ur);
       if (best < 0) continue;
       assoc[pix] = best;
-      claim(pix, best, best_score[pix]);
+      f.claim(pix, best, best_score[pix]);
     }
   }
-  stats.measurements = measurements;
+  return measurements;
+}
 
-  // Resolve round 1, then (association_second_round) let its losers claim
-  // untaken neighbours (round 2), so that more measurements are fused where
-  // surfels and pixels do not pair up one-to-one.
-  if (assoc_ok) {
+// Resolves round 1 (a surfel claimed by several pixels is taken by the
+// best, the others are covered), then (association_second_round) lets its
+// losers claim untaken neighbours (round 2), so that more measurements are
+// fused where surfels and pixels do not pair up one-to-one.
+void SurfelMap::resolveClaims(const FuseFrame& f) {
+  const int npix = f.npix, rw = f.rw;
+  const uint32_t stamp = f.stamp;
+  uint32_t* taken = f.taken;
+  int32_t* assoc = f.assoc;
+  int32_t* ref_px = f.ref_px;
+  float* best_score = f.best_score;
+  const int32_t* second = f.second;
+  const float* second_score = f.second_score;
 #pragma omp parallel for schedule(static)
-    for (int pix = 0; pix < npix; ++pix) {
-      const int32_t si = assoc[pix];
-      if (si < 0) continue;
-      if (static_cast<uint32_t>(claims_[si] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
-        taken[si] = stamp;
-      } else {
-        assoc[pix] = kCovered;
-      }
-    }
-    if (config_.association_second_round)
-#pragma omp parallel for schedule(static)
-    for (int pix = 0; pix < npix; ++pix) {
-      if (assoc[pix] != kCovered) continue;
-      // Round 2 finds the best untaken candidate of the same gates: none if
-      // round 1 had no runner-up, the runner-up itself if it is untaken
-      // (the round-1 candidate is taken); otherwise search again.
-      const int32_t runner_up = second[pix];
-      int32_t best;
-      if (runner_up == kNoSurfel) {
-        best = kNoSurfel;
-      } else if (runner_up >= 0 && taken[runner_up] != stamp) {
-        best = runner_up;
-        best_score[pix] = second_score[pix];
-      } else {
-        const int ur = ref_px[pix] % rw, vr = ref_px[pix] / rw;
-        best = search(pix, ur, vr, true, &best_score[pix], nullptr, nullptr);
-      }
-      ref_px[pix] = -1;
-      if (best < 0) continue;
-      ref_px[pix] = -2 - best;  // remember the round-2 candidate
-      claim(pix, best, best_score[pix]);
+  for (int pix = 0; pix < npix; ++pix) {
+    const int32_t si = assoc[pix];
+    if (si < 0) continue;
+    if (static_cast<uint32_t>(claims_[si] & 0xffffffffu) == static_cast<uint32_t>(pix)) {
+      taken[si] = stamp;
+    } else {
+      assoc[pix] = kCovered;
     }
   }
+  if (!config_.association_second_round) return;
+#pragma omp parallel for schedule(static)
+  for (int pix = 0; pix < npix; ++pix) {
+    if (assoc[pix] != kCovered) continue;
+    // Round 2 finds the best untaken candidate of the same gates: none if
+    // round 1 had no runner-up, the runner-up itself if it is untaken
+    // (the round-1 candidate is taken); otherwise search again.
+    const int32_t runner_up = second[pix];
+    int32_t best;
+    if (runner_up == kNoSurfel) {
+      best = kNoSurfel;
+    } else if (runner_up >= 0 && taken[runner_up] != stamp) {
+      best = runner_up;
+      best_score[pix] = second_score[pix];
+    } else {
+      const int ur = ref_px[pix] % rw, vr = ref_px[pix] / rw;
+      best = f.search(pix, ur, vr, true, &best_score[pix], nullptr, nullptr);
+    }
+    ref_px[pix] = -1;
+    if (best < 0) continue;
+    ref_px[pix] = -2 - best;  // remember the round-2 candidate
+    f.claim(pix, best, best_score[pix]);
+  }
+}
 
-  // Pass 2: resolve round 2 and fuse the winners (each surfel is written by
-  // exactly one pixel), resetting the claims of this frame: a winner resets
-  // its own surfel's claim after reading it; a round-2 loser of the same
-  // surfel reads either the winner's key or the reset value, neither its own.
-  const cv::Mat rgb_c = rgb.isContinuous() ? rgb : rgb.clone();
-  const uint8_t* colour = rgb_c.ptr<uint8_t>(0);
+// Pass 2: resolves round 2 and fuses the winners (each surfel is written by
+// exactly one pixel), resetting the claims of this frame: a winner resets
+// its own surfel's claim after reading it; a round-2 loser of the same
+// surfel reads either the winner's key or the reset value, neither its own.
+void SurfelMap::fuseWinners(const FuseFrame& f, FusionStats* stats) {
+  const int npix = f.npix;
+  const double timestamp_s = f.timestamp_s;
+  const int frame_index = f.frame_index;
+  int32_t* assoc = f.assoc;
+  const int32_t* ref_px = f.ref_px;
+  const Measurement* meas = f.meas;
+  const uint8_t* colour = f.colour;
   const float ratio = config_.max_fuse_radius_ratio;
   int fused = 0, covered = 0, noise_tail = 0;
   HotSurfel* hotw = hot_.data();
@@ -522,11 +668,21 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     active_.last_frame[si] = frame_index;
     ++fused;
   }
-  stats.fused = fused;
-  stats.covered = covered;
-  stats.noise_tail = noise_tail;
+  stats->fused = fused;
+  stats->covered = covered;
+  stats->noise_tail = noise_tail;
+}
 
-  // Pass 3: new surfels for unmatched pixels, in pixel order.
+// Pass 3: new surfels for the unmatched pixels, in pixel order, within
+// max_surfels (the oldest inactive surfels are dropped first, then new
+// surfels are refused).
+void SurfelMap::createSurfels(const FuseFrame& f, FusionStats* stats) {
+  const int w = f.w, h = f.h;
+  const double timestamp_s = f.timestamp_s;
+  const int frame_index = f.frame_index;
+  const int32_t* assoc = f.assoc;
+  const Measurement* meas = f.meas;
+  const uint8_t* colour = f.colour;
   std::vector<int32_t> row_count(h + 1, 0);
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < h; ++y) {
@@ -542,16 +698,16 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
     // Inactive storage is in the order surfels left the window: drop the oldest.
     const size_t drop = std::min(inactive_.size(), total + wanted - cap);
     inactive_.eraseFront(drop);
-    stats.dropped_inactive = static_cast<int>(drop);
+    stats->dropped_inactive = static_cast<int>(drop);
     total -= drop;
   }
   const int allowed = static_cast<int>(std::min<size_t>(wanted, cap > total ? cap - total : 0));
-  stats.refused = wanted - allowed;
-  stats.created = allowed;
+  stats->refused = wanted - allowed;
+  stats->created = allowed;
   const size_t base = active_.size();
   active_.resize(base + allowed);
   hot_.resize(base + allowed);
-  hotw = hot_.data();
+  HotSurfel* hotw = hot_.data();
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < h; ++y) {
     int k = row_count[y];
@@ -582,15 +738,6 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   }
   if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
   claims_.resize(active_.size(), ~uint64_t(0));
-  frame_poses_[frame_index] = T_W_C;
-  last_frame_index_ = frame_index;
-  recent_fused_frames_.push_back(frame_index);
-  const size_t keep_fused =
-      static_cast<size_t>(std::max(config_.unstable_timeout_frames, config_.active_window_frames)) + 1;
-  while (recent_fused_frames_.size() > keep_fused) recent_fused_frames_.pop_front();
-  maintain(vertices, camera, T_W_C, frame_index, &stats);
-  ++generation_;
-  return stats;
 }
 
 void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,

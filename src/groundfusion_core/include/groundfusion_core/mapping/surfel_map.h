@@ -202,6 +202,19 @@ class SurfelMap {
     const float d = z - 0.4f;
     return config_.depth_noise_a_m + config_.depth_noise_b_per_m * d * d;
   }
+  // fuse()'s steps (surfel_map.cc), in order; then maintain().
+  struct FuseFrame;  // one fuse() call's frame, association gates and scratch
+  // The radial measurement weights of `camera`'s pixels (weight_lut_).
+  void updateWeightLut(const PinholeCamera& camera);
+  // Pass 1: the measurements and round 1 of the association; returns the
+  // pixels with a measurement.
+  int measureAndAssociate(const FuseFrame& f);
+  // Round 1's winners take their surfels; round 2 for its losers.
+  void resolveClaims(const FuseFrame& f);
+  // Pass 2: the winners fused into their surfels.
+  void fuseWinners(const FuseFrame& f, FusionStats* stats);
+  // Pass 3: new surfels for the unmatched pixels, within max_surfels.
+  void createSurfels(const FuseFrame& f, FusionStats* stats);
   // Also completes fuse()'s write-back: copies hot_'s position, normal,
   // radius and confidence of the surfels fused or created this frame to
   // active_ (fuse() writes those fields to hot_ only).
