@@ -473,6 +473,87 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   return s;
 }
 
+// The Gauss-Newton state of one track() call, carried from level to level.
+struct DenseTracker::Solve {
+  SE3 T_R_C;               // the estimate: the current camera in the reference camera
+  TrackingIteration info;  // what the hook is shown
+  System last;             // the finest level's last system (valid with have_last)
+  bool have_last = false;
+  bool degenerate = false;  // the finest level's system could not be solved
+  int global_it = 0;        // iterations over all levels so far
+};
+
+namespace {
+
+// Why `reference` and `frame` cannot be tracked with `levels` levels ("" when
+// they can).
+std::string levelMismatch(const TrackingFrame& frame, const std::vector<PredictionLevel>& reference,
+                          int levels) {
+  if (static_cast<int>(reference.size()) < levels ||
+      static_cast<int>(frame.vertices.size()) < levels) {
+    return "reference has " + std::to_string(reference.size()) + " levels and frame " +
+           std::to_string(frame.vertices.size()) + ", tracker needs " + std::to_string(levels);
+  }
+  for (int l = 0; l < levels; ++l) {
+    if (reference[l].vertices.size() != frame.vertices[l].size()) {
+      return "reference level " + std::to_string(l) + " size differs from the frame's";
+    }
+  }
+  return "";
+}
+
+// The photometric records of each level (derived when the caller built the
+// levels by hand). False, with the reason in *error, for a level they cannot
+// be derived from.
+bool photometricRecords(const std::vector<PredictionLevel>& reference, int levels,
+                        std::vector<cv::Mat>* photo, std::string* error) {
+  for (int l = 0; l < levels; ++l) {
+    const cv::Mat& p = reference[l].photometric;
+    if (p.type() == CV_32FC4 && p.size() == reference[l].vertices.size()) {
+      (*photo)[l] = p;
+      continue;
+    }
+    try {
+      (*photo)[l] = packPhotometric(reference[l]);
+    } catch (const std::invalid_argument& e) {
+      *error = "reference level " + std::to_string(l) + ": " + e.what();
+      return false;
+    }
+  }
+  return true;
+}
+
+// The status and message of a finished run: degenerate (`solved` false), too
+// few inliers, a step from the initial guess beyond the motion bounds (a
+// correct estimate of a large motion that the guess predicted, frames dropped
+// during a turn, is not a divergence), or ok.
+void classifyResult(const DenseTrackerConfig& config, const SE3& T_R_C_guess, bool solved,
+                    TrackingResult* result) {
+  const TrackingHealth& h = result->health;
+  std::ostringstream msg;
+  const SE3 step = T_R_C_guess.inverse() * result->T_R_C;
+  const double dt = step.translation().norm(), dr = step.angle();
+  if (!solved) {
+    result->status = TrackingStatus::kDegenerate;
+    msg << "normal equations could not be solved at level 0 (" << h.icp_inliers << " ICP inliers, "
+        << h.rgb_inliers << " photometric)";
+  } else if (h.icp_inliers < config.min_inliers || h.icp_inlier_ratio < config.min_inlier_ratio) {
+    result->status = TrackingStatus::kTooFewInliers;
+    msg << h.icp_inliers << " ICP inliers (ratio " << h.icp_inlier_ratio << "), need "
+        << config.min_inliers << " and ratio " << config.min_inlier_ratio;
+  } else if (dt > config.max_motion_translation_m || dr > config.max_motion_rotation_rad) {
+    result->status = TrackingStatus::kExcessiveMotion;
+    msg << "step of " << dt << " m / " << dr << " rad from the initial guess exceeds "
+        << config.max_motion_translation_m << " m / " << config.max_motion_rotation_rad << " rad";
+  } else {
+    result->status = TrackingStatus::kOk;
+    msg << "ok";
+  }
+  result->message = msg.str();
+}
+
+}  // namespace
+
 TrackingResult DenseTracker::track(const TrackingFrame& frame,
                                    const std::vector<PredictionLevel>& reference, const SE3& T_W_R,
                                    const SE3& T_W_C_guess, TrackingHook* hook) const {
@@ -481,170 +562,130 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   result.T_R_C = T_W_R.inverse() * T_W_C_guess;
   const SE3 T_R_C_guess = result.T_R_C;
   const int levels = config_.num_levels;
-  if (static_cast<int>(reference.size()) < levels ||
-      static_cast<int>(frame.vertices.size()) < levels) {
+  result.message = levelMismatch(frame, reference, levels);
+  if (!result.message.empty()) {
     result.status = TrackingStatus::kNoPrediction;
-    result.message = "reference has " + std::to_string(reference.size()) + " levels and frame " +
-                     std::to_string(frame.vertices.size()) + ", tracker needs " +
-                     std::to_string(levels);
     return result;
   }
-  for (int l = 0; l < levels; ++l) {
-    if (reference[l].vertices.size() != frame.vertices[l].size()) {
-      result.status = TrackingStatus::kNoPrediction;
-      result.message = "reference level " + std::to_string(l) + " size differs from the frame's";
-      return result;
-    }
-  }
   const bool use_rgb = config_.w_rgb > 0.0;
-  // The photometric records of each level (derived when the caller built the
-  // levels by hand).
   std::vector<cv::Mat> photo(levels);
-  if (use_rgb) {
-    for (int l = 0; l < levels; ++l) {
-      const cv::Mat& p = reference[l].photometric;
-      if (p.type() == CV_32FC4 && p.size() == reference[l].vertices.size()) {
-        photo[l] = p;
+  if (use_rgb && !photometricRecords(reference, levels, &photo, &result.message)) {
+    result.status = TrackingStatus::kNoPrediction;
+    return result;
+  }
+  Solve solve;
+  solve.T_R_C = result.T_R_C;
+  solve.info.T_W_R = T_W_R;
+  solve.info.T_R_C_initial = solve.T_R_C;
+  for (int level = levels - 1; level >= 0; --level) {
+    solveLevel(frame, reference[level], photo[level], level, use_rgb, hook, &solve,
+               &result.health);
+  }
+  solve.T_R_C.normalize();
+  result.T_R_C = solve.T_R_C;
+  result.T_W_C = T_W_R * solve.T_R_C;
+  result.health.total_iterations = solve.global_it;
+  if (solve.have_last) finalHealth(frame, solve.last, &result.health);
+  classifyResult(config_, T_R_C_guess, !solve.degenerate && solve.have_last, &result);
+  return result;
+}
+
+void DenseTracker::solveLevel(const TrackingFrame& frame, const PredictionLevel& ref,
+                              const cv::Mat& photo, int level, bool use_rgb, TrackingHook* hook,
+                              Solve* solve, TrackingHealth* health) const {
+  const int max_it = config_.iterations_per_level[level];
+  SE3& T_R_C = solve->T_R_C;
+  TrackingIteration& info = solve->info;
+  int it = 0;
+  health->converged = false;
+  // Level 0 with a stride: the last iteration (the max_it-th, or the one
+  // after a strided step met the convergence test) is at full resolution
+  // when level0_final_full is set.
+  const bool strided = level == 0 && config_.level0_stride > 1;
+  const bool final_full = strided && config_.level0_final_full;
+  bool final_pass = false;
+  for (; it < max_it; ++it) {
+    if (final_full && it == max_it - 1) final_pass = true;
+    const int stride = strided && !final_pass ? config_.level0_stride
+                       : level == 1           ? config_.level1_stride
+                                              : 1;
+    System s = buildSystem(frame, ref, photo, level, T_R_C, use_rgb, stride);
+    if (level == 0) {
+      solve->last = s;
+      solve->have_last = true;
+    }
+    if (s.n_icp + s.n_rgb < 6) {
+      solve->degenerate = level == 0;
+      break;
+    }
+    info.level = level;
+    info.iteration = it;
+    info.global_iteration = solve->global_it;
+    info.stride = stride;
+    info.icp_inliers = s.n_icp;
+    info.rgb_inliers = s.n_rgb;
+    info.error = (s.rho_icp + config_.w_rgb * s.rho_rgb) / (s.n_icp + s.n_rgb);
+    info.H = s.H;
+    info.b = s.b;
+    info.xi.setZero();
+    Matrix6d H = s.H;
+    Vector6d b = s.b;
+    if (hook) hook->augmentSystem(info, T_R_C, &H, &b);
+    const Eigen::LDLT<Matrix6d> ldlt(H);
+    Vector6d xi = ldlt.solve(b);
+    if (ldlt.info() != Eigen::Success || !xi.allFinite()) {
+      solve->degenerate = level == 0;
+      break;
+    }
+    T_R_C = SE3::exp(xi) * T_R_C;
+    info.xi = xi;
+    if (hook) T_R_C = hook->afterUpdate(info, T_R_C);
+    ++solve->global_it;
+    const bool small_step = xi.head<3>().norm() < config_.convergence_translation_m &&
+                            xi.tail<3>().norm() < config_.convergence_rotation_rad;
+    if (final_pass) {
+      ++it;
+      health->converged = small_step;
+      break;
+    }
+    if (small_step) {
+      if (final_full) {
+        final_pass = true;  // one more iteration, at full resolution
         continue;
       }
-      try {
-        photo[l] = packPhotometric(reference[l]);
-      } catch (const std::invalid_argument& e) {
-        result.status = TrackingStatus::kNoPrediction;
-        result.message = "reference level " + std::to_string(l) + ": " + e.what();
-        return result;
-      }
+      ++it;
+      health->converged = true;
+      break;
     }
   }
-  SE3 T_R_C = result.T_R_C;
-  TrackingIteration info;
-  info.T_W_R = T_W_R;
-  info.T_R_C_initial = T_R_C;
-  System last;
-  bool have_last = false;
-  bool degenerate = false;
-  int global_it = 0;
-  for (int level = levels - 1; level >= 0; --level) {
-    const int max_it = config_.iterations_per_level[level];
-    int it = 0;
-    result.health.converged = false;
-    // Level 0 with a stride: the last iteration (the max_it-th, or the one
-    // after a strided step met the convergence test) is at full resolution
-    // when level0_final_full is set.
-    const bool strided = level == 0 && config_.level0_stride > 1;
-    const bool final_full = strided && config_.level0_final_full;
-    bool final_pass = false;
-    for (; it < max_it; ++it) {
-      if (final_full && it == max_it - 1) final_pass = true;
-      const int stride = strided && !final_pass ? config_.level0_stride
-                         : level == 1           ? config_.level1_stride
-                                                : 1;
-      System s = buildSystem(frame, reference[level], photo[level], level, T_R_C, use_rgb, stride);
-      if (level == 0) {
-        last = s;
-        have_last = true;
-      }
-      if (s.n_icp + s.n_rgb < 6) {
-        degenerate = level == 0;
-        break;
-      }
-      info.level = level;
-      info.iteration = it;
-      info.global_iteration = global_it;
-      info.stride = stride;
-      info.icp_inliers = s.n_icp;
-      info.rgb_inliers = s.n_rgb;
-      info.error = (s.rho_icp + config_.w_rgb * s.rho_rgb) / (s.n_icp + s.n_rgb);
-      info.H = s.H;
-      info.b = s.b;
-      info.xi.setZero();
-      Matrix6d H = s.H;
-      Vector6d b = s.b;
-      if (hook) hook->augmentSystem(info, T_R_C, &H, &b);
-      const Eigen::LDLT<Matrix6d> ldlt(H);
-      Vector6d xi = ldlt.solve(b);
-      if (ldlt.info() != Eigen::Success || !xi.allFinite()) {
-        degenerate = level == 0;
-        break;
-      }
-      T_R_C = SE3::exp(xi) * T_R_C;
-      info.xi = xi;
-      if (hook) T_R_C = hook->afterUpdate(info, T_R_C);
-      ++global_it;
-      const bool small_step = xi.head<3>().norm() < config_.convergence_translation_m &&
-                              xi.tail<3>().norm() < config_.convergence_rotation_rad;
-      if (final_pass) {
-        ++it;
-        result.health.converged = small_step;
-        break;
-      }
-      if (small_step) {
-        if (final_full) {
-          final_pass = true;  // one more iteration, at full resolution
-          continue;
-        }
-        ++it;
-        result.health.converged = true;
-        break;
-      }
-    }
-    result.health.iterations[level] = it;
-  }
-  T_R_C.normalize();
-  result.T_R_C = T_R_C;
-  result.T_W_C = T_W_R * T_R_C;
-  result.health.total_iterations = global_it;
+  health->iterations[level] = it;
+}
 
-  TrackingHealth& h = result.health;
-  if (have_last) {
-    h.icp_inliers = last.n_icp;
-    h.rgb_inliers = last.n_rgb;
-    const int evaluated = evaluatedValidPixels(frame, last.stride);
-    h.icp_inlier_ratio = evaluated > 0 ? double(last.n_icp) / evaluated : 0.0;
-    h.icp_rmse_m = last.n_icp > 0 ? std::sqrt(last.sq_icp / last.n_icp) : 0.0;
-    h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;
-    const int n = last.n_icp + last.n_rgb;
-    h.final_error = n > 0 ? (last.rho_icp + config_.w_rgb * last.rho_rgb) / n : 0.0;
-    const EigenAnalysis ea = analyseSystem(last.H, config_.weak_eigenvalue_ratio);
-    h.eigenvalues = ea.eigenvalues;
-    h.eigenvectors = ea.eigenvectors;
-    h.min_eigenvalue = h.eigenvalues(0);
-    const double max_ev = h.eigenvalues(5);
-    h.condition_number = h.min_eigenvalue > 0.0 ? max_ev / h.min_eigenvalue
-                                                : std::numeric_limits<double>::infinity();
-    for (int i = 0; i < ea.weak_count; ++i) {
-      const Vector6d dir = h.eigenvectors.col(i);
-      h.weak_directions.push_back(dir);
-      for (int a = 0; a < 6; ++a) {
-        if (std::fabs(dir(a)) > 0.5) h.weak_axes_mask |= 1 << a;
-      }
+void DenseTracker::finalHealth(const TrackingFrame& frame, const System& last,
+                               TrackingHealth* health) const {
+  TrackingHealth& h = *health;
+  h.icp_inliers = last.n_icp;
+  h.rgb_inliers = last.n_rgb;
+  const int evaluated = evaluatedValidPixels(frame, last.stride);
+  h.icp_inlier_ratio = evaluated > 0 ? double(last.n_icp) / evaluated : 0.0;
+  h.icp_rmse_m = last.n_icp > 0 ? std::sqrt(last.sq_icp / last.n_icp) : 0.0;
+  h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;
+  const int n = last.n_icp + last.n_rgb;
+  h.final_error = n > 0 ? (last.rho_icp + config_.w_rgb * last.rho_rgb) / n : 0.0;
+  const EigenAnalysis ea = analyseSystem(last.H, config_.weak_eigenvalue_ratio);
+  h.eigenvalues = ea.eigenvalues;
+  h.eigenvectors = ea.eigenvectors;
+  h.min_eigenvalue = h.eigenvalues(0);
+  const double max_ev = h.eigenvalues(5);
+  h.condition_number = h.min_eigenvalue > 0.0 ? max_ev / h.min_eigenvalue
+                                              : std::numeric_limits<double>::infinity();
+  for (int i = 0; i < ea.weak_count; ++i) {
+    const Vector6d dir = h.eigenvectors.col(i);
+    h.weak_directions.push_back(dir);
+    for (int a = 0; a < 6; ++a) {
+      if (std::fabs(dir(a)) > 0.5) h.weak_axes_mask |= 1 << a;
     }
   }
-
-  std::ostringstream msg;
-  // The step from the initial guess (the odometry motion, or the last pose):
-  // a correct estimate of a large motion that the guess predicted (frames
-  // dropped during a turn) is not a divergence.
-  const SE3 step = T_R_C_guess.inverse() * T_R_C;
-  const double dt = step.translation().norm(), dr = step.angle();
-  if (degenerate || !have_last) {
-    result.status = TrackingStatus::kDegenerate;
-    msg << "normal equations could not be solved at level 0 (" << h.icp_inliers << " ICP inliers, "
-        << h.rgb_inliers << " photometric)";
-  } else if (h.icp_inliers < config_.min_inliers || h.icp_inlier_ratio < config_.min_inlier_ratio) {
-    result.status = TrackingStatus::kTooFewInliers;
-    msg << h.icp_inliers << " ICP inliers (ratio " << h.icp_inlier_ratio << "), need "
-        << config_.min_inliers << " and ratio " << config_.min_inlier_ratio;
-  } else if (dt > config_.max_motion_translation_m || dr > config_.max_motion_rotation_rad) {
-    result.status = TrackingStatus::kExcessiveMotion;
-    msg << "step of " << dt << " m / " << dr << " rad from the initial guess exceeds "
-        << config_.max_motion_translation_m << " m / " << config_.max_motion_rotation_rad << " rad";
-  } else {
-    result.status = TrackingStatus::kOk;
-    msg << "ok";
-  }
-  result.message = msg.str();
-  return result;
 }
 
 }  // namespace groundfusion

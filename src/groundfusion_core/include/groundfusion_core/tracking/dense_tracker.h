@@ -221,10 +221,19 @@ class DenseTracker {
 
  private:
   struct System;
+  struct Solve;  // the Gauss-Newton state of one track() call
   // `photo`: the level's photometric records (PredictionLevel::photometric);
   // unused when use_rgb is false.
   System buildSystem(const TrackingFrame& frame, const PredictionLevel& ref, const cv::Mat& photo,
                      int level, const SE3& T_R_C, bool use_rgb, int stride) const;
+  // The Gauss-Newton iterations of one level; its iteration count and
+  // convergence go to *health.
+  void solveLevel(const TrackingFrame& frame, const PredictionLevel& ref, const cv::Mat& photo,
+                  int level, bool use_rgb, TrackingHook* hook, Solve* solve,
+                  TrackingHealth* health) const;
+  // The health of the finest level's last system: inliers, residuals and
+  // the eigen-analysis of H.
+  void finalHealth(const TrackingFrame& frame, const System& last, TrackingHealth* health) const;
 
   DenseTrackerConfig config_;
 };
