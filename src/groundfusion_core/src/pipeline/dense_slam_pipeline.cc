@@ -121,7 +121,6 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   FrameResult res;
   res.timestamp_s = frame.timestamp_s;
   res.T_W_C = T_W_C_guess ? *T_W_C_guess : last_pose_;
-  const PinholeCamera& cam = config_.camera;
   auto reject = [&](FrameStatus status, const std::string& msg) {
     res.map = map_.stats();
     res.status = status;
@@ -131,49 +130,12 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   };
 
   // 1. Checks.
-  if (frame.depth.empty() || frame.depth.type() != CV_32FC1) {
-    return reject(FrameStatus::kInvalidDepth,
-                  frame.depth.empty() ? "depth image is empty"
-                                      : "depth image must be CV_32FC1 metres, got type " +
-                                            std::to_string(frame.depth.type()));
-  }
-  if (frame.depth.cols != cam.width || frame.depth.rows != cam.height) {
-    return reject(FrameStatus::kSizeMismatch, "depth is " + sizeString(frame.depth) +
-                                                  " but the camera is " +
-                                                  std::to_string(cam.width) + "x" +
-                                                  std::to_string(cam.height));
-  }
-  if (frame.rgb.empty() || frame.rgb.type() != CV_8UC3) {
-    return reject(FrameStatus::kInvalidColour,
-                  frame.rgb.empty() ? "colour image is empty"
-                                    : "colour image must be CV_8UC3 RGB, got type " +
-                                          std::to_string(frame.rgb.type()));
-  }
-  if (frame.rgb.size() != frame.depth.size()) {
-    return reject(FrameStatus::kSizeMismatch, "colour is " + sizeString(frame.rgb) +
-                                                  " but depth is " + sizeString(frame.depth));
-  }
-  if (!frame.intensity.empty() &&
-      (frame.intensity.type() != CV_32FC1 || frame.intensity.size() != frame.depth.size())) {
-    return reject(FrameStatus::kInvalidColour,
-                  "intensity must be CV_32FC1 of the depth's size, got " +
-                      sizeString(frame.intensity) + " type " +
-                      std::to_string(frame.intensity.type()));
-  }
-  if (!std::isfinite(frame.timestamp_s)) {
-    return reject(FrameStatus::kTimestampOutOfOrder, "timestamp is not finite");
-  }
-  if (next_frame_index_ > 0 && !(frame.timestamp_s > last_timestamp_s_)) {
-    std::ostringstream os;
-    os.precision(17);
-    os << "timestamp " << frame.timestamp_s << " s is not after the previous frame's "
-       << last_timestamp_s_ << " s";
-    return reject(FrameStatus::kTimestampOutOfOrder, os.str());
-  }
+  std::string why;
+  const FrameStatus check = checkFrame(frame, &why);
+  if (check != FrameStatus::kOk) return reject(check, why);
 
   // 2. Preprocessing.
   const PreprocessedFrame pre = preprocess(frame, config_);
-  const cv::Mat& depth = pre.depth;
   if (pre.valid_pixels < config_.min_valid_pixels) {
     return reject(FrameStatus::kInvalidDepth,
                   "only " + std::to_string(pre.valid_pixels) + " valid depth pixels in [" +
@@ -181,7 +143,6 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
                       std::to_string(config_.max_depth_m) + "] m, need " +
                       std::to_string(config_.min_valid_pixels));
   }
-  const TrackingFrame& tf = pre.tracking;
   res.times.preprocess_ms = msSince(t_start);
 
   // 3. Tracking.
@@ -190,94 +151,147 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   bool fuse = options.fuse;
   float confidence = 1.0f;
   bool failed = false;
-  if (frame_index > 0 && options.track) {
-    const auto t0 = Clock::now();
-    res.tracked = true;
-    res.reference_coverage =
-        reference_.empty() ? 0.0
-                           : std::min(1.0, static_cast<double>(prediction_.valid_pixels) /
-                                               std::max(1, pre.valid_pixels));
-    if (reference_.empty()) {
-      res.tracking.status = TrackingStatus::kNoPrediction;
-      res.tracking.message = "the map predicts nothing at the reference pose";
-    } else {
-      res.tracking = tracker_.track(tf, reference_, prediction_.T_W_C, pose, hook);
-    }
-    res.times.tracking_ms = msSince(t0);
-    if (!res.tracking.ok()) {
-      res.status = FrameStatus::kTrackingFailed;
-      res.message = std::string("tracking failed (") + toString(res.tracking.status) +
-                    "): " + res.tracking.message;
-      failed = true;
-      res.fused_at_guess = res.reference_coverage < options.fuse_failed_below_coverage;
-      fuse = res.fused_at_guess;
-      confidence = options.fuse_failed_confidence;
-    } else {
-      pose = res.tracking.T_W_C;
-    }
+  if (frame_index > 0 && options.track && !trackFrame(pre, hook, &pose, &res)) {
+    failed = true;
+    res.fused_at_guess = res.reference_coverage < options.fuse_failed_below_coverage;
+    fuse = res.fused_at_guess;
+    confidence = options.fuse_failed_confidence;
   }
-  if (failed && !fuse) {  // not placed: the map and the reference stay as they were
-    res.frame_index = frame_index;
-    ++next_frame_index_;
-    last_timestamp_s_ = frame.timestamp_s;
-    trajectory_.push_back({frame.timestamp_s, pose, false});
-    last_pose_ = pose;
-    res.map = map_.stats();
+  auto accept = [&](bool tracked_ok) {
+    acceptFrame(frame.timestamp_s, pose, tracked_ok, &res);
     res.times.total_ms = msSince(t_start);
     return res;
-  }
+  };
+  if (failed && !fuse) return accept(false);  // not placed: map and reference unchanged
 
   // 4. Fusion (raw depth vertices, filtered normals) and the next prediction.
-  if (fuse) {
-    const auto t0 = Clock::now();
-    // Raw (unfiltered) depth at the fusion level, with the filtered normals
-    // and the colour of that level.
-    const int fl = config_.fusion_level;
-    const PinholeCamera fcam = cam.level(fl);
-    cv::Mat raw_vertices = tf.vertices[fl];  // the raw depth's pyramid without the filter
-    if (config_.bilateral_filter) {
-      cv::Mat fdepth = depth;
-      for (int l = 0; l < fl; ++l) fdepth = downsampleDepth(fdepth);
-      raw_vertices = depthToVertexMap(fdepth, fcam);
-    }
-    cv::Mat frgb = frame.rgb;
-    if (fl > 0) {
-      cv::resize(frame.rgb, frgb, cv::Size(fcam.width, fcam.height), 0, 0, cv::INTER_AREA);
-    }
-    res.fusion = map_.fuse(raw_vertices, tf.normals[fl], frgb, fcam, pose, frame.timestamp_s,
-                           frame_index, frame_index > 0 ? &prediction_ : nullptr, confidence);
-    res.times.fusion_ms = msSince(t0);
-  }
+  if (fuse) fuseFrame(frame, pre, pose, frame_index, confidence, &res);
   if (fuse || options.render || reference_.empty()) {
     const auto t0 = Clock::now();
-    prediction_ = map_.predict(cam, pose);
-    prediction_.frame_index = frame_index;
-    reference_ = prediction_.empty()
-                     ? std::vector<PredictionLevel>()
-                     : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
+    renderPrediction(pose, frame_index);
     res.times.prediction_ms = msSince(t0);
   }
   if (!failed) {
     res.status = FrameStatus::kOk;
     res.message = "ok";
   }
-  res.frame_index = frame_index;
-  res.T_W_C = pose;
-  res.map = map_.stats();
+  return accept(!failed);
+}
+
+FrameStatus DenseSlamPipeline::checkFrame(const RgbdFrame& frame, std::string* why) const {
+  const PinholeCamera& cam = config_.camera;
+  if (frame.depth.empty() || frame.depth.type() != CV_32FC1) {
+    *why = frame.depth.empty() ? "depth image is empty"
+                               : "depth image must be CV_32FC1 metres, got type " +
+                                     std::to_string(frame.depth.type());
+    return FrameStatus::kInvalidDepth;
+  }
+  if (frame.depth.cols != cam.width || frame.depth.rows != cam.height) {
+    *why = "depth is " + sizeString(frame.depth) + " but the camera is " +
+           std::to_string(cam.width) + "x" + std::to_string(cam.height);
+    return FrameStatus::kSizeMismatch;
+  }
+  if (frame.rgb.empty() || frame.rgb.type() != CV_8UC3) {
+    *why = frame.rgb.empty() ? "colour image is empty"
+                             : "colour image must be CV_8UC3 RGB, got type " +
+                                   std::to_string(frame.rgb.type());
+    return FrameStatus::kInvalidColour;
+  }
+  if (frame.rgb.size() != frame.depth.size()) {
+    *why = "colour is " + sizeString(frame.rgb) + " but depth is " + sizeString(frame.depth);
+    return FrameStatus::kSizeMismatch;
+  }
+  if (!frame.intensity.empty() &&
+      (frame.intensity.type() != CV_32FC1 || frame.intensity.size() != frame.depth.size())) {
+    *why = "intensity must be CV_32FC1 of the depth's size, got " + sizeString(frame.intensity) +
+           " type " + std::to_string(frame.intensity.type());
+    return FrameStatus::kInvalidColour;
+  }
+  if (!std::isfinite(frame.timestamp_s)) {
+    *why = "timestamp is not finite";
+    return FrameStatus::kTimestampOutOfOrder;
+  }
+  if (next_frame_index_ > 0 && !(frame.timestamp_s > last_timestamp_s_)) {
+    std::ostringstream os;
+    os.precision(17);
+    os << "timestamp " << frame.timestamp_s << " s is not after the previous frame's "
+       << last_timestamp_s_ << " s";
+    *why = os.str();
+    return FrameStatus::kTimestampOutOfOrder;
+  }
+  return FrameStatus::kOk;
+}
+
+bool DenseSlamPipeline::trackFrame(const PreprocessedFrame& pre, TrackingHook* hook, SE3* pose,
+                                   FrameResult* res) const {
+  const auto t0 = Clock::now();
+  res->tracked = true;
+  res->reference_coverage =
+      reference_.empty() ? 0.0
+                         : std::min(1.0, static_cast<double>(prediction_.valid_pixels) /
+                                             std::max(1, pre.valid_pixels));
+  if (reference_.empty()) {
+    res->tracking.status = TrackingStatus::kNoPrediction;
+    res->tracking.message = "the map predicts nothing at the reference pose";
+  } else {
+    res->tracking = tracker_.track(pre.tracking, reference_, prediction_.T_W_C, *pose, hook);
+  }
+  res->times.tracking_ms = msSince(t0);
+  if (!res->tracking.ok()) {
+    res->status = FrameStatus::kTrackingFailed;
+    res->message = std::string("tracking failed (") + toString(res->tracking.status) +
+                   "): " + res->tracking.message;
+    return false;
+  }
+  *pose = res->tracking.T_W_C;
+  return true;
+}
+
+void DenseSlamPipeline::fuseFrame(const RgbdFrame& frame, const PreprocessedFrame& pre,
+                                  const SE3& pose, int frame_index, float confidence,
+                                  FrameResult* res) {
+  const auto t0 = Clock::now();
+  const TrackingFrame& tf = pre.tracking;
+  // Raw (unfiltered) depth at the fusion level, with the filtered normals
+  // and the colour of that level.
+  const int fl = config_.fusion_level;
+  const PinholeCamera fcam = config_.camera.level(fl);
+  cv::Mat raw_vertices = tf.vertices[fl];  // the raw depth's pyramid without the filter
+  if (config_.bilateral_filter) {
+    cv::Mat fdepth = pre.depth;
+    for (int l = 0; l < fl; ++l) fdepth = downsampleDepth(fdepth);
+    raw_vertices = depthToVertexMap(fdepth, fcam);
+  }
+  cv::Mat frgb = frame.rgb;
+  if (fl > 0) {
+    cv::resize(frame.rgb, frgb, cv::Size(fcam.width, fcam.height), 0, 0, cv::INTER_AREA);
+  }
+  res->fusion = map_.fuse(raw_vertices, tf.normals[fl], frgb, fcam, pose, frame.timestamp_s,
+                          frame_index, frame_index > 0 ? &prediction_ : nullptr, confidence);
+  res->times.fusion_ms = msSince(t0);
+}
+
+void DenseSlamPipeline::renderPrediction(const SE3& T_W_C, int frame_index) {
+  prediction_ = map_.predict(config_.camera, T_W_C);
+  prediction_.frame_index = frame_index;
+  reference_ = prediction_.empty()
+                   ? std::vector<PredictionLevel>()
+                   : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
+}
+
+void DenseSlamPipeline::acceptFrame(double timestamp_s, const SE3& pose, bool tracked_ok,
+                                    FrameResult* res) {
+  res->frame_index = next_frame_index_;
+  res->T_W_C = pose;
+  res->map = map_.stats();
   last_pose_ = pose;
-  last_timestamp_s_ = frame.timestamp_s;
+  last_timestamp_s_ = timestamp_s;
   ++next_frame_index_;
-  trajectory_.push_back({frame.timestamp_s, pose, !failed});
-  res.times.total_ms = msSince(t_start);
-  return res;
+  trajectory_.push_back({timestamp_s, pose, tracked_ok});
 }
 
 void DenseSlamPipeline::renderReference(const SE3& T_W_C) {
-  const int frame_index = prediction_.frame_index;
-  prediction_ = map_.predict(config_.camera, T_W_C);
-  prediction_.frame_index = frame_index;
-  reference_ = prediction_.empty() ? std::vector<PredictionLevel>()
-                                   : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
+  renderPrediction(T_W_C, prediction_.frame_index);
   last_pose_ = T_W_C;
 }
 

@@ -164,6 +164,21 @@ class DenseSlamPipeline {
   void renderReference(const SE3& T_W_C);
 
  private:
+  // process()'s steps.
+  // Step 1: kOk when the frame can be processed, else the reason in *why.
+  FrameStatus checkFrame(const RgbdFrame& frame, std::string* why) const;
+  // Step 3: tracks against the reference from *pose; true (and *pose the
+  // estimate) when the tracking succeeded, else res->status says why.
+  bool trackFrame(const PreprocessedFrame& pre, TrackingHook* hook, SE3* pose,
+                  FrameResult* res) const;
+  // Step 4: fuses the frame at `pose`.
+  void fuseFrame(const RgbdFrame& frame, const PreprocessedFrame& pre, const SE3& pose,
+                 int frame_index, float confidence, FrameResult* res);
+  // Renders the map at T_W_C: the prediction and reference of the next frame.
+  void renderPrediction(const SE3& T_W_C, int frame_index);
+  // Records an accepted frame (trajectory, last pose and timestamp, index).
+  void acceptFrame(double timestamp_s, const SE3& pose, bool tracked_ok, FrameResult* res);
+
   DenseSlamConfig config_;
   DenseTracker tracker_;
   SurfelMap map_;
