@@ -297,18 +297,17 @@ void ExtrinsicCalibrationConfig::validate() const {
   if (!finite(T_B_C_initial)) bad("T_B_C_initial must be finite");
 }
 
-ExtrinsicCalibrationResult calibrateExtrinsic(const std::vector<BoardView>& views,
-                                              const CheckerboardSpec& board,
-                                              const PinholeCamera& camera,
-                                              const ExtrinsicCalibrationConfig& config) {
-  board.validate();
-  camera.validate();
-  config.validate();
-  ExtrinsicCalibrationResult res;
-  res.T_B_C = config.T_B_C_initial;
-  // Usable views: the right corners, finite poses, a good single-view fit.
+namespace {
+
+// The usable views: the right corners, finite poses, a good single-view fit;
+// their board poses in *poses. The others are counted in res->views_rejected.
+std::vector<const BoardView*> usableViews(const std::vector<BoardView>& views,
+                                          const CheckerboardSpec& board,
+                                          const PinholeCamera& camera,
+                                          const ExtrinsicCalibrationConfig& config,
+                                          std::vector<BoardPose>* poses,
+                                          ExtrinsicCalibrationResult* res) {
   std::vector<const BoardView*> used;
-  std::vector<BoardPose> poses;
   for (const BoardView& v : views) {
     const bool finite_view = finite(v.T_O_B) && std::isfinite(v.stamp_s) &&
                              (!v.has_floor || (v.floor_normal_C.allFinite() &&
@@ -316,93 +315,94 @@ ExtrinsicCalibrationResult calibrateExtrinsic(const std::vector<BoardView>& view
                                                std::abs(v.floor_normal_C.norm() - 1.0) < 1e-3));
     const BoardPose bp = finite_view ? solveBoardPose(v.corners_px, board, camera) : BoardPose();
     if (!bp.ok || bp.rms_px > config.max_view_rms_px) {
-      ++res.views_rejected;
+      ++res->views_rejected;
       continue;
     }
     used.push_back(&v);
-    poses.push_back(bp);
+    poses->push_back(bp);
   }
-  if (static_cast<int>(used.size()) < config.min_views) {
-    res.message = std::to_string(used.size()) + " usable board views of " + std::to_string(views.size()) +
-                  " (" + std::to_string(res.views_rejected) + " rejected: wrong corner count, " +
-                  "non-finite pose or PnP fit worse than " + std::to_string(config.max_view_rms_px) +
-                  " px); at least " + std::to_string(config.min_views) + " needed";
-    return res;
-  }
-  const std::vector<Eigen::Vector3d> object = board.objectPoints();
-  Problem pb{used, object, camera, config, config.T_B_C_initial, SE3(), false, {}, {}, {}, false};
-  pb.solve_board = config.method == CalibrationMethod::kHandEye;
-  // Stops: the views of one stop id share a base pose (their mean odometry
-  // pose, planar), in the order of their first views.
-  {
-    std::vector<std::vector<size_t>> members;
-    std::vector<int> ids;
-    pb.view_stop.assign(used.size(), -1);
-    for (size_t i = 0; i < used.size(); ++i) {
-      const int id = used[i]->stop;
-      int s = -1;
-      if (id >= 0) {
-        for (size_t j = 0; j < ids.size(); ++j) {
-          if (ids[j] == id) s = static_cast<int>(j);
-        }
+  return used;
+}
+
+// Stops: the views of one stop id share a base pose (their mean odometry
+// pose, planar), in the order of their first views; consecutive stops are
+// tied by the odometry's noise over the time, distance and turn between them.
+void groupStops(const ExtrinsicCalibrationConfig& config, Problem* pb) {
+  const std::vector<const BoardView*>& used = pb->views;
+  std::vector<std::vector<size_t>> members;
+  std::vector<int> ids;
+  pb->view_stop.assign(used.size(), -1);
+  for (size_t i = 0; i < used.size(); ++i) {
+    const int id = used[i]->stop;
+    int s = -1;
+    if (id >= 0) {
+      for (size_t j = 0; j < ids.size(); ++j) {
+        if (ids[j] == id) s = static_cast<int>(j);
       }
-      if (s < 0) {
-        s = static_cast<int>(members.size());
-        members.emplace_back();
-        ids.push_back(id);
-      }
-      members[static_cast<size_t>(s)].push_back(i);
-      pb.view_stop[i] = s;
     }
-    std::vector<double> stop_time;
-    for (const auto& m : members) {
-      Eigen::Vector3d t = Eigen::Vector3d::Zero();
-      double c = 0.0, sn = 0.0;
-      bool planar = true;
-      for (size_t i : m) {
-        const SE3& T = used[i]->T_O_B;
-        t += T.translation();
-        const double yaw = std::atan2(T.rotation()(1, 0), T.rotation()(0, 0));
-        c += std::cos(yaw);
-        sn += std::sin(yaw);
-        planar = planar && std::abs(T.translation().z()) < 1e-6 && T.rotation()(2, 2) > 1.0 - 1e-9;
-      }
-      t /= static_cast<double>(m.size());
-      pb.stop_pose.push_back(planar ? SE3::fromXYYaw(t.x(), t.y(), std::atan2(sn, c))
-                                    : used[m.front()]->T_O_B);
-      stop_time.push_back(used[m.front()]->stamp_s);
+    if (s < 0) {
+      s = static_cast<int>(members.size());
+      members.emplace_back();
+      ids.push_back(id);
     }
-    pb.stop_sigma.assign(pb.stop_pose.size(), Eigen::Vector3d::Ones());
-    for (size_t s = 1; s < pb.stop_pose.size(); ++s) {
-      const SE3 d = pb.stop_pose[s - 1].inverse() * pb.stop_pose[s];
-      const double dt = std::abs(stop_time[s] - stop_time[s - 1]);
-      const double dist = d.translation().head<2>().norm();
-      const double dyaw = std::abs(std::atan2(d.rotation()(1, 0), d.rotation()(0, 0)));
-      const double sy = std::sqrt(std::pow(config.odometry_yaw_noise_rad_per_sqrt_s, 2) * dt +
-                                  std::pow(config.odometry_yaw_scale_error * dyaw, 2) + 1e-12);
-      const double sxy = std::sqrt(std::pow(config.odometry_xy_noise_m_per_sqrt_m, 2) * dist +
-                                   std::pow(config.odometry_xy_scale_error * dist, 2) +
-                                   std::pow(config.odometry_xy_floor_m, 2));
-      pb.stop_sigma[s] = Eigen::Vector3d(sxy, sxy, sy);
-    }
-    pb.correct_stops = config.model_odometry_noise && pb.stop_pose.size() > 1;
+    members[static_cast<size_t>(s)].push_back(i);
+    pb->view_stop[i] = s;
   }
-  res.stops = static_cast<int>(pb.stop_pose.size());
-  if (pb.solve_board) {
-    // The board where the first view sees it through the initial mount.
-    pb.Y0 = pb.stop_pose[0] * config.T_B_C_initial * poses[0].T_C_board;
-  } else {
-    pb.Y0 = pb.stop_pose[0] * config.T_B_board;
-    // Start from the first view's direct solution (the paper's formula).
-    pb.X0 = config.T_B_board * poses[0].T_C_board.inverse();
+  std::vector<double> stop_time;
+  for (const auto& m : members) {
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    double c = 0.0, sn = 0.0;
+    bool planar = true;
+    for (size_t i : m) {
+      const SE3& T = used[i]->T_O_B;
+      t += T.translation();
+      const double yaw = std::atan2(T.rotation()(1, 0), T.rotation()(0, 0));
+      c += std::cos(yaw);
+      sn += std::sin(yaw);
+      planar = planar && std::abs(T.translation().z()) < 1e-6 && T.rotation()(2, 2) > 1.0 - 1e-9;
+    }
+    t /= static_cast<double>(m.size());
+    pb->stop_pose.push_back(planar ? SE3::fromXYYaw(t.x(), t.y(), std::atan2(sn, c))
+                                   : used[m.front()]->T_O_B);
+    stop_time.push_back(used[m.front()]->stamp_s);
   }
-  Eigen::VectorXd p = Eigen::VectorXd::Zero(pb.params());
-  Eigen::VectorXd r = pb.residuals(p);
-  Eigen::VectorXd w = pb.robustWeights(r);
-  double cost = Problem::cost(r, w);
+  pb->stop_sigma.assign(pb->stop_pose.size(), Eigen::Vector3d::Ones());
+  for (size_t s = 1; s < pb->stop_pose.size(); ++s) {
+    const SE3 d = pb->stop_pose[s - 1].inverse() * pb->stop_pose[s];
+    const double dt = std::abs(stop_time[s] - stop_time[s - 1]);
+    const double dist = d.translation().head<2>().norm();
+    const double dyaw = std::abs(std::atan2(d.rotation()(1, 0), d.rotation()(0, 0)));
+    const double sy = std::sqrt(std::pow(config.odometry_yaw_noise_rad_per_sqrt_s, 2) * dt +
+                                std::pow(config.odometry_yaw_scale_error * dyaw, 2) + 1e-12);
+    const double sxy = std::sqrt(std::pow(config.odometry_xy_noise_m_per_sqrt_m, 2) * dist +
+                                 std::pow(config.odometry_xy_scale_error * dist, 2) +
+                                 std::pow(config.odometry_xy_floor_m, 2));
+    pb->stop_sigma[s] = Eigen::Vector3d(sxy, sxy, sy);
+  }
+  pb->correct_stops = config.model_odometry_noise && pb->stop_pose.size() > 1;
+}
+
+// The least-squares state: parameters, residuals, their robust weights and
+// the cost.
+struct Solution {
+  Eigen::VectorXd p, r, w;
+  double cost = 0.0;
+};
+
+// Levenberg-Marquardt from p = 0 (the initial T_B_C and board pose, no stop
+// corrections). Returns the iterations used.
+int levenbergMarquardt(const Problem& pb, int max_iterations, Solution* sol) {
+  Eigen::VectorXd& p = sol->p;
+  Eigen::VectorXd& r = sol->r;
+  Eigen::VectorXd& w = sol->w;
+  double& cost = sol->cost;
+  p = Eigen::VectorXd::Zero(pb.params());
+  r = pb.residuals(p);
+  w = pb.robustWeights(r);
+  cost = Problem::cost(r, w);
   double lambda = 1e-3;
   int it = 0;
-  for (; it < config.max_iterations; ++it) {
+  for (; it < max_iterations; ++it) {
     const Eigen::MatrixXd J = w.asDiagonal() * pb.jacobian(p);
     const Eigen::VectorXd g = J.transpose() * r.cwiseProduct(w);
     const Eigen::MatrixXd H = J.transpose() * J;
@@ -423,77 +423,138 @@ ExtrinsicCalibrationResult calibrateExtrinsic(const std::vector<BoardView>& view
         cost = cn;
         lambda = std::max(lambda * 0.3, 1e-9);
         improved = true;
-        if (rel < 1e-12 || dp.norm() < 1e-12) it = config.max_iterations;  // converged
+        if (rel < 1e-12 || dp.norm() < 1e-12) it = max_iterations;  // converged
       } else {
         lambda *= 10.0;
       }
     }
     if (!improved) break;  // no step lowers the cost: at the minimum
   }
-  res.iterations = std::min(it + 1, config.max_iterations);
-  res.T_B_C = pb.X(p);
-  res.T_O_board = pb.Y(p);
-  for (int st = 1; st <= pb.corrected_stops(); ++st) {
-    const Eigen::Vector3d c = pb.correction(p, st);
-    res.max_stop_correction_m = std::max(res.max_stop_correction_m, c.head<2>().norm());
-    res.max_stop_correction_rad = std::max(res.max_stop_correction_rad, std::abs(c.z()));
-  }
-  res.views_used = static_cast<int>(used.size());
-  res.floor_views = pb.floor_views();
-  // Residual statistics (unweighted, in pixels and metres / radians).
+  return std::min(it + 1, max_iterations);
+}
+
+// Residual statistics of the solution (unweighted, in pixels and metres /
+// radians): per view and overall reprojection RMS, floor RMS.
+void residualStatistics(const Problem& pb, const Eigen::VectorXd& r,
+                        const ExtrinsicCalibrationConfig& config,
+                        ExtrinsicCalibrationResult* res) {
+  const size_t views = pb.views.size(), corners = pb.object.size();
   const int nc = pb.corner_residuals();
   double ss = 0.0;
   int k = 0;
-  for (size_t i = 0; i < used.size(); ++i) {
+  for (size_t i = 0; i < views; ++i) {
     double vs = 0.0;
-    for (size_t j = 0; j < object.size(); ++j, k += 2) {
+    for (size_t j = 0; j < corners; ++j, k += 2) {
       vs += (r[k] * r[k] + r[k + 1] * r[k + 1]);
     }
     vs *= config.corner_sigma_px * config.corner_sigma_px;
     ss += vs;
-    res.view_rms_px.push_back(std::sqrt(vs / object.size()));
-    res.worst_view_rms_px = std::max(res.worst_view_rms_px, res.view_rms_px.back());
+    res->view_rms_px.push_back(std::sqrt(vs / corners));
+    res->worst_view_rms_px = std::max(res->worst_view_rms_px, res->view_rms_px.back());
   }
-  res.reprojection_rms_px = std::sqrt(ss / (used.size() * object.size()));
-  if (res.floor_views > 0) {
+  res->reprojection_rms_px = std::sqrt(ss / (views * corners));
+  if (res->floor_views > 0) {
     double sn = 0.0, sh = 0.0;
-    for (int f = 0; f < res.floor_views; ++f) {
+    for (int f = 0; f < res->floor_views; ++f) {
       const int b = nc + 3 * f;
       sn += (r[b] * r[b] + r[b + 1] * r[b + 1]) * config.floor_normal_sigma_rad *
             config.floor_normal_sigma_rad;
       sh += r[b + 2] * r[b + 2] * config.floor_height_sigma_m * config.floor_height_sigma_m;
     }
-    res.floor_normal_rms_rad = std::sqrt(sn / res.floor_views);
-    res.floor_height_rms_m = std::sqrt(sh / res.floor_views);
+    res->floor_normal_rms_rad = std::sqrt(sn / res->floor_views);
+    res->floor_height_rms_m = std::sqrt(sh / res->floor_views);
   }
-  // Posterior covariance, scaled up by the residuals when they exceed the
-  // assumed noise.
-  const Eigen::MatrixXd J = w.asDiagonal() * pb.jacobian(p);
+}
+
+// Posterior 1-sigma of the camera's six degrees of freedom, the covariance
+// scaled up by the residuals when they exceed the assumed noise; those not
+// well below the prior's go to res->unobserved.
+void posteriorSigmas(const Problem& pb, const Solution& sol,
+                     const ExtrinsicCalibrationConfig& config, ExtrinsicCalibrationResult* res) {
+  const Eigen::MatrixXd J = sol.w.asDiagonal() * pb.jacobian(sol.p);
   const Eigen::MatrixXd H = J.transpose() * J;
-  const int dof = std::max(1, static_cast<int>(r.size()) - pb.params());
-  const double scale = std::max(1.0, cost / dof);
-  const Eigen::MatrixXd cov = H.ldlt().solve(Eigen::MatrixXd::Identity(pb.params(), pb.params())) * scale;
+  const int dof = std::max(1, static_cast<int>(sol.r.size()) - pb.params());
+  const double scale = std::max(1.0, sol.cost / dof);
+  const Eigen::MatrixXd cov =
+      H.ldlt().solve(Eigen::MatrixXd::Identity(pb.params(), pb.params())) * scale;
   static const char* kNames[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
   for (int i = 0; i < 6; ++i) {
-    res.sigma[i] = std::sqrt(std::max(0.0, cov(i, i)));
+    res->sigma[i] = std::sqrt(std::max(0.0, cov(i, i)));
     const double prior = i < 3 ? config.prior_translation_sigma_m : config.prior_rotation_sigma_rad;
-    if (!(res.sigma[i] < config.observed_fraction * prior)) res.unobserved.push_back(kNames[i]);
+    if (!(res->sigma[i] < config.observed_fraction * prior)) res->unobserved.push_back(kNames[i]);
   }
-  if (!finite(res.T_B_C)) {
-    res.message = "the solution is not finite";
-    return res;
-  }
-  res.ok = true;
+}
+
+// The one-line summary of a successful calibration.
+std::string summaryMessage(const ExtrinsicCalibrationResult& res,
+                           const ExtrinsicCalibrationConfig& config) {
   std::ostringstream os;
   os << std::fixed << std::setprecision(3) << toString(config.method) << ": " << res.views_used
-     << " views (" << res.views_rejected << " rejected) at " << res.stops << " stops, " << res.floor_views
-     << " with the floor, reprojection RMS " << res.reprojection_rms_px << " px";
+     << " views (" << res.views_rejected << " rejected) at " << res.stops << " stops, "
+     << res.floor_views << " with the floor, reprojection RMS " << res.reprojection_rms_px
+     << " px";
   if (!res.unobserved.empty()) {
     os << "; weakly determined (posterior sigma above " << config.observed_fraction
        << " of the prior's, held near the initial value by it):";
     for (const std::string& n : res.unobserved) os << " " << n;
   }
-  res.message = os.str();
+  return os.str();
+}
+
+}  // namespace
+
+ExtrinsicCalibrationResult calibrateExtrinsic(const std::vector<BoardView>& views,
+                                              const CheckerboardSpec& board,
+                                              const PinholeCamera& camera,
+                                              const ExtrinsicCalibrationConfig& config) {
+  board.validate();
+  camera.validate();
+  config.validate();
+  ExtrinsicCalibrationResult res;
+  res.T_B_C = config.T_B_C_initial;
+  std::vector<BoardPose> poses;
+  const std::vector<const BoardView*> used =
+      usableViews(views, board, camera, config, &poses, &res);
+  if (static_cast<int>(used.size()) < config.min_views) {
+    res.message = std::to_string(used.size()) + " usable board views of " +
+                  std::to_string(views.size()) + " (" + std::to_string(res.views_rejected) +
+                  " rejected: wrong corner count, non-finite pose or PnP fit worse than " +
+                  std::to_string(config.max_view_rms_px) + " px); at least " +
+                  std::to_string(config.min_views) + " needed";
+    return res;
+  }
+  const std::vector<Eigen::Vector3d> object = board.objectPoints();
+  Problem pb{used, object, camera, config, config.T_B_C_initial, SE3(), false, {}, {}, {}, false};
+  pb.solve_board = config.method == CalibrationMethod::kHandEye;
+  groupStops(config, &pb);
+  res.stops = static_cast<int>(pb.stop_pose.size());
+  if (pb.solve_board) {
+    // The board where the first view sees it through the initial mount.
+    pb.Y0 = pb.stop_pose[0] * config.T_B_C_initial * poses[0].T_C_board;
+  } else {
+    pb.Y0 = pb.stop_pose[0] * config.T_B_board;
+    // Start from the first view's direct solution (the paper's formula).
+    pb.X0 = config.T_B_board * poses[0].T_C_board.inverse();
+  }
+  Solution sol;
+  res.iterations = levenbergMarquardt(pb, config.max_iterations, &sol);
+  res.T_B_C = pb.X(sol.p);
+  res.T_O_board = pb.Y(sol.p);
+  for (int st = 1; st <= pb.corrected_stops(); ++st) {
+    const Eigen::Vector3d c = pb.correction(sol.p, st);
+    res.max_stop_correction_m = std::max(res.max_stop_correction_m, c.head<2>().norm());
+    res.max_stop_correction_rad = std::max(res.max_stop_correction_rad, std::abs(c.z()));
+  }
+  res.views_used = static_cast<int>(used.size());
+  res.floor_views = pb.floor_views();
+  residualStatistics(pb, sol.r, config, &res);
+  posteriorSigmas(pb, sol, config, &res);
+  if (!finite(res.T_B_C)) {
+    res.message = "the solution is not finite";
+    return res;
+  }
+  res.ok = true;
+  res.message = summaryMessage(res, config);
   return res;
 }
 
