@@ -39,7 +39,7 @@
 
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/geometry/se3.h"
-#include "groundfusion_core/tracking/model_prediction.h"
+#include "groundfusion_core/prediction/model_prediction.h"
 
 namespace groundfusion {
 
@@ -208,11 +208,36 @@ class SurfelMap {
     const float d = z - 0.4f;
     return config_.depth_noise_a_m + config_.depth_noise_b_per_m * d * d;
   }
+  // fuse()'s steps (surfel_map.cc), in order; then maintain().
+  struct FuseFrame;  // one fuse() call's frame, association gates and scratch
+  // The radial measurement weights of `camera`'s pixels (weight_lut_).
+  void updateWeightLut(const PinholeCamera& camera);
+  // Pass 1: the measurements and round 1 of the association; returns the
+  // pixels with a measurement.
+  int measureAndAssociate(const FuseFrame& f);
+  // Round 1's winners take their surfels; round 2 for its losers.
+  void resolveClaims(const FuseFrame& f);
+  // Pass 2: the winners fused into their surfels.
+  void fuseWinners(const FuseFrame& f, FusionStats* stats);
+  // Pass 3: new surfels for the unmatched pixels, within max_surfels.
+  void createSurfels(const FuseFrame& f, FusionStats* stats);
   // Also completes fuse()'s write-back: copies hot_'s position, normal,
   // radius and confidence of the surfels fused or created this frame to
   // active_ (fuse() writes those fields to hot_ only).
   void maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
                 int frame_index, FusionStats* stats);
+
+  // predict()'s passes (surfel_render.cc), in order, each on render_scratch_.
+  struct RenderView;  // the camera, pose and parameters of one predict() call
+  // Passes 1 and 2: the most confident centre on each pixel's nearest surface.
+  void zBufferCentres(const RenderView& view) const;
+  // The chosen centres in camera coordinates on the padded grid.
+  void layOutCentreGrid(const RenderView& view) const;
+  // Unstable centres floating alone in front of a surface leave the grid.
+  void dropFloatingCentres(const RenderView& view) const;
+  // Pass 3: the discs covering each pixel; writes the images, returns the
+  // pixels with a surface.
+  int renderDiscs(const RenderView& view, ModelPrediction* pred) const;
 
   // Scratch of predict(), kept between calls to avoid reallocation.
   struct RenderScratch {
