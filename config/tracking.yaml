@@ -1,5 +1,5 @@
 # groundfusion dense tracking + surfel map defaults (issue 4).
-# Loaded by groundfusion::loadDenseSlamConfig (core, pipeline/config_yaml.h) and
+# Loaded by groundfusion::loadVisualFrontEndConfig (core, pipeline/config_yaml.h) and
 # by run_dataset --config. Every key is optional; unknown keys are errors.
 # The camera intrinsics come from the dataset / camera_info, not from here.
 

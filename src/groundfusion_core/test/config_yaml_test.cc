@@ -11,7 +11,7 @@ namespace {
 
 std::string errorOf(const std::string& yaml) {
   try {
-    parseDenseSlamConfig(yaml, "test.yaml");
+    parseVisualFrontEndConfig(yaml, "test.yaml");
   } catch (const std::runtime_error& e) {
     return e.what();
   }
@@ -19,8 +19,8 @@ std::string errorOf(const std::string& yaml) {
 }
 
 TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
-  const DenseSlamConfig c = loadDenseSlamConfig(std::string(GF_CONFIG_DIR) + "/tracking.yaml");
-  const DenseSlamConfig d;
+  const VisualFrontEndConfig c = loadVisualFrontEndConfig(std::string(GF_CONFIG_DIR) + "/tracking.yaml");
+  const VisualFrontEndConfig d;
   EXPECT_EQ(c.tracker.num_levels, d.tracker.num_levels);
   EXPECT_EQ(c.tracker.iterations_per_level, d.tracker.iterations_per_level);
   EXPECT_EQ(c.tracker.level0_stride, d.tracker.level0_stride);
@@ -58,14 +58,14 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
 // the struct's own (the file documents the defaults).
 TEST(ConfigYamlTest, EveryValueOfTheShippedTrackingYamlIsTheStructDefault) {
   ConfigReader r = ConfigReader::fromFile(std::string(GF_CONFIG_DIR) + "/tracking.yaml");
-  DenseSlamConfig c;
-  readDenseSlamConfig(r, &c);
+  VisualFrontEndConfig c;
+  readVisualFrontEndConfig(r, &c);
   r.finish();
   EXPECT_EQ(r.changed(), std::vector<std::string>()) << "keys whose value is not the default";
 }
 
 TEST(ConfigYamlTest, ReadsValuesAndKeepsDefaultsForMissingKeys) {
-  const DenseSlamConfig c = parseDenseSlamConfig(
+  const VisualFrontEndConfig c = parseVisualFrontEndConfig(
       "tracker:\n  w_rgb: 0.0\n  robust_kernel: none\n  num_levels: 2\n"
       "  iterations_per_level: [3, 4]\n  level0_stride: 2\n  level1_stride: 3\nmap:\n  max_surfels: 1000\n"
       "  association_second_round: false\n  min_splat_radius_px: 2.0\n",
@@ -120,7 +120,7 @@ TEST(ConfigYamlTest, ValuesRejectedByValidationNameTheField) {
   EXPECT_NE(e1b.find("level1_stride"), std::string::npos) << e1b;
   const std::string e2 = errorOf("map:\n  max_depth_m: 0.1\n");
   EXPECT_NE(e2.find("max_depth_m"), std::string::npos) << e2;
-  EXPECT_THROW(loadDenseSlamConfig("/nonexistent/tracking.yaml"), std::runtime_error);
+  EXPECT_THROW(loadVisualFrontEndConfig("/nonexistent/tracking.yaml"), std::runtime_error);
 }
 
 }  // namespace

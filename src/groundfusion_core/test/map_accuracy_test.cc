@@ -28,7 +28,7 @@ class TempDir {
   std::string path_;
 };
 
-// Binary PLY with the layout of SurfelMap::exportPly (x y z first, then other properties).
+// Binary PLY with the layout of formatSurfelPly (mapper/map_export.h) (x y z first, then other properties).
 void writeBinaryPly(const std::string& path, const std::vector<Eigen::Vector3f>& pts,
                     size_t truncate_bytes = 0) {
   std::ofstream f(path, std::ios::binary);

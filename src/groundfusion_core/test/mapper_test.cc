@@ -13,6 +13,7 @@
 
 #include "groundfusion_core/mapper/background_export.h"
 #include "groundfusion_core/mapper/frame_queue.h"
+#include "groundfusion_core/mapper/map_export.h"
 #include "synthetic_drive.h"
 #include "synthetic_scene.h"
 
@@ -37,8 +38,8 @@ class MapperTest : public ::testing::Test {
  protected:
   static MapperConfig config(FusionMode mode) {
     MapperConfig c;
-    c.system.slam.camera = test::halfKinectCamera();
-    c.system.slam.min_valid_pixels = 500;
+    c.system.front_end.camera = test::halfKinectCamera();
+    c.system.front_end.min_valid_pixels = 500;
     c.system.fusion.mode = mode;
     return c;
   }
@@ -230,6 +231,36 @@ TEST_F(MapperTest, ResetStartsANewMapAtTheCurrentCorrection) {
   ASSERT_TRUE(r.processed()) << r.problem;
   EXPECT_TRUE(r.map_started);
   EXPECT_LT(translationDistance(r.T_map_C, basePose(1.5) * extrinsic()), 0.005);
+}
+
+// The snapshot copies the map's surfels (all, or the stable ones) and the PLY
+// lists exactly those, with normals, colours, radius and confidence.
+TEST_F(MapperTest, SnapshotCopiesTheSurfelsAndThePlyListsThem) {
+  Mapper m(config(FusionMode::kVisual));
+  m.setExtrinsic(extrinsic());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(m.process(inputAt(1.0 + i / 30.0)).processed());
+  ASSERT_NE(m.system(), nullptr);
+  const SurfelMap& map = m.system()->map();
+  const MapSnapshot all = m.snapshot(true, false);
+  const MapSnapshot stable = m.snapshot(true, true);
+  EXPECT_EQ(all.surfels.size(), map.active().size() + map.inactive().size());
+  EXPECT_EQ(all.surfels_total, all.surfels.size());
+  EXPECT_LT(stable.surfels.size(), all.surfels.size());
+  size_t reaching = 0;
+  for (float c : all.surfels.confidences) reaching += c >= map.config().confidence_stable;
+  EXPECT_EQ(stable.surfels.size(), reaching);
+  for (float c : stable.surfels.confidences) EXPECT_GE(c, map.config().confidence_stable);
+
+  const std::string ply = formatSurfelPly(all);
+  const size_t end = ply.find("end_header\n");
+  ASSERT_NE(end, std::string::npos);
+  const std::string header = ply.substr(0, end);
+  EXPECT_NE(header.find("element vertex " + std::to_string(all.surfels.size()) + "\n"), std::string::npos);
+  EXPECT_NE(header.find("property float nx"), std::string::npos);
+  EXPECT_NE(header.find("property uchar red"), std::string::npos);
+  EXPECT_NE(header.find("property float confidence"), std::string::npos);
+  EXPECT_EQ(ply.size() - end - 11, all.surfels.size() * (6 * 4 + 3 + 2 * 4));
+  EXPECT_NE(formatSurfelPly(MapSnapshot()).find("element vertex 0\n"), std::string::npos);
 }
 
 TEST_F(MapperTest, BackgroundExportDeliversTheMapsOfTheSnapshot) {

@@ -26,8 +26,8 @@ PinholeCamera smallCamera() { return test::halfKinectCamera(); }
 
 SlamSystemConfig systemConfig(FusionMode mode) {
   SlamSystemConfig c;
-  c.slam.camera = smallCamera();
-  c.slam.min_valid_pixels = 500;
+  c.front_end.camera = smallCamera();
+  c.front_end.min_valid_pixels = 500;
   c.fusion.mode = mode;
   return c;
 }
@@ -94,8 +94,8 @@ TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
     for (int i = 0; i < 30; ++i) {
       const double t = i / 30.0;
       feedOdometry(s, t + 0.03);  // odometry arrives before the image is processed
-      const SystemFrameResult r = s.processFrame(frameAt(t));
-      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+      const SlamFrameResult r = s.processFrame(frameAt(t));
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
       if (i > 0 && mode != FusionMode::kVisual) {
         EXPECT_TRUE(r.odometry_used) << r.odometry_message;
         *max_weight = std::max(*max_weight, r.fusion.weight);
@@ -142,7 +142,7 @@ TEST_F(SlamSystemTest, AdaptiveTakesOnlyTheWeakDirectionsFromOdometryOnABlankWal
     SlamSystem s(config, extrinsic());
     double next_t = 0.0;
     *degenerate_frames = 0;
-    SystemFrameResult r;
+    SlamFrameResult r;
     for (int i = 0; i < 30; ++i) {
       const double t = i / 30.0;
       while (next_t <= t + 0.03 + 1e-9) {
@@ -153,7 +153,7 @@ TEST_F(SlamSystemTest, AdaptiveTakesOnlyTheWeakDirectionsFromOdometryOnABlankWal
         next_t += 0.02;
       }
       r = s.processFrame(wall.render(smallCamera(), truth(t), t, 0.001, 0.0015, 7 + i));
-      EXPECT_NE(r.state, TrackingState::kLost) << i << ": " << r.frame.message;
+      EXPECT_NE(r.state, TrackingState::kLost) << i << ": " << r.front_end.message;
       if (r.fusion.degenerate_iterations > 0) ++(*degenerate_frames);
     }
     // The camera's error along its optical axis (towards the wall) at the end.
@@ -189,8 +189,8 @@ TEST_F(SlamSystemTest, AdaptiveWeightFallsAfterDroppedFrames) {
     if (i >= 10 && i <= 13) continue;
     const double t = i / 30.0;
     feedOdometry(s, t + 0.03);
-    const SystemFrameResult r = s.processFrame(frameAt(t));
-    EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+    const SlamFrameResult r = s.processFrame(frameAt(t));
+    EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
     weight[i] = r.fusion.weight;
     periods[i] = r.fusion.interval_periods;
   }
@@ -222,11 +222,11 @@ TEST_F(SlamSystemTest, TrackOnlyFramesLeaveTheMapAndReferenceAndStayAccurate) {
       const bool update = !skip || i % 2 == 0;
       const size_t surfels_before = s.map().active().size();
       const uint64_t generation_before = s.map().generation();
-      const SystemFrameResult r = s.processFrame(frameAt(t), update);
-      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+      const SlamFrameResult r = s.processFrame(frameAt(t), update);
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
       EXPECT_EQ(r.fused, update) << i;
       if (!update) {
-        EXPECT_TRUE(r.frame.tracked) << i;
+        EXPECT_TRUE(r.front_end.tracked) << i;
         EXPECT_EQ(s.map().active().size(), surfels_before) << i;
         EXPECT_EQ(s.map().generation(), generation_before) << i;
       }
@@ -247,12 +247,12 @@ TEST_F(SlamSystemTest, OdometryModePlacesFramesOnOdometry) {
   for (int i = 0; i < 10; ++i) {
     const double t = i / 30.0;
     feedOdometry(s, t + 0.03);  // interpolated, not extrapolated: exact
-    const SystemFrameResult r = s.processFrame(frameAt(t));
-    ASSERT_TRUE(r.fused) << r.frame.message;
+    const SlamFrameResult r = s.processFrame(frameAt(t));
+    ASSERT_TRUE(r.fused) << r.front_end.message;
     if (i > 0) {
       // The pose is the odometry camera pose, scale error included.
       EXPECT_LT((r.T_W_C.matrix() - r.T_W_C_odometry.matrix()).norm(), 1e-9) << i;
-      EXPECT_FALSE(r.frame.tracked);
+      EXPECT_FALSE(r.front_end.tracked);
     }
   }
 }
@@ -270,7 +270,7 @@ TEST_F(SlamSystemTest, LostVisionIsCarriedOnOdometryNotFusedAndRecovered) {
     const bool blocked = i >= 10 && i < 14;
     const RgbdFrame f = blocked ? wall.render(smallCamera(), SE3(), t) : frameAt(t);
     if (i == 10) surfels_before = s.map().active().size() + s.map().inactive().size();
-    const SystemFrameResult r = s.processFrame(f);
+    const SlamFrameResult r = s.processFrame(f);
     if (blocked) {
       EXPECT_NE(r.state, TrackingState::kTracking) << i;
       EXPECT_FALSE(r.fused) << i;
@@ -318,7 +318,7 @@ TEST_F(SlamSystemTest, LostBeyondTheMapExtendsItAtTheOdometryPoseAndRecovers) {
     for (int i = 0; i < 40; ++i) stamps.push_back(1.3 + i / 30.0);
     for (const double t : stamps) {
       feedExactOdometry(s, base, t, &next_odo);
-      const SystemFrameResult r =
+      const SlamFrameResult r =
           s.processFrame(room_.render(smallCamera(), camera(t), t, 0.001, 0.0015,
                                       static_cast<uint32_t>(1000 * t + 1)));
       err[0] = translationDistance(r.T_W_C, camera(t));
@@ -387,7 +387,7 @@ TEST_F(SlamSystemTest, LostPoseIsCarriedOnTheFloorPlane) {
       const RgbdFrame f = blocked ? wall.render(smallCamera(), SE3(), t)
                                   : room_.render(smallCamera(), T_scene_C0 * truth(t), t, 0.001,
                                                  0.0015, static_cast<uint32_t>(1000 * t + 1));
-      const SystemFrameResult r = s.processFrame(f);
+      const SlamFrameResult r = s.processFrame(f);
       if (!blocked || r.state == TrackingState::kTracking) continue;
       ++*lost;
       // Tilt: how far the pose turns the (true) floor normal.
@@ -419,8 +419,8 @@ TEST_F(SlamSystemTest, OdometryStoppingFallsBackToVisualAndSaysSo) {
   for (int i = 0; i < 20; ++i) {
     const double t = i / 30.0;
     if (i < 8) feedOdometry(s, t);  // then the odometry stops arriving
-    const SystemFrameResult r = s.processFrame(frameAt(t));
-    ASSERT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+    const SlamFrameResult r = s.processFrame(frameAt(t));
+    ASSERT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
     if (i >= 10) {
       EXPECT_FALSE(r.odometry_used);
       EXPECT_NE(r.odometry_message.find("stale"), std::string::npos) << r.odometry_message;
@@ -446,8 +446,8 @@ TEST_F(SlamSystemTest, OdometryTeleportAndTimeJumpAreReported) {
       EXPECT_EQ(s.addOdometry(jump).event, OdometryEvent::kPoseJump);
       next_odo_t_ += 0.02;
     }
-    const SystemFrameResult r = s.processFrame(frameAt(t));
-    ASSERT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+    const SlamFrameResult r = s.processFrame(frameAt(t));
+    ASSERT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
     across_jump |= r.odometry_message.find("across_jump") != std::string::npos;
   }
   EXPECT_TRUE(across_jump);
@@ -483,8 +483,8 @@ TEST_F(SlamSystemTest, PlanarConstraintPutsTrackedPosesOnTheMeasuredFloor) {
       feedOdometry(s, t + 0.03);
       const RgbdFrame f = room_.render(smallCamera(), T_scene_C0 * truth(t), t, 0.001, 0.0015,
                                        static_cast<uint32_t>(1000 * t + 1));
-      const SystemFrameResult r = s.processFrame(f);
-      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.frame.message;
+      const SlamFrameResult r = s.processFrame(f);
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
       gt.push_back({t, truth(t)});
       // The constraint applies once planar_min_frames floors were fitted
       // (from the second frame: the first defines the world).

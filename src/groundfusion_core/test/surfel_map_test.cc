@@ -577,43 +577,6 @@ TEST(SurfelMapTest, SurfelsFollowCorrectedAnchorPoses) {
   EXPECT_LT(translationDistance(map.framePoses().at(1), corrected_b), 1e-12);
 }
 
-TEST(SurfelMapTest, PlyExportWritesAllSurfelsAtomically) {
-  const PinholeCamera cam;
-  SurfelMap map{SurfelMapConfig()};
-  const RgbdFrame f = SyntheticScene::room().render(cam, SE3(), 0.0);
-  const Prepared p = prepare(f, cam);
-  map.fuse(p.vertices, p.normals, f.rgb, cam, SE3(), 0.0, 0, nullptr);
-  char dir[] = "/tmp/surfel_map_test_XXXXXX";
-  ASSERT_NE(::mkdtemp(dir), nullptr);
-  const std::string path = std::string(dir) + "/map.ply";
-  map.exportPly(path);
-  std::ifstream in(path, std::ios::binary);
-  std::string line, header;
-  size_t count = 0;
-  while (std::getline(in, line)) {
-    header += line + "\n";
-    if (line.rfind("element vertex ", 0) == 0) count = std::stoul(line.substr(15));
-    if (line == "end_header") break;
-  }
-  EXPECT_EQ(count, map.active().size());
-  EXPECT_NE(header.find("property float nx"), std::string::npos);
-  EXPECT_NE(header.find("property uchar red"), std::string::npos);
-  const std::streampos data_start = in.tellg();
-  in.seekg(0, std::ios::end);
-  EXPECT_EQ(static_cast<size_t>(in.tellg() - data_start), count * (6 * 4 + 3 + 2 * 4));
-  // Stable-only export of a single frame: nothing is stable yet.
-  map.exportPly(path, true);
-  std::ifstream in2(path);
-  std::getline(in2, line);
-  std::getline(in2, line);
-  std::getline(in2, line);
-  std::getline(in2, line);
-  EXPECT_EQ(line, "element vertex 0");
-  EXPECT_THROW(map.exportPly("/nonexistent_dir/map.ply"), std::runtime_error);
-  std::remove(path.c_str());
-  ::rmdir(dir);
-}
-
 TEST(SurfelMapTest, RejectsMalformedInput) {
   SurfelMap map{SurfelMapConfig()};
   const PinholeCamera cam;

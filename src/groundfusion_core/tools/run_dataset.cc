@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "groundfusion_core/eval/trajectory_eval.h"
+#include "groundfusion_core/io/command_line.h"
 #include "groundfusion_core/io/json_writer.h"
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/io/tum_dataset.h"
@@ -64,10 +65,6 @@ constexpr char kUsage[] =
     "  --progress           always draw the progress bar (default: when stderr is a tty)\n"
     "  --no-progress        never draw it\n";
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
 struct Options {
   std::string dataset, out_dir, config;
   std::string mode = "visual", fusion_config, extrinsic;
@@ -76,67 +73,34 @@ struct Options {
   int progress = -1;  // -1 auto
 };
 
-long parseCount(const std::string& opt, const char* text) {
-  char* end = nullptr;
-  const long v = std::strtol(text, &end, 10);
-  if (end == text || *end != '\0' || v < 0) {
-    throw UsageError(opt + " expects a non-negative integer, got '" + text + "'");
-  }
-  return v;
-}
-
 Options parseArgs(int argc, char** argv) {
   Options o;
   std::vector<std::string> pos;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    } else if (a == "--config") {
-      o.config = value();
-    } else if (a == "--start") {
-      o.start = parseCount(a, value());
-    } else if (a == "--max-frames") {
-      o.max_frames = parseCount(a, value());
-    } else if (a == "--no-ply") {
-      o.ply = false;
-    } else if (a == "--ply-all") {
-      o.ply_all = true;
-    } else if (a == "--ply-stable-only") {
-      o.ply_all = false;
-    } else if (a == "--no-octomap") {
-      o.octomap = false;
-    } else if (a == "--no-grid") {
-      o.grid = false;
-    } else if (a == "--progress") {
-      o.progress = 1;
-    } else if (a == "--mode") {
-      o.mode = value();
-      try {
-        fusionModeFromString(o.mode);  // validates early
-      } catch (const std::invalid_argument& e) {
-        throw UsageError(std::string("--mode: ") + e.what());
-      }
-    } else if (a == "--fusion-config") {
-      o.fusion_config = value();
-    } else if (a == "--extrinsic") {
-      o.extrinsic = value();
-    } else if (a == "--track-only") {
-      o.track_only = parseCount(a, value());
-    } else if (a == "--no-progress") {
-      o.progress = 0;
-    } else if (!a.empty() && a[0] == '-') {
-      throw UsageError("unknown option '" + a + "'");
-    } else {
-      pos.push_back(a);
-    }
-  }
-  if (pos.size() != 2) throw UsageError("expected DATASET_DIR and OUT_DIR");
+  bool progress = false, no_progress = false;
+  CommandLine cli("run_dataset", kUsage);
+  cli.string("--config", &o.config)
+      .count("--start", &o.start)
+      .count("--max-frames", &o.max_frames)
+      .flag("--no-ply", &o.ply, false)
+      .flag("--ply-all", &o.ply_all)
+      .flag("--ply-stable-only", &o.ply_all, false)
+      .flag("--no-octomap", &o.octomap, false)
+      .flag("--no-grid", &o.grid, false)
+      .flag("--progress", &progress)
+      .flag("--no-progress", &no_progress)
+      .option("--mode",
+              [&](const std::string& v) {
+                fusionModeFromString(v);  // validates early
+                o.mode = v;
+              })
+      .string("--fusion-config", &o.fusion_config)
+      .string("--extrinsic", &o.extrinsic)
+      .count("--track-only", &o.track_only)
+      .positionals(&pos, 2, 2, "DATASET_DIR and OUT_DIR");
+  cli.parse(argc, argv);
+  if (progress && no_progress) throw UsageError("--progress and --no-progress contradict each other");
+  if (progress) o.progress = 1;
+  if (no_progress) o.progress = 0;
   o.dataset = pos[0];
   o.out_dir = pos[1];
   return o;
@@ -170,8 +134,8 @@ std::string csvHeader() {
 }
 
 std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
-  const SystemFrameResult& sr = m.slam;
-  const FrameResult& r = sr.frame;
+  const SlamFrameResult& sr = m.slam;
+  const VisualFrameResult& r = sr.front_end;
   const TrackingHealth& h = r.tracking.health;
   // Frames the Mapper skipped before the pipeline saw them carry its status.
   const bool pipeline_ran = m.processed() || r.rejected();
@@ -199,9 +163,9 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
 // extrinsic (the dataset's nominal one by default).
 std::unique_ptr<Mapper> makeMapper(const Options& o, const TumDataset& ds) {
   MapperConfig mc;
-  if (!o.config.empty()) mc.system.slam = loadDenseSlamConfig(o.config);
-  mc.system.slam.camera = ds.camera();
-  mc.system.slam.validate();  // with the dataset's camera
+  if (!o.config.empty()) mc.system.front_end = loadVisualFrontEndConfig(o.config);
+  mc.system.front_end.camera = ds.camera();
+  mc.system.front_end.validate();  // with the dataset's camera
   if (!o.fusion_config.empty()) loadFusionConfig(o.fusion_config, &mc.system);
   mc.system.fusion.mode = fusionModeFromString(o.mode);
   const bool fused = mc.system.fusion.mode != FusionMode::kVisual;
@@ -359,9 +323,9 @@ int run(const Options& o) {
     printEvents(r, i, t, progress);
     csv += csvRow(i, t, r);
     if (r.processed()) {
-      times.total_ms.push_back(r.slam.frame.times.total_ms);
-      times.pipeline_s += r.slam.frame.times.total_ms / 1000.0;
-      if (r.slam.frame.tracked) times.tracking_ms.push_back(r.slam.frame.times.tracking_ms);
+      times.total_ms.push_back(r.slam.front_end.times.total_ms);
+      times.pipeline_s += r.slam.front_end.times.total_ms / 1000.0;
+      if (r.slam.front_end.tracked) times.tracking_ms.push_back(r.slam.front_end.times.tracking_ms);
     }
     if (progress) drawProgress(i - first + 1, n, times.total_ms.size() / std::max(1e-9, times.pipeline_s));
   }
@@ -386,17 +350,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  Options o;
-  try {
-    o = parseArgs(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "run_dataset: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  try {
-    return run(o);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "run_dataset: %s\n", e.what());
-    return 1;
-  }
+  return runTool("run_dataset", kUsage, [&] { return run(parseArgs(argc, argv)); });
 }

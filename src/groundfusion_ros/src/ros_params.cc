@@ -66,7 +66,7 @@ void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
 // The core files named by the parameters, onto the core's defaults.
 void loadCoreFiles(const ParamReader& r, const SlamRosConfig& ros, gf::SlamSystemConfig* system) {
   r.check({"tracking_config"}, [&] {
-    if (!ros.tracking_config.empty()) system->slam = gf::loadDenseSlamConfig(ros.tracking_config);
+    if (!ros.tracking_config.empty()) system->front_end = gf::loadVisualFrontEndConfig(ros.tracking_config);
   });
   r.check({"fusion_config"}, [&] {
     if (!ros.fusion_config.empty()) gf::loadFusionConfig(ros.fusion_config, system);

@@ -291,8 +291,8 @@ void SlamNodelet::publishResult(const gf::MapperFrameResult& r, const ros::Time&
   const groundfusion_msgs::TrackingHealth h = healthMessage(*mapper_, status_, config_.ros.map_frame, stamp, "");
   health_pub_.publish(h);
   if (health_text_pub_.getNumSubscribers() > 0) health_text_pub_.publish(healthText(h, r.T_map_C));
-  if (r.slam.frame.times.total_ms > 100.0) {
-    NODELET_WARN_THROTTLE(5.0, "slow frame: pipeline %.1f ms (queue wait %.1f ms)", r.slam.frame.times.total_ms,
+  if (r.slam.front_end.times.total_ms > 100.0) {
+    NODELET_WARN_THROTTLE(5.0, "slow frame: %.1f ms in the mapper (queue wait %.1f ms)", r.slam.front_end.times.total_ms,
                           status_.queue_wait_s * 1e3);
   }
 }

@@ -18,14 +18,14 @@ groundfusion_msgs::TrackingHealth healthMessage(const gf::Mapper& mapper, const 
   h.state = system ? gf::toString(system->state()) : "initializing";
   h.problem = problem;
   if (problem.empty()) {
-    const gf::TrackingHealth& th = s.last.frame.tracking.health;
+    const gf::TrackingHealth& th = s.last.front_end.tracking.health;
     h.weight = s.last.fusion.weight;
     h.distance = s.last.fusion.distance;
     h.icp_inlier_ratio = th.icp_inlier_ratio;
     h.icp_rmse_m = th.icp_rmse_m;
     h.odometry_used = s.last.odometry_used;
     h.fused = s.last.fused;
-    h.processing_time_s = s.last.frame.times.total_ms * 1e-3;
+    h.processing_time_s = s.last.front_end.times.total_ms * 1e-3;
     h.latency_s = s.latency_s;
     h.arrival_delay_s = s.arrival_delay_s;
     h.queue_wait_s = s.queue_wait_s;
@@ -95,7 +95,7 @@ diagnostic_msgs::DiagnosticStatus trackingStatus(const std::string& name, const 
     const bool ok = system->state() == gf::TrackingState::kTracking;
     track.level = ok ? diagnostic_msgs::DiagnosticStatus::OK : diagnostic_msgs::DiagnosticStatus::WARN;
     track.message = gf::toString(system->state());
-    const gf::TrackingHealth& h = s.last.frame.tracking.health;
+    const gf::TrackingHealth& h = s.last.front_end.tracking.health;
     add(track, "state", gf::toString(system->state()));
     add(track, "fusion_weight", std::to_string(s.last.fusion.weight));
     add(track, "fusion_distance", std::to_string(s.last.fusion.distance));

@@ -145,7 +145,7 @@ bool Mapper::startSystem(const MapperInput& in, MapperFrameResult* result) {
     return false;
   }
   SlamSystemConfig c = config_.system;
-  c.slam.camera = in.camera;
+  c.front_end.camera = in.camera;
   try {
     system_ = std::make_unique<SlamSystem>(c, T_B_C_);
   } catch (const std::exception& e) {
@@ -187,7 +187,7 @@ bool Mapper::checkOdometry(const MapperInput& in, const OdometryQuery& q, Mapper
   return true;  // tracked visually; the SlamSystem says so in its events
 }
 
-void Mapper::reportSystemEvents(const SystemFrameResult& r, MapperFrameResult* result) {
+void Mapper::reportSystemEvents(const SlamFrameResult& r, MapperFrameResult* result) {
   // A change of tracking state (lost, re-acquired) is always told; the events
   // of other frames (odometry unavailable, every frame while it lasts) are
   // throttled. One throttled channel for both would swallow a re-acquisition
@@ -227,10 +227,10 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
     result.map_started = true;
   }
 
-  const SystemFrameResult r = system_->processFrame(in.frame, in.update_map);
-  if (r.frame.rejected()) {
+  const SlamFrameResult r = system_->processFrame(in.frame, in.update_map);
+  if (r.front_end.rejected()) {
     result.slam = r;
-    reject(r.frame.message, &result);
+    reject(r.front_end.message, &result);
     return result;
   }
   result.status = MapperFrameStatus::kProcessed;

@@ -1,11 +1,8 @@
 #include "groundfusion_core/mapping/surfel_map.h"
 
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <fstream>
 #include <limits>
 #include <stdexcept>
 
@@ -886,42 +883,6 @@ void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {
     }
   }
   ++generation_;
-}
-
-void SurfelMap::exportPly(const std::string& path, bool stable_only) const {
-  struct Vertex {
-    float x, y, z, nx, ny, nz;
-    uint8_t r, g, b;
-    float radius, confidence;
-  } __attribute__((packed));
-  std::vector<Vertex> out;
-  out.reserve(active_.size() + inactive_.size());
-  for (const SurfelArray* a : {&active_, &inactive_}) {
-    for (size_t i = 0; i < a->size(); ++i) {
-      if (stable_only && a->confidence[i] < config_.confidence_stable) continue;
-      auto q = [](float c) { return static_cast<uint8_t>(fastRound(std::clamp(c, 0.0f, 255.0f))); };
-      out.push_back({a->px[i], a->py[i], a->pz[i], a->nx[i], a->ny[i], a->nz[i], q(a->red[i]),
-                     q(a->green[i]), q(a->blue[i]), a->radius_m[i], a->confidence[i]});
-    }
-  }
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error(path + ": cannot open for writing");
-    f << "ply\nformat binary_little_endian 1.0\ncomment groundfusion surfel map\n"
-      << "element vertex " << out.size() << "\n"
-      << "property float x\nproperty float y\nproperty float z\n"
-      << "property float nx\nproperty float ny\nproperty float nz\n"
-      << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-      << "property float radius\nproperty float confidence\nend_header\n";
-    f.write(reinterpret_cast<const char*>(out.data()),
-            static_cast<std::streamsize>(out.size() * sizeof(Vertex)));
-    if (!f) throw std::runtime_error(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
-  }
 }
 
 }  // namespace groundfusion

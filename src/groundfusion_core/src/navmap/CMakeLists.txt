@@ -7,5 +7,5 @@ gf_add_gtest(octomap_export_test ${PROJECT_SOURCE_DIR}/test/octomap_export_test.
 
 # Two OctoMaps compared voxel by voxel.
 add_executable(compare_octomaps ${PROJECT_SOURCE_DIR}/tools/compare_octomaps.cc)
-target_link_libraries(compare_octomaps groundfusion_navmap)
+target_link_libraries(compare_octomaps groundfusion_navmap groundfusion_io)
 install(TARGETS compare_octomaps RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

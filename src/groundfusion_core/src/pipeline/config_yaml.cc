@@ -6,7 +6,7 @@ namespace groundfusion {
 namespace {
 
 // The pipeline's own keys (the `pipeline:` block).
-void readPipelineKeys(ConfigReader& r, DenseSlamConfig* c) {
+void readPipelineKeys(ConfigReader& r, VisualFrontEndConfig* c) {
   r.get("min_depth_m", &c->min_depth_m);
   r.get("max_depth_m", &c->max_depth_m);
   r.get("bilateral_filter", &c->bilateral_filter);
@@ -18,16 +18,16 @@ void readPipelineKeys(ConfigReader& r, DenseSlamConfig* c) {
   r.get("fusion_level", &c->fusion_level);
 }
 
-DenseSlamConfig readAll(ConfigReader r, const DenseSlamConfig& defaults) {
-  DenseSlamConfig c = defaults;
-  readDenseSlamConfig(r, &c);
+VisualFrontEndConfig readAll(ConfigReader r, const VisualFrontEndConfig& defaults) {
+  VisualFrontEndConfig c = defaults;
+  readVisualFrontEndConfig(r, &c);
   r.finish();
   return c;
 }
 
 }  // namespace
 
-void readDenseSlamConfig(ConfigReader& r, DenseSlamConfig* c) {
+void readVisualFrontEndConfig(ConfigReader& r, VisualFrontEndConfig* c) {
   ConfigReader pipeline = r.section("pipeline");
   readPipelineKeys(pipeline, c);
   ConfigReader tracker = r.section("tracker");
@@ -35,17 +35,17 @@ void readDenseSlamConfig(ConfigReader& r, DenseSlamConfig* c) {
   ConfigReader map = r.section("map");
   readSurfelMapConfig(map, &c->map);
   // The camera is validated when the pipeline is built with the real one.
-  DenseSlamConfig check = *c;
+  VisualFrontEndConfig check = *c;
   check.camera = PinholeCamera();
   pipeline.check([&] { check.validate(); });
 }
 
-DenseSlamConfig parseDenseSlamConfig(const std::string& yaml_text, const std::string& source_name,
-                                     const DenseSlamConfig& defaults) {
+VisualFrontEndConfig parseVisualFrontEndConfig(const std::string& yaml_text, const std::string& source_name,
+                                     const VisualFrontEndConfig& defaults) {
   return readAll(ConfigReader::fromText(yaml_text, source_name), defaults);
 }
 
-DenseSlamConfig loadDenseSlamConfig(const std::string& path, const DenseSlamConfig& defaults) {
+VisualFrontEndConfig loadVisualFrontEndConfig(const std::string& path, const VisualFrontEndConfig& defaults) {
   return readAll(ConfigReader::fromFile(path), defaults);
 }
 

@@ -7,7 +7,7 @@ if(TARGET slam_system_test)
   target_compile_definitions(slam_system_test PRIVATE
     GF_CONFIG_DIR="${GF_CORE_REAL_DIR}/../../config")
 endif()
-# The offline runner (tools/run_dataset.cc, built in src/pipeline) on a
+# The offline runner (tools/run_dataset.cc, built in src/mapper) on a
 # synthetic dataset written by the test.
 gf_add_gtest(run_dataset_test ${PROJECT_SOURCE_DIR}/test/run_dataset_test.cc groundfusion_io
   groundfusion_odometry)

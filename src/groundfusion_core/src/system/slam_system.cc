@@ -22,7 +22,7 @@ const char* toString(TrackingState state) {
 }
 
 void SlamSystemConfig::validate() const {
-  slam.validate();
+  front_end.validate();
   fusion.validate();
   odometry.validate();
   if (recover_after_frames < 1) {
@@ -46,11 +46,11 @@ SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)
       hook_(config.fusion),
       floor_(config.fusion.planar_min_frames) {
   config_.validate();
-  pipeline_ = std::make_unique<DenseSlamPipeline>(config_.slam);
+  front_end_ = std::make_unique<VisualFrontEnd>(config_.front_end);
 }
 
 void SlamSystem::reset() {
-  pipeline_->reset();
+  front_end_->reset();
   odometry_.clear();
   camera_odometry_ = CameraOdometry(camera_odometry_.cameraToBase());
   floor_.reset();
@@ -98,7 +98,7 @@ bool SlamSystem::odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_o
 
 // 1. The odometry motion since the reference frame: the initial guess and the
 // fusion target. False (and the reason in out) when there is none.
-bool SlamSystem::setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SystemFrameResult* out) {
+bool SlamSystem::setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SlamFrameResult* out) {
   SE3 T_odo_base;
   bool have_odo = false;
   if (hook_.config().mode != FusionMode::kVisual && !first) {
@@ -122,7 +122,7 @@ bool SlamSystem::setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_od
 // 1b. The planar constraint: the floor of this image (while the normal is not
 // ready, then every planar_fit_every_frames-th frame) and the mean normal.
 // True when the constraint applies to this frame.
-bool SlamSystem::updatePlanarConstraint(const RgbdFrame& frame, bool first, SystemFrameResult* out) {
+bool SlamSystem::updatePlanarConstraint(const RgbdFrame& frame, bool first, SlamFrameResult* out) {
   const FusionConfig& fc = hook_.config();
   const bool planar_mode =
       fc.planar_weight > 0.0 && fc.mode != FusionMode::kVisual && fc.mode != FusionMode::kOdometry;
@@ -131,7 +131,7 @@ bool SlamSystem::updatePlanarConstraint(const RgbdFrame& frame, bool first, Syst
     Eigen::Vector3d n_expected;
     double h_expected;
     expectedFloor(camera_odometry_.cameraToBase(), &n_expected, &h_expected);
-    const FloorPlane floor = fitFloorPlane(frame.depth, config_.slam.camera, n_expected, h_expected, fc.floor);
+    const FloorPlane floor = fitFloorPlane(frame.depth, config_.front_end.camera, n_expected, h_expected, fc.floor);
     if (floor.ok) {
       const int refused = floor_.refused();
       out->floor_found = floor_.add(floor);
@@ -148,11 +148,11 @@ bool SlamSystem::updatePlanarConstraint(const RgbdFrame& frame, bool first, Syst
   return planar;
 }
 
-// 2. What the pipeline does with the frame: track (not in the odometry mode),
+// 2. What the front end does with the frame: track (not in the odometry mode),
 // fuse only while tracking well, and while lost extend the map where it
 // holds little of the view.
-DenseSlamProcessOptions SlamSystem::processOptions(bool first, bool have_odo, bool update_map) const {
-  DenseSlamPipeline::ProcessOptions options;
+FrontEndProcessOptions SlamSystem::processOptions(bool first, bool have_odo, bool update_map) const {
+  VisualFrontEnd::ProcessOptions options;
   options.track = !(hook_.config().mode == FusionMode::kOdometry && have_odo);
   options.fuse = update_map && (first || state_ == TrackingState::kTracking);
   options.render = update_map;
@@ -165,7 +165,7 @@ DenseSlamProcessOptions SlamSystem::processOptions(bool first, bool have_odo, bo
 }
 
 // 3. Failure and recovery: the state machine of the file comment.
-void SlamSystem::updateTrackingState(const FrameResult& fr, bool first, bool have_odo, SystemFrameResult* out) {
+void SlamSystem::updateTrackingState(const VisualFrameResult& fr, bool first, bool have_odo, SlamFrameResult* out) {
   const bool vision_ok = fr.ok();
   if (vision_ok) ++stats_.frames_tracked_ok;
   if (first) return;
@@ -199,8 +199,8 @@ void SlamSystem::updateTrackingState(const FrameResult& fr, bool first, bool hav
   }
 }
 
-SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
-  SystemFrameResult out;
+SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
+  SlamFrameResult out;
   const FusionMode mode = hook_.config().mode;
   const bool first = state_ == TrackingState::kInitializing;
   if (first) update_map = true;
@@ -208,7 +208,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   const bool have_odo = setOdometryTarget(frame, first, &T_odo, &out);
   const bool planar = updatePlanarConstraint(frame, first, &out);
 
-  SE3 guess = have_odo ? reference_pose_ * T_odo : pipeline_->lastPose();
+  SE3 guess = have_odo ? reference_pose_ * T_odo : front_end_->lastPose();
   // While lost the pose is carried on odometry alone, whose motion goes through
   // the nominal extrinsic: over a turn its tilt drifts off the plane the camera
   // moves on (1.1 deg after a 1.5 rad turn on office_loop), and a map extended
@@ -217,14 +217,14 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   if (planar && have_odo && state_ != TrackingState::kTracking) {
     guess = projectToPlanarMotion(guess, floor_.normal());
   }
-  FrameResult fr = pipeline_->process(frame, &guess, have_odo || planar ? &hook_ : nullptr,
+  VisualFrameResult fr = front_end_->process(frame, &guess, have_odo || planar ? &hook_ : nullptr,
                                       processOptions(first, have_odo, update_map));
   out.fusion = hook_.record();
   if (fr.rejected()) {
     ++stats_.frames_rejected;
-    out.frame = fr;
+    out.front_end = fr;
     out.state = state_;
-    out.T_W_C = pipeline_->lastPose();
+    out.T_W_C = front_end_->lastPose();
     out.events.push_back(std::string("frame rejected (") + toString(fr.status) + "): " + fr.message);
     return out;
   }
@@ -249,12 +249,12 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
   out.fused = fr.fusion.measurements > 0 || fr.fusion.created > 0;
   out.T_W_C = fr.T_W_C;
   // While vision is unreliable, re-render the map at the carried pose so the
-  // next frame is tracked from there (the pipeline keeps the last good
+  // next frame is tracked from there (the front end keeps the last good
   // reference otherwise).
   const bool vision_ok = fr.ok();
-  if (!vision_ok && !first && !fr.fused_at_guess) pipeline_->renderReference(out.T_W_C);
+  if (!vision_ok && !first && !fr.fused_at_guess) front_end_->renderReference(out.T_W_C);
   if (update_map || !vision_ok) {
-    reference_pose_ = out.T_W_C;  // the pipeline's prediction is rendered there
+    reference_pose_ = out.T_W_C;  // the front end's prediction is rendered there
     reference_time_s_ = frame.timestamp_s;
   } else {
     ++stats_.frames_track_only;  // the reference stays that of an earlier frame
@@ -264,7 +264,7 @@ SystemFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_m
     if (q.ok() && camera_odometry_.hasOrigin()) out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
   }
   out.state = state_;
-  out.frame = fr;
+  out.front_end = fr;
   trajectory_.push_back({frame.timestamp_s, out.T_W_C});
   return out;
 }

@@ -20,7 +20,7 @@ namespace groundfusion_ros {
 
 /// The last processed frame and the timings around it.
 struct SlamStatus {
-  groundfusion::SystemFrameResult last;  // of the last processed frame
+  groundfusion::SlamFrameResult last;  // of the last processed frame
   groundfusion::SE3 T_map_C;             // its pose
   double latency_s = 0.0;                // image stamp -> pose published (ROS time)
   double arrival_delay_s = 0.0;          // image stamp -> synchronised (ROS time)

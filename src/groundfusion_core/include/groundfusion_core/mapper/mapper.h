@@ -106,7 +106,7 @@ struct MapperFrameResult {
   std::vector<MapperEvent> events;
   bool map_started = false;         // this frame started a map
   bool map_reset = false;           // time went back: the map was reset before this frame
-  SystemFrameResult slam;           // when processed
+  SlamFrameResult slam;           // when processed
   SE3 T_map_C;                      // when processed: the camera in the map frame
   bool odometry_at_frame = false;   // odometry had a pose at the stamp
   SE3 T_O_B;                        // that pose
@@ -195,7 +195,7 @@ class Mapper {
  private:
   bool startSystem(const MapperInput& input, MapperFrameResult* result);
   bool checkOdometry(const MapperInput& input, const OdometryQuery& q, MapperFrameResult* result);
-  void reportSystemEvents(const SystemFrameResult& r, MapperFrameResult* result);
+  void reportSystemEvents(const SlamFrameResult& r, MapperFrameResult* result);
   void reject(const std::string& why, MapperFrameResult* result);
 
   MapperConfig config_;

@@ -189,11 +189,6 @@ class SurfelMap {
   /// new pose) by new * old^-1, and records the new poses.
   void correctPoses(const std::map<int, SE3>& corrected_T_W_C);
 
-  /// Writes all surfels (active and inactive; with `stable_only`, those at or
-  /// above confidence_stable) as a binary PLY with normals and colours,
-  /// atomically. Throws std::runtime_error naming the file on failure.
-  void exportPly(const std::string& path, bool stable_only = false) const;
-
   const SurfelArray& active() const { return active_; }
   const SurfelArray& inactive() const { return inactive_; }
   const std::map<int, SE3>& framePoses() const { return frame_poses_; }

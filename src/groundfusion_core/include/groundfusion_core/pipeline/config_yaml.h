@@ -14,22 +14,22 @@
 
 #include <string>
 
-#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+#include "groundfusion_core/pipeline/visual_front_end.h"
 
 namespace groundfusion {
 
 /// Loads `path` on top of `defaults` and validates the result.
-DenseSlamConfig loadDenseSlamConfig(const std::string& path,
-                                    const DenseSlamConfig& defaults = DenseSlamConfig());
+VisualFrontEndConfig loadVisualFrontEndConfig(const std::string& path,
+                                    const VisualFrontEndConfig& defaults = VisualFrontEndConfig());
 
 /// The same, from YAML text; `source_name` names it in error messages.
-DenseSlamConfig parseDenseSlamConfig(const std::string& yaml_text, const std::string& source_name,
-                                     const DenseSlamConfig& defaults = DenseSlamConfig());
+VisualFrontEndConfig parseVisualFrontEndConfig(const std::string& yaml_text, const std::string& source_name,
+                                     const VisualFrontEndConfig& defaults = VisualFrontEndConfig());
 
 class ConfigReader;
 /// Reads the sections of tracking.yaml (pipeline, tracker, map) from the
 /// file's top-level `reader` onto *config and validates it (with a
 /// placeholder camera); unknown keys are reported by reader.finish().
-void readDenseSlamConfig(ConfigReader& reader, DenseSlamConfig* config);
+void readVisualFrontEndConfig(ConfigReader& reader, VisualFrontEndConfig* config);
 
 }  // namespace groundfusion

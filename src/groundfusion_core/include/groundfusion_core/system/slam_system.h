@@ -1,5 +1,5 @@
 // The SLAM system of DESIGN.md 2.2-2.4: dense frame-to-model tracking
-// (DenseSlamPipeline) with the base odometry turned into camera motions through
+// (VisualFrontEnd) with the base odometry turned into camera motions through
 // the extrinsic and fused in every Gauss-Newton iteration (OdometryFusionHook),
 // plus tracking-failure detection and recovery.
 //
@@ -37,12 +37,12 @@
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_core/odometry/odometry_buffer.h"
-#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+#include "groundfusion_core/pipeline/visual_front_end.h"
 
 namespace groundfusion {
 
 struct SlamSystemConfig {
-  DenseSlamConfig slam;
+  VisualFrontEndConfig front_end;
   FusionConfig fusion;
   OdometryBufferConfig odometry;
   int recover_after_frames = 3;  // consecutive good frames to leave kLost
@@ -62,7 +62,7 @@ struct SlamSystemConfig {
 
 /// Loads the `fusion:`, `odometry:` and `recovery:` sections of a YAML file
 /// (config/fusion.yaml) onto `config`; the tracker/map sections are read by
-/// loadDenseSlamConfig. Throws ConfigError (a std::runtime_error) naming the
+/// loadVisualFrontEndConfig. Throws ConfigError (a std::runtime_error) naming the
 /// file, line, key and what was expected, and then leaves `config` unchanged.
 void loadFusionConfig(const std::string& path, SlamSystemConfig* config);
 
@@ -83,8 +83,8 @@ enum class TrackingState {
 };
 const char* toString(TrackingState state);
 
-struct SystemFrameResult {
-  FrameResult frame;             // the pipeline's result (status, health, times)
+struct SlamFrameResult {
+  VisualFrameResult front_end;   // the visual front end's result (status, health, times)
   TrackingState state = TrackingState::kInitializing;
   SE3 T_W_C;                     // the pose reported for this frame
   bool fused = false;            // the frame went into the map
@@ -127,15 +127,14 @@ class SlamSystem {
   /// time): it is neither fused nor rendered, and the next frame is tracked
   /// against the same reference; the first frame, and a frame after which
   /// tracking is lost (re-rendered at the carried pose), update it anyway.
-  SystemFrameResult processFrame(const RgbdFrame& frame, bool update_map = true);
+  SlamFrameResult processFrame(const RgbdFrame& frame, bool update_map = true);
 
   void setFusionConfig(const FusionConfig& fusion);
   const FusionConfig& fusionConfig() const { return hook_.config(); }
   void reset();
 
-  const DenseSlamPipeline& pipeline() const { return *pipeline_; }
-  DenseSlamPipeline& mutablePipeline() { return *pipeline_; }
-  const SurfelMap& map() const { return pipeline_->map(); }
+  const VisualFrontEnd& frontEnd() const { return *front_end_; }
+  const SurfelMap& map() const { return front_end_->map(); }
   TrackingState state() const { return state_; }
   const SlamSystemStats& stats() const { return stats_; }
   /// Reported pose per processed frame (rejected frames are not in it).
@@ -148,13 +147,13 @@ class SlamSystem {
   bool odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_odo_base,
                       std::string* why) const;
   // The steps of processFrame (see the file comment).
-  bool setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SystemFrameResult* out);
-  bool updatePlanarConstraint(const RgbdFrame& frame, bool first, SystemFrameResult* out);
-  DenseSlamProcessOptions processOptions(bool first, bool have_odo, bool update_map) const;
-  void updateTrackingState(const FrameResult& fr, bool first, bool have_odo, SystemFrameResult* out);
+  bool setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SlamFrameResult* out);
+  bool updatePlanarConstraint(const RgbdFrame& frame, bool first, SlamFrameResult* out);
+  FrontEndProcessOptions processOptions(bool first, bool have_odo, bool update_map) const;
+  void updateTrackingState(const VisualFrameResult& fr, bool first, bool have_odo, SlamFrameResult* out);
 
   SlamSystemConfig config_;
-  std::unique_ptr<DenseSlamPipeline> pipeline_;
+  std::unique_ptr<VisualFrontEnd> front_end_;
   OdometryBuffer odometry_;
   CameraOdometry camera_odometry_;
   OdometryFusionHook hook_;

@@ -1,9 +1,12 @@
-// Dense RGB-D SLAM front end: frame checks, pyramids, frame-to-model tracking
-// against the surfel map's prediction, fusion, and the next prediction.
+// The visual front end: frame checks, pyramids, frame-to-model tracking
+// against the surfel map's prediction, fusion, and the next prediction. It
+// knows nothing of odometry: SlamSystem (system/slam_system.h) wraps it with
+// the odometry fusion, and Mapper (mapper/mapper.h) wraps that with the
+// scheduling, keyframes and exports.
 //
 // Per frame (process()):
 //  1. the frame is validated (types, sizes, timestamp order, enough valid
-//     depth); a bad frame is reported in FrameResult::status/message and
+//     depth); a bad frame is reported in VisualFrameResult::status/message and
 //     skipped, leaving map and pose untouched;
 //  2. depth is range-truncated and (optionally) bilateral-filtered for the
 //     tracking vertices and the normals; fusion uses the unfiltered depth;
@@ -30,7 +33,7 @@
 
 namespace groundfusion {
 
-struct DenseSlamConfig {
+struct VisualFrontEndConfig {
   PinholeCamera camera;  // set from the dataset / camera_info, not from YAML
   DenseTrackerConfig tracker;
   SurfelMapConfig map;
@@ -73,7 +76,7 @@ struct StageTimes {
   double total_ms = 0.0;
 };
 
-struct FrameResult {
+struct VisualFrameResult {
   FrameStatus status = FrameStatus::kOk;
   std::string message;
   int frame_index = -1;       // index among accepted frames, -1 if rejected
@@ -85,7 +88,7 @@ struct FrameResult {
   /// the reference pose.
   double reference_coverage = 0.0;
   /// Tracking failed and the frame was fused at its initial guess
-  /// (DenseSlamProcessOptions::fuse_failed_below_coverage).
+  /// (FrontEndProcessOptions::fuse_failed_below_coverage).
   bool fused_at_guess = false;
   TrackingResult tracking;
   FusionStats fusion;
@@ -104,8 +107,8 @@ struct TrajectoryEntry {
   bool tracked_ok = true;
 };
 
-/// What DenseSlamPipeline::process() does with an accepted frame.
-struct DenseSlamProcessOptions {
+/// What VisualFrontEnd::process() does with an accepted frame.
+struct FrontEndProcessOptions {
   bool track = true;  // false: place the frame at the initial guess, untracked
   bool fuse = true;   // false: leave the map unchanged (the map is still
                       // rendered at the frame's pose for the next frame)
@@ -133,22 +136,22 @@ struct PreprocessedFrame {
   TrackingFrame tracking;
 };
 
-class DenseSlamPipeline {
+class VisualFrontEnd {
  public:
-  explicit DenseSlamPipeline(const DenseSlamConfig& config);
+  explicit VisualFrontEnd(const VisualFrontEndConfig& config);
 
-  using ProcessOptions = DenseSlamProcessOptions;
+  using ProcessOptions = FrontEndProcessOptions;
 
   /// Processes one frame. `T_W_C_guess` (optional) is the initial guess of
   /// the pose (default: the previous pose). Never throws on bad frames.
-  FrameResult process(const RgbdFrame& frame, const SE3* T_W_C_guess = nullptr,
-                      TrackingHook* hook = nullptr,
-                      const ProcessOptions& options = ProcessOptions());
+  VisualFrameResult process(const RgbdFrame& frame, const SE3* T_W_C_guess = nullptr,
+                            TrackingHook* hook = nullptr,
+                            const ProcessOptions& options = ProcessOptions());
 
   /// Range truncation, bilateral filter and tracking pyramid of a frame that
   /// passed the checks of process() (CV_32FC1 depth, CV_8UC3 colour, sizes of
   /// config.camera). Pure function; uses OpenMP inside.
-  static PreprocessedFrame preprocess(const RgbdFrame& frame, const DenseSlamConfig& config);
+  static PreprocessedFrame preprocess(const RgbdFrame& frame, const VisualFrontEndConfig& config);
 
   const SurfelMap& map() const { return map_; }
   SurfelMap& mutableMap() { return map_; }
@@ -156,7 +159,7 @@ class DenseSlamPipeline {
   const std::vector<TrajectoryEntry>& trajectory() const { return trajectory_; }
   const ModelPrediction& lastPrediction() const { return prediction_; }
   const SE3& lastPose() const { return last_pose_; }
-  const DenseSlamConfig& config() const { return config_; }
+  const VisualFrontEndConfig& config() const { return config_; }
   void reset();
   /// Re-renders the tracking reference (the prediction the next frame is
   /// tracked against) at T_W_C, e.g. the pose carried on odometry while vision
@@ -170,16 +173,16 @@ class DenseSlamPipeline {
   // Step 3: tracks against the reference from *pose; true (and *pose the
   // estimate) when the tracking succeeded, else res->status says why.
   bool trackFrame(const PreprocessedFrame& pre, TrackingHook* hook, SE3* pose,
-                  FrameResult* res) const;
+                  VisualFrameResult* res) const;
   // Step 4: fuses the frame at `pose`.
   void fuseFrame(const RgbdFrame& frame, const PreprocessedFrame& pre, const SE3& pose,
-                 int frame_index, float confidence, FrameResult* res);
+                 int frame_index, float confidence, VisualFrameResult* res);
   // Renders the map at T_W_C: the prediction and reference of the next frame.
   void renderPrediction(const SE3& T_W_C, int frame_index);
   // Records an accepted frame (trajectory, last pose and timestamp, index).
-  void acceptFrame(double timestamp_s, const SE3& pose, bool tracked_ok, FrameResult* res);
+  void acceptFrame(double timestamp_s, const SE3& pose, bool tracked_ok, VisualFrameResult* res);
 
-  DenseSlamConfig config_;
+  VisualFrontEndConfig config_;
   DenseTracker tracker_;
   SurfelMap map_;
   ModelPrediction prediction_;

@@ -1,4 +1,4 @@
-#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+#include "groundfusion_core/pipeline/visual_front_end.h"
 
 #include <gtest/gtest.h>
 
@@ -17,8 +17,8 @@ namespace {
 using test::poseFrom;
 using test::SyntheticScene;
 
-DenseSlamConfig syntheticConfig() {
-  DenseSlamConfig c;
+VisualFrontEndConfig syntheticConfig() {
+  VisualFrontEndConfig c;
   c.camera = PinholeCamera();
   return c;
 }
@@ -28,8 +28,8 @@ SE3 syntheticPose(int i) {
   return poseFrom({0.3 * s, -0.05 * std::sin(2 * s), 0.2 * s}, {0.02 * s, 0.25 * s, 0.03 * s});
 }
 
-TEST(DenseSlamPipelineTest, TracksASyntheticSequence) {
-  DenseSlamPipeline p(syntheticConfig());
+TEST(VisualFrontEndTest, TracksASyntheticSequence) {
+  VisualFrontEnd p(syntheticConfig());
   const SyntheticScene room = SyntheticScene::room();
   const int frames = 30;
   std::vector<StampedPose> gt, est;
@@ -38,7 +38,7 @@ TEST(DenseSlamPipelineTest, TracksASyntheticSequence) {
     // Depth noise sigma(z) = 1 mm + 0.5 mm * z^2 (8 mm at the 3.8 m back wall).
     const RgbdFrame f = room.render(p.config().camera, T, i / 30.0, 0.001, 0.0005, 50 + i);
     // The pipeline's world is the first camera.
-    const FrameResult r = p.process(f);
+    const VisualFrameResult r = p.process(f);
     ASSERT_TRUE(r.ok()) << "frame " << i << ": " << r.message;
     EXPECT_EQ(r.frame_index, i);
     EXPECT_EQ(r.tracked, i > 0);
@@ -58,8 +58,8 @@ TEST(DenseSlamPipelineTest, TracksASyntheticSequence) {
   EXPECT_EQ(p.trajectory().size(), static_cast<size_t>(frames));
 }
 
-TEST(DenseSlamPipelineTest, BadFramesAreReportedAndSkippedWithTheMapUnchanged) {
-  DenseSlamPipeline p(syntheticConfig());
+TEST(VisualFrontEndTest, BadFramesAreReportedAndSkippedWithTheMapUnchanged) {
+  VisualFrontEnd p(syntheticConfig());
   const PinholeCamera& cam = p.config().camera;
   const SyntheticScene room = SyntheticScene::room();
   RgbdFrame good = room.render(cam, SE3(), 1.0);
@@ -74,7 +74,7 @@ TEST(DenseSlamPipelineTest, BadFramesAreReportedAndSkippedWithTheMapUnchanged) {
 
   RgbdFrame zeros = room.render(cam, SE3(), 2.0);
   zeros.depth.setTo(0.0f);
-  FrameResult r = p.process(zeros);
+  VisualFrameResult r = p.process(zeros);
   EXPECT_EQ(r.status, FrameStatus::kInvalidDepth);
   EXPECT_NE(r.message.find("valid depth"), std::string::npos) << r.message;
   EXPECT_TRUE(r.rejected());
@@ -115,18 +115,18 @@ TEST(DenseSlamPipelineTest, BadFramesAreReportedAndSkippedWithTheMapUnchanged) {
   EXPECT_NEAR(r.T_W_C.translation().x(), 0.01, 1e-3);
 }
 
-TEST(DenseSlamPipelineTest, TrackingFailureIsReportedAndNotFused) {
+TEST(VisualFrontEndTest, TrackingFailureIsReportedAndNotFused) {
   // An inlier-ratio requirement no real frame meets makes every tracking
   // fail deterministically; the pipeline must then keep the map and pose.
-  DenseSlamConfig c = syntheticConfig();
+  VisualFrontEndConfig c = syntheticConfig();
   c.tracker.min_inlier_ratio = 0.999;
-  DenseSlamPipeline p(c);
+  VisualFrontEnd p(c);
   const PinholeCamera& cam = p.config().camera;
   const SyntheticScene room = SyntheticScene::room();
   ASSERT_TRUE(p.process(room.render(cam, SE3(), 0.0)).ok());
   const uint64_t gen = p.map().generation();
   const SE3 guess = SE3::fromTranslation({0.01, 0.0, 0.0});
-  const FrameResult r = p.process(room.render(cam, guess, 0.1), &guess);
+  const VisualFrameResult r = p.process(room.render(cam, guess, 0.1), &guess);
   EXPECT_EQ(r.status, FrameStatus::kTrackingFailed);
   EXPECT_EQ(r.tracking.status, TrackingStatus::kTooFewInliers);
   EXPECT_NE(r.message.find("too_few_inliers"), std::string::npos) << r.message;
@@ -137,24 +137,24 @@ TEST(DenseSlamPipelineTest, TrackingFailureIsReportedAndNotFused) {
   EXPECT_GT(r.tracking.health.icp_inlier_ratio, 0.5);     // health still reported
 }
 
-TEST(DenseSlamPipelineTest, ProcessOptionsSkipTrackingOrFusion) {
-  DenseSlamPipeline p(syntheticConfig());
+TEST(VisualFrontEndTest, ProcessOptionsSkipTrackingOrFusion) {
+  VisualFrontEnd p(syntheticConfig());
   const PinholeCamera& cam = p.config().camera;
   const SyntheticScene room = SyntheticScene::room();
   ASSERT_TRUE(p.process(room.render(cam, SE3(), 0.0)).ok());
   // Not fused: the map stays as it is, but the frame is tracked.
-  DenseSlamPipeline::ProcessOptions no_fuse;
+  VisualFrontEnd::ProcessOptions no_fuse;
   no_fuse.fuse = false;
   const uint64_t gen = p.map().generation();
   const SE3 T1 = SE3::fromTranslation({0.01, 0.0, 0.0});
-  FrameResult r = p.process(room.render(cam, T1, 0.1), nullptr, nullptr, no_fuse);
+  VisualFrameResult r = p.process(room.render(cam, T1, 0.1), nullptr, nullptr, no_fuse);
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_TRUE(r.tracked);
   EXPECT_EQ(p.map().generation(), gen);
   EXPECT_LT(translationDistance(r.T_W_C, T1), 1e-3);
   EXPECT_LT(translationDistance(p.lastPrediction().T_W_C, r.T_W_C), 1e-12);
   // Not tracked: the frame is placed at the guess and fused there.
-  DenseSlamPipeline::ProcessOptions no_track;
+  VisualFrontEnd::ProcessOptions no_track;
   no_track.track = false;
   const SE3 guess = SE3::fromTranslation({0.05, 0.0, 0.0});
   r = p.process(room.render(cam, guess, 0.2), &guess, nullptr, no_track);
@@ -164,16 +164,16 @@ TEST(DenseSlamPipelineTest, ProcessOptionsSkipTrackingOrFusion) {
   EXPECT_NE(p.map().generation(), gen);
 }
 
-TEST(DenseSlamPipelineTest, TumFr1XyzAteWithinHalfACentimetre) {
+TEST(VisualFrontEndTest, TumFr1XyzAteWithinHalfACentimetre) {
   std::string dir;
   GF_REQUIRE_SHARED_DATA("tum_fr1_xyz_first37", dir);
   const TumDataset ds = TumDataset::load(dir);
-  DenseSlamConfig c;
+  VisualFrontEndConfig c;
   c.camera = ds.camera();
-  DenseSlamPipeline p(c);
+  VisualFrontEnd p(c);
   std::vector<StampedPose> est;
   for (size_t i = 0; i < ds.size(); ++i) {
-    const FrameResult r = p.process(ds.loadFrame(i));
+    const VisualFrameResult r = p.process(ds.loadFrame(i));
     ASSERT_TRUE(r.ok()) << "frame " << i << ": " << r.message;
     est.push_back({r.timestamp_s, r.T_W_C});
   }

@@ -1,4 +1,4 @@
-#include "groundfusion_core/pipeline/dense_slam_pipeline.h"
+#include "groundfusion_core/pipeline/visual_front_end.h"
 
 #include <chrono>
 #include <cmath>
@@ -32,12 +32,12 @@ const char* toString(FrameStatus status) {
   return "unknown";
 }
 
-void DenseSlamConfig::validate() const {
+void VisualFrontEndConfig::validate() const {
   camera.validate();
   tracker.validate();
   map.validate();
   auto fail = [](const std::string& what) {
-    throw std::invalid_argument("DenseSlamConfig: " + what);
+    throw std::invalid_argument("VisualFrontEndConfig: " + what);
   };
   if (!(min_depth_m >= 0.0f) || !(max_depth_m > min_depth_m)) {
     fail("need 0 <= min_depth_m < max_depth_m");
@@ -60,12 +60,12 @@ void DenseSlamConfig::validate() const {
   }
 }
 
-DenseSlamPipeline::DenseSlamPipeline(const DenseSlamConfig& config)
+VisualFrontEnd::VisualFrontEnd(const VisualFrontEndConfig& config)
     : config_(config), tracker_(config.tracker), map_(config.map) {
   config_.validate();
 }
 
-void DenseSlamPipeline::reset() {
+void VisualFrontEnd::reset() {
   map_.clear();
   prediction_ = ModelPrediction();
   reference_.clear();
@@ -75,8 +75,8 @@ void DenseSlamPipeline::reset() {
   next_frame_index_ = 0;
 }
 
-PreprocessedFrame DenseSlamPipeline::preprocess(const RgbdFrame& frame,
-                                                const DenseSlamConfig& config) {
+PreprocessedFrame VisualFrontEnd::preprocess(const RgbdFrame& frame,
+                                                const VisualFrontEndConfig& config) {
   PreprocessedFrame pre;
   // Range-truncated depth (NaN/inf/negative -> 0).
   cv::Mat depth(frame.depth.size(), CV_32FC1);
@@ -115,10 +115,10 @@ PreprocessedFrame DenseSlamPipeline::preprocess(const RgbdFrame& frame,
   return pre;
 }
 
-FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_guess,
+VisualFrameResult VisualFrontEnd::process(const RgbdFrame& frame, const SE3* T_W_C_guess,
                                        TrackingHook* hook, const ProcessOptions& options) {
   const auto t_start = Clock::now();
-  FrameResult res;
+  VisualFrameResult res;
   res.timestamp_s = frame.timestamp_s;
   res.T_W_C = T_W_C_guess ? *T_W_C_guess : last_pose_;
   auto reject = [&](FrameStatus status, const std::string& msg) {
@@ -178,7 +178,7 @@ FrameResult DenseSlamPipeline::process(const RgbdFrame& frame, const SE3* T_W_C_
   return accept(!failed);
 }
 
-FrameStatus DenseSlamPipeline::checkFrame(const RgbdFrame& frame, std::string* why) const {
+FrameStatus VisualFrontEnd::checkFrame(const RgbdFrame& frame, std::string* why) const {
   const PinholeCamera& cam = config_.camera;
   if (frame.depth.empty() || frame.depth.type() != CV_32FC1) {
     *why = frame.depth.empty() ? "depth image is empty"
@@ -222,8 +222,8 @@ FrameStatus DenseSlamPipeline::checkFrame(const RgbdFrame& frame, std::string* w
   return FrameStatus::kOk;
 }
 
-bool DenseSlamPipeline::trackFrame(const PreprocessedFrame& pre, TrackingHook* hook, SE3* pose,
-                                   FrameResult* res) const {
+bool VisualFrontEnd::trackFrame(const PreprocessedFrame& pre, TrackingHook* hook, SE3* pose,
+                                   VisualFrameResult* res) const {
   const auto t0 = Clock::now();
   res->tracked = true;
   res->reference_coverage =
@@ -247,9 +247,9 @@ bool DenseSlamPipeline::trackFrame(const PreprocessedFrame& pre, TrackingHook* h
   return true;
 }
 
-void DenseSlamPipeline::fuseFrame(const RgbdFrame& frame, const PreprocessedFrame& pre,
+void VisualFrontEnd::fuseFrame(const RgbdFrame& frame, const PreprocessedFrame& pre,
                                   const SE3& pose, int frame_index, float confidence,
-                                  FrameResult* res) {
+                                  VisualFrameResult* res) {
   const auto t0 = Clock::now();
   const TrackingFrame& tf = pre.tracking;
   // Raw (unfiltered) depth at the fusion level, with the filtered normals
@@ -271,7 +271,7 @@ void DenseSlamPipeline::fuseFrame(const RgbdFrame& frame, const PreprocessedFram
   res->times.fusion_ms = msSince(t0);
 }
 
-void DenseSlamPipeline::renderPrediction(const SE3& T_W_C, int frame_index) {
+void VisualFrontEnd::renderPrediction(const SE3& T_W_C, int frame_index) {
   prediction_ = map_.predict(config_.camera, T_W_C);
   prediction_.frame_index = frame_index;
   reference_ = prediction_.empty()
@@ -279,8 +279,8 @@ void DenseSlamPipeline::renderPrediction(const SE3& T_W_C, int frame_index) {
                    : buildPredictionPyramid(prediction_, config_.tracker.num_levels);
 }
 
-void DenseSlamPipeline::acceptFrame(double timestamp_s, const SE3& pose, bool tracked_ok,
-                                    FrameResult* res) {
+void VisualFrontEnd::acceptFrame(double timestamp_s, const SE3& pose, bool tracked_ok,
+                                    VisualFrameResult* res) {
   res->frame_index = next_frame_index_;
   res->T_W_C = pose;
   res->map = map_.stats();
@@ -290,7 +290,7 @@ void DenseSlamPipeline::acceptFrame(double timestamp_s, const SE3& pose, bool tr
   trajectory_.push_back({timestamp_s, pose, tracked_ok});
 }
 
-void DenseSlamPipeline::renderReference(const SE3& T_W_C) {
+void VisualFrontEnd::renderReference(const SE3& T_W_C) {
   renderPrediction(T_W_C, prediction_.frame_index);
   last_pose_ = T_W_C;
 }
