@@ -39,9 +39,9 @@ max_queued_frames: 15
 # Publishing periods (<= 0 disables): the map cloud (~map_cloud, only while
 # subscribed) and /diagnostics.
 map_publish_period_s: 1.0
-# The map cloud has one point per voxel of this size (the mean of its surfels):
-# the demo's map, 716,548 stable surfels, is 20 MB a message; 2 cm voxels:
-# 166,634 points, 4.7 MB (1 cm: 507,982). 0: every surfel.
+# The map cloud has one point per voxel of this size (the mean of its surfels),
+# so that an office's map (several hundred thousand surfels, tens of MB as one
+# point each) stays a few MB a message. 0: every surfel.
 map_cloud_voxel_m: 0.02
 diagnostics_period_s: 1.0
 

@@ -1,4 +1,4 @@
-# groundfusion dense tracking + surfel map defaults (issue 4).
+# groundfusion dense tracking + surfel map defaults.
 # Loaded by groundfusion::loadVisualFrontEndConfig (core, pipeline/config_yaml.h) and
 # by run_dataset --config. Every key is optional; unknown keys are errors.
 # The camera intrinsics come from the dataset / camera_info, not from here.

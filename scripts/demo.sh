@@ -6,8 +6,8 @@
 # and dropped, and where the outputs are.
 #   bash scripts/demo.sh [OUT_DIR]     (default /tmp/groundfusion_demo)
 # Environment: GF_DEMO_SCENARIO (office_loop), GF_DEMO_RTF (simulator real-time
-# factor, 1.0: real time; the SLAM tracks most frames and fuses about half,
-# dropping the rest, see docs/nodes/slam_nodelet.md; < 1 slows the simulator so
+# factor, 1.0: real time; a SLAM that falls behind tracks frames without fusing
+# them or drops them, see docs/nodes/slam_nodelet.md; < 1 slows the simulator so
 # that more frames are fused), GF_DEMO_SKIP_BUILD=1 to skip install + build.
 set -eo pipefail
 cd "$(dirname "$0")/.."
@@ -55,4 +55,4 @@ if [ ! -f "$out/summary.json" ] || [ ! -f "$out/map.bt" ]; then
   tail -n 40 "$log" >&2
   exit 1
 fi
-/usr/bin/python3 scripts/demo_evaluate.py "$out" "$out/world_truth/world_occupancy.bt"
+/usr/bin/python3 scripts/demo_evaluate.py "$out" "$out/world_truth/world_occupancy.bt" "$(basename "$scenario" .yaml)"

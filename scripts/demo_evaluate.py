@@ -4,7 +4,9 @@ ATE of trajectory.txt against the simulator's ground truth, the OctoMap's
 occupied-cell precision / recall against the world's occupancy, the frame
 counts, and a PNG of the trajectories over the occupancy grid.
 
-usage: demo_evaluate.py OUT_DIR WORLD_OCCUPANCY_BT
+usage: demo_evaluate.py OUT_DIR WORLD_OCCUPANCY_BT [SCENARIO]
+
+SCENARIO names the run in the plot's title (default: the run's folder name).
 
 Reads OUT_DIR/{trajectory.txt, groundtruth.txt, camera.txt, summary.json,
 map.bt, map.pgm, map.yaml}; writes OUT_DIR/{groundtruth_at_frames.txt,
@@ -104,9 +106,10 @@ def read_pgm(path):
 
 
 def main():
-    if len(sys.argv) != 3:
-        fail('usage: demo_evaluate.py OUT_DIR WORLD_OCCUPANCY_BT')
+    if len(sys.argv) not in (3, 4):
+        fail('usage: demo_evaluate.py OUT_DIR WORLD_OCCUPANCY_BT [SCENARIO]')
     out, truth_bt = sys.argv[1], sys.argv[2]
+    scenario = sys.argv[3] if len(sys.argv) == 4 else os.path.basename(os.path.normpath(out))
     est = read_tum(os.path.join(out, 'trajectory.txt'))
     gt = read_tum(os.path.join(out, 'groundtruth.txt'))
     gt_i = interpolate(gt, est[:, 0])
@@ -162,8 +165,8 @@ def main():
         ax.plot(est[:, 0 + 1], est[:, 2], '--', color='tab:orange', lw=1.5, label='SLAM estimate')
         ax.set_xlabel('x [m] (map)')
         ax.set_ylabel('y [m] (map)')
-        ax.set_title('office_loop: ATE %.2f cm; OctoMap P %.3f R %.3f' % (ate_rmse_cm, octo['precision'],
-                                                                          octo['recall']))
+        ax.set_title('%s: ATE %.2f cm; OctoMap P %.3f R %.3f' % (scenario, ate_rmse_cm, octo['precision'],
+                                                               octo['recall']))
         ax.legend(loc='best', fontsize=8)
         fig.tight_layout()
         fig.savefig(png + '.tmp.png', dpi=110)

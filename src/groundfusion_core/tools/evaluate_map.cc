@@ -1,5 +1,5 @@
-// evaluate_map: quality of a map against ground-truth surfaces (the study of
-// issue 5). The map (PLY, in the estimate's world frame) is brought into the
+// evaluate_map: quality of a map against ground-truth surfaces (the fusion
+// study's map error). The map (PLY, in the estimate's world frame) is brought into the
 // truth's frame through the trajectories: by default the first estimated pose
 // is put on its ground-truth pose (the map a robot starting at a known pose
 // gets, drift included; well defined even for a straight path, where a

@@ -40,7 +40,7 @@ struct CameraConfig {
   int motion_blur_samples = 9;
 };
 
-/// Kinect v1 depth model (see README "Noise models").
+/// Kinect v1 depth model (see the simulator README, "Sensor models").
 struct DepthNoiseConfig {
   bool enabled = true;        // false: exact depth (range limits still apply)
   double min_range_m = 0.5;

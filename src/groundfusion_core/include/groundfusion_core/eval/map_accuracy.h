@@ -1,4 +1,4 @@
-// Map quality against ground-truth surfaces (issue 5's study, the paper's
+// Map quality against ground-truth surfaces (the fusion study's, the paper's
 // Fig. 2): the distance of each map point to the nearest true surface point,
 // and the thickness of a planar table top.
 //
