@@ -9,6 +9,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <map>
 
 #include "groundfusion_core/eval/map_accuracy.h"
 
@@ -151,6 +153,45 @@ TEST(MapExportTest, AFailedSaveLeavesNothing) {
   EXPECT_TRUE(r.success) << r.message;
   EXPECT_EQ(r.files.size(), 2u);
   fs::remove_all(base);
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// A save that fails after some of its files replaced the previous save's
+// leaves the previous set as it was (fault: the rollback used to delete the
+// map.ply and map.bt it had just put in place, losing the old ones too).
+TEST(MapExportTest, AFailedSaveOverAPreviousOneKeepsThePreviousSet) {
+  const MapSnapshot s = makeSnapshot();
+  const std::string dir = makeTempDir();
+  ASSERT_TRUE(saveMap(dir, s, MapExportConfig(), {{"summary.json", "{\"run\": 1}"}}).success);
+  const std::vector<std::string> names = {"map.ply", "map.bt", "map.pgm", "trajectory.txt", "summary.json"};
+  std::map<std::string, std::string> before;
+  for (const std::string& n : names) before[n] = readFile(dir + "/" + n);
+  // The next save's map.yaml cannot replace the previous one (a folder stands
+  // there), after map.ply and map.bt were moved into place.
+  fs::remove(dir + "/map.yaml");
+  fs::create_directory(dir + "/map.yaml");
+  std::ofstream(dir + "/map.yaml/keep") << "x";
+  MapSnapshot moved = s;
+  moved.T_map_W = SE3::fromXYYaw(1.0, 2.0, 0.5);  // other contents in every file
+  moved.trajectory_map.push_back({20.0, SE3::fromXYYaw(1.0, 1.0, 0.0)});
+  const SaveResult r = saveMap(dir, moved, MapExportConfig(), {{"summary.json", "{\"run\": 2}"}});
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.message.find("map.yaml"), std::string::npos) << r.message;
+  EXPECT_TRUE(r.files.empty());
+  for (const std::string& n : names) {
+    ASSERT_TRUE(fs::exists(dir + "/" + n)) << n << " of the previous save was lost";
+    EXPECT_EQ(readFile(dir + "/" + n), before[n]) << n << " is not the previous save's";
+  }
+  EXPECT_TRUE(fs::exists(dir + "/map.yaml/keep"));
+  for (const auto& e : fs::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().rfind(".groundfusion_save", 0), std::string::npos)
+        << "temporary folder left: " << e.path();
+  }
+  fs::remove_all(dir);
 }
 
 TEST(MapExportTest, NoGridWithoutALevelMapFrame) {

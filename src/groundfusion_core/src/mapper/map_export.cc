@@ -111,6 +111,46 @@ std::string writeMapFiles(const fs::path& tmp, const MapSnapshot& s, const MapEx
 
 }  // namespace
 
+namespace {
+
+constexpr char kPreviousFolder[] = ".previous";
+
+// A file of a save moved into place, and where the file it replaced was kept.
+struct PlacedFile {
+  fs::path path;
+  fs::path previous;  // empty: there was none
+};
+
+// Moves tmp/name to dir/name, replacing a previous file atomically; a hard
+// link to the previous one is kept in tmp/.previous until the save succeeds.
+PlacedFile placeFile(const fs::path& tmp, const fs::path& dir, const std::string& name) {
+  PlacedFile p{dir / name, {}};
+  const fs::file_status st = fs::symlink_status(p.path);
+  if (fs::exists(st)) {
+    if (!fs::is_regular_file(st)) {
+      throw std::runtime_error(p.path.string() + " exists and is not a regular file; nothing was replaced");
+    }
+    p.previous = tmp / kPreviousFolder / name;
+    fs::create_hard_link(p.path, p.previous);
+  }
+  fs::rename(tmp / name, p.path);  // same file system: atomic per file
+  return p;
+}
+
+// Undoes placeFile() for every file of `placed`, last first.
+void restorePrevious(const std::vector<PlacedFile>& placed) {
+  std::error_code ec;
+  for (auto it = placed.rbegin(); it != placed.rend(); ++it) {
+    if (it->previous.empty()) {
+      fs::remove(it->path, ec);
+    } else {
+      fs::rename(it->previous, it->path, ec);
+    }
+  }
+}
+
+}  // namespace
+
 SaveResult saveMap(const std::string& directory, const MapSnapshot& s, const MapExportConfig& config,
                    const std::vector<ExtraFile>& extra) {
   SaveResult result;
@@ -140,20 +180,22 @@ SaveResult saveMap(const std::string& directory, const MapSnapshot& s, const Map
     return result;
   }
   const fs::path tmp(tmpl);
+  std::vector<PlacedFile> placed;
   try {
     config.validate();
     std::vector<std::string> names;
     const std::string what = writeMapFiles(tmp, s, config, extra, &names);
+    fs::create_directory(tmp / kPreviousFolder);
     for (const std::string& n : names) {
-      fs::rename(tmp / n, dir / n);  // same file system: atomic per file
+      placed.push_back(placeFile(tmp, dir, n));
       result.files.push_back((dir / n).string());
     }
     fs::remove_all(tmp, ec);
     result.success = true;
     result.message = "saved to " + dir.string() + ": " + what;
   } catch (const std::exception& e) {
-    // Files already moved (a rename failing midway) are removed too: all or nothing.
-    for (const std::string& f : result.files) fs::remove(f, ec);
+    // All or nothing: the files already placed give way to the ones they replaced.
+    restorePrevious(placed);
     result.files.clear();
     fs::remove_all(tmp, ec);
     result.success = false;

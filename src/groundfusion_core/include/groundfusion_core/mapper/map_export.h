@@ -75,10 +75,11 @@ struct SaveResult {
 /// `config` asks for; the grid only when the map frame is level) and the
 /// extra files into `directory` (created if missing). All or nothing: the
 /// files go to a temporary folder inside `directory` and are renamed into
-/// place only when every one was written; a failure (unwritable folder, disk
-/// full, a bad name) leaves none of them, and the message names the path and
-/// the system error. A snapshot without surfels writes nothing when a map file is asked for.
-/// Never throws.
+/// place (each replacing its predecessor atomically) only when every one was
+/// written; a failure (unwritable folder, disk full, a bad name, a file that
+/// cannot be replaced) leaves the previous save's files as they were, and the
+/// message names the path and the system error. A snapshot without surfels
+/// writes nothing when a map file is asked for. Never throws.
 SaveResult saveMap(const std::string& directory, const MapSnapshot& snapshot, const MapExportConfig& config,
                    const std::vector<ExtraFile>& extra = {});
 
