@@ -62,6 +62,17 @@ grid_topic: /map
 # OctoMap written at shutdown ("" = none); the save_map service writes all files.
 shutdown_octomap_path: ""
 
+# Time restarting (a looping bag, a restarted simulator) resets the map, but only
+# when more than one message says so: the ROS clock gone back with the frames, or
+# time_reset_confirm_frames frames in a row stamped more than time_reset_back_s (s)
+# before the last processed one (each after the one before). A single stale frame
+# is dropped. Before the reset the map is saved into map_dir/before_reset_<stamp>/
+# ("" = $ROS_HOME/groundfusion_maps) unless save_before_reset is false.
+time_reset_back_s: 1.0
+time_reset_confirm_frames: 3
+map_dir: ""
+save_before_reset: true
+
 # Inputs (the OpenNI2 driver's topics; the simulator publishes the same).
 rgb_topic: /camera/rgb/image_raw
 depth_topic: /camera/depth_registered/image_raw

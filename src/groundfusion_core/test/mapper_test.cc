@@ -133,7 +133,7 @@ TEST_F(MapperTest, FirstFramesWaitForOdometryThenAreRefused) {
   EXPECT_TRUE(visual.process(inputAt(1.0)).processed());
 }
 
-TEST_F(MapperTest, TimeGoingBackResetsTheMapAndSmallStepsBackAreRefused) {
+TEST_F(MapperTest, StaleFramesAreRefusedAndOnlyARestartOfTimeResetsTheMap) {
   Mapper m(config(FusionMode::kAdaptive));
   m.setExtrinsic(extrinsic());
   for (int i = 0; i < 4; ++i) {
@@ -145,18 +145,73 @@ TEST_F(MapperTest, TimeGoingBackResetsTheMapAndSmallStepsBackAreRefused) {
   EXPECT_EQ(r.status, MapperFrameStatus::kRejected);
   EXPECT_NE(r.problem.find("not after the last processed"), std::string::npos) << r.problem;
   EXPECT_EQ(m.process(inputAt(1.9)).status, MapperFrameStatus::kRejected);
-  EXPECT_EQ(m.snapshot(false).trajectory_map.size(), 4u);
-  // Back by more than a second (a looping bag): the map is reset and starts again.
-  next_odo_t_ = 0.5;
-  feed(m, 0.5);
+  const size_t surfels = m.system()->map().active().size();
+  // One frame 1.6 s old, with a bad colour image: refused for its image, never a reset.
+  MapperInput bad = inputAt(0.5);
+  bad.frame.rgb = cv::Mat(bad.frame.depth.size(), CV_16UC1, cv::Scalar(0));
+  r = m.process(bad);
+  EXPECT_EQ(r.status, MapperFrameStatus::kRejected);
+  EXPECT_NE(r.problem.find("colour"), std::string::npos) << r.problem;
+  EXPECT_FALSE(r.map_reset);
+  // One good stale frame: refused, the map kept.
   r = m.process(inputAt(0.5));
+  EXPECT_EQ(r.status, MapperFrameStatus::kRejected);
+  EXPECT_NE(r.problem.find("a stale frame, dropped"), std::string::npos) << r.problem;
+  EXPECT_FALSE(r.map_reset);
+  EXPECT_EQ(m.stats().map_resets, 0u);
+  EXPECT_EQ(m.system()->map().active().size(), surfels);
+  EXPECT_EQ(m.snapshot(false).trajectory_map.size(), 4u);
+  // The next good frame goes on with the map.
+  feed(m, 2.2);
+  ASSERT_TRUE(m.process(inputAt(2.2)).processed());
+  EXPECT_EQ(m.snapshot(false).trajectory_map.size(), 5u);
+
+  // Time restarting (a looping bag): frames and odometry on the new time line.
+  // Three frames in a row confirm it; the hook sees the map before the reset.
+  int hook_calls = 0;
+  size_t poses_seen_by_hook = 0;
+  m.setBeforeTimeReset([&](const Mapper& mapper, const std::string& why) {
+    ++hook_calls;
+    poses_seen_by_hook = mapper.snapshot(false).trajectory_map.size();
+    EXPECT_NE(why.find("3 frames in a row"), std::string::npos) << why;
+  });
+  next_odo_t_ = 0.4;
+  for (int i = 0; i < 2; ++i) {
+    feed(m, 0.5 + i / 30.0);
+    r = m.process(inputAt(0.5 + i / 30.0));
+    EXPECT_EQ(r.status, MapperFrameStatus::kRejected) << i;
+    EXPECT_FALSE(r.map_reset) << i;
+  }
+  EXPECT_EQ(hook_calls, 0);
+  feed(m, 0.5 + 2 / 30.0);
+  r = m.process(inputAt(0.5 + 2 / 30.0));
   EXPECT_TRUE(r.map_reset);
   EXPECT_TRUE(r.processed()) << r.problem;
+  EXPECT_TRUE(r.odometry_at_frame) << "the new time line's odometry was kept for the new map";
   EXPECT_TRUE(r.map_started);
   ASSERT_FALSE(r.events.empty());
   EXPECT_NE(r.events[0].text.find("time went backwards"), std::string::npos);
+  EXPECT_EQ(hook_calls, 1);
+  EXPECT_EQ(poses_seen_by_hook, 5u);
   EXPECT_EQ(m.snapshot(false).trajectory_map.size(), 1u);
   EXPECT_EQ(m.stats().map_resets, 1u);
+}
+
+TEST_F(MapperTest, AClockGoingBackWithTheFramesResetsAtOnce) {
+  Mapper m(config(FusionMode::kVisual));
+  m.setExtrinsic(extrinsic());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(m.process(inputAt(5.0 + i / 30.0)).processed());
+  // Stale against a clock that went on: refused.
+  MapperInput in = inputAt(1.0);
+  in.clock_s = 5.2;
+  EXPECT_EQ(m.process(in).status, MapperFrameStatus::kRejected);
+  // The clock went back with the frame (a restarted simulator): reset.
+  in.clock_s = 1.02;
+  const MapperFrameResult r = m.process(in);
+  EXPECT_TRUE(r.map_reset);
+  EXPECT_TRUE(r.processed()) << r.problem;
+  ASSERT_FALSE(r.events.empty());
+  EXPECT_NE(r.events[0].text.find("the clock too"), std::string::npos) << r.events[0].text;
 }
 
 TEST_F(MapperTest, BadInputIsRefusedAndTheMapKept) {

@@ -1,6 +1,7 @@
 #include "groundfusion_ros/ros_params.h"
 
 #include <cmath>
+#include <cstdlib>
 
 #include "groundfusion_core/pipeline/config_yaml.h"
 
@@ -30,6 +31,8 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("octomap_period_s", c->octomap_period_s);
   r.get("grid_topic", c->grid_topic);
   r.get("shutdown_octomap_path", c->shutdown_octomap_path);
+  r.get("map_dir", c->map_dir);
+  r.get("save_before_reset", c->save_before_reset);
 }
 
 void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
@@ -76,6 +79,14 @@ void loadCoreFiles(const ParamReader& r, const SlamRosConfig& ros, gf::SlamSyste
 // The mapper's parameters that the node exposes, onto the struct (after the files).
 void readMapperParams(ParamReader& r, gf::MapperConfig* m) {
   r.get("require_odometry", m->require_odometry);
+  r.get("time_reset_back_s", m->time_reset_back_s);
+  r.get("time_reset_confirm_frames", m->time_reset_confirm_frames);
+  r.check({"time_reset_back_s", "time_reset_confirm_frames"}, [&] {
+    if (!(m->time_reset_back_s > 0.0) || !std::isfinite(m->time_reset_back_s)) {
+      throw std::invalid_argument("time_reset_back_s must be > 0");
+    }
+    if (m->time_reset_confirm_frames < 1) throw std::invalid_argument("time_reset_confirm_frames must be >= 1");
+  });
   gf::SchedulingConfig& s = m->scheduling;
   r.get("track_only_backlog_s", s.track_only_backlog_s);
   r.get("max_track_only_frames", s.max_track_only_frames);
@@ -105,6 +116,14 @@ void readMapperParams(ParamReader& r, gf::MapperConfig* m) {
 }
 
 }  // namespace
+
+std::string mapDirectory(const SlamRosConfig& ros) {
+  if (!ros.map_dir.empty()) return ros.map_dir;
+  const char* ros_home = std::getenv("ROS_HOME");
+  const char* home = std::getenv("HOME");
+  const std::string base = ros_home && *ros_home ? ros_home : std::string(home && *home ? home : "/tmp") + "/.ros";
+  return base + "/groundfusion_maps";
+}
 
 void readFusionParams(ParamReader& r, gf::FusionConfig* f) {
   std::string mode = gf::toString(f->mode);

@@ -48,6 +48,11 @@ bool SlamNodelet::configure() {
   try {
     config_ = loadSlamNodeConfig(getPrivateNodeHandle());
     mapper_ = std::make_unique<gf::Mapper>(config_.mapper);
+    mapper_->setBeforeTimeReset([this](const gf::Mapper& m, const std::string& why) {
+      const std::string dir = mapDirectory(config_.ros) + "/before_reset_" + std::to_string(m.lastStamp());
+      NODELET_ERROR("%s: %s", why.c_str(), !config_.ros.save_before_reset ? "not saved (~save_before_reset false)"
+                                                                            : m.save(dir).message.c_str());
+    });
     if (config_.ros.extrinsic_source != "tf") {
       mapper_->setExtrinsic(gf::readExtrinsicYaml(config_.ros.extrinsic_source).T_parent_child);
     }
@@ -233,12 +238,8 @@ void SlamNodelet::processFrame(const PendingFrame& f) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.arrival_delay_s = (f.arrived_ros - stamp).toSec();
   status_.queue_wait_s = (ros::WallTime::now() - f.arrived).toSec();
-  gf::MapperFrameResult r;
-  if (mapper_->resetIfTimeWentBack(stamp.toSec(), &r)) {
-    tf_buffer_->clear();  // the old time line's odometry
-    path_.poses.clear();
-  }
   gf::MapperInput in;
+  in.clock_s = ros::Time::now().toSec();
   std::string why;
   in.update_map = mapper_->shouldUpdateMap(status_.queue_wait_s);
   if (!prepareFrame(f, &in, &why)) {
@@ -246,8 +247,7 @@ void SlamNodelet::processFrame(const PendingFrame& f) {
     return reject(stamp, why);
   }
   const gf::MapperFrameResult p = mapper_->process(in);
-  r.events.insert(r.events.end(), p.events.begin(), p.events.end());
-  for (const gf::MapperEvent& e : r.events) {
+  for (const gf::MapperEvent& e : p.events) {
     if (e.level == gf::MapperEvent::Level::kInfo) {
       NODELET_INFO("%s", e.text.c_str());
     } else if (e.throttle) {

@@ -241,11 +241,17 @@ class BadInputTest(unittest.TestCase):
         bad = self.send(stamp=last_ok - rospy.Duration(0.5))
         self.assert_rejected(bad, ['time going backwards'], surfels)
         self.assertTrue(self.logged('time going backwards'))
+        # A frame 5 s old with a bad encoding, then a good one as old: each is
+        # dropped with a warning, never a reset (the map keeps its surfels).
+        bad = self.send(stamp=last_ok - rospy.Duration(5.0), rgb=self.rgb[:, :, 0].copy(), rgb_enc='mono16')
+        self.assert_rejected(bad, ["'mono16'"], surfels)
+        bad = self.send(stamp=last_ok - rospy.Duration(5.0))
+        self.assert_rejected(bad, ['stale frame'], surfels)
 
         # Still up: a good frame is processed again.
         h = self.good_frames(1)
         self.assertEqual(h.frames_processed, 5)
-        self.assertEqual(h.frames_rejected, 13)  # 8 + 5 bad frames above
+        self.assertEqual(h.frames_rejected, 15)  # 8 + 7 bad frames above
 
         self.check_services()
         # The standalone node runs the same nodelet with its own names.

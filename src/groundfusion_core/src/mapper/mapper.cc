@@ -51,6 +51,10 @@ void MapperConfig::validate() const {
   if (!(time_reset_back_s > 0.0) || !std::isfinite(time_reset_back_s)) {
     throw std::invalid_argument("MapperConfig: time_reset_back_s must be > 0");
   }
+  if (time_reset_confirm_frames < 1) {
+    throw std::invalid_argument("MapperConfig: time_reset_confirm_frames must be >= 1, got " +
+                                std::to_string(time_reset_confirm_frames));
+  }
 }
 
 Mapper::Mapper(const MapperConfig& config) : config_(config), keyframes_(config.keyframes) {
@@ -65,6 +69,19 @@ void Mapper::setExtrinsic(const SE3& T_B_C, bool known) {
 }
 
 OdometryInsertResult Mapper::addOdometry(const OdometrySample& sample) {
+  if (system_ && has_last_stamp_ && sample.t < last_stamp_s_ - config_.time_reset_back_s) {
+    // Not for the running map (whose buffer would clear itself on it): kept
+    // for the next one, should time have restarted.
+    if (!stale_odometry_.empty() && sample.t <= stale_odometry_.back().t) stale_odometry_.clear();
+    stale_odometry_.push_back(sample);
+    while (stale_odometry_.front().t < sample.t - config_.system.odometry.buffer_length_s) {
+      stale_odometry_.pop_front();
+    }
+    OdometryInsertResult r;
+    r.message = "odometry sample at " + stamp(sample.t) + " is before the last processed frame (" +
+                stamp(last_stamp_s_) + "): kept aside";
+    return r;
+  }
   if (system_) return system_->addOdometry(sample);
   // Before the map starts: kept (as long as the buffer would keep them) and
   // handed to the system when it starts; checked then.
@@ -111,14 +128,66 @@ bool Mapper::shouldUpdateMap(double backlog_s) const {
          track_only_run_ >= s.max_track_only_frames;
 }
 
-bool Mapper::resetIfTimeWentBack(double stamp_s, MapperFrameResult* result) {
-  if (!has_last_stamp_ || stamp_s + config_.time_reset_back_s >= last_stamp_s_) return false;
-  const std::string what = "time went backwards from " + stamp(last_stamp_s_) + " to " + stamp(stamp_s) +
-                           " (e.g. a looping rosbag): map reset";
+bool Mapper::checkInput(const MapperInput& in, MapperFrameResult* result) {
+  if (!std::isfinite(in.frame.timestamp_s)) {
+    reject("image stamp " + stamp(in.frame.timestamp_s) + " is not a finite time", result);
+    return false;
+  }
+  if (!system_) return true;  // checked when the system starts
+  if (in.camera.width != camera_.width || in.camera.height != camera_.height) {
+    reject("the camera changed size from " + camera_.toString() + " to " + in.camera.toString(), result);
+    return false;
+  }
+  if (in.camera_frame != camera_frame_) {
+    reject("the images' frame changed from '" + camera_frame_ + "' to '" + in.camera_frame + "'", result);
+    return false;
+  }
+  std::string why;
+  if (system_->frontEnd().checkImages(in.frame, &why) != FrameStatus::kOk) {
+    reject(why, result);
+    return false;
+  }
+  return true;
+}
+
+bool Mapper::checkTime(const MapperInput& in, MapperFrameResult* result) {
+  if (!has_last_stamp_) return true;
+  const double t = in.frame.timestamp_s;
+  const double back_s = last_stamp_s_ - t;
+  if (back_s <= config_.time_reset_back_s) {
+    stale_run_ = 0;
+    if (t > last_stamp_s_) return true;
+    reject("image stamp " + stamp(t) + " is not after the last processed " + stamp(last_stamp_s_) +
+               " (time going backwards)",
+           result);
+    return false;
+  }
+  // A candidate for time restarting: one message is not enough to drop a map.
+  const bool clock_back = std::isfinite(in.clock_s) && in.clock_s < last_stamp_s_ - config_.time_reset_back_s;
+  stale_run_ = stale_run_ > 0 && t > stale_last_s_ ? stale_run_ + 1 : 1;
+  stale_last_s_ = t;
+  const int n = config_.time_reset_confirm_frames;
+  if (!clock_back && stale_run_ < n) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.3f", back_s);
+    reject("image stamp " + stamp(t) + " is " + buf + " s before the last processed " + stamp(last_stamp_s_) +
+               " (time going backwards): a stale frame, dropped; the map is reset only if the clock goes back "
+               "too or " + std::to_string(n) + " such frames come in a row",
+           result);
+    return false;
+  }
+  const std::string why = "time went backwards from " + stamp(last_stamp_s_) + " to " + stamp(t) + " (" +
+                          (clock_back ? std::string("the clock too") : std::to_string(n) + " frames in a row") +
+                          "; e.g. a looping rosbag or a restarted simulator)";
+  if (before_time_reset_) before_time_reset_(*this, why);
+  const std::deque<OdometrySample> next = std::move(stale_odometry_);
   reset();
+  early_odometry_.assign(next.begin(), next.end());  // the new time line's odometry
+  stale_odometry_.clear();
+  stale_run_ = 0;
   T_map_odom_ = SE3();  // a new session: the odometry restarts with the bag
   result->map_reset = true;
-  result->events.push_back(event(MapperEvent::Level::kError, what));
+  result->events.push_back(event(MapperEvent::Level::kError, why + ": map reset"));
   return true;
 }
 
@@ -129,17 +198,7 @@ void Mapper::reject(const std::string& why, MapperFrameResult* result) {
 }
 
 bool Mapper::startSystem(const MapperInput& in, MapperFrameResult* result) {
-  if (system_) {
-    if (in.camera.width != camera_.width || in.camera.height != camera_.height) {
-      reject("the camera changed size from " + camera_.toString() + " to " + in.camera.toString(), result);
-      return false;
-    }
-    if (in.camera_frame != camera_frame_) {
-      reject("the images' frame changed from '" + camera_frame_ + "' to '" + in.camera_frame + "'", result);
-      return false;
-    }
-    return true;
-  }
+  if (system_) return true;
   if (!has_extrinsic_) {
     reject("no camera extrinsic (camera-to-base transform) to start the map with", result);
     return false;
@@ -204,17 +263,7 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
   MapperFrameResult result;
   ++stats_.frames_in;
   const double t = in.frame.timestamp_s;
-  if (!std::isfinite(t)) {
-    reject("image stamp " + stamp(t) + " is not a finite time", &result);
-    return result;
-  }
-  resetIfTimeWentBack(t, &result);
-  if (has_last_stamp_ && t <= last_stamp_s_) {
-    reject("image stamp " + stamp(t) + " is not after the last processed " + stamp(last_stamp_s_) +
-               " (time going backwards)",
-           &result);
-    return result;
-  }
+  if (!checkInput(in, &result) || !checkTime(in, &result)) return result;
   const bool first = !system_ || !has_last_stamp_;
   if (!startSystem(in, &result)) return result;
   const OdometryQuery q = system_->odometry().poseAt(t);
@@ -247,6 +296,7 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
   stats_.recoveries = recoveries_base_ + system_->stats().recoveries;
   last_stamp_s_ = t;
   has_last_stamp_ = true;
+  stale_odometry_.clear();
   odometry_wait_start_s_ = -1.0;
   if (r.fused) result.keyframe_added = keyframes_.maybeAdd(r.T_W_C, camera_, in.frame.depth);
   result.T_map_C = T_map_W_ * r.T_W_C;
@@ -296,6 +346,12 @@ void Mapper::addSummary(JsonObject* json) const {
       .add("surfels_inactive", static_cast<unsigned long>(ms.inactive))
       .add("surfels_stable_active", static_cast<unsigned long>(ms.stable_active))
       .add("memory_mb", ms.memory_bytes / 1048576.0);
+}
+
+SaveResult Mapper::save(const std::string& directory) const {
+  JsonObject summary;
+  addSummary(&summary);
+  return saveMap(directory, snapshot(true), config_.exports, {{"summary.json", summary.str()}});
 }
 
 }  // namespace groundfusion

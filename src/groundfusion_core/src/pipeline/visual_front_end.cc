@@ -178,7 +178,7 @@ VisualFrameResult VisualFrontEnd::process(const RgbdFrame& frame, const SE3* T_W
   return accept(!failed);
 }
 
-FrameStatus VisualFrontEnd::checkFrame(const RgbdFrame& frame, std::string* why) const {
+FrameStatus VisualFrontEnd::checkImages(const RgbdFrame& frame, std::string* why) const {
   const PinholeCamera& cam = config_.camera;
   if (frame.depth.empty() || frame.depth.type() != CV_32FC1) {
     *why = frame.depth.empty() ? "depth image is empty"
@@ -207,6 +207,12 @@ FrameStatus VisualFrontEnd::checkFrame(const RgbdFrame& frame, std::string* why)
            " type " + std::to_string(frame.intensity.type());
     return FrameStatus::kInvalidColour;
   }
+  return FrameStatus::kOk;
+}
+
+FrameStatus VisualFrontEnd::checkFrame(const RgbdFrame& frame, std::string* why) const {
+  const FrameStatus images = checkImages(frame, why);
+  if (images != FrameStatus::kOk) return images;
   if (!std::isfinite(frame.timestamp_s)) {
     *why = "timestamp is not finite";
     return FrameStatus::kTimestampOutOfOrder;

@@ -53,6 +53,12 @@ struct SlamRosConfig {
   std::string grid_topic = "/map";
   // The OctoMap written (atomically) at shutdown; "" = none.
   std::string shutdown_octomap_path;
+  // Where the node saves maps of its own accord; "" = $ROS_HOME/groundfusion_maps
+  // ($HOME/.ros without ROS_HOME). When time restarts (a looping bag, a restarted
+  // simulator) the map is saved into before_reset_<last stamp>/ there before it
+  // is cleared, unless save_before_reset is false.
+  std::string map_dir;
+  bool save_before_reset = true;
 };
 
 struct SlamNodeConfig {
@@ -66,6 +72,9 @@ struct SlamNodeConfig {
 
 /// Reads and validates the parameters of the private node handle `pnh`.
 SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh);
+
+/// The folder of the node's own saves: ~map_dir, or its default.
+std::string mapDirectory(const SlamRosConfig& ros);
 
 /// The fusion parameters the node exposes (also on dynamic_reconfigure):
 /// ~fusion_mode, ~balance_scale, ~fixed_weight, ~weight_min, ~weight_max,

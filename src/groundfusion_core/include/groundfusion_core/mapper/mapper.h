@@ -4,20 +4,24 @@
 // policy around them, so that a dataset gives the robot's outputs.
 //
 // Per frame (process()):
-//  1. time: a stamp more than time_reset_back_s before the last processed
-//     frame (a looping bag, a restarted player) resets the map; a stamp not
-//     after it is refused (out of order, duplicated);
-//  2. the first frame of a map starts the SlamSystem with its camera and the
+//  1. checks: the images against the running map's camera (types, sizes,
+//     frame name), before anything else, so that a bad frame changes nothing;
+//  2. time: a stamp not after the last processed frame is refused (out of
+//     order, duplicated, stale). Time restarting (a looping bag, a restarted
+//     simulator) resets the map, but only when more than one message says so
+//     (see MapperConfig::time_reset_back_s); the before-reset hook is called
+//     first, so that a driver can save the map;
+//  3. the first frame of a map starts the SlamSystem with its camera and the
 //     extrinsic (setExtrinsic; the camera's size and frame may not change
 //     afterwards);
-//  3. odometry: the pose at the frame's stamp from the samples given to
+//  4. odometry: the pose at the frame's stamp from the samples given to
 //     addOdometry(). In a fused mode a frame without it is, before the map's
 //     first frame and for odometry_startup_wait_s of image time, a wait for
 //     the base's first odometry (kWaitingForOdometry); after that it is
 //     refused when require_odometry, else tracked visually;
-//  4. the frame goes through the SlamSystem (with update_map = false it is
+//  5. the frame goes through the SlamSystem (with update_map = false it is
 //     tracked only: see shouldUpdateMap);
-//  5. a fused frame far enough from the last keyframe becomes one; the camera
+//  6. a fused frame far enough from the last keyframe becomes one; the camera
 //     pose goes into the map frame, and with odometry at the stamp the
 //     map -> odom correction is updated.
 // The map frame is the odometry frame at the map's first frame (z up, on the
@@ -29,7 +33,9 @@
 #pragma once
 
 #include <deque>
+#include <functional>
 #include <memory>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -67,8 +73,13 @@ struct MapperConfig {
   /// Before a map's first frame, frames without odometry are a wait for the
   /// base's first odometry for this long of image time, then refused.
   double odometry_startup_wait_s = 2.0;
-  /// Time going back by more than this resets the map; less is refused.
+  /// A frame stamped more than this before the last processed frame is a
+  /// candidate for time restarting. It resets the map when the driver's clock
+  /// went back too (MapperInput::clock_s), or when time_reset_confirm_frames
+  /// such frames come in a row, each after the one before; otherwise it is a
+  /// stale frame, refused like any frame not after the last one.
   double time_reset_back_s = 1.0;
+  int time_reset_confirm_frames = 3;
 
   void validate() const;  // throws std::invalid_argument naming the field
 };
@@ -78,6 +89,9 @@ struct MapperInput {
   RgbdFrame frame;            // stamp, CV_8UC3 RGB colour, CV_32FC1 depth in metres
   PinholeCamera camera;       // of the depth image (registered to the colour)
   std::string camera_frame;   // the images' frame name (may be empty offline)
+  /// The driver's clock when the frame is handed over (ROS time, simulated or
+  /// not), in the stamps' time base; NaN when there is none (offline).
+  double clock_s = std::numeric_limits<double>::quiet_NaN();
   bool update_map = true;     // false: track only (shouldUpdateMap)
   /// Why the driver had no odometry sample to give for this stamp (e.g. the
   /// TF lookup's error); added to the message when odometry is missing.
@@ -105,7 +119,7 @@ struct MapperFrameResult {
   std::string problem;              // why it was skipped (empty when processed)
   std::vector<MapperEvent> events;
   bool map_started = false;         // this frame started a map
-  bool map_reset = false;           // time went back: the map was reset before this frame
+  bool map_reset = false;           // time restarted: the map was reset before this frame
   SlamFrameResult slam;           // when processed
   SE3 T_map_C;                      // when processed: the camera in the map frame
   bool odometry_at_frame = false;   // odometry had a pose at the stamp
@@ -144,12 +158,15 @@ class Mapper {
 
   /// An odometry sample (base in the odom frame). Returns the buffer's
   /// verdict (jumps, time going back, duplicates), which the caller reports.
+  /// A sample more than time_reset_back_s before the last processed frame is
+  /// kept aside (for the next map, should time have restarted), not given to
+  /// the running map's buffer.
   OdometryInsertResult addOdometry(const OdometrySample& sample);
 
-  /// Call before looking up anything for a frame at `stamp_s` (odometry, TF):
-  /// time going back by more than time_reset_back_s resets the map here
-  /// (true: drop what was cached on the old time line). process() calls it too.
-  bool resetIfTimeWentBack(double stamp_s, MapperFrameResult* result);
+  /// Called when time restarted, before the map is reset (the map is still
+  /// there, e.g. to save it); `why` says what was seen.
+  using BeforeResetHook = std::function<void(const Mapper& mapper, const std::string& why)>;
+  void setBeforeTimeReset(BeforeResetHook hook) { before_time_reset_ = std::move(hook); }
 
   /// Processes one frame (see the file comment). Never throws on bad input.
   MapperFrameResult process(const MapperInput& input);
@@ -179,6 +196,9 @@ class Mapper {
   MapSnapshot snapshot(bool with_surfels, bool stable_only = true) const;
   /// The mapper's fields of a summary (mode, frame counts, tracking, map size).
   void addSummary(JsonObject* json) const;
+  /// saveMap() of snapshot(true) with the exports' config, and summary.json
+  /// (addSummary) beside the maps. Never throws.
+  SaveResult save(const std::string& directory) const;
 
   const MapperConfig& config() const { return config_; }
   const MapperStats& stats() const { return stats_; }
@@ -193,6 +213,8 @@ class Mapper {
   double lastStamp() const { return last_stamp_s_; }
 
  private:
+  bool checkInput(const MapperInput& input, MapperFrameResult* result);
+  bool checkTime(const MapperInput& input, MapperFrameResult* result);
   bool startSystem(const MapperInput& input, MapperFrameResult* result);
   bool checkOdometry(const MapperInput& input, const OdometryQuery& q, MapperFrameResult* result);
   void reportSystemEvents(const SlamFrameResult& r, MapperFrameResult* result);
@@ -207,6 +229,10 @@ class Mapper {
   PinholeCamera camera_;           // of the running map
   std::string camera_frame_;
   std::deque<OdometrySample> early_odometry_;  // received before the system started
+  std::deque<OdometrySample> stale_odometry_;  // from before the last frame (time_reset_back_s)
+  int stale_run_ = 0;                  // stale frames in a row, each after the one before
+  double stale_last_s_ = 0.0;          // the last of them
+  BeforeResetHook before_time_reset_;
   SE3 T_map_W_, T_map_odom_;
   double last_stamp_s_ = 0.0;          // last processed frame (when has_last_stamp_)
   bool has_last_stamp_ = false;

@@ -142,6 +142,10 @@ class VisualFrontEnd {
 
   using ProcessOptions = FrontEndProcessOptions;
 
+  /// The images of `frame` against the camera (types, sizes; not the stamp):
+  /// kOk, or the status process() would reject it with and why.
+  FrameStatus checkImages(const RgbdFrame& frame, std::string* why) const;
+
   /// Processes one frame. `T_W_C_guess` (optional) is the initial guess of
   /// the pose (default: the previous pose). Never throws on bad frames.
   VisualFrameResult process(const RgbdFrame& frame, const SE3* T_W_C_guess = nullptr,
@@ -168,7 +172,8 @@ class VisualFrontEnd {
 
  private:
   // process()'s steps.
-  // Step 1: kOk when the frame can be processed, else the reason in *why.
+  // Step 1: kOk when the frame can be processed (its images, checkImages(),
+  // and its stamp), else the reason in *why.
   FrameStatus checkFrame(const RgbdFrame& frame, std::string* why) const;
   // Step 3: tracks against the reference from *pose; true (and *pose the
   // estimate) when the tracking succeeded, else res->status says why.
