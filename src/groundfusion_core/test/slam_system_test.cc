@@ -81,6 +81,46 @@ class SlamSystemTest : public ::testing::Test {
   double next_odo_t_ = 0.0;
 };
 
+// A 10 m jump in the odometry (a teleport, an odometry reset) whose first
+// sample of the new segment falls exactly on an image stamp, the previous
+// image being in the old segment: the motion between the two segments is
+// never used (fault: the camera went 10 m with it and a second copy of the
+// map was built there); tracking goes on visually, then on the new segment.
+TEST_F(SlamSystemTest, AnOdometryJumpNeverMovesTheCamera) {
+  for (FusionMode mode : {FusionMode::kAdaptive, FusionMode::kOdometry}) {
+    SlamSystem s(systemConfig(mode), extrinsic());
+    // The new segment starts at the sample of 0.52 s; the image of 0.5333 s
+    // lies inside it (0.52-0.54 s), the one of 0.5 s inside the old one.
+    const double t_jump = 0.51;
+    const double t_first_after = 16 / 30.0;
+    auto jumped = [&](double t) {
+      OdometrySample o = odometryAt(t);
+      if (t >= t_jump - 1e-9) o.x += 10.0;
+      return o;
+    };
+    double next_t = 0.0;
+    bool jump_frame_seen = false;
+    for (int i = 0; i < 24; ++i) {
+      const double t = i / 30.0;
+      while (next_t <= t + 0.03 + 1e-9) {
+        s.addOdometry(jumped(next_t));
+        next_t += 0.02;
+      }
+      const SlamFrameResult r = s.processFrame(frameAt(t));
+      // As ateOf(): the system's world is the ground truth's at the start.
+      const double err = (r.T_W_C.translation() - groundTruthCamera(t).translation()).norm();
+      EXPECT_LT(err, 0.05) << toString(mode) << " frame " << i << " at " << t << " s is " << err << " m off";
+      if (std::abs(t - t_first_after) < 1e-9) {
+        jump_frame_seen = true;
+        EXPECT_FALSE(r.odometry_used) << toString(mode);
+        EXPECT_NE(r.odometry_message.find("segment"), std::string::npos) << r.odometry_message;
+      }
+    }
+    EXPECT_TRUE(jump_frame_seen);
+    EXPECT_GE(s.odometry().jumpCount(), 1);
+  }
+}
+
 TEST_F(SlamSystemTest, AdaptiveFusionKeepsVisualAccuracyWhenOdometryIsGood) {
   // The same frames tracked visually, with adaptive fusion and on odometry.
   auto run = [&](FusionMode mode, double* max_weight, bool paper_weight = false) {

@@ -175,11 +175,13 @@ OdometryQuery OdometryBuffer::poseAt(double t) const {
         // Constant-velocity extrapolation on the manifold.
         q.status = OdometryQueryStatus::kOk;
         q.T_O_B = interpolate(prev.s.pose(), back.s.pose(), (t - prev.s.t) / dt);
+        q.segment = back.segment;
         return q;
       }
     }
     q.status = OdometryQueryStatus::kOk;
     q.T_O_B = back.s.pose();
+    q.segment = back.segment;
     return q;
   }
   auto it = std::lower_bound(samples_.begin(), samples_.end(), t,
@@ -187,6 +189,7 @@ OdometryQuery OdometryBuffer::poseAt(double t) const {
   if (it->s.t == t) {
     q.status = OdometryQueryStatus::kOk;
     q.T_O_B = it->s.pose();
+    q.segment = it->segment;
     return q;
   }
   if (it == samples_.begin()) {
@@ -209,6 +212,7 @@ OdometryQuery OdometryBuffer::poseAt(double t) const {
   }
   q.status = OdometryQueryStatus::kOk;
   q.T_O_B = interpolate(a.s.pose(), b.s.pose(), (t - a.s.t) / (b.s.t - a.s.t));
+  q.segment = a.segment;
   return q;
 }
 

@@ -91,6 +91,13 @@ bool SlamSystem::odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_o
     *why = std::string("odometry unavailable (") + toString(b.status) + "): " + b.message;
     return false;
   }
+  if (a.segment != b.segment) {
+    // A jump (a teleport, an odometry reset) lies between the two frames: the
+    // motion between poses on either side of it is not the base's.
+    *why = "odometry jumped between the reference frame and this one (segment " + std::to_string(a.segment) +
+           " -> " + std::to_string(b.segment) + "): its motion is not used";
+    return false;
+  }
   *T_odo_base = a.T_O_B.inverse() * b.T_O_B;
   *T_odo = camera_odometry_.cameraMotion(a.T_O_B, b.T_O_B);
   return true;

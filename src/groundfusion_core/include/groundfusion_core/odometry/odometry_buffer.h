@@ -66,6 +66,9 @@ const char* toString(OdometryQueryStatus status);
 struct OdometryQuery {
   OdometryQueryStatus status = OdometryQueryStatus::kEmpty;
   SE3 T_O_B;
+  /// The segment the pose is on (when ok): poses of different segments are
+  /// on either side of a jump, and no motion may be taken between them.
+  int segment = -1;
   std::string message;
   bool ok() const { return status == OdometryQueryStatus::kOk; }
 };
