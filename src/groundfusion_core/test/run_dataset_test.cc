@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -183,6 +184,54 @@ TEST_F(RunDatasetTest, VisualRunWithoutModeNeedsNoOdometry) {
   const RunResult fused = runTool(ds_ + " " + dir_ + "/out2 --mode fixed --extrinsic " + extrinsic_);
   EXPECT_EQ(fused.status, 1) << fused.output;
   EXPECT_NE(fused.output.find("needs odometry.txt"), std::string::npos) << fused.output;
+}
+
+// Bad images mid-sequence (garbage, empty, truncated, 8-bit depth, wrong
+// size): each frame is skipped, named on stderr and in frames.csv, and the run
+// goes on to write its maps (fault: the first bad image stopped the run, lost
+// every frame before it and left an empty folder). --strict stops at the first.
+TEST_F(RunDatasetTest, BadImagesAreSkippedAndNamedAndTheRunGoesOn) {
+  auto name = [](int i) {
+    char n[64];
+    std::snprintf(n, sizeof(n), "%.6f.png", i / 30.0);
+    return std::string(n);
+  };
+  std::ofstream(ds_ + "/rgb/" + name(5), std::ios::trunc) << "this is not a PNG";
+  std::ofstream(ds_ + "/depth/" + name(8), std::ios::trunc);  // empty
+  {
+    const std::string png = slurp(ds_ + "/rgb/" + name(10));
+    std::ofstream(ds_ + "/rgb/" + name(10), std::ios::trunc | std::ios::binary) << png.substr(0, png.size() / 3);
+  }
+  ASSERT_TRUE(cv::imwrite(ds_ + "/depth/" + name(16), cv::Mat(240, 320, CV_8UC1, cv::Scalar(100))));
+  ASSERT_TRUE(cv::imwrite(ds_ + "/rgb/" + name(20), cv::Mat(120, 160, CV_8UC3, cv::Scalar(1, 2, 3))));
+  const std::string out = dir_ + "/out";
+  RunResult r = runTool(ds_ + " " + out + " --extrinsic " + extrinsic_ + " --no-progress");
+  EXPECT_EQ(r.status, 0) << r.output;
+  for (int i : {5, 8, 10, 16, 20}) EXPECT_NE(r.output.find(name(i)), std::string::npos) << i << ": " << r.output;
+  const std::string csv = slurp(out + "/frames.csv");
+  std::map<std::string, int> statuses;
+  std::stringstream lines(csv);
+  std::string line;
+  std::getline(lines, line);
+  int rows = 0;
+  while (std::getline(lines, line)) {
+    ++rows;
+    ++statuses[split(line, ',')[2]];
+  }
+  EXPECT_EQ(rows, kFrames - 2);
+  EXPECT_EQ(statuses["invalid_colour"], 2) << csv;  // garbage, truncated
+  EXPECT_EQ(statuses["invalid_depth"], 2) << csv;   // empty, 8-bit
+  EXPECT_EQ(statuses["size_mismatch"], 1) << csv;
+  EXPECT_EQ(statuses["ok"], kFrames - 2 - 5) << csv;
+  EXPECT_TRUE(fs::exists(out + "/map.ply"));
+  EXPECT_TRUE(fs::exists(out + "/trajectory.txt"));
+  EXPECT_EQ(jsonNumber(slurp(out + "/summary.json"), "unreadable_frames"), 5.0);
+  // --strict: the first bad image stops the run, exit 1, no output folder.
+  const std::string strict_out = dir_ + "/strict";
+  r = runTool(ds_ + " " + strict_out + " --extrinsic " + extrinsic_ + " --no-progress --strict");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find(name(5)), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(strict_out + "/map.ply"));
 }
 
 TEST_F(RunDatasetTest, BadInputIsNamedAndLeavesNoOutputFolder) {

@@ -4,7 +4,7 @@
 //   run_dataset DATASET_DIR OUT_DIR [--config FILE] [--fusion-config FILE]
 //               [--mode visual|odometry|fixed|adaptive|tight] [--extrinsic FILE[:BLOCK]]
 //               [--start N] [--max-frames N] [--track-only N]
-//               [--no-ply] [--ply-all] [--no-octomap] [--no-grid]
+//               [--no-ply] [--ply-all] [--no-octomap] [--no-grid] [--strict]
 //               [--progress | --no-progress]
 //
 // The frames go through the Mapper with the dataset's odometry.txt (when it
@@ -13,12 +13,17 @@
 // trajectory.txt, all in the map frame; see mapper/map_export.h), plus
 // frames.csv (stage times and health per frame) and summary.json, all or
 // nothing; prints a summary with frames per second and, when the dataset has
-// ground truth, ATE and RPE. Exit status: 0 success, 1 bad data, 2 bad usage.
+// ground truth, ATE and RPE. A frame whose image cannot be read is skipped and
+// named (frames.csv: invalid_colour, invalid_depth, size_mismatch) unless
+// --strict; SIGINT / SIGTERM end the run early with what there is written
+// (summary.json: "complete": false; exit status 128 + the signal). Exit
+// status: 0 success, 1 bad data, 2 bad usage.
 #include <omp.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -28,6 +33,7 @@
 
 #include "groundfusion_core/eval/trajectory_eval.h"
 #include "groundfusion_core/io/command_line.h"
+#include "groundfusion_core/io/dataset_error.h"
 #include "groundfusion_core/io/json_writer.h"
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/io/tum_dataset.h"
@@ -62,6 +68,8 @@ constexpr char kUsage[] =
     "                       --ply-stable-only, the default, is accepted for older scripts)\n"
     "  --no-octomap         do not write map.bt\n"
     "  --no-grid            do not write map.pgm / map.yaml\n"
+    "  --strict             stop at the first unreadable image (exit 1); default: skip the\n"
+    "                       frame, name it on stderr and in frames.csv, and go on\n"
     "  --progress           always draw the progress bar (default: when stderr is a tty)\n"
     "  --no-progress        never draw it\n";
 
@@ -69,7 +77,7 @@ struct Options {
   std::string dataset, out_dir, config;
   std::string mode = "visual", fusion_config, extrinsic;
   long start = 0, max_frames = -1, track_only = 0;
-  bool ply = true, ply_all = false, octomap = true, grid = true;
+  bool ply = true, ply_all = false, octomap = true, grid = true, strict = false;
   int progress = -1;  // -1 auto
 };
 
@@ -88,6 +96,7 @@ Options parseArgs(int argc, char** argv) {
       .flag("--no-grid", &o.grid, false)
       .flag("--progress", &progress)
       .flag("--no-progress", &no_progress)
+      .flag("--strict", &o.strict)
       .option("--mode",
               [&](const std::string& v) {
                 fusionModeFromString(v);  // validates early
@@ -287,6 +296,22 @@ void summarise(const Options& o, const Mapper& mapper, size_t n, const RunTimes&
               median, p90, fps, omp_get_max_threads());
 }
 
+volatile std::sig_atomic_t g_signal = 0;
+void onSignal(int sig) { g_signal = sig; }
+
+// The frame's images; a file that cannot be read, or is not an image of the
+// intrinsics' size, is the status it gives the frame, with *problem naming it.
+FrameStatus loadFrame(const TumDataset& ds, size_t i, RgbdFrame* frame, std::string* problem) {
+  try {
+    *frame = ds.loadFrame(i);
+    return FrameStatus::kOk;
+  } catch (const DatasetError& e) {
+    *problem = e.what();
+    if (std::string(e.what()).find("but the intrinsics say") != std::string::npos) return FrameStatus::kSizeMismatch;
+    return e.file() == ds.pair(i).depth_path ? FrameStatus::kInvalidDepth : FrameStatus::kInvalidColour;
+  }
+}
+
 int run(const Options& o) {
   const TumDataset ds = TumDataset::load(o.dataset, TumDatasetConfig());
   std::unique_ptr<Mapper> mapper = makeMapper(o, ds);
@@ -297,7 +322,8 @@ int run(const Options& o) {
   const bool progress = o.progress == 1 || (o.progress == -1 && ::isatty(2));
   // Only once every input and parameter has been read: a bad config leaves no
   // empty output folder behind.
-  if (::mkdir(o.out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+  const bool created = ::mkdir(o.out_dir.c_str(), 0755) == 0;
+  if (!created && errno != EEXIST) {
     throw std::runtime_error(o.out_dir + ": cannot create the output folder: " + std::strerror(errno));
   }
   std::printf("run_dataset: %s, %zu frames (of %zu), camera %s\n", o.dataset.c_str(), n, ds.size(),
@@ -307,9 +333,30 @@ int run(const Options& o) {
   constexpr double kOdometryLeadS = 0.03;  // odometry arrives before the image is processed
   std::string csv = csvHeader();
   RunTimes times;
-  for (size_t i = first; i < last; ++i) {
+  unsigned long unreadable = 0;
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  size_t i = first;
+  for (; i < last && g_signal == 0; ++i) {
     MapperInput in;
-    in.frame = ds.loadFrame(i);
+    std::string problem;
+    const FrameStatus load = loadFrame(ds, i, &in.frame, &problem);
+    if (load != FrameStatus::kOk) {
+      if (o.strict) {
+        if (created) ::rmdir(o.out_dir.c_str());  // only if still empty
+        throw std::runtime_error(problem + " (--strict)");
+      }
+      // Skipped and named; the run goes on.
+      ++unreadable;
+      mapper->noteRejected();
+      MapperFrameResult bad;
+      bad.slam.front_end.status = load;
+      bad.problem = problem;
+      std::fprintf(stderr, "%sframe %zu (t=%.6f) skipped: %s\n", progress ? "\n" : "", i, ds.pair(i).timestamp_s,
+                   problem.c_str());
+      csv += csvRow(i, ds.pair(i).timestamp_s, bad);
+      continue;
+    }
     in.camera = ds.camera();
     in.update_map = o.track_only == 0 || (i - first) % (o.track_only + 1) == 0;
     const double t = in.frame.timestamp_s;
@@ -330,10 +377,16 @@ int run(const Options& o) {
     if (progress) drawProgress(i - first + 1, n, times.total_ms.size() / std::max(1e-9, times.pipeline_s));
   }
   if (progress) std::fputc('\n', stderr);
+  const bool interrupted = g_signal != 0;
+  if (interrupted) {
+    std::fprintf(stderr, "run_dataset: interrupted (signal %d) after %zu of %zu frames: writing what there is\n",
+                 static_cast<int>(g_signal), i - first, n);
+  }
 
   MapSnapshot snapshot = mapper->snapshot(true, !o.ply_all);
   JsonObject json;
   summarise(o, *mapper, n, times, &json);
+  json.add("unreadable_frames", unreadable).add("complete", !interrupted);
   evaluateTrajectory(ds, snapshot.trajectory_map, &json);
   MapExportConfig exports = mapper->config().exports;
   if (snapshot.surfels.size() == 0) {
@@ -344,7 +397,7 @@ int run(const Options& o) {
       saveMap(o.out_dir, snapshot, exports, {{"frames.csv", csv}, {"summary.json", json.str()}});
   if (!saved.success) throw std::runtime_error(saved.message);
   std::printf("wrote %s\n", saved.message.c_str());
-  return 0;
+  return interrupted ? 128 + static_cast<int>(g_signal) : 0;
 }
 
 }  // namespace
