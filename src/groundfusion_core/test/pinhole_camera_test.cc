@@ -37,6 +37,35 @@ TEST(PinholeCameraTest, ValidateNamesBadField) {
   cam.width = -1;
   EXPECT_THROW(cam.validate(), std::invalid_argument);
   EXPECT_NO_THROW(PinholeCamera().validate());
+  // What cannot be a camera (fault: a focal length of ~0, or a principal
+  // point far outside the image, used to pass): each named. A negative focal
+  // length is a flipped axis (ICL-NUIM's fy is -480): accepted.
+  auto error = [](PinholeCamera c) -> std::string {
+    try {
+      c.validate();
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  };
+  PinholeCamera bad;
+  bad.fx = 1e-3;
+  EXPECT_NE(error(bad).find("fx must be a focal length"), std::string::npos) << error(bad);
+  bad.fx = 525.0;
+  bad.fy = -480.0;
+  EXPECT_EQ(error(bad), "");
+  bad = PinholeCamera();
+  bad.fy = -1e-6;
+  EXPECT_NE(error(bad).find("fy"), std::string::npos) << error(bad);
+  bad = PinholeCamera();
+  bad.cx = 5000.0;
+  EXPECT_NE(error(bad).find("cx must lie inside the image"), std::string::npos) << error(bad);
+  bad = PinholeCamera();
+  bad.cy = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(error(bad).find("cy"), std::string::npos) << error(bad);
+  // Every pyramid level of a valid camera is valid.
+  EXPECT_NO_THROW(PinholeCamera().level(1).validate());
+  EXPECT_NO_THROW(PinholeCamera().level(2).validate());
 }
 
 TEST(PinholeCameraTest, PyramidLevelsKeepRaysConsistent) {

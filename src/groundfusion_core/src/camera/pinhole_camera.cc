@@ -15,10 +15,25 @@ void PinholeCamera::validate() const {
   };
   if (width <= 0) fail("width must be > 0, got " + std::to_string(width));
   if (height <= 0) fail("height must be > 0, got " + std::to_string(height));
-  if (!std::isfinite(fx) || fx == 0.0) fail("fx must be finite and non-zero, got " + std::to_string(fx));
-  if (!std::isfinite(fy) || fy == 0.0) fail("fy must be finite and non-zero, got " + std::to_string(fy));
-  if (!std::isfinite(cx)) fail("cx must be finite");
-  if (!std::isfinite(cy)) fail("cy must be finite");
+  // A real camera: focal lengths giving a field of view below 170 deg
+  // (|f| >= size / 2 / tan(85 deg); negative for a flipped axis, as ICL-NUIM's
+  // fy), and the principal point inside the image.
+  const double min_fx = 0.5 * width / std::tan(85.0 * M_PI / 180.0);
+  const double min_fy = 0.5 * height / std::tan(85.0 * M_PI / 180.0);
+  if (!std::isfinite(fx) || !(std::abs(fx) >= min_fx)) {
+    fail("fx must be a focal length of at least " + std::to_string(min_fx) +
+         " px in magnitude (a field of view below 170 deg), got " + std::to_string(fx));
+  }
+  if (!std::isfinite(fy) || !(std::abs(fy) >= min_fy)) {
+    fail("fy must be a focal length of at least " + std::to_string(min_fy) +
+         " px in magnitude (a field of view below 170 deg), got " + std::to_string(fy));
+  }
+  if (!std::isfinite(cx) || cx < -0.5 || cx > width - 0.5) {
+    fail("cx must lie inside the image ([-0.5, " + std::to_string(width - 0.5) + "] px), got " + std::to_string(cx));
+  }
+  if (!std::isfinite(cy) || cy < -0.5 || cy > height - 0.5) {
+    fail("cy must lie inside the image ([-0.5, " + std::to_string(height - 0.5) + "] px), got " + std::to_string(cy));
+  }
 }
 
 PinholeCamera PinholeCamera::level(int level) const {
