@@ -73,6 +73,11 @@ time_reset_confirm_frames: 3
 map_dir: ""
 save_before_reset: true
 
+# ROS 1 has no authentication: anyone who reaches the master can call the
+# services. false: no ~reset, ~set_fusion_mode or dynamic_reconfigure (~save_map
+# stays, and writes inside map_dir only).
+mutating_services: true
+
 # Inputs (the OpenNI2 driver's topics; the simulator publishes the same).
 rgb_topic: /camera/rgb/image_raw
 depth_topic: /camera/depth_registered/image_raw

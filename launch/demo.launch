@@ -31,6 +31,7 @@
   </include>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>
+    <arg name="map_dir" value="$(arg out_dir)"/>
     <arg if="$(arg slam_idle)" name="manager_prefix" value="$(dirname)/../scripts/run_idle.sh"/>
   </include>
   <!-- Records ground truth and health, saves the map at the end, ends the launch;

@@ -17,7 +17,7 @@
 
   <param name="/use_sim_time" value="true"/>
   <!-- When the data ends the SLAM keeps running: save with
-       rosservice call /slam/save_map "directory: '/tmp/replay'", then Ctrl-C
+       rosservice call /slam/save_map "name: 'replay'" (into ~/.ros/groundfusion_maps), then Ctrl-C
        (with shutdown_octomap_path the .bt is also written at exit). -->
   <node if="$(eval dataset != '')" pkg="groundfusion_ros" type="tum_player.py" name="tum_player"
         output="screen">

@@ -4,7 +4,7 @@
          roslaunch launch/slam.launch [fusion_mode:=adaptive] [manager:=slam_manager]
            [start_manager:=false  (load into an existing manager, e.g. the camera's)]
            [extrinsic_source:=tf | calibration/camera_to_base.yaml]
-           [shutdown_octomap_path:=/tmp/map.bt]
+           [shutdown_octomap_path:=/tmp/map.bt] [map_dir:=/path/to/maps]
        Topics, services and parameters: docs/nodes/slam_nodelet.md. -->
   <arg name="manager" default="slam_manager"/>
   <arg name="start_manager" default="true"/>
@@ -14,6 +14,8 @@
   <arg name="fusion_mode" default="adaptive"/>
   <arg name="extrinsic_source" default="tf"/>
   <arg name="shutdown_octomap_path" default=""/>
+  <!-- Where ~save_map (and the save before a reset) writes; "" = $ROS_HOME/groundfusion_maps. -->
+  <arg name="map_dir" default=""/>
   <arg name="map_publish_period_s" default="1.0"/>
   <!-- A launch-prefix for the manager, e.g. "$(dirname)/../scripts/run_idle.sh" (the
        demo's: the SLAM then takes only the CPU the simulator leaves). -->
@@ -33,6 +35,7 @@
     <param name="fusion_mode" value="$(arg fusion_mode)"/>
     <param name="extrinsic_source" value="$(arg extrinsic_source)"/>
     <param name="shutdown_octomap_path" value="$(arg shutdown_octomap_path)"/>
+    <param name="map_dir" value="$(arg map_dir)"/>
     <param name="map_publish_period_s" value="$(arg map_publish_period_s)"/>
   </node>
 </launch>

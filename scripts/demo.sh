@@ -35,6 +35,7 @@ if [ -e "$out" ] && [ -n "$(ls -A "$out" 2>/dev/null)" ]; then
   fi
 fi
 mkdir -p "$out"
+out="$(realpath "$out")"  # the SLAM saves into it from ~/.ros
 touch "$out/.groundfusion_demo"
 log="$out/demo_launch.log"
 

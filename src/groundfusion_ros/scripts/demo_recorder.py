@@ -7,8 +7,10 @@ It records /ground_truth/camera_pose (T_world_C, TUM) and the camera intrinsics
 (/camera/rgb/camera_info), and every ~health message of the SLAM nodelet. The
 drive is over when the true camera pose has not changed (1 mm, 0.1 deg) for
 ~still_s of simulated time after it moved at least 0.5 m, or at ~max_duration_s;
-it then waits ~settle_s, calls ~save_service with ~out_dir, and writes into
-~out_dir: groundtruth.txt, camera.txt (`width height fx fy cx cy`) and
+it then waits ~settle_s, calls ~save_service with ~save_name (the SLAM saves
+into a folder of that name inside its ~map_dir; "" = map_dir itself: the demo
+launch sets the SLAM's map_dir to out_dir), and writes into ~out_dir:
+groundtruth.txt, camera.txt (`width height fx fy cx cy`) and
 health.csv, plus summary.json with the frame counts and the latency from image
 stamp to pose (median, 90th percentile). Then it shuts down (run it with
 required="true" so the launch ends with it).
@@ -18,7 +20,7 @@ For rviz it also hangs the simulator's ground-truth tree under the SLAM map
 frame, so map -> gt_world = (odom -> base) (gt_world -> gt_base)^-1 at the
 first ground-truth pose (~gt_alignment, default true; visualisation only).
 
-Parameters (~): out_dir (required), save_service (/slam/save_map), health_topic
+Parameters (~): out_dir (required), save_service (/slam/save_map), save_name (""), health_topic
 (/slam/health), still_s (3.0), settle_s (2.0), max_duration_s (300.0, simulated),
 gt_alignment (true).
 """
@@ -88,6 +90,7 @@ class Recorder(object):
             raise rospy.ROSInitException('~out_dir is required (the folder for the map and the results)')
         os.makedirs(self.out_dir, exist_ok=True)
         self.save_service = rospy.get_param('~save_service', '/slam/save_map')
+        self.save_name = rospy.get_param('~save_name', '')
         self.still_s = float(rospy.get_param('~still_s', 3.0))
         self.settle_s = float(rospy.get_param('~settle_s', 2.0))
         self.max_duration_s = float(rospy.get_param('~max_duration_s', 300.0))
@@ -174,9 +177,10 @@ class Recorder(object):
             return self.moved > 0.5 and now - self.last_change > self.still_s
 
     def finish(self):
-        rospy.loginfo('demo_recorder: drive finished; saving the map to %s', self.out_dir)
+        rospy.loginfo('demo_recorder: drive finished; saving the map (%s, name %r)', self.save_service,
+                      self.save_name)
         rospy.wait_for_service(self.save_service, timeout=30.0)
-        res = rospy.ServiceProxy(self.save_service, SaveMap)(self.out_dir)
+        res = rospy.ServiceProxy(self.save_service, SaveMap)(self.save_name)
         with self.lock:
             gt = list(self.gt)
             health = list(self.health)

@@ -33,6 +33,7 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("shutdown_octomap_path", c->shutdown_octomap_path);
   r.get("map_dir", c->map_dir);
   r.get("save_before_reset", c->save_before_reset);
+  r.get("mutating_services", c->mutating_services);
 }
 
 void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
@@ -123,6 +124,20 @@ std::string mapDirectory(const SlamRosConfig& ros) {
   const char* home = std::getenv("HOME");
   const std::string base = ros_home && *ros_home ? ros_home : std::string(home && *home ? home : "/tmp") + "/.ros";
   return base + "/groundfusion_maps";
+}
+
+std::string saveDirectory(const SlamRosConfig& ros, const std::string& name, std::string* why) {
+  const std::string dir = mapDirectory(ros);
+  if (name.empty()) return dir;
+  const bool plain = name.size() <= 100 && name.front() != '.' &&
+                     name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") ==
+                         std::string::npos;
+  if (!plain) {
+    *why = "refused the name '" + name + "': a save names a folder inside ~map_dir (" + dir +
+           "): letters, digits, '.', '_', '-', at most 100, not starting with '.' (no path, no '..')";
+    return "";
+  }
+  return dir + "/" + name;
 }
 
 void readFusionParams(ParamReader& r, gf::FusionConfig* f) {

@@ -132,6 +132,7 @@ void SlamNodelet::advertise() {
   grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>(config_.ros.grid_topic, 1, true);
   path_.header.frame_id = config_.ros.map_frame;
   save_srv_ = pnh.advertiseService("save_map", &SlamNodelet::onSaveMap, this);
+  if (!config_.ros.mutating_services) return;  // no reset, mode or parameter changes
   reset_srv_ = pnh.advertiseService("reset", &SlamNodelet::onReset, this);
   mode_srv_ = pnh.advertiseService("set_fusion_mode", &SlamNodelet::onSetFusionMode, this);
   reconfigure_server_ = std::make_unique<dynamic_reconfigure::Server<SlamFusionConfig>>(reconfigure_mutex_, pnh);
@@ -356,23 +357,22 @@ bool SlamNodelet::onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
 }
 
 bool SlamNodelet::onSaveMap(groundfusion_msgs::SaveMap::Request& req, groundfusion_msgs::SaveMap::Response& res) {
+  std::string why;
+  const std::string dir = saveDirectory(config_.ros, req.name, &why);
   gf::MapSnapshot s;
   gf::JsonObject summary;
-  {
+  if (!dir.empty()) {
     std::lock_guard<std::mutex> lock(mutex_);
     s = mapper_->snapshot(true);
     mapper_->addSummary(&summary);
   }
-  const gf::SaveResult r =
-      gf::saveMap(req.directory, s, config_.mapper.exports, {{"summary.json", summary.str()}});
+  const gf::SaveResult r = dir.empty() ? gf::SaveResult{false, why, {}}
+                                       : gf::saveMap(dir, s, config_.mapper.exports, {{"summary.json", summary.str()}});
   res.success = r.success;
   res.message = r.success ? r.message : "save_map: " + r.message;
   res.files = r.files;
-  if (r.success) {
-    NODELET_INFO("%s", res.message.c_str());
-  } else {
-    NODELET_ERROR("%s", res.message.c_str());
-  }
+  if (r.success) NODELET_INFO("%s", res.message.c_str());
+  if (!r.success) NODELET_ERROR("%s", res.message.c_str());
   return true;
 }
 

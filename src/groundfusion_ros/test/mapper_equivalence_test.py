@@ -62,9 +62,9 @@ class MapperEquivalenceTest(unittest.TestCase):
         self.run_checked(['rosrun', PKG, 'tum_player.py', '_dataset:=' + dataset,
                           '_start_time_s:=%g' % OFFSET_S, '_lockstep_topic:=/slam/health',
                           '__name:=tum_player_lockstep'], 'tum_player.py (lockstep)')
-        live = os.path.join(self.tmp, 'live')
+        live = os.path.join(rospy.get_param('/slam/map_dir'), 'live')
         rospy.wait_for_service('/slam/save_map', timeout=30.0)
-        res = rospy.ServiceProxy('/slam/save_map', SaveMap)(live)
+        res = rospy.ServiceProxy('/slam/save_map', SaveMap)('live')
         self.assertTrue(res.success, res.message)
 
         a = read_tum(os.path.join(offline, 'trajectory.txt'))

@@ -4,6 +4,7 @@
 #include <ros/ros.h>
 
 #include <algorithm>
+#include <cstdlib>
 
 namespace groundfusion_ros {
 namespace {
@@ -74,6 +75,34 @@ TEST(RosParamsTest, MisspeltParametersAreNamed) {
   const auto it = std::find(c.effective.begin(), c.effective.end(),
                             std::pair<std::string, std::string>("map_frame", "world"));
   EXPECT_NE(it, c.effective.end());
+}
+
+// ~save_map names a folder inside ~map_dir; a path, '..' or a hidden name is
+// refused (a caller on the network may not write elsewhere).
+TEST(RosParamsTest, SavesStayInsideTheMapDirectory) {
+  SlamRosConfig c;
+  c.map_dir = "/data/maps";
+  std::string why;
+  EXPECT_EQ(saveDirectory(c, "", &why), "/data/maps");
+  EXPECT_EQ(saveDirectory(c, "office_2-1.v2", &why), "/data/maps/office_2-1.v2");
+  for (const std::string& bad : std::vector<std::string>{"..", "../x", "/tmp/x", "a/b", ".hidden", "a b", "x;y",
+                                                          std::string(101, 'x')}) {
+    why.clear();
+    EXPECT_EQ(saveDirectory(c, bad, &why), "") << bad;
+    EXPECT_NE(why.find("refused the name '" + bad + "'"), std::string::npos) << why;
+  }
+  // The default folder: $ROS_HOME/groundfusion_maps.
+  c.map_dir.clear();
+  const char* ros_home = std::getenv("ROS_HOME");
+  const char* home = std::getenv("HOME");
+  const std::string old_ros_home = ros_home ? ros_home : "", old_home = home ? home : "";
+  ::setenv("ROS_HOME", "/var/ros", 1);
+  EXPECT_EQ(mapDirectory(c), "/var/ros/groundfusion_maps");
+  ::unsetenv("ROS_HOME");
+  ::setenv("HOME", "/home/robot", 1);
+  EXPECT_EQ(mapDirectory(c), "/home/robot/.ros/groundfusion_maps");
+  if (ros_home) ::setenv("ROS_HOME", old_ros_home.c_str(), 1);
+  ::setenv("HOME", old_home.c_str(), 1);
 }
 
 TEST(RosParamsTest, WrongTypeNamesParameter) {

@@ -273,23 +273,36 @@ class BadInputTest(unittest.TestCase):
             self.assertEqual(SlamFusionConfig.defaults[key], shipped[name], key)
 
     def check_services(self):
-        # Save to an unwritable directory: an error in the response, no file.
-        tmp = tempfile.mkdtemp(prefix='slam_bad_input_')
+        # Saves go into ~map_dir alone: a name that is a path, '..' or hidden is
+        # refused by name and nothing is written anywhere; an unwritable folder
+        # is an error in the response, no file.
+        map_dir = rospy.get_param('/slam/map_dir')
+        os.makedirs(map_dir, exist_ok=True)
+        outside = tempfile.mkdtemp(prefix='slam_bad_input_outside_')
         try:
-            blocker = os.path.join(tmp, 'file')
+            save = rospy.ServiceProxy('/slam/save_map', SaveMap)
+            for name in ('..', '../escape', outside, os.path.join(outside, 'maps'), 'a/b', '.hidden', 'x' * 101,
+                         'map;rm'):
+                res = save(name)
+                self.assertFalse(res.success, name)
+                self.assertIn('refused the name', res.message)
+                self.assertEqual(len(res.files), 0)
+            self.assertEqual(os.listdir(outside), [])
+            self.assertFalse(os.path.exists(os.path.join(os.path.dirname(map_dir), 'escape')))
+            self.assertEqual(os.listdir(map_dir), [])
+            blocker = os.path.join(map_dir, 'file')
             with open(blocker, 'w') as f:
                 f.write('x')
-            save = rospy.ServiceProxy('/slam/save_map', SaveMap)
-            res = save(os.path.join(blocker, 'out'))
+            res = save('file')
             self.assertFalse(res.success)
             self.assertIn(blocker, res.message)
-            self.assertEqual(os.listdir(tmp), ['file'])
-            res = save(os.path.join(tmp, 'ok'))
+            self.assertEqual(os.listdir(map_dir), ['file'])
+            res = save('ok')
             self.assertTrue(res.success, res.message)
-            self.assertEqual(sorted(os.listdir(os.path.join(tmp, 'ok'))),
+            self.assertEqual(sorted(os.listdir(os.path.join(map_dir, 'ok'))),
                              ['map.bt', 'map.pgm', 'map.ply', 'map.yaml', 'summary.json', 'trajectory.txt'])
         finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.rmtree(outside, ignore_errors=True)
 
         # Fusion mode: unknown refused by name, a valid one applied.
         mode = rospy.ServiceProxy('/slam/set_fusion_mode', SetFusionMode)
@@ -322,14 +335,14 @@ class BadInputTest(unittest.TestCase):
         res = rospy.ServiceProxy('/slam/reset', Trigger)()
         self.assertTrue(res.success)
         self.good_frames(6)  # surfels become stable after a few frames
-        tmp = tempfile.mkdtemp(prefix='slam_bad_input_')
+        tmp = os.path.join(rospy.get_param('/slam/map_dir'), 'after_reset')
         try:
-            self.assertTrue(rospy.ServiceProxy('/slam/save_map', SaveMap)(tmp).success)
+            self.assertTrue(rospy.ServiceProxy('/slam/save_map', SaveMap)('after_reset').success)
             with open(os.path.join(tmp, 'trajectory.txt')) as f:
                 poses = [line for line in f if line.strip() and not line.startswith('#')]
             self.assertEqual(len(poses), 6)
         finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.rmtree(os.path.dirname(tmp), ignore_errors=True)
 
 
 if __name__ == '__main__':

@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """Smoke test: the SLAM nodelet loads in a manager, reads config/slam.yaml,
-reports its effective parameters on /diagnostics, and unloads cleanly."""
+reports its effective parameters on /diagnostics, and unloads cleanly; with
+~mutating_services false it offers ~save_map alone."""
 import unittest
 
+import rosgraph
 import rospy
 import rostest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -41,6 +43,14 @@ class SlamNodeletSmokeTest(unittest.TestCase):
         self.assertEqual(values['fusion_mode'], 'adaptive')
         # The launch file overrides one value: the nodelet must report the override.
         self.assertEqual(float(values['diagnostics_period_s']), 0.2)
+
+        # The locked node: ~save_map, but no ~reset, ~set_fusion_mode or dynamic_reconfigure.
+        rospy.wait_for_service('/slam_locked/save_map', timeout=20.0)
+        services = [name for name, _ in rosgraph.Master('/smoke').getSystemState()[2]]
+        for name in ('/slam/reset', '/slam/set_fusion_mode', '/slam/set_parameters'):
+            self.assertIn(name, services)
+        for name in ('/slam_locked/reset', '/slam_locked/set_fusion_mode', '/slam_locked/set_parameters'):
+            self.assertNotIn(name, services)
 
         unload = rospy.ServiceProxy('/manager/unload_nodelet', NodeletUnload)
         self.assertTrue(unload(name='/slam').success)

@@ -134,8 +134,8 @@ class SlamSimTest(unittest.TestCase):
 
     def check_save_and_octomap(self, tmp, gt, stamps):
         rospy.wait_for_service('/slam/save_map', timeout=10.0)
-        out = os.path.join(tmp, 'map')
-        res = rospy.ServiceProxy('/slam/save_map', SaveMap)(out)
+        out = os.path.join(rospy.get_param('/slam/map_dir'), 'map')
+        res = rospy.ServiceProxy('/slam/save_map', SaveMap)('map')
         self.assertTrue(res.success, res.message)
         names = ('map.ply', 'map.bt', 'map.pgm', 'map.yaml', 'trajectory.txt', 'summary.json')
         for n in names:
@@ -192,14 +192,16 @@ class SlamSimTest(unittest.TestCase):
         self.assertEqual(occupied, 0, 'the path crosses occupied cells')
 
     def check_unwritable(self, tmp):
-        blocker = os.path.join(tmp, 'not_a_dir')
+        map_dir = rospy.get_param('/slam/map_dir')
+        blocker = os.path.join(map_dir, 'not_a_dir')
         with open(blocker, 'w') as f:
             f.write('x')
-        res = rospy.ServiceProxy('/slam/save_map', SaveMap)(os.path.join(blocker, 'maps'))
+        res = rospy.ServiceProxy('/slam/save_map', SaveMap)('not_a_dir')
         self.assertFalse(res.success)
         self.assertIn('not_a_dir', res.message)
         self.assertEqual(len(res.files), 0)
         self.assertEqual(open(blocker).read(), 'x')
+        shutil.rmtree(map_dir, ignore_errors=True)
 
 
 if __name__ == '__main__':

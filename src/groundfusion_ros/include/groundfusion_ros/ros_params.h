@@ -59,6 +59,9 @@ struct SlamRosConfig {
   // is cleared, unless save_before_reset is false.
   std::string map_dir;
   bool save_before_reset = true;
+  // false: no ~reset, ~set_fusion_mode or dynamic_reconfigure (a robot on a
+  // shared network; ROS 1 has no authentication). ~save_map stays, in map_dir.
+  bool mutating_services = true;
 };
 
 struct SlamNodeConfig {
@@ -75,6 +78,9 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh);
 
 /// The folder of the node's own saves: ~map_dir, or its default.
 std::string mapDirectory(const SlamRosConfig& ros);
+/// The folder a ~save_map request `name` saves into (inside mapDirectory()),
+/// or "" with *why naming the problem when the name is not a plain folder name.
+std::string saveDirectory(const SlamRosConfig& ros, const std::string& name, std::string* why);
 
 /// The fusion parameters the node exposes (also on dynamic_reconfigure):
 /// ~fusion_mode, ~balance_scale, ~fixed_weight, ~weight_min, ~weight_max,
