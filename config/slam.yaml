@@ -48,6 +48,11 @@ diagnostics_period_s: 1.0
 # OctoMap (~octomap_markers) and 2D grid (grid_topic), rebuilt from a snapshot on a
 # background thread every octomap_period_s (<= 0: only on save and at shutdown).
 octomap_period_s: 5.0
+# ~path (latched): at most once per path_publish_period_s (s; <= 0: every frame),
+# at most max_path_poses poses (beyond, every other pose is dropped); ~pose and
+# the saved trajectory.txt have every frame.
+path_publish_period_s: 1.0
+max_path_poses: 5000
 octomap_resolution_m: 0.05
 octomap_max_range_m: 4.0      # free-space rays are cut here
 octomap_ray_step_px: 4        # every n-th pixel (of 640x480) of a keyframe casts a ray

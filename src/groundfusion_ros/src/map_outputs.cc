@@ -96,6 +96,24 @@ std::vector<CloudPoint> voxelPoints(const MapSnapshot& s, double voxel_m) {
 
 }  // namespace
 
+bool appendToPath(nav_msgs::Path* path, const geometry_msgs::PoseStamped& pose, size_t max_poses,
+                  double period_s) {
+  path->poses.push_back(pose);
+  if (path->poses.size() > max_poses) {
+    // Every other pose, keeping the newest.
+    std::vector<geometry_msgs::PoseStamped> kept;
+    kept.reserve(path->poses.size() / 2 + 1);
+    const size_t n = path->poses.size();
+    for (size_t i = (n - 1) % 2; i < n; i += 2) kept.push_back(path->poses[i]);
+    path->poses.swap(kept);
+  }
+  const bool due = path->poses.size() == 1 || period_s <= 0.0 ||
+                   (pose.header.stamp - path->header.stamp).toSec() >= period_s ||
+                   pose.header.stamp < path->header.stamp;
+  if (due) path->header.stamp = pose.header.stamp;
+  return due;
+}
+
 sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& frame_id,
                                        const ros::Time& stamp, double voxel_m) {
   const bool voxels = voxel_m > 0.0;

@@ -29,6 +29,8 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("map_cloud_voxel_m", c->map_cloud_voxel_m);
   r.get("diagnostics_period_s", c->diagnostics_period_s);
   r.get("octomap_period_s", c->octomap_period_s);
+  r.get("path_publish_period_s", c->path_publish_period_s);
+  r.get("max_path_poses", c->max_path_poses);
   r.get("grid_topic", c->grid_topic);
   r.get("shutdown_octomap_path", c->shutdown_octomap_path);
   r.get("map_dir", c->map_dir);
@@ -56,6 +58,8 @@ void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
                                      {"octomap_period_s", c.octomap_period_s}}) {
     if (!std::isfinite(period)) r.fail(name, "must be finite (<= 0 disables)");
   }
+  if (!std::isfinite(c.path_publish_period_s)) r.fail("path_publish_period_s", "must be finite (<= 0: every frame)");
+  if (c.max_path_poses < 2) r.fail("max_path_poses", "must be >= 2");
   if (!(c.map_cloud_voxel_m >= 0.0 && c.map_cloud_voxel_m <= 1.0)) {
     r.fail("map_cloud_voxel_m", "must be in [0, 1] metres (0: every stable surfel)");
   }

@@ -89,7 +89,7 @@ void SlamNodelet::onInit() {
   gf::BackgroundExporter::Callbacks cb;
   cb.snapshot = [this] {
     std::lock_guard<std::mutex> lock(mutex_);
-    return mapper_->snapshot(true);
+    return mapper_->snapshot(true, true, false);  // the exports need no trajectory
   };
   cb.want_tree = [this] { return markers_pub_.getNumSubscribers() > 0; };
   cb.deliver = [this](gf::NavigationMaps&& maps) {
@@ -278,9 +278,8 @@ void SlamNodelet::publishResult(const gf::MapperFrameResult& r, const ros::Time&
   pose_pub_.publish(pose);
   status_.latency_s = (ros::Time::now() - stamp).toSec();
   if (r.map_started) path_.poses.clear();
-  path_.poses.push_back(pose);
-  path_.header.stamp = stamp;
-  path_pub_.publish(path_);
+  const SlamRosConfig& c = config_.ros;  // ~path: bounded, at most once per period
+  if (appendToPath(&path_, pose, static_cast<size_t>(c.max_path_poses), c.path_publish_period_s)) path_pub_.publish(path_);
   if (r.odometry_at_frame) {
     geometry_msgs::TransformStamped tf;
     tf.header.stamp = stamp;
@@ -381,7 +380,7 @@ void SlamNodelet::publishMapCloud(const ros::TimerEvent&) {
   gf::MapSnapshot s;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    s = mapper_->snapshot(true);
+    s = mapper_->snapshot(true, true, false);
   }
   if (s.surfels.size() == 0) return;
   cloud_pub_.publish(toPointCloud2(s, config_.ros.map_frame, ros::Time::now(), config_.ros.map_cloud_voxel_m));

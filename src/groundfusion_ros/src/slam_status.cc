@@ -156,6 +156,14 @@ diagnostic_msgs::DiagnosticArray diagnostics(const std::string& name, const Slam
 bool ProblemThrottle::shouldLog(const std::string& why) {
   const std::string kind = why.substr(0, why.find_first_of(":0123456789"));
   const ros::WallTime now = ros::WallTime::now();
+  if (logged_.size() >= kMaxKinds) {
+    // Bounded: kinds not logged within the throttle period are forgotten
+    // (messages that name changing frame ids would otherwise grow it).
+    for (auto e = logged_.begin(); e != logged_.end();) {
+      e = (now - e->second).toSec() >= kThrottleS ? logged_.erase(e) : std::next(e);
+    }
+    if (logged_.size() >= kMaxKinds) logged_.clear();
+  }
   auto it = logged_.find(kind);
   if (it != logged_.end() && (now - it->second).toSec() < kThrottleS) return false;
   logged_[kind] = now;

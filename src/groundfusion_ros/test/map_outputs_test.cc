@@ -175,5 +175,34 @@ TEST(MapOutputsTest, OctoMapMarkersAndGrid) {
   EXPECT_EQ(cell(1.2, 0.0), 0);
 }
 
+// ~path stays bounded (fault: it grew with every frame and was re-sent whole
+// each frame): at most max_poses, thinned evenly, published once per period.
+TEST(MapOutputsTest, PathIsBoundedAndPublishedAtItsPeriod) {
+  nav_msgs::Path path;
+  size_t published = 0;
+  const int frames = 30 * 600;  // ten minutes at 30 Hz
+  for (int i = 0; i < frames; ++i) {
+    geometry_msgs::PoseStamped p;
+    p.header.stamp = ros::Time(100.0 + i / 30.0);
+    p.pose.position.x = 0.01 * i;
+    published += appendToPath(&path, p, 1000, 1.0);
+    ASSERT_LE(path.poses.size(), 1000u);
+  }
+  EXPECT_GE(path.poses.size(), 500u);
+  EXPECT_NEAR(path.poses.front().pose.position.x, 0.0, 0.05);                     // the whole path,
+  EXPECT_DOUBLE_EQ(path.poses.back().pose.position.x, 0.01 * (frames - 1));       // up to the last pose
+  EXPECT_NEAR(static_cast<double>(published), 600.0, 2.0);                        // once a second
+  // A period of 0 publishes every pose; time going back publishes at once.
+  nav_msgs::Path every;
+  geometry_msgs::PoseStamped p;
+  p.header.stamp = ros::Time(10.0);
+  EXPECT_TRUE(appendToPath(&every, p, 10, 0.0));
+  EXPECT_TRUE(appendToPath(&every, p, 10, 0.0));
+  nav_msgs::Path back;
+  EXPECT_TRUE(appendToPath(&back, p, 10, 1.0));
+  p.header.stamp = ros::Time(5.0);
+  EXPECT_TRUE(appendToPath(&back, p, 10, 1.0));
+}
+
 }  // namespace
 }  // namespace groundfusion_ros

@@ -1,4 +1,5 @@
 #include "groundfusion_ros/ros_params.h"
+#include "groundfusion_ros/slam_status.h"
 
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -103,6 +104,23 @@ TEST(RosParamsTest, SavesStayInsideTheMapDirectory) {
   EXPECT_EQ(mapDirectory(c), "/home/robot/.ros/groundfusion_maps");
   if (ros_home) ::setenv("ROS_HOME", old_ros_home.c_str(), 1);
   ::setenv("HOME", old_home.c_str(), 1);
+}
+
+// The per-problem log throttle stays bounded when messages name changing frame
+// ids (fault: one entry per frame id, for ever).
+TEST(SlamStatusTest, ProblemThrottleIsBounded) {
+  ProblemThrottle t;
+  size_t logged = 0;
+  std::string last;
+  for (int i = 0; i < 1000; ++i) {
+    std::string frame = "frame_";
+    for (int k = i; k > 0; k /= 26) frame += static_cast<char>('a' + k % 26);
+    last = "colour " + frame + ": encoding 'mono16' is not supported";
+    logged += t.shouldLog(last);
+    ASSERT_LE(t.size(), ProblemThrottle::kMaxKinds);
+  }
+  EXPECT_EQ(logged, 1000u);    // each new kind is logged once
+  EXPECT_FALSE(t.shouldLog(last));  // and a recent one is throttled
 }
 
 TEST(RosParamsTest, WrongTypeNamesParameter) {

@@ -308,7 +308,7 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
   return result;
 }
 
-MapSnapshot Mapper::snapshot(bool with_surfels, bool stable_only) const {
+MapSnapshot Mapper::snapshot(bool with_surfels, bool stable_only, bool with_trajectory) const {
   MapSnapshot s;
   s.T_map_W = T_map_W_;
   s.map_frame_is_level = map_level_;
@@ -317,6 +317,7 @@ MapSnapshot Mapper::snapshot(bool with_surfels, bool stable_only) const {
   const SurfelMapStats ms = system_->map().stats();
   s.surfels_total = ms.active + ms.inactive;
   if (with_surfels) s.surfels = copySurfels(system_->map(), stable_only);
+  if (!with_trajectory) return s;
   s.trajectory_map.reserve(system_->trajectory().size());
   for (const StampedPose& p : system_->trajectory()) s.trajectory_map.push_back({p.t, T_map_W_ * p.T});
   return s;

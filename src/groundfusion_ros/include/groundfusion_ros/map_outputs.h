@@ -5,7 +5,9 @@
 // core's exporters (mapper/map_export.h). Pure functions; thread-safe.
 #pragma once
 
+#include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
+#include <nav_msgs/Path.h>
 #include <ros/time.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -32,6 +34,13 @@ using groundfusion::MapSnapshot;
 /// map's message to a few megabytes).
 sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& snapshot, const std::string& frame_id,
                                        const ros::Time& stamp, double voxel_m = 0.0);
+
+/// Appends `pose` to `path`, keeping at most max_poses (beyond, every other
+/// pose is dropped: the whole path at half the density). True when the path
+/// is due for publishing: its first pose, or period_s (<= 0: always) after
+/// the stamp of the last publication, which is then path->header.stamp.
+bool appendToPath(nav_msgs::Path* path, const geometry_msgs::PoseStamped& pose, size_t max_poses,
+                  double period_s);
 
 /// Occupied leaves as CUBE_LIST markers (one marker per leaf size, namespace
 /// "occupied", id = tree depth), coloured by height from blue (z_low_m) to red

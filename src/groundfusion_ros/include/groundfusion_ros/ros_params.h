@@ -50,6 +50,10 @@ struct SlamRosConfig {
   double map_cloud_voxel_m = 0.02;  // one point per voxel of this size; 0: every stable surfel
   double diagnostics_period_s = 1.0;
   double octomap_period_s = 5.0;
+  // ~path: published at most once per path_publish_period_s (<= 0: every
+  // frame), at most max_path_poses poses (beyond, every other pose is dropped).
+  double path_publish_period_s = 1.0;
+  int max_path_poses = 5000;
   std::string grid_topic = "/map";
   // The OctoMap written (atomically) at shutdown; "" = none.
   std::string shutdown_octomap_path;

@@ -48,6 +48,8 @@ class ProblemThrottle {
  public:
   bool shouldLog(const std::string& why);
   static constexpr double kThrottleS = 2.0;
+  static constexpr size_t kMaxKinds = 64;  // kinds remembered at most
+  size_t size() const { return logged_.size(); }
 
  private:
   std::map<std::string, ros::WallTime> logged_;

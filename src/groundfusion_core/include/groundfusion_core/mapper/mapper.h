@@ -192,8 +192,9 @@ class Mapper {
   void setFusionConfig(const FusionConfig& fusion);
 
   /// A copy of the map (surfels only when with_surfels; the stable ones, or
-  /// all with stable_only = false).
-  MapSnapshot snapshot(bool with_surfels, bool stable_only = true) const;
+  /// all with stable_only = false; the trajectory only when with_trajectory:
+  /// one pose a frame, it grows with the run).
+  MapSnapshot snapshot(bool with_surfels, bool stable_only = true, bool with_trajectory = true) const;
   /// The mapper's fields of a summary (mode, frame counts, tracking, map size).
   void addSummary(JsonObject* json) const;
   /// saveMap() of snapshot(true) with the exports' config, and summary.json
