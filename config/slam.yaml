@@ -75,6 +75,8 @@ shutdown_octomap_path: ""
 # ("" = $ROS_HOME/groundfusion_maps) unless save_before_reset is false.
 time_reset_back_s: 1.0
 time_reset_confirm_frames: 3
+# A frame stamped more than this (s) after the ROS clock is dropped.
+max_future_s: 1.0
 map_dir: ""
 save_before_reset: true
 

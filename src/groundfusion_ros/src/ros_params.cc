@@ -86,7 +86,9 @@ void readMapperParams(ParamReader& r, gf::MapperConfig* m) {
   r.get("require_odometry", m->require_odometry);
   r.get("time_reset_back_s", m->time_reset_back_s);
   r.get("time_reset_confirm_frames", m->time_reset_confirm_frames);
-  r.check({"time_reset_back_s", "time_reset_confirm_frames"}, [&] {
+  r.get("max_future_s", m->max_future_s);
+  r.check({"time_reset_back_s", "time_reset_confirm_frames", "max_future_s"}, [&] {
+    if (!(m->max_future_s > 0.0) || !std::isfinite(m->max_future_s)) throw std::invalid_argument("max_future_s must be > 0");
     if (!(m->time_reset_back_s > 0.0) || !std::isfinite(m->time_reset_back_s)) {
       throw std::invalid_argument("time_reset_back_s must be > 0");
     }

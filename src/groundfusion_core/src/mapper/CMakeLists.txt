@@ -15,3 +15,5 @@ install(TARGETS run_dataset RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION
 gf_add_gtest(mapper_test ${PROJECT_SOURCE_DIR}/test/mapper_test.cc groundfusion_mapper)
 gf_add_gtest(map_export_test ${PROJECT_SOURCE_DIR}/test/map_export_test.cc groundfusion_mapper
   groundfusion_eval)
+# The fault suite (docs/reliability.md): each fault and bad input on the Mapper.
+gf_add_gtest(mapper_fault_test ${PROJECT_SOURCE_DIR}/test/mapper_fault_test.cc groundfusion_mapper)

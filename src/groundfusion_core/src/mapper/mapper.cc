@@ -1,5 +1,6 @@
 #include "groundfusion_core/mapper/mapper.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -50,6 +51,9 @@ void MapperConfig::validate() const {
   }
   if (!(time_reset_back_s > 0.0) || !std::isfinite(time_reset_back_s)) {
     throw std::invalid_argument("MapperConfig: time_reset_back_s must be > 0");
+  }
+  if (!(max_future_s > 0.0) || !std::isfinite(max_future_s)) {
+    throw std::invalid_argument("MapperConfig: max_future_s must be > 0");
   }
   if (time_reset_confirm_frames < 1) {
     throw std::invalid_argument("MapperConfig: time_reset_confirm_frames must be >= 1, got " +
@@ -133,13 +137,27 @@ bool Mapper::checkInput(const MapperInput& in, MapperFrameResult* result) {
     reject("image stamp " + stamp(in.frame.timestamp_s) + " is not a finite time", result);
     return false;
   }
-  if (!system_) return true;  // checked when the system starts
+  try {
+    in.camera.validate();
+  } catch (const std::invalid_argument& e) {
+    reject(std::string("camera: ") + e.what(), result);
+    return false;
+  }
+  if (!system_) return true;  // the rest is checked against the running map's camera
   if (in.camera.width != camera_.width || in.camera.height != camera_.height) {
     reject("the camera changed size from " + camera_.toString() + " to " + in.camera.toString(), result);
     return false;
   }
   if (in.camera_frame != camera_frame_) {
     reject("the images' frame changed from '" + camera_frame_ + "' to '" + in.camera_frame + "'", result);
+    return false;
+  }
+  const auto differs = [](double a, double b) { return std::abs(a - b) > 1e-6 * std::max(1.0, std::abs(b)); };
+  if (differs(in.camera.fx, camera_.fx) || differs(in.camera.fy, camera_.fy) || differs(in.camera.cx, camera_.cx) ||
+      differs(in.camera.cy, camera_.cy)) {
+    reject("the camera's intrinsics changed from " + camera_.toString() + " to " + in.camera.toString() +
+               " (a running map keeps its camera; reset to change it)",
+           result);
     return false;
   }
   std::string why;
@@ -151,8 +169,16 @@ bool Mapper::checkInput(const MapperInput& in, MapperFrameResult* result) {
 }
 
 bool Mapper::checkTime(const MapperInput& in, MapperFrameResult* result) {
-  if (!has_last_stamp_) return true;
   const double t = in.frame.timestamp_s;
+  if (std::isfinite(in.clock_s) && t > in.clock_s + config_.max_future_s) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.3f", t - in.clock_s);
+    reject("image stamp " + stamp(t) + " is " + buf + " s after the clock (" + stamp(in.clock_s) +
+               "): a frame from the future, dropped",
+           result);
+    return false;
+  }
+  if (!has_last_stamp_) return true;
   const double back_s = last_stamp_s_ - t;
   if (back_s <= config_.time_reset_back_s) {
     stale_run_ = 0;

@@ -80,6 +80,9 @@ struct MapperConfig {
   /// stale frame, refused like any frame not after the last one.
   double time_reset_back_s = 1.0;
   int time_reset_confirm_frames = 3;
+  /// A frame stamped more than this after the driver's clock (when it has
+  /// one) is refused: taken, it would make every later frame look stale.
+  double max_future_s = 1.0;
 
   void validate() const;  // throws std::invalid_argument naming the field
 };
