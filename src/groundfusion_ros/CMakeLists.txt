@@ -81,6 +81,9 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/slam_sim.test DEPENDENCIES groundfusion_slam_nodelet evaluate_octomap)
   # Bad input on every topic, services, dynamic_reconfigure, the standalone node.
   add_rostest(test/slam_bad_input.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
+  # The live fault suite: odometry teleports and gaps on TF, stale and future
+  # stamps, malformed data, NaN in K, a failed save over a previous one.
+  add_rostest(test/slam_fault.test DEPENDENCIES groundfusion_slam_nodelet)
   # run_dataset and the nodelet on the same frames: same trajectory, same OctoMap.
   add_rostest(test/mapper_equivalence.test DEPENDENCIES groundfusion_slam_nodelet)
   # launch/replay.launch with a rosbag written by tum_player.py --to-bag.
