@@ -2,10 +2,11 @@
 #   make test   install Debian packages, build, check the Markdown links, run every gtest and rostest
 #   make demo   the simulated TurtleBot2 mapping office_loop, headless, with its accuracy
 #   make bench  benchmarks, results in bench/results/
+#   make soak   the nodelet beside the simulator for 20,000 frames (bench/results/soak.md)
 #   make docs   the images of README.md / docs/ from one run of the demo (scripts/make_docs.sh)
 SHELL := /bin/bash
 
-.PHONY: all deps build test demo bench docs clean
+.PHONY: all deps build test demo bench soak docs clean
 
 all: build
 
@@ -23,6 +24,9 @@ demo:
 
 bench: build
 	bash bench/run_all.sh
+
+soak: build
+	bash bench/soak/run_soak.sh
 
 docs:
 	bash scripts/make_docs.sh
