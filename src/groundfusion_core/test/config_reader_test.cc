@@ -202,6 +202,19 @@ TEST(ConfigReaderTest, UnknownKeysAreReportedByFinishAtAnyDepth) {
   EXPECT_TRUE(contains(e.what(), "t.yaml:1: trackr: expected a known key (tracker)")) << e.what();
 }
 
+// A repeated key is an error naming both lines (fault: YAML keeps the first and
+// the second, often the intended one, was dropped unseen), at any depth.
+TEST(ConfigReaderTest, RepeatedKeysAreErrors) {
+  ConfigError e = errorOf([] { ConfigReader::fromText("a: 1\nb: 2\na: 3\n", "t.yaml"); });
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_EQ(e.key(), "a");
+  EXPECT_TRUE(contains(e.what(), "t.yaml:3: a: the key is repeated (first at line 1)")) << e.what();
+  ConfigReader r = ConfigReader::fromText("map:\n  w: 1\n  w: 2\n", "t.yaml");
+  e = errorOf([&] { r.section("map"); });
+  EXPECT_EQ(e.key(), "map.w");
+  EXPECT_EQ(e.line(), 3);
+}
+
 TEST(ConfigReaderTest, NestedSectionsAndListsOfMappings) {
   ConfigReader r = ConfigReader::fromText(
       "camera:\n  mount:\n    xyz_m: [0, 0, 1.6]\nrooms:\n  - {min_m: [0, 0]}\n  - {min_m: [1, 1]}\n",
@@ -235,7 +248,21 @@ TEST(ConfigReaderTest, ValidationErrorsNameTheMapping) {
   const ConfigError e = errorOf([&] {
     t.check([] { throw std::invalid_argument("TrackerConfig: levels must be <= 5"); });
   });
-  EXPECT_EQ(std::string(e.what()), "t.yaml:3: tracker: TrackerConfig: levels must be <= 5");
+  EXPECT_EQ(std::string(e.what()), "t.yaml:3: tracker.levels: TrackerConfig: levels must be <= 5");
+  // The key the message names first, at its own line; the mapping when none.
+  ConfigReader f = ConfigReader::fromText("fusion:\n  mode: adaptive\n  weight_min: 0.9\n  weight_max: 0.5\n", "f.yaml");
+  ConfigReader s = f.section("fusion");
+  ConfigError e2 = errorOf([&] {
+    s.check([] { throw std::invalid_argument("weight_max (0.5) must not be below weight_min (0.9)"); });
+  });
+  EXPECT_EQ(e2.line(), 4);
+  EXPECT_EQ(e2.key(), "fusion.weight_max");
+  e2 = errorOf([&] { s.check([] { throw std::invalid_argument("the weights contradict each other"); }); });
+  EXPECT_EQ(e2.line(), 2);  // the mapping's (its first key's line)
+  EXPECT_EQ(e2.key(), "fusion");
+  // A key named only inside a longer word is not named.
+  e2 = errorOf([&] { s.check([] { throw std::invalid_argument("modes_x is bad"); }); });
+  EXPECT_EQ(e2.key(), "fusion");
 }
 
 TEST(ConfigReaderTest, SyntaxErrorsAndMissingFiles) {

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <climits>
 #include <cmath>
 #include <cstdlib>
@@ -100,6 +101,16 @@ struct ConfigReader::Impl {
       impl->fail(impl->line, path, expectedGot(expected, describeNode(n)));
     } else {
       impl->node = n;
+      // YAML takes the first of a repeated key and drops the others unseen.
+      std::map<std::string, int> first_line;
+      for (const auto& kv : n) {
+        const std::string k = kv.first.Scalar();
+        const auto [it, inserted] = first_line.emplace(k, lineOf(kv.first));
+        if (!inserted) {
+          impl->fail(lineOf(kv.first) > 0 ? lineOf(kv.first) : impl->line, impl->keyPath(k),
+                     "the key is repeated (first at line " + std::to_string(it->second) + ")");
+        }
+      }
     }
     return impl;
   }
@@ -480,6 +491,24 @@ std::string ConfigReader::describe(const std::string& key) const {
 void ConfigReader::fail(const std::string& key, const std::string& expected,
                         const std::string& got) const {
   failWith(key, expectedGot(expected, got));
+}
+
+std::string ConfigReader::keyNamedIn(const std::string& message) const {
+  auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  std::string best;
+  size_t best_at = std::string::npos;
+  for (const auto& kv : impl_->node) {
+    const std::string k = kv.first.Scalar();
+    for (size_t at = message.find(k); at != std::string::npos; at = message.find(k, at + 1)) {
+      const bool starts = at == 0 || !word(message[at - 1]);
+      const bool ends = at + k.size() == message.size() || !word(message[at + k.size()]);
+      if (starts && ends) {
+        if (at < best_at) best_at = at, best = k;
+        break;
+      }
+    }
+  }
+  return best;
 }
 
 void ConfigReader::failWith(const std::string& key, const std::string& problem) const {

@@ -153,9 +153,14 @@ class ConfigReader {
   /// Throws "<file>:<line>: <path(key)>: <problem>" with a free-form problem.
   [[noreturn]] void failWith(const std::string& key, const std::string& problem) const;
   /// Runs `validate` (e.g. a config struct's validate()); a
-  /// std::invalid_argument from it becomes a ConfigError at this mapping.
+  /// std::invalid_argument from it becomes a ConfigError at the key of this
+  /// mapping that its message names first (its line and path), or at this
+  /// mapping when it names none that the file sets.
   template <typename F>
   void check(F&& validate) const;
+  /// The key of this mapping, set in the file, that `message` names first
+  /// (as a whole word); "" for none.
+  std::string keyNamedIn(const std::string& message) const;
 
   /// Throws for the first key of this mapping, or of any mapping reached from
   /// it (section(), sections()), that was neither read nor skipped.
@@ -220,7 +225,7 @@ void ConfigReader::check(F&& validate) const {
   try {
     validate();
   } catch (const std::invalid_argument& e) {
-    failWith("", e.what());
+    failWith(keyNamedIn(e.what()), e.what());
   }
 }
 
