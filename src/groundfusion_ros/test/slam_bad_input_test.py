@@ -61,6 +61,7 @@ def camera_info(stamp, width=W, height=H, fx=F):
 
 
 class BadInputTest(unittest.TestCase):
+    odom_x = 0.0  # the odometry's x on TF (m)
 
     @classmethod
     def setUpClass(cls):
@@ -111,6 +112,7 @@ class BadInputTest(unittest.TestCase):
                 t = TransformStamped()
                 t.header.stamp = rospy.Time.now()
                 t.header.frame_id, t.child_frame_id = 'odom', 'base_footprint'
+                t.transform.translation.x = cls.odom_x  # 0; slam_fault's teleports move it
                 t.transform.rotation.w = 1.0
                 cls.tf.sendTransform(t)
             time.sleep(0.02)

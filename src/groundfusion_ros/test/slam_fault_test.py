@@ -13,7 +13,7 @@ import time
 
 import rospy
 import rostest
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import PoseStamped
 from groundfusion_msgs.srv import SaveMap
 
 from slam_bad_input_test import BadInputTest, camera_info, image
@@ -24,7 +24,6 @@ PKG = 'groundfusion_ros'
 class FaultTest(BadInputTest):
     # The fixture of slam_bad_input, not its test.
     test_bad_input_services_and_standalone = None
-    odom_x = 0.0
 
     @classmethod
     def setUpClass(cls):
@@ -36,18 +35,6 @@ class FaultTest(BadInputTest):
     def on_pose(cls, msg):
         with cls.lock:
             cls.poses.append((msg.header.stamp, msg.pose.position.x, msg.pose.position.y))
-
-    @classmethod
-    def odom_loop(cls):
-        while not cls.stop and not rospy.is_shutdown():
-            if cls.odom_on:
-                t = TransformStamped()
-                t.header.stamp = rospy.Time.now()
-                t.header.frame_id, t.child_frame_id = 'odom', 'base_footprint'
-                t.transform.translation.x = cls.odom_x
-                t.transform.rotation.w = 1.0
-                cls.tf.sendTransform(t)
-            time.sleep(0.02)
 
     def pose_at(self, stamp):
         deadline = time.monotonic() + 5.0
