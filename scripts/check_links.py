@@ -44,9 +44,8 @@ def markdown_files(root):
     return files
 
 
-def text_lines(path):
-    """(line number, text) outside fenced code blocks, with code spans blanked."""
-    out = []
+def outside_fences(path):
+    """(line number, line) of the lines outside fenced code blocks."""
     fence = None
     with open(path, encoding='utf-8') as f:
         for n, line in enumerate(f, 1):
@@ -58,8 +57,13 @@ def text_lines(path):
             if m:
                 fence = m.group(1)
                 continue
-            out.append((n, re.sub(r'(`+)(.+?)\1', lambda c: ' ' * len(c.group(0)), line.rstrip('\n'))))
-    return out
+            yield n, line
+
+
+def text_lines(path):
+    """(line number, text) outside fenced code blocks, with code spans blanked."""
+    return [(n, re.sub(r'(`+)(.+?)\1', lambda c: ' ' * len(c.group(0)), line.rstrip('\n')))
+            for n, line in outside_fences(path)]
 
 
 def slug(heading):
@@ -75,23 +79,13 @@ _anchor_cache = {}
 def anchors(path):
     if path not in _anchor_cache:
         found, seen = set(), {}
-        fence = None
-        with open(path, encoding='utf-8') as f:
-            for line in f:
-                m = FENCE.match(line)
-                if fence:
-                    if m and m.group(1)[0] == fence[0] and len(m.group(1)) >= len(fence):
-                        fence = None
-                    continue
-                if m:
-                    fence = m.group(1)
-                    continue
-                h = HEADING.match(line)
-                if h:
-                    s = slug(h.group(2))
-                    k = seen.get(s, 0)
-                    seen[s] = k + 1
-                    found.add(s if k == 0 else '%s-%d' % (s, k))
+        for _, line in outside_fences(path):
+            h = HEADING.match(line)
+            if h:
+                s = slug(h.group(2))
+                k = seen.get(s, 0)
+                seen[s] = k + 1
+                found.add(s if k == 0 else '%s-%d' % (s, k))
         _anchor_cache[path] = found
     return _anchor_cache[path]
 

@@ -33,7 +33,6 @@
 
 #include "groundfusion_core/eval/trajectory_eval.h"
 #include "groundfusion_core/io/command_line.h"
-#include "groundfusion_core/io/dataset_error.h"
 #include "groundfusion_core/io/json_writer.h"
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/io/tum_dataset.h"
@@ -305,10 +304,14 @@ FrameStatus loadFrame(const TumDataset& ds, size_t i, RgbdFrame* frame, std::str
   try {
     *frame = ds.loadFrame(i);
     return FrameStatus::kOk;
-  } catch (const DatasetError& e) {
+  } catch (const FrameLoadError& e) {
     *problem = e.what();
-    if (std::string(e.what()).find("but the intrinsics say") != std::string::npos) return FrameStatus::kSizeMismatch;
-    return e.file() == ds.pair(i).depth_path ? FrameStatus::kInvalidDepth : FrameStatus::kInvalidColour;
+    switch (e.kind()) {
+      case FrameLoadError::Kind::kColour: return FrameStatus::kInvalidColour;
+      case FrameLoadError::Kind::kDepth: return FrameStatus::kInvalidDepth;
+      case FrameLoadError::Kind::kSize: return FrameStatus::kSizeMismatch;
+    }
+    return FrameStatus::kInvalidColour;
   }
 }
 

@@ -60,7 +60,9 @@ def camera_info(stamp, width=W, height=H, fx=F):
     return info
 
 
-class BadInputTest(unittest.TestCase):
+class NodeletFixture(unittest.TestCase):
+    """The nodelet of the .test file fed by the test: frames published here,
+    odometry on TF (identity, its x in odom_x), health and /rosout recorded."""
     odom_x = 0.0  # the odometry's x on TF (m)
 
     @classmethod
@@ -138,10 +140,15 @@ class BadInputTest(unittest.TestCase):
         self.depth_pub.publish(image(stamp, self.depth if depth is None else depth, depth_enc))
         if send_info:
             self.info_pub.publish(info or camera_info(stamp))
+        return self.wait_health(stamp, n)
+
+    def wait_health(self, stamp, first=0):
+        """The health message of the frame stamped `stamp` (among those from
+        index `first` on), or None after 10 s."""
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
             with self.lock:
-                for h in self.health[n:]:
+                for h in self.health[first:]:
                     if h.header.stamp == stamp:
                         return h
             time.sleep(0.02)
@@ -174,6 +181,10 @@ class BadInputTest(unittest.TestCase):
         with self.lock:
             rospy.logerr('no error with %r; logs seen: %s', word, sorted(set((n, lvl) for n, lvl, _ in self.logs)))
         return []
+
+
+
+class BadInputTest(NodeletFixture):
 
     def test_bad_input_services_and_standalone(self):
         # Start-up: a frame that comes before the base's odometry has reached

@@ -5,7 +5,7 @@ malformed image data, NaN in the camera matrix, and a failed save over a
 previous one. For each: the frame is refused with a message naming the problem
 (or, for a teleport, processed without the camera moving), the map keeps its
 surfels, the node goes on with the next good frame, and a failed save leaves
-the previous one as it was. The frames and the fixture are slam_bad_input's
+the previous one as it was. The frames and the fixture are slam_bad_input's (NodeletFixture)
 (wall-clock time, a synthetic surface 2 m away, the camera standing still)."""
 import os
 import shutil
@@ -16,14 +16,12 @@ import rostest
 from geometry_msgs.msg import PoseStamped
 from groundfusion_msgs.srv import SaveMap
 
-from slam_bad_input_test import BadInputTest, camera_info, image
+from slam_bad_input_test import NodeletFixture, camera_info, image
 
 PKG = 'groundfusion_ros'
 
 
-class FaultTest(BadInputTest):
-    # The fixture of slam_bad_input, not its test.
-    test_bad_input_services_and_standalone = None
+class FaultTest(NodeletFixture):
 
     @classmethod
     def setUpClass(cls):
@@ -119,16 +117,6 @@ class FaultTest(BadInputTest):
                 self.assertEqual(f.read(), ply, 'the previous map.ply was replaced or lost')
         finally:
             shutil.rmtree(map_dir, ignore_errors=True)
-
-    def wait_health(self, stamp):
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline:
-            with self.lock:
-                for h in self.health:
-                    if h.header.stamp == stamp:
-                        return h
-            time.sleep(0.02)
-        return None
 
 
 if __name__ == '__main__':

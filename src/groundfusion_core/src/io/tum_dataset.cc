@@ -224,19 +224,22 @@ RgbdFrame TumDataset::loadFrame(size_t i) const {
   try {
     rgb = loadRgb(p.rgb_path);
   } catch (const std::exception& e) {
-    throw DatasetError(p.rgb_path, std::string("cannot load colour image (") + e.what() + ")");
+    throw FrameLoadError(FrameLoadError::Kind::kColour, p.rgb_path,
+                         std::string("cannot load colour image (") + e.what() + ")");
   }
   try {
     depth = loadDepthPng(p.depth_path, intrinsics_.depth_scale);
   } catch (const std::exception& e) {
-    throw DatasetError(p.depth_path, std::string("cannot load depth image (") + e.what() + ")");
+    throw FrameLoadError(FrameLoadError::Kind::kDepth, p.depth_path,
+                         std::string("cannot load depth image (") + e.what() + ")");
   }
   const PinholeCamera& cam = intrinsics_.camera;
   auto check_size = [&](const cv::Mat& image, const std::string& path) {
     if (image.cols != cam.width || image.rows != cam.height) {
-      throw DatasetError(path, "image is " + std::to_string(image.cols) + "x" +
-                                   std::to_string(image.rows) + " but the intrinsics say " +
-                                   std::to_string(cam.width) + "x" + std::to_string(cam.height));
+      throw FrameLoadError(FrameLoadError::Kind::kSize, path,
+                           "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                               " but the intrinsics say " + std::to_string(cam.width) + "x" +
+                               std::to_string(cam.height));
     }
   };
   check_size(rgb, p.rgb_path);

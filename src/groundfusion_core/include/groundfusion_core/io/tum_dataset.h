@@ -94,6 +94,19 @@ struct TumDatasetConfig {
   bool load_odometry = true;
 };
 
+/// What TumDataset::loadFrame() could not read: the colour or depth image,
+/// or an image whose size is not the intrinsics'.
+class FrameLoadError : public DatasetError {
+ public:
+  enum class Kind { kColour, kDepth, kSize };
+  FrameLoadError(Kind kind, const std::string& file, const std::string& what)
+      : DatasetError(file, what), kind_(kind) {}
+  Kind kind() const { return kind_; }
+
+ private:
+  Kind kind_;
+};
+
 class TumDataset {
  public:
   /// An empty dataset (size() == 0, default camera); see load().
@@ -116,8 +129,8 @@ class TumDataset {
   size_t depthEntryCount() const { return depth_count_; }
 
   /// Loads pair i as a frame (timestamp = depth timestamp, depth in metres).
-  /// Throws DatasetError naming the image if it is unreadable or its size
-  /// differs from the intrinsics.
+  /// Throws FrameLoadError (a DatasetError) naming the image if it is
+  /// unreadable or its size differs from the intrinsics.
   RgbdFrame loadFrame(size_t i) const;
 
   const PinholeCamera& camera() const { return intrinsics_.camera; }
