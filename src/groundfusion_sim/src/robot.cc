@@ -98,12 +98,71 @@ double Robot::gaussian(int k) const {
   return gaussianFromHash(hashKey(config_.seed, kStreamOdometry, static_cast<std::uint64_t>(ticks_), k));
 }
 
+const BaseFault* Robot::fault(BaseFault::Type type, double t) const {
+  for (const BaseFault& f : config_.faults) {
+    if (f.type == type && f.activeAt(t)) return &f;
+  }
+  return nullptr;
+}
+
+std::vector<BaseFault::Type> Robot::activeFaults() const {
+  std::vector<BaseFault::Type> out;
+  for (const BaseFault& f : config_.faults) {
+    if (f.activeAt(timeS()) && std::find(out.begin(), out.end(), f.type) == out.end()) out.push_back(f.type);
+  }
+  return out;
+}
+
+bool Robot::cameraCovered() const {
+  const BaseFault* lift = fault(BaseFault::Type::kLift, timeS());
+  return lift && lift->cover_camera;
+}
+
+double Robot::carry(const BaseFault& lift) {
+  if (lift_ != &lift) {
+    lift_ = &lift;
+    lift_x_ = x_;
+    lift_y_ = y_;
+    lift_yaw_ = yaw_;
+  }
+  // Smooth progress s(u) = u^2 (3 - 2u) along the carry, in the start-of-lift frame.
+  const double u = std::clamp((timeS() + dt_ - lift.start_s) / lift.duration_s, 0.0, 1.0);
+  const double s = u * u * (3.0 - 2.0 * u);
+  const double c = std::cos(lift_yaw_), sn = std::sin(lift_yaw_);
+  x_ = lift_x_ + s * (c * lift.dx_m - sn * lift.dy_m);
+  y_ = lift_y_ + s * (sn * lift.dx_m + c * lift.dy_m);
+  const double new_yaw = lift_yaw_ + s * lift.dyaw_rad;
+  const double dyaw = new_yaw - yaw_;
+  yaw_ = new_yaw;
+  return dyaw;
+}
+
 void Robot::tick() {
   const RobotConfig& rc = config_.robot;
   const OdometryConfig& oc = config_.odometry;
+  const double t = timeS();
+  for (const BaseFault& f : config_.faults) {
+    // Applied once, at the first tick at or after start_s.
+    if (f.type == BaseFault::Type::kGyroBiasStep && t >= f.start_s && t - dt_ < f.start_s) bias_ += f.bias_radps;
+  }
+  if (const BaseFault* lift = fault(BaseFault::Type::kLift, t)) {
+    // Carried: the wheels are stopped and the commands ignored.
+    v_ = w_ = 0.0;
+    const double dyaw = carry(*lift);
+    bumper_ = false;
+    sense(0.0, 0.0, dyaw);
+    return;
+  }
+  lift_ = nullptr;
   const double dv = rc.max_accel_mps2 * dt_, dw = rc.max_alpha_radps2 * dt_;
   v_ += std::clamp(cmd_v_ - v_, -dv, dv);
   w_ += std::clamp(cmd_w_ - w_, -dw, dw);
+  if (fault(BaseFault::Type::kStuck, t)) {
+    // Held in place: the wheels turn at the commanded speed, the base does not.
+    bumper_ = false;
+    sense(v_ * dt_, w_ * dt_, 0.0);
+    return;
+  }
 
   // Exact arc.
   const double dyaw = w_ * dt_;
@@ -140,16 +199,24 @@ void Robot::tick() {
     }
   }
   bumper_ = touching;
+  const BaseFault* slip = fault(BaseFault::Type::kSlip, t);
+  const double wheel = slip ? slip->factor : 1.0;
+  sense(wheel * ds, wheel * dyaw, dyaw);
+}
 
-  // Sensors: wheel encoders and gyro.
+// Sensors: wheel encoders (which turned by ds, dyaw_wheels: the base's motion,
+// unless a fault lets them spin) and gyro (the true turn dyaw_true).
+void Robot::sense(double ds, double dyaw_wheels, double dyaw_true) {
+  const OdometryConfig& oc = config_.odometry;
   const double half = 0.5 * oc.wheel_separation_m;
-  const double dl = ds - dyaw * half, dr = ds + dyaw * half;
+  const double dl = ds - dyaw_wheels * half, dr = ds + dyaw_wheels * half;
   double ml = dl * (1.0 + oc.left_scale_error), mr = dr * (1.0 + oc.right_scale_error);
   if (oc.slip_sigma_sqrt_m > 0.0) {
     ml += oc.slip_sigma_sqrt_m * std::sqrt(std::abs(dl)) * gaussian(0);
     mr += oc.slip_sigma_sqrt_m * std::sqrt(std::abs(dr)) * gaussian(1);
   }
-  double gyro = w_ * (1.0 + oc.gyro_scale_error) + bias_;
+  double gyro = dyaw_true / dt_ * (1.0 + oc.gyro_scale_error) + bias_;
+  if (const BaseFault* bump = fault(BaseFault::Type::kBump, timeS())) gyro += bump->rate_radps;
   if (oc.gyro_noise_radps_sqrt_hz > 0.0) gyro += oc.gyro_noise_radps_sqrt_hz / std::sqrt(dt_) * gaussian(2);
   if (oc.gyro_bias_walk_radps_sqrt_s > 0.0) bias_ += oc.gyro_bias_walk_radps_sqrt_s * std::sqrt(dt_) * gaussian(3);
   const double mds = 0.5 * (ml + mr);

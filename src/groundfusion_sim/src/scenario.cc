@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <iomanip>
@@ -57,6 +58,43 @@ double quantity(ConfigReader& r, const std::string& key, const std::string& what
 const std::vector<std::pair<std::string, double>> kLength = {{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}};
 const std::vector<std::pair<std::string, double>> kAngle = {{"deg", M_PI / 180.0}, {"rad", 1.0}};
 const std::vector<std::pair<std::string, double>> kTime = {{"s", 1.0}, {"min", 60.0}};
+
+// base_faults: a list of {type, start_s, duration_s, ...} (BaseFault).
+void parseBaseFaults(ConfigReader& r, Scenario* sc) {
+  using T = BaseFault::Type;
+  for (ConfigReader e : r.sections("base_faults")) {
+    BaseFault f;
+    e.getChoice("type", &f.type, {{"stuck", T::kStuck}, {"slip", T::kSlip}, {"lift", T::kLift},
+                                   {"gyro_bias_step", T::kGyroBiasStep}, {"bump", T::kBump}});
+    if (!e.has("type")) e.fail("type", "one of stuck, slip, lift, gyro_bias_step, bump", "nothing");
+    f.start_s = e.nonNegative("start_s", f.start_s);
+    if (f.type != T::kGyroBiasStep) f.duration_s = e.positive("duration_s", f.duration_s);
+    if (f.type == T::kSlip) f.factor = e.inRange("factor", f.factor, 0.0, 100.0);
+    if (f.type == T::kLift) {
+      ConfigReader c = e.section("carry");
+      f.dx_m = c.number("dx_m", 0.0);
+      f.dy_m = c.number("dy_m", 0.0);
+      f.dyaw_rad = c.degrees("dyaw_deg", 0.0);
+      c.finish();
+      f.cover_camera = e.boolean("cover_camera", f.cover_camera);
+    }
+    if (f.type == T::kGyroBiasStep) f.bias_radps = e.number("bias_radps", f.bias_radps);
+    if (f.type == T::kBump) f.rate_radps = e.number("rate_radps", f.rate_radps);
+    e.finish();
+    for (const BaseFault& o : sc->base_faults) {
+      const bool exclusive = [](T t) { return t == T::kStuck || t == T::kSlip || t == T::kLift; }(f.type);
+      const bool other_exclusive = o.type == T::kStuck || o.type == T::kSlip || o.type == T::kLift;
+      if (exclusive && other_exclusive && f.start_s < o.start_s + o.duration_s &&
+          o.start_s < f.start_s + f.duration_s) {
+        e.fail("start_s", "a window that does not overlap another stuck / slip / lift fault",
+               "an overlap with the " + std::string(toString(o.type)) + " fault at " + std::to_string(o.start_s) + " s");
+      }
+    }
+    sc->base_faults.push_back(f);
+  }
+  std::stable_sort(sc->base_faults.begin(), sc->base_faults.end(),
+                   [](const BaseFault& a, const BaseFault& b) { return a.start_s < b.start_s; });
+}
 
 const char kSegmentExpected[] =
     "a segment map such as {forward: 1.0 m}, {turn: 90 deg}, "
@@ -351,6 +389,7 @@ Scenario loadScenario(const std::string& path) {
     }
     p.finish();
   }
+  parseBaseFaults(r, &sc);
   r.finish();
   if (sc.duration_s <= 0.0 && sc.drive.segments.empty()) {
     r.fail("duration_s", "a positive duration when there is no drive script");
@@ -379,6 +418,22 @@ std::string quoted(const std::string& s) {
 }
 
 }  // namespace
+
+const char* toString(BaseFault::Type type) {
+  switch (type) {
+    case BaseFault::Type::kStuck:
+      return "stuck";
+    case BaseFault::Type::kSlip:
+      return "slip";
+    case BaseFault::Type::kLift:
+      return "lift";
+    case BaseFault::Type::kGyroBiasStep:
+      return "gyro_bias_step";
+    case BaseFault::Type::kBump:
+      return "bump";
+  }
+  return "unknown";
+}
 
 std::string scenarioToYaml(const Scenario& sc, const std::string& world_file) {
   const double d = 180.0 / M_PI;
@@ -486,6 +541,22 @@ std::string scenarioToYaml(const Scenario& sc, const std::string& world_file) {
       << "\n      start_time_s: " << num(p.start_time_s) << "\n      height_m: "
       << num(p.height_m) << "\n      seed: " << p.seed << "\n";
     if (!p.material.empty()) o << "      material: " << quoted(p.material) << "\n";
+  }
+  o << "base_faults:";
+  if (sc.base_faults.empty()) o << " []";
+  o << "\n";
+  for (const BaseFault& f : sc.base_faults) {
+    using T = BaseFault::Type;
+    o << "  - {type: " << toString(f.type) << ", start_s: " << num(f.start_s);
+    if (f.type != T::kGyroBiasStep) o << ", duration_s: " << num(f.duration_s);
+    if (f.type == T::kSlip) o << ", factor: " << num(f.factor);
+    if (f.type == T::kLift) {
+      o << ", carry: {dx_m: " << num(f.dx_m) << ", dy_m: " << num(f.dy_m) << ", dyaw_deg: " << num(f.dyaw_rad * d)
+        << "}, cover_camera: " << b(f.cover_camera);
+    }
+    if (f.type == T::kGyroBiasStep) o << ", bias_radps: " << num(f.bias_radps);
+    if (f.type == T::kBump) o << ", rate_radps: " << num(f.rate_radps);
+    o << "}\n";
   }
   return o.str();
 }

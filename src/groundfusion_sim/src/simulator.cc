@@ -42,6 +42,7 @@ Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
   Robot::Config rc;
   rc.robot = scenario_.robot;
   rc.odometry = scenario_.odometry;
+  rc.faults = scenario_.base_faults;
   rc.seed = hashKey(scenario_.seed, kStreamRobot);
   try {
     robot_ = std::make_unique<Robot>(rc, static_mesh_.solids, &world.pedestrians);
@@ -147,6 +148,11 @@ RenderedFrame Simulator::renderFrame() {
   renderer_->render(*mesh, groundTruthCameraPose(), f.index, omega_C, &out);
   f.rgb = out.rgb;
   f.depth_m = out.depth_m;
+  if (robot_->cameraCovered()) {
+    // A hand or a body over the lens: nothing in the depth range, colour dark.
+    f.depth_m.setTo(0.0f);
+    f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar(12, 10, 9));
+  }
   return f;
 }
 

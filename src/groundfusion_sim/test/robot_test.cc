@@ -22,6 +22,84 @@ void run(Robot* r, double seconds) {
   for (long i = 0; i < n; ++i) r->tick();
 }
 
+Robot::Config withFault(BaseFault f) {
+  Robot::Config c = perfect();
+  c.faults.push_back(f);
+  return c;
+}
+
+BaseFault fault(BaseFault::Type type, double start_s, double duration_s) {
+  BaseFault f;
+  f.type = type;
+  f.start_s = start_s;
+  f.duration_s = duration_s;
+  return f;
+}
+
+TEST(RobotFaultTest, AStuckBaseStandsWhileItsWheelsReportTheCommand) {
+  Robot r(withFault(fault(BaseFault::Type::kStuck, 1.0, 2.0)), {}, nullptr);
+  r.setCommand(0.2, 0.0);
+  run(&r, 1.0);
+  const double x0 = r.x(), o0 = r.odometry().x_m, yaw0 = r.odometry().yaw_rad;
+  run(&r, 2.0);
+  EXPECT_NEAR(r.x(), x0, 1e-12);                     // held
+  EXPECT_NEAR(r.odometry().x_m - o0, 0.4, 0.01);      // the wheels turned 2 s at 0.2 m/s
+  EXPECT_NEAR(r.odometry().yaw_rad, yaw0, 1e-12);     // the gyro saw no turn
+  EXPECT_EQ(r.activeFaults(), std::vector<BaseFault::Type>{});  // over at 3 s
+  run(&r, 1.0);
+  EXPECT_NEAR(r.x() - x0, 0.2, 0.01);                 // free again
+}
+
+TEST(RobotFaultTest, SlippingWheelsReportFactorTimesTheDistance) {
+  BaseFault slip = fault(BaseFault::Type::kSlip, 0.0, 10.0);
+  slip.factor = 1.5;
+  Robot r(withFault(slip), {}, nullptr);
+  r.setCommand(0.2, 0.2);
+  run(&r, 5.0);
+  const double true_path = 0.2 * 5.0 - 0.5 * 0.2 * 0.2;  // the 0.2 s ramp
+  EXPECT_NEAR(std::hypot(r.x(), r.y()), true_path * std::sin(0.5) / 0.5, 0.02);
+  EXPECT_NEAR(std::hypot(r.odometry().x_m, r.odometry().y_m), 1.5 * std::hypot(r.x(), r.y()), 0.02);
+  EXPECT_NEAR(r.odometry().yaw_rad, r.yaw(), 1e-6);  // the gyro sees the true turn
+}
+
+TEST(RobotFaultTest, ALiftedBaseIsCarriedWithItsWheelsStoppedAndTheGyroTurning) {
+  BaseFault lift = fault(BaseFault::Type::kLift, 1.0, 2.0);
+  lift.dx_m = -0.5;
+  lift.dyaw_rad = 0.35;
+  Robot r(withFault(lift), {}, nullptr);
+  r.setCommand(0.2, 0.0);
+  run(&r, 1.0 - 10 * r.dt());
+  EXPECT_FALSE(r.cameraCovered());
+  run(&r, 10 * r.dt());
+  const double x0 = r.x(), o0 = r.odometry().x_m;
+  run(&r, 1.0);
+  EXPECT_TRUE(r.cameraCovered());
+  EXPECT_NEAR(r.v(), 0.0, 1e-12);  // the commands are ignored
+  run(&r, 1.0);
+  EXPECT_FALSE(r.cameraCovered());
+  EXPECT_NEAR(r.x() - x0, -0.5, 0.01);            // carried back
+  EXPECT_NEAR(r.yaw(), 0.35, 1e-3);               // and turned
+  EXPECT_NEAR(r.odometry().x_m, o0, 1e-9);        // the wheels did not turn
+  EXPECT_NEAR(r.odometry().yaw_rad, r.yaw(), 1e-3);  // the gyro saw the turn
+}
+
+TEST(RobotFaultTest, AGyroBiasStepAndABumpShowInTheHeading) {
+  BaseFault step;
+  step.type = BaseFault::Type::kGyroBiasStep;
+  step.start_s = 1.0;
+  step.bias_radps = 0.01;
+  Robot r(withFault(step), {}, nullptr);
+  run(&r, 3.0);
+  EXPECT_NEAR(r.odometry().yaw_rad, 0.02, 1e-3);  // 2 s at 0.01 rad/s, standing
+  EXPECT_NEAR(r.gyroBias(), 0.01, 1e-12);
+  BaseFault bump = fault(BaseFault::Type::kBump, 1.0, 0.1);
+  bump.rate_radps = 2.0;
+  Robot b(withFault(bump), {}, nullptr);
+  run(&b, 2.0);
+  EXPECT_NEAR(b.odometry().yaw_rad, 0.2, 0.01);  // 0.1 s at 2 rad/s
+  EXPECT_NEAR(b.yaw(), 0.0, 1e-12);
+}
+
 TEST(RobotTest, SpeedAndAccelerationLimits) {
   Robot r(perfect(), {}, nullptr);
   r.setCommand(2.0, 10.0);  // clamped to 0.7 m/s, 3.14 rad/s

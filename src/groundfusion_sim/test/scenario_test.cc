@@ -165,6 +165,61 @@ TEST(ScenarioTest, StartInsideAnObstacleIsRejected) {
   }
 }
 
+TEST(ScenarioTest, BaseFaultsAreParsedCheckedAndRoundTrip) {
+  TempDir tmp;
+  tmp.write("world.yaml", test::simpleWorldYaml());
+  const std::string faults =
+      "duration_s: 10\n"
+      "base_faults:\n"
+      "  - {type: lift, start_s: 5.0, duration_s: 2.0, carry: {dx_m: -0.5, dyaw_deg: 20}}\n"
+      "  - {type: stuck, start_s: 1.0, duration_s: 2.0}\n"
+      "  - {type: slip, start_s: 3.0, duration_s: 1.0, factor: 1.4}\n"
+      "  - {type: gyro_bias_step, start_s: 2.0, bias_radps: 0.01}\n"
+      "  - {type: bump, start_s: 8.0, duration_s: 0.1, rate_radps: 3.0}\n";
+  const Scenario a = loadScenario(tmp.write("a.yaml", test::simpleScenarioYaml("world.yaml", 2, 2, 0, faults)));
+  ASSERT_EQ(a.base_faults.size(), 5u);
+  EXPECT_EQ(a.base_faults[0].type, BaseFault::Type::kStuck);  // in time order
+  EXPECT_EQ(a.base_faults[3].type, BaseFault::Type::kLift);
+  EXPECT_NEAR(a.base_faults[3].dyaw_rad, 20 * M_PI / 180, 1e-12);
+  EXPECT_TRUE(a.base_faults[3].cover_camera);
+  const std::string text = scenarioToYaml(a, "world.yaml");
+  EXPECT_EQ(scenarioToYaml(loadScenario(tmp.write("b.yaml", text)), "world.yaml"), text);
+  auto error = [&](const std::string& yaml) {
+    try {
+      loadScenario(tmp.write("bad.yaml", test::simpleScenarioYaml("world.yaml", 2, 2, 0, "duration_s: 10\n" + yaml)));
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(error("base_faults:\n  - {type: wobble, start_s: 1}\n").find("type"), std::string::npos);
+  EXPECT_NE(error("base_faults:\n  - {start_s: 1}\n").find("type"), std::string::npos);
+  EXPECT_NE(error("base_faults:\n  - {type: stuck, start_s: 1, duration_s: -2}\n").find("duration_s"),
+            std::string::npos);
+  EXPECT_NE(error("base_faults:\n  - {type: stuck, start_s: 1, factor: 2}\n").find("factor"), std::string::npos);
+  const std::string overlap = error(
+      "base_faults:\n  - {type: stuck, start_s: 1, duration_s: 2}\n  - {type: lift, start_s: 2, duration_s: 2}\n");
+  EXPECT_NE(overlap.find("overlap"), std::string::npos) << overlap;
+}
+
+TEST(ScenarioTest, ACoveredCameraSeesNothingWhileTheBaseIsCarried) {
+  TempDir tmp;
+  tmp.write("world.yaml", test::simpleWorldYaml());
+  Simulator sim(loadScenario(tmp.write(
+      "a.yaml", test::simpleScenarioYaml("world.yaml", 2, 2, 0,
+                                         "duration_s: 5\ncamera: {width: 160, height: 120, fx: 130, fy: 130, "
+                                         "cx: 79.5, cy: 59.5}\nbase_faults:\n"
+                                         "  - {type: lift, start_s: 1.0, duration_s: 1.0, carry: {dx_m: 0.3}}\n"))));
+  EXPECT_GT(cv::countNonZero(sim.renderFrame().depth_m), 0);
+  sim.step(1.5);
+  const RenderedFrame covered = sim.renderFrame();
+  EXPECT_EQ(cv::countNonZero(covered.depth_m), 0);
+  EXPECT_LT(cv::mean(covered.rgb)[0], 20.0);
+  sim.step(1.0);
+  EXPECT_GT(cv::countNonZero(sim.renderFrame().depth_m), 0);
+  EXPECT_NEAR(sim.groundTruthBasePose().translation().x(), 2.3, 1e-6);
+}
+
 TEST(ScenarioTest, EffectiveScenarioRoundTrips) {
   TempDir tmp;
   const Scenario a = loadScenario(test::configDir() + "/scenarios/pedestrians.yaml");

@@ -16,6 +16,10 @@
 //  - odometry integrates the mean wheel distance along the gyro (or encoder)
 //    heading; a reading is latched every 1 / odometry.rate_hz.
 // Pedestrians press the bumper on contact (radius 0.25 m) but do not block.
+// Base faults (scenario.h BaseFault) change the motion and the sensors within
+// their windows: stuck (no motion, the wheels turn at the commanded speed),
+// slip (the wheels report factor x the motion), lift (the base carried along a
+// smooth path, wheels stopped, commands ignored), a gyro bias step, a bump.
 // Random numbers: counter-based hash of (seed, tick, k), so runs are reproducible.
 //
 // Threading: not thread-safe; single owner.
@@ -47,6 +51,7 @@ class Robot {
   struct Config {
     RobotConfig robot;
     OdometryConfig odometry;
+    std::vector<BaseFault> faults;
     std::uint64_t seed = 1;
   };
 
@@ -71,6 +76,10 @@ class Robot {
   double w() const { return w_; }
   bool bumper() const { return bumper_; }
   double gyroBias() const { return bias_; }
+  /// The base faults active at timeS() (kGyroBiasStep once started).
+  std::vector<BaseFault::Type> activeFaults() const;
+  /// True while a lift fault that covers the camera is active.
+  bool cameraCovered() const;
 
   /// The latest latched odometry reading (odom frame = start pose).
   const OdometryReading& odometry() const { return reading_; }
@@ -90,6 +99,13 @@ class Robot {
   };
   double gaussian(int k) const;
   void latchOdometry();
+  /// The active fault of `type` at t (nullptr if none).
+  const BaseFault* fault(BaseFault::Type type, double t) const;
+  /// Moves the base along a lift's carry for this tick; returns the true turn.
+  double carry(const BaseFault& lift);
+  /// Encoders and gyro for one tick: the wheels turned by (ds, dyaw_wheels),
+  /// the base by dyaw_true; integrates the odometry and latches it when due.
+  void sense(double ds, double dyaw_wheels, double dyaw_true);
 
   Config config_;
   double dt_;
@@ -105,6 +121,9 @@ class Robot {
   double dist_since_latch_ = 0.0, yaw_since_latch_ = 0.0;
   long odom_samples_ = 0;
   OdometryReading reading_;
+  // The lift in progress: the base pose where it started.
+  const BaseFault* lift_ = nullptr;
+  double lift_x_ = 0.0, lift_y_ = 0.0, lift_yaw_ = 0.0;
 };
 
 }  // namespace sim

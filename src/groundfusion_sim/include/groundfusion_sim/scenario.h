@@ -131,6 +131,36 @@ struct DropConfig {
   std::vector<DropRun> runs;
 };
 
+/// A fault of the base over a time window (scenario key `base_faults`):
+///  kStuck     the base is held (a chair leg, a carpet edge): it neither moves
+///             nor turns, while its wheels keep turning at the commanded speed;
+///             the gyro sees no turn.
+///  kSlip      the wheels turn `factor` times the distance and turn the base
+///             actually makes (the gyro sees the true turn).
+///  kLift      the base is lifted and carried: its true pose moves by
+///             (dx_m, dy_m, dyaw) in its own start-of-lift frame, smoothly
+///             over the window; the wheels stop (the Kobuki cuts its motors on
+///             a wheel drop) and the commands are ignored; the gyro sees the
+///             carry's turn; with cover_camera the images are covered (depth
+///             0, colour dark) for the whole window.
+///  kGyroBiasStep  from start_s on, the gyro's bias changes by bias_radps.
+///  kBump      over the window the gyro reads rate_radps more (a knock).
+struct BaseFault {
+  enum class Type { kStuck, kSlip, kLift, kGyroBiasStep, kBump };
+  Type type = Type::kStuck;
+  double start_s = 0.0;
+  double duration_s = 1.0;   // not read by kGyroBiasStep (it lasts)
+  double factor = 1.5;       // kSlip: wheel distance / true distance
+  double dx_m = 0.0, dy_m = 0.0, dyaw_rad = 0.0;  // kLift: the carry
+  bool cover_camera = true;  // kLift
+  double bias_radps = 0.0;   // kGyroBiasStep
+  double rate_radps = 0.0;   // kBump
+  bool activeAt(double t_s) const {
+    return t_s >= start_s && (type == Type::kGyroBiasStep || t_s < start_s + duration_s);
+  }
+};
+const char* toString(BaseFault::Type type);
+
 struct Scenario {
   std::string name;
   std::string description;
@@ -150,6 +180,7 @@ struct Scenario {
   bool world_pedestrians = true;        // false: the world's pedestrians are removed
   std::vector<Pedestrian> pedestrians;  // added to the world's
   std::vector<std::string> difficulties;  // tags, e.g. "frame_drops", "pedestrians"
+  std::vector<BaseFault> base_faults;     // in time order
 };
 
 /// Parses and validates a scenario. The `world:` entry is resolved, in order,
