@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -210,6 +211,104 @@ TEST_F(SlamSystemTest, AdaptiveTakesOnlyTheWeakDirectionsFromOdometryOnABlankWal
   EXPECT_GE(degenerate_whole, 25);
   EXPECT_GT(std::abs(err_whole), 0.006);  // ~3 % of 0.29 m from the odometry
   EXPECT_LT(std::abs(err_directions), 0.002);
+}
+
+// A base held in place while its wheels keep turning (a chair leg, a carpet
+// edge): the odometry reports 0.2 m/s, the camera stands still, the images are
+// healthy. The paper's weight follows the disagreement and pushes the camera
+// forward with the wheels; the source monitor convicts the odometry from the
+// images within a few frames, names the fault and tracks visually until the
+// two agree again.
+TEST_F(SlamSystemTest, AStuckBaseIsNamedAndItsSpinningWheelsDoNotMoveTheCamera) {
+  auto run = [&](bool monitor, std::vector<std::string>* events, int* stuck_frames) {
+    SlamSystemConfig config = systemConfig(FusionMode::kAdaptive);
+    config.sources.enabled = monitor;
+    SlamSystem s(config, extrinsic());
+    // The base drives 0.5 s, is held 1.5 s (its wheels spinning), drives on.
+    auto truth_x = [](double t) { return 0.2 * (std::min(t, 0.5) + std::max(0.0, t - 2.0)); };
+    auto wheels_x = [](double t) { return 0.2 * t; };
+    auto camera = [&](double t) {
+      return extrinsic().inverse() * SE3::fromXYYaw(truth_x(t), 0.0, 0.0) * extrinsic();
+    };
+    double next_t = 0.0, worst = 0.0;
+    *stuck_frames = 0;
+    for (int i = 0; i < 75; ++i) {
+      const double t = i / 30.0;
+      while (next_t <= t + 0.03 + 1e-9) {
+        OdometrySample o;
+        o.t = next_t;
+        o.x = wheels_x(next_t);
+        s.addOdometry(o);
+        next_t += 0.02;
+      }
+      const SlamFrameResult r =
+          s.processFrame(room_.render(smallCamera(), camera(t), t, 0.001, 0.0015, 100 + i));
+      EXPECT_EQ(r.state, TrackingState::kTracking) << i << ": " << r.front_end.message;
+      events->insert(events->end(), r.events.begin(), r.events.end());
+      if (r.faults & kFaultStuck) ++(*stuck_frames);
+      worst = std::max(worst, (camera(t).inverse() * r.T_W_C).translation().norm());
+    }
+    return worst;
+  };
+  std::vector<std::string> events, paper_events;
+  int stuck = 0, paper_stuck = 0;
+  const double err = run(true, &events, &stuck);
+  const double err_paper = run(false, &paper_events, &paper_stuck);
+  std::printf("largest camera error while the base is held: monitored %.2f mm (%d frames stuck), the "
+              "paper's rule %.2f mm\n", err * 1e3, stuck, err_paper * 1e3);
+  EXPECT_GT(err_paper, 0.03);  // the wheels pushed the camera
+  // At most the push of the frames before the conviction (a_max of one
+  // frame's 6.7 mm of wheel motion each); then vision pulls the pose back.
+  EXPECT_LT(err, 0.008);
+  EXPECT_GE(stuck, 35);        // of the 45 held frames
+  EXPECT_EQ(paper_stuck, 0);
+  auto has = [&](const std::string& text) {
+    return std::any_of(events.begin(), events.end(), [&](const std::string& e) { return e.find(text) != e.npos; });
+  };
+  EXPECT_TRUE(has("fault stuck started at 0.5"));
+  EXPECT_TRUE(has("fault stuck ended at 2."));
+}
+
+// A base lifted and put down elsewhere with the camera covered meanwhile: the
+// lift is named, tracking is lost, and nothing is fused at a guessed pose (the
+// map's surfels stay as they were) until vision re-acquires the map.
+TEST_F(SlamSystemTest, ALiftedBaseIsNamedAndTheMapIsNotExtendedAtAGuess) {
+  SlamSystem s(systemConfig(FusionMode::kAdaptive), extrinsic());
+  auto camera_at = [&](double x) { return extrinsic().inverse() * SE3::fromXYYaw(x, 0.0, 0.0) * extrinsic(); };
+  auto odometry = [&](double t) {
+    OdometrySample o;
+    o.t = t;
+    o.x = std::min(t, 0.5) * 0.2;  // the wheels stop at the lift (0.5 s)
+    return o;
+  };
+  double next_t = 0.0;
+  auto feed = [&](double t) {
+    for (; next_t <= t + 0.03 + 1e-9; next_t += 0.02) s.addOdometry(odometry(next_t));
+  };
+  SlamFrameResult r;
+  for (int i = 0; i < 15; ++i) {
+    feed(i / 30.0);
+    r = s.processFrame(room_.render(smallCamera(), camera_at(0.2 * i / 30.0), i / 30.0, 0.001, 0.0015, 200 + i));
+  }
+  const size_t surfels = s.map().stats().active + s.map().stats().inactive;
+  bool named = false;
+  for (int i = 15; i < 40; ++i) {  // covered: no depth, the wheels still
+    feed(i / 30.0);
+    RgbdFrame covered = room_.render(smallCamera(), camera_at(0.1), i / 30.0);
+    covered.depth.setTo(0.0f);
+    r = s.processFrame(covered);
+    named |= (r.faults & kFaultLifted) != 0;
+  }
+  EXPECT_TRUE(named);
+  EXPECT_EQ(r.state, TrackingState::kLost);
+  // Put down 0.6 m on: too far for tracking to re-acquire from the last pose.
+  for (int i = 40; i < 60; ++i) {
+    feed(i / 30.0);
+    r = s.processFrame(room_.render(smallCamera(), camera_at(0.7), i / 30.0, 0.001, 0.0015, 300 + i));
+    EXPECT_TRUE(r.faults & kFaultLifted) << i;
+    EXPECT_FALSE(r.fused) << i;
+  }
+  EXPECT_EQ(s.map().stats().active + s.map().stats().inactive, surfels);
 }
 
 TEST_F(SlamSystemTest, AdaptiveWeightFallsAfterDroppedFrames) {

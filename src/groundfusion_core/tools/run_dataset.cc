@@ -138,7 +138,8 @@ std::string csvHeader() {
          "iterations_l2,total_iterations,converged,fused,created,removed_outliers,"
          "removed_free_space,moved_inactive,surfels_active,surfels_inactive,surfels_stable,"
          "memory_mb,state,odometry_used,fusion_weight,fusion_distance,fusion_degenerate_iterations,"
-         "planar,planar_correction_m,planar_correction_rad,floor_found,fusion_interval_periods\n";
+         "planar,planar_correction_m,planar_correction_rad,floor_found,fusion_interval_periods,"
+         "faults,odometry_distrusted,source_z,source_pixels,source_effect\n";
 }
 
 std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
@@ -151,7 +152,7 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f,%s,%d,%.2f,%d,%.4f\n",
       i, t, pipeline_ran ? toString(r.status) : toString(m.status),
       r.tracked ? toString(r.tracking.status) : "first", r.times.preprocess_ms, r.times.tracking_ms,
       r.times.fusion_ms, r.times.prediction_ms, r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio,
@@ -163,7 +164,9 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
       m.processed() ? toString(sr.state) : "-", sr.odometry_used ? 1 : 0, sr.fusion.weight,
       sr.fusion.distance, sr.fusion.degenerate_iterations, sr.fusion.planar ? 1 : 0,
       sr.fusion.planar_correction_m, sr.fusion.planar_correction_rad, sr.floor_found ? 1 : 0,
-      sr.fusion.interval_periods);
+      sr.fusion.interval_periods, sr.faults ? faultsToString(sr.faults).c_str() : "-",
+      sr.odometry_distrusted ? 1 : 0, sr.source_evidence.z, sr.source_evidence.pixels,
+      sr.source_evidence.mean_b - sr.source_evidence.mean_a);
   return buf;
 }
 
@@ -278,6 +281,10 @@ void summarise(const Options& o, const Mapper& mapper, size_t n, const RunTimes&
                 "%d frames without odometry, %d odometry events\n",
                 o.mode.c_str(), ss.failures, ss.recoveries, ss.frames_lost, ss.frames_fused_at_odometry,
                 ss.odometry_unavailable, ss.odometry_events);
+    if (ss.source_faults > 0) {
+      std::printf("source faults: %d (wheel slip, stuck, lifted), %d frames tracked without the odometry\n",
+                  ss.source_faults, ss.frames_odometry_distrusted);
+    }
     if (sys->fusionConfig().planar_weight > 0.0 && sys->fusionConfig().mode != FusionMode::kVisual) {
       const FloorNormalEstimator& fl = sys->floorNormal();
       const Eigen::Vector3d nf = fl.normal();

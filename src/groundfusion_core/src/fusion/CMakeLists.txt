@@ -1,5 +1,6 @@
-gf_add_library(groundfusion_fusion fusion_config.cc odometry_fusion.cc planar_motion.cc)
-target_link_libraries(groundfusion_fusion PUBLIC groundfusion_geometry groundfusion_tracking
+gf_add_library(groundfusion_fusion fusion_config.cc odometry_fusion.cc planar_motion.cc source_monitor.cc)
+target_link_libraries(groundfusion_fusion PUBLIC groundfusion_geometry groundfusion_camera groundfusion_tracking
   groundfusion_config)
 gf_add_gtest(odometry_fusion_test ${PROJECT_SOURCE_DIR}/test/odometry_fusion_test.cc groundfusion_fusion)
 gf_add_gtest(planar_motion_test ${PROJECT_SOURCE_DIR}/test/planar_motion_test.cc groundfusion_fusion)
+gf_add_gtest(source_monitor_test ${PROJECT_SOURCE_DIR}/test/source_monitor_test.cc groundfusion_fusion)

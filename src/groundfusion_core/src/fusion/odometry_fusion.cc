@@ -263,6 +263,8 @@ SE3 OdometryFusionHook::afterUpdate(const TrackingIteration& it, const SE3& T_R_
     return applyPlanar(T_R_C_vis);
   }
   const double d = frobeniusDistance(T_R_C_vis, T_odo_);
+  record_.has_visual = true;
+  record_.T_R_C_visual = T_R_C_vis;
   EigenAnalysis ea;
   if (config_.mode == FusionMode::kAdaptive && config_.weak_weight > 0.0) {
     ea = analyseSystem(it.H, config_.weak_eigenvalue_ratio);

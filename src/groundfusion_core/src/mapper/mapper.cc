@@ -306,6 +306,11 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
   if (r.front_end.rejected()) {
     result.slam = r;
     reject(r.front_end.message, &result);
+    // What the system noticed meanwhile (a blind camera: a lift starts); the
+    // rejection itself is told by reject().
+    for (const std::string& e : r.events) {
+      if (e.rfind("frame rejected", 0) != 0) result.events.push_back(event(MapperEvent::Level::kWarning, e));
+    }
     return result;
   }
   result.status = MapperFrameStatus::kProcessed;
@@ -368,6 +373,8 @@ void Mapper::addSummary(JsonObject* json) const {
       .add("frames_fused_at_odometry", st.frames_fused_at_odometry)
       .add("frames_without_odometry", st.odometry_unavailable)
       .add("odometry_events", st.odometry_events)
+      .add("frames_odometry_distrusted", st.frames_odometry_distrusted)
+      .add("source_faults", st.source_faults)
       .add("floor_fits", st.floor_fits)
       .add("surfels_active", static_cast<unsigned long>(ms.active))
       .add("surfels_inactive", static_cast<unsigned long>(ms.inactive))

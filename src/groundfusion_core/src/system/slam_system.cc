@@ -25,6 +25,7 @@ void SlamSystemConfig::validate() const {
   front_end.validate();
   fusion.validate();
   odometry.validate();
+  sources.validate();
   if (recover_after_frames < 1) {
     throw std::invalid_argument("SlamSystemConfig: recover_after_frames must be >= 1, got " +
                                 std::to_string(recover_after_frames));
@@ -44,7 +45,8 @@ SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)
       odometry_(config.odometry),
       camera_odometry_(T_B_C),
       hook_(config.fusion),
-      floor_(config.fusion.planar_min_frames) {
+      floor_(config.fusion.planar_min_frames),
+      monitor_(config.sources) {
   config_.validate();
   front_end_ = std::make_unique<VisualFrontEnd>(config_.front_end);
 }
@@ -59,6 +61,8 @@ void SlamSystem::reset() {
   good_frames_ = 0;
   stats_ = SlamSystemStats();
   trajectory_.clear();
+  monitor_.reset();
+  has_previous_ = false;
 }
 
 void SlamSystem::setFusionConfig(const FusionConfig& fusion) {
@@ -105,11 +109,24 @@ bool SlamSystem::odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_o
 
 // 1. The odometry motion since the reference frame: the initial guess and the
 // fusion target. False (and the reason in out) when there is none.
-bool SlamSystem::setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SlamFrameResult* out) {
+bool SlamSystem::setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, bool* odometry_known,
+                                   SlamFrameResult* out) {
   SE3 T_odo_base;
   bool have_odo = false;
+  *odometry_known = false;
   if (hook_.config().mode != FusionMode::kVisual && !first) {
     have_odo = odometryMotion(reference_time_s_, frame.timestamp_s, T_odo, &T_odo_base, &out->odometry_message);
+    *odometry_known = have_odo;
+    if (have_odo && monitor_.odometryDistrusted()) {
+      // A fault of the base (its images convicted the odometry): vision alone
+      // until the two agree again.
+      have_odo = false;
+      out->odometry_distrusted = true;
+      ++stats_.frames_odometry_distrusted;
+      hook_.clearOdometryMotion();
+      hook_.resetRecord();
+      return false;
+    }
     if (!have_odo) {
       out->odometry_message += "; tracking visually";
       out->events.push_back(out->odometry_message);
@@ -161,10 +178,12 @@ bool SlamSystem::updatePlanarConstraint(const RgbdFrame& frame, bool first, Slam
 FrontEndProcessOptions SlamSystem::processOptions(bool first, bool have_odo, bool update_map) const {
   VisualFrontEnd::ProcessOptions options;
   options.track = !(hook_.config().mode == FusionMode::kOdometry && have_odo);
-  options.fuse = update_map && (first || state_ == TrackingState::kTracking);
+  options.fuse = update_map && (first || state_ == TrackingState::kTracking) && !monitor_.poseUncertain();
   options.render = update_map;
   const bool lost = state_ == TrackingState::kLost || state_ == TrackingState::kRecovering;
-  if (lost && have_odo && update_map) {
+  // After a lift the pose is a guess until vision re-acquires the map: nothing
+  // is fused at it.
+  if (lost && have_odo && update_map && !monitor_.poseUncertain()) {
     options.fuse_failed_below_coverage = config_.extend_below_coverage;
     options.fuse_failed_confidence = static_cast<float>(config_.extend_confidence);
   }
@@ -172,8 +191,13 @@ FrontEndProcessOptions SlamSystem::processOptions(bool first, bool have_odo, boo
 }
 
 // 3. Failure and recovery: the state machine of the file comment.
+bool SlamSystem::visionOk(const VisualFrameResult& fr) const {
+  return fr.ok() && (!monitor_.poseUncertain() ||
+                     fr.tracking.health.icp_inlier_ratio >= config_.sources.reacquire_inlier_ratio);
+}
+
 void SlamSystem::updateTrackingState(const VisualFrameResult& fr, bool first, bool have_odo, SlamFrameResult* out) {
-  const bool vision_ok = fr.ok();
+  const bool vision_ok = visionOk(fr);
   if (vision_ok) ++stats_.frames_tracked_ok;
   if (first) return;
   switch (state_) {
@@ -206,13 +230,95 @@ void SlamSystem::updateTrackingState(const VisualFrameResult& fr, bool first, bo
   }
 }
 
+// 5. Which source is wrong: vision's motion since the previous frame against
+// the odometry's, on the two depth images (adaptive mode), and the camera
+// blind while the wheels stand still (every mode).
+void SlamSystem::updateSources(const RgbdFrame& frame, const VisualFrameResult& fr, const SourceInputs& in,
+                               SlamFrameResult* out) {
+  SourceObservation obs;
+  obs.t_s = frame.timestamp_s;
+  obs.vision_ok = visionOk(fr) && fr.tracked;
+  obs.tracking = state_ == TrackingState::kTracking;
+  obs.vision_degenerate = fr.tracking.health.weak_axes_mask != 0;
+  obs.inlier_ratio = fr.tracking.health.icp_inlier_ratio;
+  obs.valid_fraction = validDepthFraction(frame.depth, config_.sources.pixel_stride);
+  const SE3 T_W_vis = out->fusion.has_visual ? in.T_W_R * out->fusion.T_R_C_visual : fr.T_W_C;
+  if (has_previous_ && hook_.config().mode != FusionMode::kVisual) {
+    // The motions since the previous frame (what each source says the base did).
+    SE3 T_odo_cam, T_odo_base;
+    std::string why;
+    obs.has_odometry = odometryMotion(previous_time_s_, frame.timestamp_s, &T_odo_cam, &T_odo_base, &why);
+    obs.odometry_motion = T_odo_base;
+    obs.interval_s = frame.timestamp_s - previous_time_s_;
+    if (obs.vision_ok && previous_visual_valid_ && hook_.config().mode == FusionMode::kAdaptive) {
+      const SE3& T_B_C = camera_odometry_.cameraToBase();
+      obs.has_visual_motion = true;
+      obs.visual_motion = T_B_C * (previous_visual_pose_.inverse() * T_W_vis) * T_B_C.inverse();
+      // The evidence: both poses of this frame against the map's reference.
+      if (obs.has_odometry && in.odometry_known && !in.reference_depth.empty() &&
+          monitor_.disagree(obs.visual_motion, obs.odometry_motion)) {
+        obs.evidence = compareMotions(in.reference_depth, frame.depth, config_.front_end.camera,
+                                      in.T_W_R.inverse() * T_W_vis, in.T_odo, config_.sources);
+      }
+    }
+  }
+  const unsigned before = monitor_.faults();
+  const SourceVerdict v = monitor_.update(obs);
+  for (unsigned bit : {kFaultWheelSlip, kFaultStuck, kFaultLifted}) {
+    if ((v.faults & bit) && !(before & bit)) ++stats_.source_faults;
+  }
+  out->faults = v.faults;
+  out->source_evidence = obs.evidence;
+  out->events.insert(out->events.end(), v.events.begin(), v.events.end());
+  has_previous_ = true;
+  previous_time_s_ = frame.timestamp_s;
+  previous_visual_pose_ = obs.vision_ok ? T_W_vis : fr.T_W_C;
+  previous_visual_valid_ = true;
+}
+
+// A frame without depth enough to track (a covered lens, a blackout): the
+// monitor's lift test sees it with the odometry since the previous frame.
+void SlamSystem::noteBlindFrame(const RgbdFrame& frame, SlamFrameResult* out) {
+  SourceObservation obs;
+  obs.t_s = frame.timestamp_s;
+  obs.tracking = state_ == TrackingState::kTracking;
+  obs.valid_fraction = validDepthFraction(frame.depth, config_.sources.pixel_stride);
+  if (has_previous_ && hook_.config().mode != FusionMode::kVisual) {
+    SE3 T_odo_cam;
+    std::string why;
+    obs.has_odometry = odometryMotion(previous_time_s_, frame.timestamp_s, &T_odo_cam, &obs.odometry_motion, &why);
+    obs.interval_s = frame.timestamp_s - previous_time_s_;
+  }
+  const bool was_lifted = monitor_.poseUncertain();
+  const SourceVerdict v = monitor_.update(obs);
+  out->faults = v.faults;
+  out->events.insert(out->events.end(), v.events.begin(), v.events.end());
+  if (monitor_.poseUncertain() && !was_lifted && state_ == TrackingState::kTracking) {
+    // Tracking is lost: the map is re-acquired by vision, not assumed.
+    state_ = TrackingState::kLost;
+    good_frames_ = 0;
+    ++stats_.failures;
+    ++stats_.source_faults;
+    out->events.push_back("tracking lost: the base was lifted; the pose is uncertain until vision re-acquires the map");
+  }
+  has_previous_ = true;
+  previous_time_s_ = frame.timestamp_s;
+  previous_visual_valid_ = false;  // no visual pose at this time
+}
+
 SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
   SlamFrameResult out;
   const FusionMode mode = hook_.config().mode;
   const bool first = state_ == TrackingState::kInitializing;
   if (first) update_map = true;
-  SE3 T_odo;
-  const bool have_odo = setOdometryTarget(frame, first, &T_odo, &out);
+  SourceInputs sources;
+  sources.T_W_R = reference_pose_;  // what the hook's visual estimate is relative to
+  if (!first && mode == FusionMode::kAdaptive && config_.sources.enabled) {
+    // The prediction is re-rendered in place by process(): its depth is kept.
+    sources.reference_depth = front_end_->lastPrediction().depth.clone();
+  }
+  SE3& T_odo = sources.T_odo;
+  const bool have_odo = setOdometryTarget(frame, first, &T_odo, &sources.odometry_known, &out);
   const bool planar = updatePlanarConstraint(frame, first, &out);
 
   SE3 guess = have_odo ? reference_pose_ * T_odo : front_end_->lastPose();
@@ -228,6 +334,7 @@ SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map
                                       processOptions(first, have_odo, update_map));
   out.fusion = hook_.record();
   if (fr.rejected()) {
+    if (fr.status == FrameStatus::kInvalidDepth && !first) noteBlindFrame(frame, &out);
     ++stats_.frames_rejected;
     out.front_end = fr;
     out.state = state_;
@@ -251,14 +358,15 @@ SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map
   }
   updateTrackingState(fr, first, have_odo, &out);
   if (state_ != TrackingState::kTracking) ++stats_.frames_lost;
-  if (!have_odo && mode != FusionMode::kVisual && !first) ++stats_.odometry_unavailable;
+  if (!have_odo && !out.odometry_distrusted && mode != FusionMode::kVisual && !first) ++stats_.odometry_unavailable;
+  updateSources(frame, fr, sources, &out);
 
   out.fused = fr.fusion.measurements > 0 || fr.fusion.created > 0;
   out.T_W_C = fr.T_W_C;
   // While vision is unreliable, re-render the map at the carried pose so the
   // next frame is tracked from there (the front end keeps the last good
   // reference otherwise).
-  const bool vision_ok = fr.ok();
+  const bool vision_ok = visionOk(fr);
   if (!vision_ok && !first && !fr.fused_at_guess) front_end_->renderReference(out.T_W_C);
   if (update_map || !vision_ok) {
     reference_pose_ = out.T_W_C;  // the front end's prediction is rendered there

@@ -1,4 +1,4 @@
-// config/fusion.yaml: the fusion, odometry and recovery blocks, each read by
+// config/fusion.yaml: the fusion, odometry, recovery and sources blocks, each read by
 // its component's reader, and the file-level loadFusionConfig().
 #include "groundfusion_core/config/config_reader.h"
 #include "groundfusion_core/system/slam_system.h"
@@ -26,6 +26,8 @@ void readSlamSystemConfig(ConfigReader& r, SlamSystemConfig* c) {
   readOdometryBufferConfig(odometry, &c->odometry);
   ConfigReader recovery = r.section("recovery");
   readRecoveryConfig(recovery, c);
+  ConfigReader sources = r.section("sources");
+  readSourceMonitorConfig(sources, &c->sources);
 }
 
 void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {

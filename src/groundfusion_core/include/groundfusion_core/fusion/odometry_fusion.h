@@ -184,6 +184,10 @@ struct FusionRecord {
   bool planar = false;            // the planar constraint was applied
   double planar_correction_m = 0.0;    // last iteration: distance from the manifold (before
   double planar_correction_rad = 0.0;  // the hard constraint's projection), translation and angle
+  // The visual estimate T_R_C of the last iteration, before the blend (the
+  // source monitor's view of what vision alone says); fused modes but tight.
+  bool has_visual = false;
+  SE3 T_R_C_visual;
 };
 
 /// The TrackingHook that applies FusionConfig inside the tracker's loop.

@@ -26,6 +26,13 @@
 //     once planar_min_frames fits agree, their mean normal defines the
 //     manifold the tracked poses are constrained to (planar_motion.h), from
 //     then on also in frames without floor or odometry.
+//  5. sources (adaptive mode, fusion/source_monitor.h): the visual and the
+//     odometry motion since the previous frame are compared on its depth
+//     image; a frame whose images convict the odometry (wheel slip, a base
+//     held while its wheels turn, a base carried) starts a fault during which
+//     the odometry is not fused; a camera blind while the wheels stand still
+//     is a lift, after which the map is not extended at a guessed pose until
+//     vision re-acquires it. The faults are in the result (faults, events).
 // Units: metres, radians, seconds. Threading: not thread-safe; one caller.
 #pragma once
 
@@ -34,6 +41,7 @@
 #include <vector>
 
 #include "groundfusion_core/fusion/odometry_fusion.h"
+#include "groundfusion_core/fusion/source_monitor.h"
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_core/odometry/odometry_buffer.h"
@@ -56,6 +64,8 @@ struct SlamSystemConfig {
   /// need 1 / this as many observations to become stable, and unstable ones
   /// that nothing confirms are removed by the map's unstable timeout.
   double extend_confidence = 0.25;
+  /// Which source is wrong (the `sources:` block of fusion.yaml); adaptive mode.
+  SourceMonitorConfig sources;
   /// Validates every part; throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -71,7 +81,8 @@ class ConfigReader;
 /// `reader` onto *config (absent keys keep its values).
 void readRecoveryConfig(ConfigReader& reader, SlamSystemConfig* config);
 /// Reads the sections of config/fusion.yaml (fusion, odometry, recovery) from
-/// the file's top-level `reader` onto *config; unknown keys are reported by
+/// the file's top-level `reader` onto *config (fusion, odometry, recovery,
+/// sources); unknown keys are reported by
 /// reader.finish().
 void readSlamSystemConfig(ConfigReader& reader, SlamSystemConfig* config);
 
@@ -93,7 +104,10 @@ struct SlamFrameResult {
   SE3 T_W_C_odometry;            // the odometry-only camera pose (if odometry_used)
   FusionRecord fusion;           // weight a, disagreement d, planar correction
   bool floor_found = false;      // the planar constraint found the floor in this frame
-  std::vector<std::string> events;  // failures, recoveries, odometry problems
+  unsigned faults = 0;           // SourceFault bits active after this frame (faultsToString)
+  bool odometry_distrusted = false;  // the odometry was not fused: a fault of the base (faults)
+  MotionEvidence source_evidence;    // vision's motion (a) against the odometry's (b), when compared
+  std::vector<std::string> events;  // failures, recoveries, odometry problems, fault starts / ends
 };
 
 struct SlamSystemStats {
@@ -109,6 +123,8 @@ struct SlamSystemStats {
   int floor_fits = 0;        // frames whose floor went into the planar constraint's normal
   int floor_refused = 0;     // floor fits far from the mean normal (a ramp, a low table)
   int frames_fused_at_odometry = 0;  // lost frames fused at the carried pose (extend_below_coverage)
+  int frames_odometry_distrusted = 0;  // frames tracked visually during a fault of the base
+  int source_faults = 0;     // wheel_slip, stuck and lifted faults started
 };
 
 class SlamSystem {
@@ -142,15 +158,31 @@ class SlamSystem {
   const SE3& extrinsic() const { return camera_odometry_.cameraToBase(); }
   /// The odometry received so far (addOdometry).
   const OdometryBuffer& odometry() const { return odometry_; }
+  const SourceMonitor& sources() const { return monitor_; }
 
  private:
   bool odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_odo_base,
                       std::string* why) const;
   // The steps of processFrame (see the file comment).
-  bool setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, SlamFrameResult* out);
+  // *odometry_known: the motion is known even when it is not used (distrusted).
+  bool setOdometryTarget(const RgbdFrame& frame, bool first, SE3* T_odo, bool* odometry_known,
+                         SlamFrameResult* out);
   bool updatePlanarConstraint(const RgbdFrame& frame, bool first, SlamFrameResult* out);
   FrontEndProcessOptions processOptions(bool first, bool have_odo, bool update_map) const;
   void updateTrackingState(const VisualFrameResult& fr, bool first, bool have_odo, SlamFrameResult* out);
+  // What the frame was tracked against and the odometry said, for updateSources.
+  struct SourceInputs {
+    SE3 T_W_R;             // the reference pose
+    cv::Mat reference_depth;  // the map's prediction there (empty: none)
+    bool odometry_known = false;  // the odometry motion since the reference (even if distrusted)
+    SE3 T_odo;             // camera motion reference -> frame
+  };
+  void updateSources(const RgbdFrame& frame, const VisualFrameResult& fr, const SourceInputs& in,
+                     SlamFrameResult* out);
+  void noteBlindFrame(const RgbdFrame& frame, SlamFrameResult* out);
+  // The frame was tracked well enough to count (after a lift: with
+  // sources.reacquire_inlier_ratio of its pixels in agreement).
+  bool visionOk(const VisualFrameResult& fr) const;
 
   SlamSystemConfig config_;
   std::unique_ptr<VisualFrontEnd> front_end_;
@@ -165,6 +197,12 @@ class SlamSystem {
   SE3 reference_pose_;             // T_W_R
   SlamSystemStats stats_;
   std::vector<StampedPose> trajectory_;
+  SourceMonitor monitor_;
+  // The previous processed frame, for the source monitor's comparison.
+  bool has_previous_ = false;
+  double previous_time_s_ = 0.0;
+  SE3 previous_visual_pose_;  // T_W_C of vision's own estimate (the reported pose if none)
+  bool previous_visual_valid_ = false;  // false after a blind frame
 };
 
 }  // namespace groundfusion
