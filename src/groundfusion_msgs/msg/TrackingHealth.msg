@@ -11,6 +11,8 @@ float64 icp_rmse_m               # RMS point-to-plane residual of the ICP inlier
 bool odometry_used               # the odometry gave the initial guess / fusion target
 bool fused                       # the frame went into the map
 string problem                   # why the frame was skipped ("" when processed; map unchanged)
+string faults                    # active source faults, '+'-joined: wheel_slip stuck lifted visual_degenerate visual_lost ("" none)
+bool odometry_distrusted         # the odometry was not fused (a fault of the base; vision alone)
 float64 processing_time_s        # pipeline time of this frame
 float64 latency_s                # image stamp -> pose published (ROS time)
 float64 arrival_delay_s          # of latency_s: image stamp -> synchronised frame received (ROS time)

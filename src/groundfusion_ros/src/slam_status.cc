@@ -17,6 +17,10 @@ groundfusion_msgs::TrackingHealth healthMessage(const gf::Mapper& mapper, const 
   const gf::SlamSystem* system = mapper.system();
   h.state = system ? gf::toString(system->state()) : "initializing";
   h.problem = problem;
+  if (system) {
+    h.faults = gf::faultsToString(system->sources().faults());
+    h.odometry_distrusted = system->sources().odometryDistrusted();
+  }
   if (problem.empty()) {
     const gf::TrackingHealth& th = s.last.front_end.tracking.health;
     h.weight = s.last.fusion.weight;
@@ -70,6 +74,7 @@ visualization_msgs::Marker healthText(const groundfusion_msgs::TrackingHealth& h
                 h.processing_time_s * 1e3, h.frames_in, h.frames_processed, h.frames_track_only, h.frames_dropped,
                 h.frames_rejected);
   m.text = h.problem.empty() ? text : "skipped: " + h.problem;
+  if (!h.faults.empty()) m.text += "\nfault: " + h.faults;
   return m;
 }
 
@@ -92,9 +97,18 @@ diagnostic_msgs::DiagnosticStatus trackingStatus(const std::string& name, const 
     track.level = diagnostic_msgs::DiagnosticStatus::WARN;
     track.message = s.last_problem.empty() ? "waiting for RGB-D input" : s.last_problem;
   } else {
-    const bool ok = system->state() == gf::TrackingState::kTracking;
+    const unsigned faults = system->sources().faults();
+    const bool ok = system->state() == gf::TrackingState::kTracking && faults == 0;
     track.level = ok ? diagnostic_msgs::DiagnosticStatus::OK : diagnostic_msgs::DiagnosticStatus::WARN;
     track.message = gf::toString(system->state());
+    if (faults) track.message += std::string(", fault ") + gf::faultsToString(faults);
+    add(track, "faults", faults ? gf::faultsToString(faults) : "none");
+    for (unsigned bit = 1; bit <= gf::kFaultVisualLost; bit <<= 1) {
+      if (faults & bit) add(track, std::string("fault_") + gf::faultName(bit) + "_since_s", std::to_string(system->sources().since(bit)));
+    }
+    add(track, "odometry_distrusted", system->sources().odometryDistrusted() ? "true" : "false");
+    add(track, "frames_odometry_distrusted", std::to_string(system->stats().frames_odometry_distrusted));
+    add(track, "source_faults", std::to_string(system->stats().source_faults));
     const gf::TrackingHealth& h = s.last.front_end.tracking.health;
     add(track, "state", gf::toString(system->state()));
     add(track, "fusion_weight", std::to_string(s.last.fusion.weight));
