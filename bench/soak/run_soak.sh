@@ -8,7 +8,9 @@
 #   bash bench/soak/run_soak.sh
 # Environment: GF_SOAK_FRAMES (20000), GF_SOAK_WORK (/tmp/groundfusion_soak: the
 # launch log, the CSV, the maps folder), GF_SOAK_RTF (1.0), GF_SOAK_PERIOD_S (60:
-# the logger's sampling period, wall clock).
+# the logger's sampling period, wall clock), GF_SOAK_PREFIX (the nodelet
+# manager's launch-prefix, scripts/run_idle.sh by default: a wrapper script that
+# execs `heaptrack -o FILE scripts/run_idle.sh "$@"` profiles its heap).
 set -eo pipefail
 cd "$(dirname "$0")/../.."
 source scripts/env.sh
@@ -23,6 +25,7 @@ load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 start="$(date -u +%FT%TZ)"
 echo "[soak] $frames frames, master $ROS_MASTER_URI, log $work/launch.log"
 setsid roslaunch -p "$port" --screen bench/soak/soak.launch map_dir:="$work/maps" realtime_factor:="$rtf" \
+  ${GF_SOAK_PREFIX:+manager_prefix:="$GF_SOAK_PREFIX"} \
   >"$work/launch.log" 2>&1 &
 launch_pid=$!
 trap 'kill -INT -- -$launch_pid 2>/dev/null || true; wait $launch_pid 2>/dev/null || true' EXIT
