@@ -56,8 +56,14 @@ import yaml
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DIFFICULT = ["frame_drops", "pedestrians", "empty_hall", "low_texture",
              "corridor_out_of_range", "fast_turns"]
-ALL_SCENARIOS = DIFFICULT + ["office_loop"]
-MODES = ["visual", "odometry", "fixed", "adaptive", "tight", "truth_poses"]
+# Faults of the odometry (issue 30): the base held while its wheels turn, and
+# slipping; the base lifted and carried with the camera covered.
+BASE_FAULTS = ["wheel_slip", "kidnapped"]
+ALL_SCENARIOS = DIFFICULT + ["office_loop"] + BASE_FAULTS
+MODES = ["visual", "odometry", "fixed", "adaptive", "adaptive_paper", "tight", "truth_poses"]
+# The paper's weight alone: run_dataset's adaptive mode with these fusion keys
+# (no floor, no cap, no degenerate directions, no interval) and no source monitor.
+PAPER_FUSION = {"weight_min": 0.0, "weight_max": 1.0, "weak_weight": 0.0, "interval_period_s": 0.0}
 TRUTH = "truth_poses"  # the reference row (see the Definitions): not plotted, in no claim
 LOST_ATE_MAX_M = 0.10
 TABLE_MIN_POINTS = 100  # a table top is measured from at least this many map points
@@ -223,6 +229,18 @@ def truth_dataset(dataset):
     return td
 
 
+def first_lift_frame(dataset):
+    """Frames before the first lift of the dataset's scenario (0: none)."""
+    with open(os.path.join(dataset, "scenario.yaml")) as f:
+        sc = yaml.safe_load(f)
+    lifts = [f["start_s"] for f in sc.get("base_faults") or [] if f.get("type") == "lift"]
+    return int(min(lifts) * sc["camera"]["rate_hz"]) if lifts else 0
+
+
+def lift_named(frames_csv):
+    return any("lifted" in r.get("faults", "") for r in read_frames(frames_csv))
+
+
 def lost_track(r, mode):
     return r["ate_max_m"] > LOST_ATE_MAX_M or (mode == "visual" and r["failures"] > 0)
 
@@ -278,15 +296,26 @@ def plots(out_dir, scenario, seed, dataset, runs, modes):
     ax[1].set_xlabel("time [s]")
     ax[1].set_ylabel("error [cm]")
     ax[1].legend(fontsize=8)
-    for mode in ("adaptive", "tight"):
+    fault_colours = {"wheel_slip": "tab:orange", "stuck": "tab:red", "lifted": "tab:purple",
+                     "visual_degenerate": "tab:grey", "visual_lost": "black"}
+    for mode in ("adaptive", "adaptive_paper", "tight"):
         if mode not in runs:
             continue
         fr = read_frames(os.path.join(runs[mode], "frames.csv"))
         t = [float(r["timestamp"]) for r in fr]
         ax[2].plot(t, [float(r["fusion_weight"]) for r in fr], lw=1, label=f"{mode}: weight a")
         ax[2].plot(t, [float(r["fusion_distance"]) for r in fr], lw=1, label=f"{mode}: d")
+        if mode != "adaptive" or "faults" not in (fr[0] if fr else {}):
+            continue
+        # The fault states of the shipped mode, as bands under the curves.
+        for k, (name, colour) in enumerate(fault_colours.items()):
+            on = [name in r["faults"].split("+") for r in fr]
+            if not any(on):
+                continue
+            ax[2].fill_between(t, 0, 1.0, where=on, color=colour, alpha=0.25, step="mid",
+                               label=f"adaptive: {name}")
     ax[2].set_yscale("symlog", linthresh=1e-3)
-    ax[2].set_title("fusion weight a and distance d")
+    ax[2].set_title("fusion weight a, distance d, fault states")
     ax[2].set_xlabel("time [s]")
     ax[2].legend(fontsize=8)
     fig.tight_layout()
@@ -415,6 +444,43 @@ def write_report(out_dir, results, scenarios, modes, seeds_of, pngs, args):
                           for seed in seeds_of.get(s, [])
                           if (s, seed, "adaptive") in results and (s, seed, "fixed") in results) + ")"
                       for s in (["office_loop"] if "office_loop" in done else []) + diff) + ".")
+    # 4. One rule on every scenario: adaptive no worse than the better of fixed
+    # and visual (odometry where vision loses track), beyond the noise, by ATE
+    # and by the map's error.
+    if all(m in modes for m in ("adaptive", "fixed", "visual")):
+        def worse(s, key, floor):
+            pool = ("fixed", "visual") if not any_lost(s, "visual") else ("fixed", "odometry")
+            best = min((m for m in pool if m in modes), key=lambda m: agg(s, m, key))
+            d = [results[(s, seed, "adaptive")][key] - results[(s, seed, best)][key]
+                 for seed in seeds_of.get(s, []) if (s, seed, "adaptive") in results and (s, seed, best) in results]
+            if not d:
+                return False, best
+            se = statistics.stdev(d) / math.sqrt(len(d)) if len(d) > 1 else 0.0
+            return mean(d) > NOISE_SE * se and mean(d) > floor, best
+        for key, what, floor in (("ate_m", "ATE", 0.0005), ("map_mean_m", "map error", 0.00005)):
+            checked = [(s,) + worse(s, key, floor) for s in scenarios if s in done]
+            bad = [f"{s} (vs {b})" for s, w, b in checked if w]
+            unit = f"{100 * floor:g} cm" if key == "ate_m" else f"{1e3 * floor:g} mm"
+            md.append(f"4{'a' if key == 'ate_m' else 'b'}. One rule, by {what}: `adaptive` is no worse than the "
+                      f"better of `fixed` and `visual` (`odometry` where vision loses track) on any scenario, "
+                      f"beyond {NOISE_SE:g} standard errors and {unit}: **{'holds' if not bad else 'does not hold'}** "
+                      f"({len(checked) - len(bad)} of {len(checked)}; worse on: {', '.join(bad) or 'none'}).")
+    if "wheel_slip" in done and all(m in modes for m in ("adaptive", "visual", "fixed")):
+        a, v, f_ = (agg("wheel_slip", m, "ate_m") for m in ("adaptive", "visual", "fixed"))
+        p_txt = (f", `adaptive_paper` {100 * agg('wheel_slip', 'adaptive_paper', 'ate_m'):.2f} cm"
+                 if "adaptive_paper" in modes else "")
+        md.append(f"5. wheel_slip: `adaptive` ATE within 1.5x of `visual` and below `fixed`: "
+                  f"**{'holds' if a <= 1.5 * v and a < f_ else 'does not hold'}** "
+                  f"(adaptive {100 * a:.2f} cm, visual {100 * v:.2f} cm, fixed {100 * f_:.2f} cm{p_txt}).")
+    lifts = [(k, r) for k, r in results.items() if k[2] == "adaptive" and "map_mean_before_lift_m" in r]
+    if lifts:
+        ok = all(r["map_mean_m"] <= r["map_mean_before_lift_m"] * 1.05 and r["lift_named"] for _, r in lifts)
+        md.append("6. After a lift (kidnapped): no duplicated map, the map-to-surface error of the whole run no "
+                  "worse than that of the run up to the lift (5 % margin), and the state names the lift: "
+                  f"**{'holds' if ok else 'does not hold'}** (" + "; ".join(
+                      f"{k[0]} seed {k[1]}: {1e3 * r['map_mean_before_lift_m']:.2f} mm before, "
+                      f"{1e3 * r['map_mean_m']:.2f} mm after, lift {'named' if r['lift_named'] else 'NOT named'}"
+                      for k, r in lifts) + ").")
     md.append("")
     if pngs:
         md.append("## Plots (first seed of each scenario)\n")
@@ -518,6 +584,12 @@ def main():
     os.makedirs(cfg_dir, exist_ok=True)
     for name in ("tracking.yaml", "fusion.yaml"):
         shutil.copyfile(os.path.join(REPO, "config", name), os.path.join(cfg_dir, name))
+    with open(os.path.join(cfg_dir, "fusion.yaml")) as f:
+        paper = yaml.safe_load(f)
+    paper["fusion"].update(PAPER_FUSION)
+    paper.setdefault("sources", {})["enabled"] = False
+    with open(os.path.join(cfg_dir, "fusion_paper.yaml"), "w") as f:
+        yaml.safe_dump(paper, f)
     simulate = tool(args.devel, "groundfusion_sim", "simulate_dataset")
     run_dataset = tool(args.devel, "groundfusion_core", "run_dataset")
     env_threads = os.environ.setdefault("OMP_NUM_THREADS", "2")
@@ -548,12 +620,13 @@ def main():
                 rd = os.path.join(args.work, "runs", tag, mode)
                 os.makedirs(rd, exist_ok=True)
                 done_marker = os.path.join(rd, ".done")
-                cmd = [run_dataset, ds, rd, "--mode", mode]
+                cmd = [run_dataset, ds, rd, "--mode", "adaptive" if mode == "adaptive_paper" else mode]
                 if mode == TRUTH:
                     cmd = [run_dataset, truth_dataset_path(ds), rd, "--mode", "odometry",
                            "--extrinsic", os.path.join(ds, "extrinsics.yaml") + ":true_T_B_C"]
+                fusion_yaml = "fusion_paper.yaml" if mode == "adaptive_paper" else "fusion.yaml"
                 cmd += ["--config", os.path.join(cfg_dir, "tracking.yaml"),
-                        "--fusion-config", os.path.join(cfg_dir, "fusion.yaml"),
+                        "--fusion-config", os.path.join(cfg_dir, fusion_yaml),
                         "--no-octomap", "--no-grid", "--no-progress"]
                 if args.max_frames:
                     cmd += ["--max-frames", str(args.max_frames)]
@@ -568,6 +641,18 @@ def main():
                         f.write(" ".join(cmd) + "\n")
                 results[(sc, seed, mode)] = evaluate_run(args.devel, ds, rd, tables)
                 r = results[(sc, seed, mode)]
+                lift = first_lift_frame(ds)
+                if mode == "adaptive" and lift:
+                    # The same run up to the lift: the map the lift must not spoil.
+                    rb = rd + "_before_lift"
+                    os.makedirs(rb, exist_ok=True)
+                    if not os.path.exists(os.path.join(rb, ".done")):
+                        run(cmd + ["--max-frames", str(lift)], os.path.join(rb, "run.log"))
+                        with open(os.path.join(rb, ".done"), "w") as f:
+                            f.write("\n")
+                    before = evaluate_run(args.devel, ds, rb, tables)
+                    r["map_mean_before_lift_m"] = before["map_mean_m"]
+                    r["lift_named"] = lift_named(os.path.join(rd, "frames.csv"))
                 log(f"  ATE {100 * r['ate_m']:.2f} cm, failures {r['failures']}, lost "
                     f"{r['lost']}, map mean {1e3 * r['map_mean_m']:.1f} mm")
                 runs[mode] = rd

@@ -6,7 +6,9 @@ errors of the per-seed differences); a partial report; merging two studies,
 and a merge that would count a run twice; the truth_poses reference (its
 odometry from the true base path, its row in no claim); the sweep's variants file
 (bench/study/sweep.py), the extrinsic it passes and its results.json shared by
-sweeps side by side; the yaw-error analysis (bench/study/yaw_error.py) on a
+sweeps side by side; the rule of issue 30 (claims 4-6: adaptive no worse than
+the better of fixed and visual, wheel_slip within 1.5x of visual, the map after a
+lift) and the fault windows (bench/study/fault_windows.py); the yaw-error analysis (bench/study/yaw_error.py) on a
 turn it over-estimates by a known fraction; the live-simulator latency
 report (bench/slam/latency_report.py, run by run_latency.sh). No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
@@ -24,6 +26,7 @@ PKG = 'groundfusion_ros'
 REPO = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', '..'))
 sys.path.insert(0, os.path.join(REPO, 'bench', 'study'))
 sys.path.insert(0, os.path.join(REPO, 'bench', 'slam'))
+import fault_windows  # noqa: E402
 import latency_report  # noqa: E402
 import run_study  # noqa: E402  (bench/study is not a Python package)
 import sweep  # noqa: E402
@@ -101,6 +104,35 @@ class StudyReportTest(unittest.TestCase):
         # The JSON beside it has every run.
         with open(os.path.join(self.tmp, 'fusion_study.json')) as f:
             self.assertEqual(len(json.load(f)), len(results))
+
+    def test_the_rule_of_issue_30_is_checked_on_every_scenario(self):
+        results, seeds_of = self.study({})
+        # wheel_slip: adaptive as good as visual, fixed worse; empty_hall: adaptive worse than fixed by ATE.
+        for seed in (1, 2):
+            results[('wheel_slip', seed, 'adaptive')]['ate_m'] = 0.0006
+            results[('wheel_slip', seed, 'visual')] = result(1.0, ate_cm=0.055)
+            results[('wheel_slip', seed, 'fixed')]['ate_m'] = 0.0018
+            results[('empty_hall', seed, 'adaptive')]['ate_m'] = 0.0051 + 0.0001 * seed
+            results[('empty_hall', seed, 'fixed')]['ate_m'] = 0.0040
+        results[('kidnapped', 1, 'adaptive')].update(map_mean_before_lift_m=0.0041, lift_named=True)
+        text = self.report(results, seeds_of)
+        self.assertIn('does not hold** (8 of 9; worse on: empty_hall (vs fixed))', self.claim_prefix(text, '4a.'))
+        self.assertIn('**holds**', self.claim(text, 5)[0])
+        self.assertIn('adaptive 0.06 cm, visual 0.06 cm, fixed 0.18 cm', self.claim(text, 5)[0])
+        self.assertIn('**holds** (kidnapped seed 1: 4.10 mm before, 4.00 mm after, lift named)', self.claim(text, 6)[0])
+        results[('kidnapped', 1, 'adaptive')]['map_mean_m'] = 0.0060  # the lift spoilt the map
+        self.assertIn('does not hold', self.claim(self.report(results, seeds_of), 6)[0])
+
+    def claim_prefix(self, text, prefix):
+        lines = [l for l in text.splitlines() if l.startswith(prefix)]
+        self.assertTrue(lines, 'no %s in the report' % prefix)
+        return lines[0]
+
+    def test_fault_windows_matches_the_named_states_to_the_injected_faults(self):
+        windows = fault_windows.windows([{'timestamp': str(i / 10), 'faults': f} for i, f in enumerate(
+            ['-', 'stuck', 'stuck', '-', 'wheel_slip+visual_degenerate', '-'])], 'stuck')
+        self.assertEqual(windows, [(0.1, 0.2, 2)])
+        self.assertEqual(fault_windows.windows([{'timestamp': '0', 'faults': '-'}], 'lifted'), [])
 
     def test_a_difference_within_the_seed_noise_is_a_tie(self):
         # office_loop: lower by the mean (-0.25) but the seeds disagree (-0.6, +0.1):
