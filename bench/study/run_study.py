@@ -647,7 +647,8 @@ def main():
                     rb = rd + "_before_lift"
                     os.makedirs(rb, exist_ok=True)
                     if not os.path.exists(os.path.join(rb, ".done")):
-                        run(cmd + ["--max-frames", str(lift)], os.path.join(rb, "run.log"))
+                        before_cmd = [cmd[0], cmd[1], rb] + cmd[3:] + ["--max-frames", str(lift)]
+                        run(before_cmd, os.path.join(rb, "run.log"))
                         with open(os.path.join(rb, ".done"), "w") as f:
                             f.write("\n")
                     before = evaluate_run(args.devel, ds, rb, tables)
