@@ -22,10 +22,15 @@
   <arg name="manager_prefix" default=""/>
 
   <!-- OpenMP threads sleep between parallel regions instead of spinning: the
-       camera driver (or the simulator) needs the same two cores. -->
+       camera driver (or the simulator) needs the same two cores. glibc serves
+       every allocation of 1 MB or more (the map's arrays, the export's copies)
+       from memory of its own, returned to the system when freed; by default it
+       raises that threshold up to 32 MB as large blocks are freed, and the
+       resident memory of a long run then grows with the holes they leave. -->
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
         output="screen" launch-prefix="$(arg manager_prefix)">
     <env name="OMP_WAIT_POLICY" value="passive"/>
+    <env name="MALLOC_MMAP_THRESHOLD_" value="1048576"/>
   </node>
   <node pkg="nodelet" type="nodelet" name="slam" args="load groundfusion_ros/SlamNodelet $(arg manager)"
         output="screen">
