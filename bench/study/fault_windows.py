@@ -5,8 +5,9 @@ For each run (a run_dataset output folder with frames.csv) of a simulated
 dataset (with scenario.yaml), prints the true base-fault windows of the
 scenario, the fault states the run named (each state's windows: start, end,
 frames), and for each true window the delay from its start to the first frame
-that named a matching state. A state named outside every true window is a
-false alarm and is listed as such.
+that named a state of the base (and whether it is the matching one). A state
+named outside every true window is a false alarm; one named inside a window of
+another kind (stuck named wheel_slip) is misnamed.
 
     bench/study/fault_windows.py DATASET RUN_DIR [RUN_DIR ...]
 """
@@ -54,16 +55,23 @@ def main():
             sys.exit(f"fault_windows: {run}/frames.csv has no faults column")
         print(f"  {run}:")
         named = {s: windows(rows, s) for s in BASE_STATES}
+        def inside(a, f):
+            return f["start_s"] - 0.1 <= a <= f["start_s"] + f["duration_s"] + 0.1
+
         for s in BASE_STATES:
             for a, b, n in named[s]:
-                inside = any(f["start_s"] - 0.1 <= a <= f["start_s"] + f["duration_s"] + 0.1 and s in MATCH[f["type"]]
-                             for f in truth)
-                print(f"    {s:10s} {a:7.3f}-{b:7.3f} s, {n:4d} frames" + ("" if inside else "  FALSE ALARM"))
+                hit = [f for f in truth if inside(a, f)]
+                note = ("" if any(s in MATCH[f["type"]] for f in hit) else
+                        f"  MISNAMED (the injected fault is {hit[0]['type']})" if hit else "  FALSE ALARM")
+                print(f"    {s:10s} {a:7.3f}-{b:7.3f} s, {n:4d} frames{note}")
         for f in truth:
-            starts = [a for s in MATCH[f["type"]] for a, _, _ in named[s]
-                      if f["start_s"] - 0.1 <= a <= f["start_s"] + f["duration_s"]]
-            delay = f"named after {1e3 * (min(starts) - f['start_s']):.0f} ms" if starts else "NOT NAMED"
-            print(f"    injected {f['type']} at {f['start_s']:g} s: {delay}")
+            starts = sorted((a, s) for s in BASE_STATES for a, _, _ in named[s] if inside(a, f))
+            if not starts:
+                print(f"    injected {f['type']} at {f['start_s']:g} s: NOT NAMED")
+                continue
+            a, s = starts[0]
+            ok = "" if s in MATCH[f["type"]] else " (misnamed)"
+            print(f"    injected {f['type']} at {f['start_s']:g} s: named {s} after {1e3 * (a - f['start_s']):.0f} ms{ok}")
         if not any(named.values()):
             print("    no wheel_slip, stuck or lifted state")
 
