@@ -59,8 +59,8 @@ recovery:
 # Which source is wrong (adaptive mode; fusion/source_monitor.h): vision's pose
 # and the odometry's are both tried on the map's prediction the frame was
 # tracked against; when the depth images convict the odometry (wheel slip, a
-# base held while its wheels turn, a base carried) it is not fused until the
-# two agree again. A camera blind while the wheels stand still is a lift: the
+# base held while its wheels turn: more translation than the base made) it is
+# not fused until the two agree again. A camera blind while the wheels stand still is a lift: the
 # pose is uncertain and nothing is fused until vision re-acquires the map.
 sources:
   enabled: true                  # false: the paper's rule alone (no odometry fault is declared)
@@ -69,14 +69,13 @@ sources:
   depth_noise_b_per_m: 0.0019
   truncation: 3.0                # |r| capped here (people, occlusions, edges)
   min_pixels: 200                # fewer pixels seen under both poses: no evidence
-  min_disagreement_m: 0.002      # per frame, base frame: below both, the sources agree
-  min_disagreement_rad: 0.004
+  min_disagreement_m: 0.002      # per frame, base frame: the odometry's translation beyond vision's by less agrees
   evidence_z: 8.0                # the summed z-scores (less evidence_slack a frame) that convict the odometry
   evidence_slack: 1.5
   min_effect: 0.01               # a frame counts when the mean r^2 improves by this much
   min_inlier_ratio: 0.5          # vision votes only with this ICP inlier ratio, and not degenerate
   exit_frames: 10                # agreeing frames in a row to trust the odometry again
-  stuck_speed_mps: 0.02          # vision's speed below which a convicted base is stuck (else slipping)
+  stuck_speed_mps: 0.05          # vision's speed below which a convicted base is stuck (else slipping; 1.7 mm a frame)
   blind_valid_fraction: 0.05     # a depth image with fewer valid pixels is blind
   lift_blind_s: 0.3              # blind this long with the wheels moving less than frozen_m: lifted
   frozen_m: 0.01

@@ -114,6 +114,10 @@ TEST(SourceMonitorTest, WheelsThatTurnFasterThanTheBaseMovesSlip) {
   const SourceVerdict v = m.update(observation(1, 0.005, 0.010, 25.0));
   EXPECT_EQ(v.faults, static_cast<unsigned>(kFaultWheelSlip));
   EXPECT_EQ(faultsToString(v.faults), "wheel_slip");
+  // Vision's own frame-to-frame noise (1 mm a frame, 0.03 m/s) on a held base is still stuck.
+  SourceMonitor held{SourceMonitorConfig()};
+  held.update(observation(0, 0.0067, 0.0067));
+  EXPECT_EQ(held.update(observation(1, 0.001, 0.0067, 25.0)).faults, static_cast<unsigned>(kFaultStuck));
 }
 
 // The false-alarm side: a disagreement alone never convicts the odometry.
@@ -191,15 +195,22 @@ TEST(SourceMonitorTest, ABlindCameraOnAMovingBaseOrWithoutOdometryIsNoLift) {
   }
 }
 
-TEST(SourceMonitorTest, ABaseCarriedInViewIsLiftedAndItsOdometryDistrusted) {
+// Live, the odometry sampled at an image stamp a little off the exposure shows
+// as a different turn, or less translation than vision, in turns and
+// accelerations, with strong image evidence: neither is what slipping or
+// spinning wheels do (more translation than the base made), and neither
+// convicts the odometry.
+TEST(SourceMonitorTest, LessTranslationOrAnotherTurnThanVisionSeesIsNoFaultOfTheWheels) {
   SourceMonitor m{SourceMonitorConfig()};
-  m.update(observation(0, 0.0, 0.0));
-  SourceVerdict v = m.update(observation(1, 0.01, 0.0, 30.0));
-  EXPECT_EQ(v.faults, static_cast<unsigned>(kFaultLifted));
-  EXPECT_TRUE(hasEvent(v, "carried"));
-  EXPECT_TRUE(m.odometryDistrusted());
-  for (int f = 2; f < 2 + SourceMonitorConfig().exit_frames; ++f) v = m.update(observation(f, 0.0067, 0.0067));
-  EXPECT_EQ(v.faults, 0u);
+  for (int f = 0; f < 100; ++f) {
+    SourceObservation o = f % 2 ? observation(f, 0.009, 0.0, 30.0)    // vision moves, the wheels report less
+                                : observation(f, 0.0067, 0.0067, 30.0);
+    if (f % 2 == 0) o.visual_motion = SE3::fromXYYaw(0.0067, 0.0, 0.012);  // a turn the gyro disagrees with
+    const SourceVerdict v = m.update(o);
+    EXPECT_EQ(v.faults, 0u) << f;
+    EXPECT_FALSE(v.disagree) << f;
+  }
+  EXPECT_FALSE(m.odometryDistrusted());
 }
 
 TEST(SourceMonitorTest, VisualDegenerateAndLostAreNamedWithTheirTimes) {

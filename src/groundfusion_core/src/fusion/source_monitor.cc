@@ -76,7 +76,6 @@ void SourceMonitorConfig::validate() const {
   positive(truncation, "truncation");
   if (min_pixels < 1) fail("min_pixels must be >= 1");
   nonNegative(min_disagreement_m, "min_disagreement_m");
-  nonNegative(min_disagreement_rad, "min_disagreement_rad");
   positive(evidence_z, "evidence_z");
   nonNegative(evidence_slack, "evidence_slack");
   nonNegative(min_effect, "min_effect");
@@ -100,7 +99,6 @@ void readSourceMonitorConfig(ConfigReader& r, SourceMonitorConfig* c) {
   r.get("truncation", &c->truncation);
   r.get("min_pixels", &c->min_pixels);
   r.get("min_disagreement_m", &c->min_disagreement_m);
-  r.get("min_disagreement_rad", &c->min_disagreement_rad);
   r.get("evidence_z", &c->evidence_z);
   r.get("evidence_slack", &c->evidence_slack);
   r.get("min_effect", &c->min_effect);
@@ -192,18 +190,23 @@ void SourceMonitor::reset() {
   evidence_sum_ = 0.0;
   has_last_t_ = false;
   blind_s_ = blind_odometry_m_ = 0.0;
-  lift_in_view_ = false;
   was_blind_ = false;
 }
 
 bool SourceMonitor::odometryDistrusted() const {
-  return (faults_ & (kFaultWheelSlip | kFaultStuck)) != 0 || ((faults_ & kFaultLifted) && lift_in_view_);
+  return (faults_ & (kFaultWheelSlip | kFaultStuck)) != 0;
 }
 
 bool SourceMonitor::disagree(const SE3& visual_motion, const SE3& odometry_motion) const {
+  // The wheels' faults make the odometry report more translation than the base
+  // made; its yaw is the gyro's. Less translation than vision sees, or a
+  // different turn, is no evidence against the wheels (a stamp offset between
+  // the odometry and the images shows as that in turns and accelerations).
+  const double t_vis = visual_motion.translation().head<2>().norm();
+  const double t_odo = odometry_motion.translation().head<2>().norm();
   double dt_m, dyaw;
   difference(visual_motion, odometry_motion, &dt_m, &dyaw);
-  return dt_m >= config_.min_disagreement_m || dyaw >= config_.min_disagreement_rad;
+  return t_odo - t_vis >= config_.min_disagreement_m && dt_m >= config_.min_disagreement_m;
 }
 
 double SourceMonitor::since(unsigned bit) const { return started_[bitIndex(bit)]; }
@@ -242,13 +245,12 @@ void SourceMonitor::updateLift(const SourceObservation& obs, SourceVerdict* out)
                     "the camera blind for %.2f s while the wheels moved %.3f m: the base may have been "
                     "carried, the pose is uncertain until vision re-acquires the map",
                     blind_s_, blind_odometry_m_);
-      if (!(faults_ & kFaultLifted)) lift_in_view_ = false;
       set(kFaultLifted, true, obs.t_s, why, out);
     }
   } else {
     blind_s_ = 0.0;
     blind_odometry_m_ = 0.0;
-    if ((faults_ & kFaultLifted) && !lift_in_view_ && obs.vision_ok && obs.tracking) {
+    if ((faults_ & kFaultLifted) && obs.vision_ok && obs.tracking) {
       set(kFaultLifted, false, obs.t_s, "vision re-acquired the map", out);
     }
   }
@@ -284,10 +286,7 @@ void SourceMonitor::updateOdometry(const SourceObservation& obs, SourceVerdict* 
                   "the depth images fit vision's motion (%.3f m/s) and not the odometry's (%.3f m/s): "
                   "evidence %.1f (z %.1f, %d pixels); the odometry is not fused",
                   v_vis, v_odo, evidence_sum_, ev.z, ev.pixels);
-    if (v_odo < config_.stuck_speed_mps && v_vis >= config_.stuck_speed_mps) {
-      lift_in_view_ = true;
-      set(kFaultLifted, true, obs.t_s, std::string(why) + " (the wheels report no motion: carried)", out);
-    } else if (v_vis < config_.stuck_speed_mps) {
+    if (v_vis < config_.stuck_speed_mps) {
       set(kFaultStuck, true, obs.t_s, why, out);
     } else {
       set(kFaultWheelSlip, true, obs.t_s, why, out);
@@ -296,8 +295,6 @@ void SourceMonitor::updateOdometry(const SourceObservation& obs, SourceVerdict* 
     const std::string why = "the odometry agrees with vision again for " + std::to_string(good_frames_) + " frames";
     set(kFaultWheelSlip, false, obs.t_s, why, out);
     set(kFaultStuck, false, obs.t_s, why, out);
-    if (lift_in_view_) set(kFaultLifted, false, obs.t_s, why, out);
-    lift_in_view_ = false;
   }
 }
 

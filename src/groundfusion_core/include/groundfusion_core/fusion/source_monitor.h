@@ -28,8 +28,7 @@
 //   stuck       the same while vision sees the base stand still and the
 //               odometry reports motion (wheels spinning against an obstacle);
 //   lifted      the camera blind (almost no valid depth) for lift_blind_s or
-//               more while the wheels report no translation, or vision sees the
-//               base move while the wheels report none (carried); until vision
+//               more while the wheels report no translation; until vision
 //               re-acquires the map the pose is uncertain: tracking is lost,
 //               nothing is fused, the map is not extended at a guessed pose,
 //               and a frame counts towards re-acquisition only with
@@ -37,9 +36,11 @@
 //   visual_degenerate  the visual system weakly constrained (the tracker's weak
 //               directions) for degenerate_frames frames in a row;
 //   visual_lost tracking lost.
-// While wheel_slip, stuck or lifted is active the odometry is not fused (the
-// frame is tracked visually); it is trusted again after exit_frames frames in
-// which the two motions agree.
+// While wheel_slip or stuck is active the odometry is not fused (the frame is
+// tracked visually); it is trusted again after exit_frames frames in which the
+// odometry reports no more translation than vision. Only that direction of
+// disagreement counts: the gyro's yaw is trusted, and an odometry that reports
+// less motion than vision (or a base carried in view) is not detected.
 // Units: metres, radians, seconds. Threading: not thread-safe; one caller.
 #pragma once
 
@@ -74,10 +75,10 @@ struct SourceMonitorConfig {
   double depth_noise_b_per_m = 0.0019;
   double truncation = 3.0;         // |r| is capped here
   int min_pixels = 200;            // fewer valid pairs: no evidence
-  // The motions disagree when they differ by this much (base frame, per frame);
-  // below it there is no evidence either way.
+  // The motions disagree when the odometry's translation exceeds vision's by
+  // this much (base frame, per frame: what spinning or slipping wheels do);
+  // otherwise there is no evidence against the odometry.
   double min_disagreement_m = 0.002;
-  double min_disagreement_rad = 0.004;
   // Vision convicts the odometry when the sum S of the paired z-scores of
   // successive disagreeing frames (each less evidence_slack) reaches
   // evidence_z; a frame counts when its residual improves by min_effect
@@ -87,7 +88,7 @@ struct SourceMonitorConfig {
   double min_effect = 0.01;
   double min_inlier_ratio = 0.5;   // vision votes only when this healthy
   int exit_frames = 10;            // agreeing frames in a row to trust the odometry again
-  double stuck_speed_mps = 0.02;   // vision's speed below which the base stands still
+  double stuck_speed_mps = 0.05;   // vision's speed below which the base stands still
   // lifted: the camera blind (valid depth below blind_valid_fraction) this long
   // while the wheels translate less than frozen_m.
   double blind_valid_fraction = 0.05;
@@ -154,7 +155,7 @@ class SourceMonitor {
  public:
   explicit SourceMonitor(const SourceMonitorConfig& config);
 
-  /// True while the odometry is not to be fused (wheel_slip, stuck, lifted).
+  /// True while the odometry is not to be fused (wheel_slip, stuck).
   bool odometryDistrusted() const;
   /// True while lifted: the pose is uncertain until vision re-acquires it.
   bool poseUncertain() const { return (faults_ & kFaultLifted) != 0; }
@@ -162,8 +163,8 @@ class SourceMonitor {
   /// The time the fault `bit` started (valid while active).
   double since(unsigned bit) const;
 
-  /// True when two base motions (T_Bprev_Bcur) differ by the disagreement
-  /// thresholds or more: only then is the evidence worth computing.
+  /// True when the odometry's base motion (T_Bprev_Bcur) has min_disagreement_m
+  /// more translation than vision's: only then is the evidence worth computing.
   bool disagree(const SE3& visual_motion, const SE3& odometry_motion) const;
   SourceVerdict update(const SourceObservation& obs);
   void reset();
@@ -186,8 +187,7 @@ class SourceMonitor {
   double last_t_ = 0.0;
   double blind_s_ = 0.0;
   double blind_odometry_m_ = 0.0;
-  bool lift_in_view_ = false;
-  bool was_blind_ = false;  // lifted because vision saw the base carried (not blind)
+  bool was_blind_ = false;  // the previous frame was blind
 };
 
 }  // namespace groundfusion
