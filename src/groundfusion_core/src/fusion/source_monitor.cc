@@ -257,8 +257,8 @@ void SourceMonitor::updateLift(const SourceObservation& obs, SourceVerdict* out)
   was_blind_ = blind && obs.has_odometry;
 }
 
-// wheel_slip / stuck (and lifted while carried in view): the depth images
-// convict the odometry; trusted again after exit_frames agreeing frames.
+// wheel_slip / stuck: the depth images convict the odometry; trusted again
+// after exit_frames agreeing frames.
 void SourceMonitor::updateOdometry(const SourceObservation& obs, SourceVerdict* out) {
   if (!config_.enabled || !obs.has_odometry || !obs.has_visual_motion || !obs.vision_ok) return;
   out->disagree = disagree(obs.visual_motion, obs.odometry_motion);
