@@ -14,8 +14,7 @@ extends: null
 install: false
 install_space: install
 isolate_install: false
-jobs_args:
-- -j2
+jobs_args: []
 licenses:
 - BSD-3-Clause
 log_space: logs

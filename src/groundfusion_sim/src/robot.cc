@@ -139,7 +139,6 @@ double Robot::carry(const BaseFault& lift) {
 
 void Robot::tick() {
   const RobotConfig& rc = config_.robot;
-  const OdometryConfig& oc = config_.odometry;
   const double t = timeS();
   for (const BaseFault& f : config_.faults) {
     // Applied once, at the first tick at or after start_s.
