@@ -14,7 +14,8 @@ extends: null
 install: false
 install_space: install
 isolate_install: false
-jobs_args: []
+jobs_args:
+- -j2
 licenses:
 - BSD-3-Clause
 log_space: logs
