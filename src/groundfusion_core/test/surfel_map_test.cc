@@ -553,6 +553,41 @@ TEST(SurfelMapTest, UnseenSurfelsMoveToInactiveStorageAndMemoryIsBounded) {
   EXPECT_EQ(map.predict(cam, a).valid_pixels, 0);
 }
 
+TEST(SurfelMapTest, MemoryFollowsTheSurfelsHeldNotTheMostEverActive) {
+  const PinholeCamera cam;
+  SurfelMapConfig c;
+  c.active_window_frames = 3;
+  SurfelMap map(c);
+  const SyntheticScene room = SyntheticScene::room();
+  // A full view at pose a (~300k surfels), then at pose b, turned away, a
+  // view whose depth is a 100 x 100 window only: a's surfels go inactive.
+  const SE3 a, b = poseFrom({0, 0, 0}, {0, M_PI, 0});
+  const RgbdFrame fa = room.render(cam, a, 0.0);
+  RgbdFrame fb = room.render(cam, b, 0.0);
+  cv::Mat keep = cv::Mat::zeros(fb.depth.size(), CV_8UC1);
+  keep(cv::Rect(270, 190, 100, 100)).setTo(255);
+  fb.depth.setTo(0.0f, keep == 0);
+  const Prepared pa = prepare(fa, cam), pb = prepare(fb, cam);
+  map.fuse(pa.vertices, pa.normals, fa.rgb, cam, a, 0.0, 0, nullptr);
+  const size_t peak = map.active().size();
+  ASSERT_GT(peak, 250000u);
+  ModelPrediction pred;
+  for (int i = 1; i < 8; ++i) {
+    map.fuse(pb.vertices, pb.normals, fb.rgb, cam, b, 0.1 * i, i, i > 1 ? &pred : nullptr);
+    pred = map.predict(cam, b);
+  }
+  const SurfelMapStats st = map.stats();
+  ASSERT_GT(st.inactive, peak * 9 / 10);
+  ASSERT_LT(st.active, peak / 10);
+  // Arrays sized to what they hold: the active ones at most twice their
+  // surfels (+ per-surfel scratch), the inactive ones 1.25 times. Keeping the
+  // active arrays at their peak would be ~2x this.
+  const size_t per_surfel = SurfelArray::kBytesPerSurfel;
+  const size_t bound = (2 * st.active + 8192) * (per_surfel + 64) + (st.inactive + st.inactive / 4 + 4096) * per_surfel +
+                       (1u << 20);
+  EXPECT_LE(st.memory_bytes, bound) << st.active << " active, " << st.inactive << " inactive";
+}
+
 TEST(SurfelMapTest, SurfelsFollowCorrectedAnchorPoses) {
   const PinholeCamera cam;
   SurfelMap map{SurfelMapConfig()};

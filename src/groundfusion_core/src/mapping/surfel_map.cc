@@ -173,6 +173,47 @@ void SurfelArray::eraseFront(size_t n) {
   eraseFrontVector(anchor_frame, n);
 }
 
+namespace {
+template <typename T>
+void reserveVector(std::vector<T>& v, size_t n) {
+  if (v.capacity() < n) v.reserve(n);
+}
+template <typename T>
+void fitVector(std::vector<T>& v) {
+  std::vector<T> fitted;
+  fitted.reserve(v.size() + v.size() / 4);
+  fitted.assign(v.begin(), v.end());
+  v.swap(fitted);
+}
+template <typename T>
+bool oversized(const std::vector<T>& v) {
+  return v.capacity() > 2 * v.size() + 4096;
+}
+}  // namespace
+
+void SurfelArray::reserveFor(size_t n) {
+  if (n <= capacity()) return;
+  const size_t target = std::max(n, size() + size() / 4);
+  for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &red, &green, &blue, &radius_m, &confidence}) {
+    reserveVector(*v, target);
+  }
+  reserveVector(first_seen_s, target);
+  reserveVector(last_seen_s, target);
+  reserveVector(first_frame, target);
+  reserveVector(last_frame, target);
+  reserveVector(anchor_frame, target);
+}
+
+void SurfelArray::fitCapacity() {
+  if (!oversized(px)) return;
+  for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &red, &green, &blue, &radius_m, &confidence}) fitVector(*v);
+  fitVector(first_seen_s);
+  fitVector(last_seen_s);
+  fitVector(first_frame);
+  fitVector(last_frame);
+  fitVector(anchor_frame);
+}
+
 size_t SurfelArray::bytesUsed() const {
   size_t b = 0;
   for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &red, &green, &blue, &radius_m, &confidence}) {
@@ -827,6 +868,7 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   stats->removed_free_space = free_space;
   stats->moved_inactive = inactive;
   if (outliers + free_space + inactive == 0) return;
+  inactive_.reserveFor(inactive_.size() + inactive);
   for (size_t i = 0; i < n; ++i) {
     if (action[i] == kInactive) inactive_.append(active_, i);
   }
@@ -843,6 +885,13 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   }
   // fuse() resets every claim it made: all entries are unclaimed.
   claims_.resize(active_.size());
+  // Surfels that left the active set give their memory back (the inactive
+  // arrays grow by a quarter at a time), so the map's memory follows the
+  // surfels it holds rather than the most it ever had active.
+  active_.fitCapacity();
+  if (oversized(hot_)) fitVector(hot_);
+  if (oversized(claims_)) fitVector(claims_);
+  if (oversized(taken_)) fitVector(taken_);
 }
 
 void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {

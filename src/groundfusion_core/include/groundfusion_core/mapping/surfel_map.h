@@ -138,6 +138,13 @@ struct SurfelArray {
   void append(const SurfelArray& other, size_t i);
   /// Removes the first n entries.
   void eraseFront(size_t n);
+  size_t capacity() const { return px.capacity(); }
+  /// Room for n entries: grows the arrays to max(n, 1.25 x size) when they
+  /// are too small (a quarter of headroom, not the doubling of push_back).
+  void reserveFor(size_t n);
+  /// Releases capacity beyond 1.25 x size once it exceeds 2 x size (+ 4096):
+  /// the memory follows the surfels held, not the most ever held.
+  void fitCapacity();
   size_t bytesUsed() const;  // allocated capacity of all arrays
   static constexpr size_t kBytesPerSurfel = 11 * sizeof(float) + 2 * sizeof(double) +
                                             3 * sizeof(int32_t);
