@@ -29,17 +29,34 @@ def main():
     a = ap.parse_args()
     with open(a.csv) as f:
         rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    has_heap = 'heap_in_use_mb' in rows[0]
     if len(rows) < 3:
         raise SystemExit('soak_report: fewer than three minutes in %s' % a.csv)
     col = lambda k: np.array([r[k] for r in rows])
     frames, surfels, rss = col('frames_in'), col('surfels'), col('rss_mb')
     med, p90 = col('processing_median_ms'), col('processing_p90_ms')
-    # Minutes after which the map stopped growing: surfels within 2 % of the last.
-    stable = np.where(np.abs(surfels - surfels[-1]) <= 0.02 * surfels[-1])[0]
-    first_stable = int(stable[0]) if len(stable) else len(rows) - 1
+    # Minutes after which the map stopped growing: from then on the surfels
+    # (and, when logged, the memory the map's arrays and the keyframes hold)
+    # within 2 % of the last minute's.
+    def settled(v):
+        near = np.abs(v - v[-1]) <= 0.02 * abs(v[-1])
+        i = len(v) - 1
+        while i > 0 and near[i - 1]:
+            i -= 1
+        return i
+    first_stable = settled(surfels)
+    if has_heap:
+        held = col('map_memory_mb') + col('keyframes_memory_mb')
+        first_stable = max(first_stable, settled(held))
+        rest = col('heap_in_use_mb') - held  # everything else the process allocated
     rs = rss[first_stable:]
     fr = frames[first_stable:]
     rss_slope = np.polyfit(fr, rs, 1)[0] * 1000.0 if len(rs) >= 2 and fr[-1] > fr[0] else float('nan')
+    def slope_of(k):
+        v = col(k)[first_stable:]
+        good = np.isfinite(v)
+        return np.polyfit(fr[good], v[good], 1)[0] * 1000.0 if good.sum() >= 2 and fr[-1] > fr[0] else float('nan')
+
     ok = np.isfinite(med)
     slope = np.polyfit(frames[ok], med[ok], 1)[0] * 1e4 if ok.sum() >= 2 else float('nan')
     third = max(1, len(rows) // 3)
@@ -49,8 +66,13 @@ def main():
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax1.plot(frames, rss, 'o-', color='tab:blue', label='resident memory [MB]')
-    ax1.set_ylabel('RSS [MB]')
+    ax1.plot(frames, rss, 'o-', color='tab:blue', label='resident memory')
+    if has_heap:
+        ax1.plot(frames, col('heap_in_use_mb'), 'v-', color='tab:orange', label='heap in use')
+        ax1.plot(frames, col('map_memory_mb') + col('keyframes_memory_mb'), 'd-', color='tab:purple',
+                 label='map + keyframes')
+        ax1.legend(loc='lower right', fontsize=8)
+    ax1.set_ylabel('memory [MB]')
     ax1b = ax1.twinx()
     ax1b.plot(frames, surfels / 1e3, 's--', color='tab:green', label='surfels [thousands]')
     ax1b.set_ylabel('surfels [thousands]')
@@ -74,9 +96,25 @@ def main():
         'VmRSS, the processing time of the frames of that minute from `~health`, and the `~path` messages of '
         'that minute (how many, and the largest).' % (a.started, a.cpu, a.code, a.load, a.load_after), '',
         '![resident memory, surfels and per-frame processing time against frames](soak.png)', '',
-        '- Memory once the map stopped growing (surfels within 2 %% of the last count, from minute %d, %d '
-        'frames): %.0f MB then, %.0f MB at the end, a slope of %.2f MB per 1,000 frames.'
-        % (first_stable + 1, int(frames[first_stable]), rs[0], rs[-1], rss_slope),
+        '- Memory once the map stopped growing (from then on the surfel count%s within 2 %% of the last '
+        'minute\'s: from minute %d, %d frames): %.0f MB then, %.0f MB at the end, a slope of %.2f MB per '
+        '1,000 frames.'
+        % (' and the memory of the map\'s arrays and keyframes' if has_heap else '', first_stable + 1,
+           int(frames[first_stable]), rs[0], rs[-1], rss_slope),
+        ] + ([
+        '- Of the same minutes, in the nodelet\'s `/diagnostics`: the heap in use (glibc `mallinfo2`: '
+        'allocated, including mmapped blocks) went from %.0f to %.0f MB (%.2f MB per 1,000 frames), the map\'s '
+        'arrays (allocated capacity) from %.0f to %.0f MB and the keyframes from %.0f to %.0f MB (%d keyframes '
+        'at the end); freed but kept by the allocator: %.0f MB at the end.'
+        % ((col('heap_in_use_mb')[first_stable], col('heap_in_use_mb')[-1],
+            slope_of('heap_in_use_mb'), col('map_memory_mb')[first_stable], col('map_memory_mb')[-1],
+            col('keyframes_memory_mb')[first_stable], col('keyframes_memory_mb')[-1], int(col('keyframes')[-1]),
+            col('heap_free_held_mb')[-1])),
+        '- Everything else the process allocated (heap in use minus the map\'s arrays and keyframes): %.0f MB '
+        'at minute 3, %.0f MB at the end; over the minutes above, %.2f MB per 1,000 frames.'
+        % (rest[min(2, len(rest) - 1)], rest[-1],
+           np.polyfit(fr, rest[first_stable:], 1)[0] * 1000.0 if len(fr) >= 2 and fr[-1] > fr[0] else float('nan'))
+        ] if has_heap else []) + [
         '- Per-frame processing time: median %.1f ms over the first third of the minutes, %.1f ms over the '
         'last; a linear fit of the per-minute median against frames rises %.2f ms per 10,000 frames.'
         % (first_third, last_third, slope),
@@ -84,13 +122,15 @@ def main():
         % (int(col('path_poses_max').max()), col('path_bytes_max').max() / 1024.0, int(rows[-1]['path_messages'])),
         '',
         '| minute | frames in | processed | track-only | dropped | rejected | surfels | RSS MB | median ms | p90 ms '
-        '| ~path msgs | ~path poses |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|']
+        '| ~path msgs | ~path poses |' + (' heap in use MB | freed, kept MB | map MB | keyframes MB |' if has_heap else ''),
+        '|---|---|---|---|---|---|---|---|---|---|---|---|' + ('---|---|---|---|' if has_heap else '')]
     for i, r in enumerate(rows):
         lines.append('| %d | %d | %d | %d | %d | %d | %d | %.0f | %.1f | %.1f | %d | %d |' % (
             i + 1, r['frames_in'], r['frames_processed'], r['frames_track_only'], r['frames_dropped'],
             r['frames_rejected'], r['surfels'], r['rss_mb'], r['processing_median_ms'], r['processing_p90_ms'],
-            r['path_messages'], r['path_poses_max']))
+            r['path_messages'], r['path_poses_max']) + (' %.0f | %.0f | %.0f | %.0f |' % (
+                r['heap_in_use_mb'], r['heap_free_held_mb'], r['map_memory_mb'], r['keyframes_memory_mb'])
+                if has_heap else ''))
     tmp = a.md + '.tmp'
     with open(tmp, 'w') as f:
         f.write('\n'.join(lines) + '\n')

@@ -387,6 +387,7 @@ void SlamNodelet::publishMapCloud(const ros::TimerEvent&) {
 }
 
 void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
+  refreshHeapStats(30.0);  // outside the map's lock
   std::lock_guard<std::mutex> lock(mutex_);
   diagnostics_pub_.publish(
       diagnostics(getName(), config_, mapper_.get(), status_, config_error_, ros::Time::now()));

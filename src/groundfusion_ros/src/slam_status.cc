@@ -1,6 +1,9 @@
 #include "groundfusion_ros/slam_status.h"
 
+#include <malloc.h>
+
 #include <cstdio>
+#include <mutex>
 #include <vector>
 
 namespace gf = groundfusion;
@@ -79,12 +82,71 @@ visualization_msgs::Marker healthText(const groundfusion_msgs::TrackingHealth& h
 }
 
 namespace {
+std::mutex heap_mutex;
+HeapStats heap_cache;
+double heap_stamp_s = -1e9;
+}  // namespace
+
+void refreshHeapStats(double period_s) {
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
+  const double now = ros::WallTime::now().toSec();
+  {
+    std::lock_guard<std::mutex> lock(heap_mutex);
+    if (now - heap_stamp_s < period_s) return;
+    heap_stamp_s = now;
+  }
+  const struct mallinfo2 mi = mallinfo2();
+  std::lock_guard<std::mutex> lock(heap_mutex);
+  heap_cache.valid = true;
+  heap_cache.in_use_bytes = static_cast<double>(mi.uordblks + mi.hblkhd);
+  heap_cache.mmapped_bytes = static_cast<double>(mi.hblkhd);
+  heap_cache.free_held_bytes = static_cast<double>(mi.fordblks);
+#else
+  (void)period_s;
+#endif
+}
+
+HeapStats heapStats() {
+  std::lock_guard<std::mutex> lock(heap_mutex);
+  return heap_cache;
+}
+
+namespace {
 
 void add(diagnostic_msgs::DiagnosticStatus& s, const std::string& k, const std::string& v) {
   diagnostic_msgs::KeyValue kv;
   kv.key = k;
   kv.value = v;
   s.values.push_back(kv);
+}
+
+std::string mb(double bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f", bytes / 1048576.0);
+  return buf;
+}
+
+// What the map holds (its arrays' allocated capacity, the keyframes' images)
+// beside what the process's allocator holds: in use, and freed but kept from
+// the system (glibc's mallinfo2; RSS above in-use + mmapped is fragmentation).
+void addMemory(diagnostic_msgs::DiagnosticStatus& track, const gf::Mapper& mapper) {
+  if (const gf::SlamSystem* system = mapper.system()) {
+    const gf::SurfelMapStats ms = system->map().stats();
+    add(track, "surfels_active", std::to_string(ms.active));
+    add(track, "surfels_inactive", std::to_string(ms.inactive));
+    add(track, "map_memory_mb", mb(static_cast<double>(ms.memory_bytes)));
+  }
+  double kf_bytes = 0.0;
+  for (const gf::KeyframeDepth& k : mapper.keyframes().keyframes()) {
+    kf_bytes += static_cast<double>(k.depth_m.total() * k.depth_m.elemSize());
+  }
+  add(track, "keyframes_memory_mb", mb(kf_bytes));
+  const HeapStats h = heapStats();
+  if (h.valid) {
+    add(track, "heap_in_use_mb", mb(h.in_use_bytes));
+    add(track, "heap_mmapped_mb", mb(h.mmapped_bytes));
+    add(track, "heap_free_held_mb", mb(h.free_held_bytes));
+  }
 }
 
 diagnostic_msgs::DiagnosticStatus trackingStatus(const std::string& name, const gf::Mapper& mapper,
@@ -133,6 +195,7 @@ diagnostic_msgs::DiagnosticStatus trackingStatus(const std::string& name, const 
   add(track, "failures", std::to_string(st.failures));
   add(track, "recoveries", std::to_string(st.recoveries));
   add(track, "keyframes", std::to_string(mapper.keyframes().size()));
+  addMemory(track, mapper);
   add(track, "frames_in", std::to_string(st.frames_in));
   add(track, "frames_processed", std::to_string(st.frames_processed));
   add(track, "frames_dropped_busy", std::to_string(st.frames_dropped));

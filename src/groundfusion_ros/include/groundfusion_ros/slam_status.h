@@ -29,6 +29,20 @@ struct SlamStatus {
   groundfusion::MapFloorFit floor;       // of the last background export
 };
 
+/// The process's allocator (glibc mallinfo2): bytes in use (including
+/// mmapped blocks), mmapped, and freed but kept from the system.
+struct HeapStats {
+  bool valid = false;
+  double in_use_bytes = 0.0, mmapped_bytes = 0.0, free_held_bytes = 0.0;
+};
+/// Re-reads the allocator's statistics if the last read is older than
+/// period_s. mallinfo2 walks every free chunk under each arena's lock (tens of
+/// ms on a fragmented heap, stalling other threads' malloc): call it without
+/// holding the map's lock, and rarely.
+void refreshHeapStats(double period_s);
+/// The last statistics read (valid false before the first, or without glibc).
+HeapStats heapStats();
+
 /// The ~health message of a frame (`problem` empty: processed).
 groundfusion_msgs::TrackingHealth healthMessage(const groundfusion::Mapper& mapper, const SlamStatus& status,
                                                 const std::string& map_frame, const ros::Time& stamp,
