@@ -73,7 +73,7 @@ install(DIRECTORY include/${PROJECT_NAME}/
 if(CATKIN_ENABLE_TESTING)
   foreach(t world_test scenario_test materials_test scene_mesh_test kinect_model_test
             renderer_test robot_test drive_script_test simulator_test world_truth_test
-            dataset_writer_test calibration_scenario_test)
+            dataset_writer_test calibration_scenario_test colour_sensor_test)
     catkin_add_gtest(${t} test/${t}.cc WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     if(TARGET ${t})
       target_link_libraries(${t} groundfusion_sim_core ${GTEST_MAIN_LIBRARIES})

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "groundfusion_sim/kinect_model.h"
@@ -59,10 +60,34 @@ inline float fastInvSqrt(float x) {
   return y * (1.5f - 0.5f * x * y * y);
 }
 
+// The encoding's exponent (linear = encoded^2.2): a gain g on linear colour
+// scales the encoded brightness by about g^(1 / 2.2).
+constexpr double kEncodingGamma = 2.2;
+
+Eigen::Matrix3d rpyMatrix(const Eigen::Vector3d& rpy) {
+  return (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+// x folded into [-bound, bound] by reflection at the bounds.
+double reflectInto(double x, double bound) {
+  if (!(bound > 0.0)) return 0.0;
+  const double period = 4.0 * bound;
+  double y = std::fmod(x + bound, period);
+  if (y < 0.0) y += period;
+  return y <= 2.0 * bound ? y - bound : 3.0 * bound - y;
+}
+
 }  // namespace
 
 Renderer::Renderer(const Config& config) : config_(config) {
   config_.camera.validate();
+  config_.colour_sensor.validate();
+  if (!(config_.frame_period_s > 0.0)) {
+    throw std::invalid_argument("Renderer: frame_period_s must be positive");
+  }
   if (!(config_.lighting.sun_direction.norm() > 0.0)) {
     throw std::invalid_argument("Renderer: lighting.sun_direction must be non-zero");
   }
@@ -397,10 +422,15 @@ void Renderer::shade(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
   }
 }
 
-void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, Output* out) {
+void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, cv::Mat* linear_out,
+                          Output* out) {
   const PinholeCamera& cam = config_.camera;
   const int W = cam.width, H = cam.height;
-  out->rgb.create(H, W, CV_8UC3);
+  if (linear_out) {
+    linear_out->create(H, W, CV_32FC3);
+  } else {
+    out->rgb.create(H, W, CV_8UC3);
+  }
   const int n = config_.motion_blur_samples;
   // Rotation of the camera from mid-exposure to +T/2 (and its inverse for -T/2).
   const Eigen::Vector3d half_angle = omega_C * (0.5 * config_.exposure_s);
@@ -413,7 +443,8 @@ void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, Outp
 
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < H; ++v) {
-    std::uint8_t* rgb8 = out->rgb.ptr<std::uint8_t>(v);
+    std::uint8_t* rgb8 = linear_out ? nullptr : out->rgb.ptr<std::uint8_t>(v);
+    float* lin_row = linear_out ? linear_out->ptr<float>(v) : nullptr;
     for (int u = 0; u < W; ++u) {
       float c[3] = {0.f, 0.f, 0.f};
       if (!blur) {
@@ -447,6 +478,12 @@ void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, Outp
         c[1] /= n;
         c[2] /= n;
       }
+      if (lin_row) {
+        lin_row[3 * u] = c[0];
+        lin_row[3 * u + 1] = c[1];
+        lin_row[3 * u + 2] = c[2];
+        continue;
+      }
       const std::uint64_t h = pixelHash(key, static_cast<std::uint64_t>(v) * W + u);
       for (int ch = 0; ch < 3; ++ch) {
         const float lin = std::min(1.0f, std::max(0.0f, c[ch] * static_cast<float>(cn.gain)));
@@ -463,6 +500,165 @@ void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, Outp
       }
     }
   }
+}
+
+void Renderer::advanceColourState(long frame_index) {
+  const ColourSensorConfig& cs = config_.colour_sensor;
+  ColourState& st = colour_state_;
+  if (!colour_started_) {
+    colour_started_ = true;
+    st.exposure_gain = cs.auto_exposure ? std::min(std::max(1.0, cs.ae_gain_min), cs.ae_gain_max) : 1.0;
+    wb_dev_[0] = wb_dev_[1] = 0.0;
+  } else {
+    const double dt = std::max(0L, frame_index - colour_last_index_) * config_.frame_period_s;
+    if (cs.auto_exposure && dt > 0.0) {
+      // The gain that would have brought the last frame's mean to the target
+      // (encoded ~ linear^(1/2.2)), approached with the time constant in log gain.
+      const double mean = std::max(st.mean_brightness, 1.0 / 255.0);
+      const double log_g = std::log(st.exposure_gain);
+      const double log_want = log_g + kEncodingGamma * std::log(cs.ae_target / mean);
+      const double a = 1.0 - std::exp(-dt / cs.ae_time_constant_s);
+      st.exposure_gain = std::min(std::max(std::exp(log_g + a * (log_want - log_g)), cs.ae_gain_min),
+                                  cs.ae_gain_max);
+    }
+    if (cs.white_balance_drift_per_sqrt_s > 0.0 && dt > 0.0) {
+      const double step = cs.white_balance_drift_per_sqrt_s * std::sqrt(dt);
+      for (int k = 0; k < 2; ++k) {
+        const double g = gaussianFromHash(hashKey(config_.seed, kStreamWhiteBalance,
+                                                  static_cast<std::uint64_t>(frame_index), k));
+        wb_dev_[k] = reflectInto(wb_dev_[k] + step * g, cs.white_balance_max_deviation);
+      }
+    }
+  }
+  colour_last_index_ = frame_index;
+  st.red_gain = 1.0 + wb_dev_[0];
+  st.blue_gain = 1.0 + wb_dev_[1];
+}
+
+void Renderer::buildWarpMaps(const Motion& motion, const cv::Mat& clean_depth) {
+  const PinholeCamera& cam = config_.camera;
+  const ColourSensorConfig& cs = config_.colour_sensor;
+  const int W = cam.width, H = cam.height;
+  map_x_.create(H, W, CV_32FC1);
+  map_y_.create(H, W, CV_32FC1);
+  // Pixels that see nothing warp at the median visible depth (2 m if none).
+  float fallback = 2.0f;
+  const int valid = cv::countNonZero(clean_depth);
+  if (valid > 0 && valid < W * H) {
+    constexpr int kBins = 2000;  // 1 cm up to 20 m
+    std::vector<int> hist(kBins + 1, 0);
+    int n = 0;
+    for (int v = 0; v < H; v += 2) {
+      const float* z = clean_depth.ptr<float>(v);
+      for (int u = 0; u < W; u += 2) {
+        if (z[u] > 0.f) {
+          ++hist[std::min(kBins, static_cast<int>(z[u] * 100.0f))];
+          ++n;
+        }
+      }
+    }
+    for (int i = 0, seen = 0; i <= kBins && n > 0; ++i) {
+      seen += hist[i];
+      if (2 * seen >= n) {
+        fallback = (i + 0.5f) / 100.0f;
+        break;
+      }
+    }
+  }
+  const SE3 T_mis(rpyMatrix(cs.misregistration_rpy_rad), cs.misregistration_xyz_m);
+  Vector6d xi;
+  xi << motion.v_C_mps, motion.omega_C_radps;
+  const float fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
+
+#pragma omp parallel for schedule(static)
+  for (int v = 0; v < H; ++v) {
+    // Row v of the colour sensor is exposed at t + tau; the colour camera is
+    // then at C(t + tau) * T_mis = C(t) * T_motion(tau) * T_mis.
+    const double tau = cs.time_offset_s + cs.rolling_shutter_s * (H > 1 ? v / (H - 1.0) - 0.5 : 0.0);
+    const SE3 T_e = SE3::exp(tau * xi) * T_mis;
+    const Eigen::Matrix3f R = T_e.rotation().cast<float>();
+    const Eigen::Vector3f t = T_e.translation().cast<float>();
+    // R * ray(u, v) = a u + b, ray = ((u - cx) / fx, (v - cy) / fy, 1).
+    const Eigen::Vector3f a = R.col(0) / fx;
+    const Eigen::Vector3f b = R * Eigen::Vector3f(-cx / fx, (v - cy) / fy, 1.0f);
+    const float* z = clean_depth.ptr<float>(v);
+    float* mx = map_x_.ptr<float>(v);
+    float* my = map_y_.ptr<float>(v);
+    for (int u = 0; u < W; ++u) {
+      // The point seen by colour pixel (u, v) (at about the depth camera's
+      // depth there), in the depth camera's frame: where it was rendered.
+      const float zz = z[u] > 0.f ? z[u] : fallback;
+      const Eigen::Vector3f q = zz * (a * static_cast<float>(u) + b) + t;
+      if (q.z() > 1e-3f) {
+        const float iz = 1.0f / q.z();
+        mx[u] = fx * q.x() * iz + cx;
+        my[u] = fy * q.y() * iz + cy;
+      } else {
+        mx[u] = static_cast<float>(u);
+        my[u] = static_cast<float>(v);
+      }
+    }
+  }
+}
+
+void Renderer::colourSensor(const cv::Mat& linear, const Motion& motion, long frame_index, Output* out) {
+  const PinholeCamera& cam = config_.camera;
+  const ColourSensorConfig& cs = config_.colour_sensor;
+  const int W = cam.width, H = cam.height;
+  advanceColourState(frame_index);
+  const bool moving = motion.omega_C_radps.squaredNorm() > 0.0 || motion.v_C_mps.squaredNorm() > 0.0;
+  const bool misregistered = cs.misregistration_xyz_m != Eigen::Vector3d::Zero() ||
+                             cs.misregistration_rpy_rad != Eigen::Vector3d::Zero();
+  const bool timed = moving && (cs.time_offset_s != 0.0 || cs.rolling_shutter_s != 0.0);
+  const cv::Mat* src = &linear;
+  if (misregistered || timed) {
+    buildWarpMaps(motion, out->clean_depth);
+    // Beyond the border the rendered image's edge is repeated (a few pixels).
+    cv::remap(linear, warped_rgb_, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    src = &warped_rgb_;
+  }
+
+  // Gains (colour noise's gain x auto exposure x white balance), colour noise,
+  // 8-bit rounding: as in shade(), per pixel from the frame's hash.
+  out->rgb.create(H, W, CV_8UC3);
+  const ColorNoiseConfig& cn = config_.color_noise;
+  const ColourState& st = colour_state_;
+  const double g = cn.gain * st.exposure_gain;
+  const float gain[3] = {static_cast<float>(g * st.red_gain), static_cast<float>(g),
+                         static_cast<float>(g * st.blue_gain)};
+  const std::uint64_t key = hashKey(config_.seed, kStreamColorNoise, frame_index);
+  const bool noise = cn.enabled;
+  std::vector<std::int64_t> row_sum(H, 0);
+
+#pragma omp parallel for schedule(static)
+  for (int v = 0; v < H; ++v) {
+    const float* c = src->ptr<float>(v);
+    std::uint8_t* rgb8 = out->rgb.ptr<std::uint8_t>(v);
+    std::int64_t sum = 0;
+    for (int u = 0; u < W; ++u) {
+      const std::uint64_t h = pixelHash(key, static_cast<std::uint64_t>(v) * W + u);
+      for (int ch = 0; ch < 3; ++ch) {
+        const float lin = std::min(1.0f, std::max(0.0f, c[3 * u + ch] * gain[ch]));
+        const int idx = static_cast<int>(lin * 4095.0f + 0.5f);
+        std::uint8_t o;
+        if (!noise) {
+          o = gamma_lut_[idx];
+        } else {
+          const float e = gamma_lut_f_[idx];
+          const float sigma = sigma_lut_[idx];
+          const float gn = tableGaussian21(static_cast<std::uint32_t>(h >> (21 * ch)) & 0x1fffffu);
+          const float val = (e + sigma * gn) * 255.0f + 0.5f;
+          o = static_cast<std::uint8_t>(val < 0.f ? 0.f : (val > 255.f ? 255.f : val));
+        }
+        rgb8[3 * u + ch] = o;
+        sum += o;
+      }
+    }
+    row_sum[v] = sum;
+  }
+  std::int64_t total = 0;
+  for (std::int64_t s : row_sum) total += s;
+  colour_state_.mean_brightness = static_cast<double>(total) / (255.0 * 3.0 * W * H);
 }
 
 void Renderer::depthModel(long frame_index, Output* out) {
@@ -579,6 +775,14 @@ void Renderer::depthModel(long frame_index, Output* out) {
 
 void Renderer::render(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
                       const Eigen::Vector3d& omega_C, Output* out) {
+  Motion motion;
+  motion.omega_C_radps = omega_C;
+  render(mesh, T_W_C, frame_index, motion, out);
+}
+
+void Renderer::render(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
+                      const Motion& motion, Output* out) {
+  const Eigen::Vector3d& omega_C = motion.omega_C_radps;
   // Fresh images every call: callers may still hold the previous frame's.
   out->rgb.release();
   out->depth_m.release();
@@ -589,17 +793,24 @@ void Renderer::render(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
   rasterize();
   const double t2 = omp_get_wtime();
   const bool blur = config_.motion_blur && omega_C.norm() > 0.0;
-  shade(mesh, T_W_C, frame_index, !blur, out);
+  // Any colour sensor fault: shading and blur leave linear colour for stage 4b
+  // (which then adds the noise); otherwise they add it, as before.
+  const ColourSensorConfig& cs = config_.colour_sensor;
+  const bool sensor = cs.geometricErrors() || cs.photometricErrors();
+  shade(mesh, T_W_C, frame_index, !blur && !sensor, out);
   const double t3 = omp_get_wtime();
-  if (blur) motionBlur(omega_C, frame_index, out);
+  if (blur) motionBlur(omega_C, frame_index, sensor ? &blurred_rgb_ : nullptr, out);
   const double t4 = omp_get_wtime();
-  depthModel(frame_index, out);
+  if (sensor) colourSensor(blur ? blurred_rgb_ : clean_rgb_, motion, frame_index, out);
   const double t5 = omp_get_wtime();
+  depthModel(frame_index, out);
+  const double t6 = omp_get_wtime();
   timing_.setup_ms = 1e3 * (t1 - t0);
   timing_.raster_ms = 1e3 * (t2 - t1);
   timing_.shade_ms = 1e3 * (t3 - t2);
   timing_.blur_ms = 1e3 * (t4 - t3);
-  timing_.depth_ms = 1e3 * (t5 - t4);
+  timing_.colour_sensor_ms = 1e3 * (t5 - t4);
+  timing_.depth_ms = 1e3 * (t6 - t5);
   timing_.triangles_drawn = static_cast<int>(screen_.size());
   ids_.copyTo(out->triangle_id);
 }

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <iomanip>
 #include <sstream>
+#include <stdexcept>
 
 #include "groundfusion_core/config/config_reader.h"
 
@@ -53,6 +54,16 @@ double quantity(ConfigReader& r, const std::string& key, const std::string& what
     if (u.first == unit) return v * u.second;
   }
   r.fail(key, expected, "unit '" + unit + "'");
+}
+
+// Limits of colour_sensor.misregistration_* (the warp assumes a small error).
+constexpr double kMaxMisregistrationM = 0.05;
+constexpr double kMaxMisregistrationDeg = 5.0;
+
+std::string num(double v) {
+  std::ostringstream o;
+  o << std::setprecision(12) << v;
+  return o.str();
 }
 
 const std::vector<std::pair<std::string, double>> kLength = {{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}};
@@ -146,6 +157,56 @@ DriveSegment parseSegment(ConfigReader& r) {
 
 }  // namespace
 
+ColourSensorConfig ColourSensorConfig::fromPreset(const std::string& name) {
+  ColourSensorConfig c;
+  if (name == "ideal") return c;
+  if (name != "realistic") {
+    throw std::invalid_argument("colour_sensor.preset: expected one of ideal, realistic, got '" + name + "'");
+  }
+  // Kinect v1 (see the README, "Sensor models"): the factory registration off
+  // by a few mm and a few tenths of a degree (1-3 px), the colour stream not
+  // synchronised with the depth (up to half a frame), a rolling-shutter CMOS
+  // read out over most of the frame, auto exposure and auto white balance on.
+  c.preset = name;
+  c.misregistration_xyz_m = Eigen::Vector3d(0.004, -0.002, 0.0);
+  c.misregistration_rpy_rad = Eigen::Vector3d(0.15, -0.1, 0.2) * (M_PI / 180.0);
+  c.time_offset_s = 0.012;
+  c.rolling_shutter_s = 0.02;
+  c.auto_exposure = true;
+  c.ae_target = 0.45;
+  c.ae_time_constant_s = 0.5;
+  c.ae_gain_min = 0.25;
+  c.ae_gain_max = 4.0;
+  c.white_balance_drift_per_sqrt_s = 0.01;
+  c.white_balance_max_deviation = 0.1;
+  return c;
+}
+
+void ColourSensorConfig::validate() const {
+  auto bad = [](const std::string& what) { throw std::invalid_argument("colour_sensor." + what); };
+  if (preset != "ideal" && preset != "realistic") bad("preset: expected one of ideal, realistic");
+  for (int i = 0; i < 3; ++i) {
+    if (!(std::abs(misregistration_xyz_m[i]) <= kMaxMisregistrationM)) {
+      bad("misregistration_xyz_m: expected offsets within +-0.05 m");
+    }
+    if (!(std::abs(misregistration_rpy_rad[i]) <= kMaxMisregistrationDeg * M_PI / 180.0 + 1e-12)) {
+      bad("misregistration_rpy_deg: expected angles within +-5 deg");
+    }
+  }
+  if (!(std::abs(time_offset_s) <= 0.1)) bad("time_offset_s: expected a number in [-0.1, 0.1]");
+  if (!(rolling_shutter_s >= 0.0 && rolling_shutter_s <= 0.1)) {
+    bad("rolling_shutter_s: expected a number in [0, 0.1]");
+  }
+  if (!(ae_target >= 0.05 && ae_target <= 0.95)) bad("ae_target: expected a number in [0.05, 0.95]");
+  if (!(ae_time_constant_s > 0.0)) bad("ae_time_constant_s: expected a positive number");
+  if (!(ae_gain_min > 0.0)) bad("ae_gain_min: expected a positive number");
+  if (!(ae_gain_max >= ae_gain_min)) bad("ae_gain_max: expected ae_gain_min <= ae_gain_max");
+  if (!(white_balance_drift_per_sqrt_s >= 0.0)) bad("white_balance_drift_per_sqrt_s: expected a number >= 0");
+  if (!(white_balance_max_deviation >= 0.0 && white_balance_max_deviation <= 0.5)) {
+    bad("white_balance_max_deviation: expected a number in [0, 0.5]");
+  }
+}
+
 std::string defaultConfigDir() {
   const char* env = std::getenv("GROUNDFUSION_CONFIG_DIR");
   if (env && *env) return env;
@@ -202,6 +263,50 @@ Scenario loadScenario(const std::string& path) {
   sc.duration_s = r.nonNegative("duration_s", 0.0);
   sc.settle_s = r.nonNegative("settle_s", sc.settle_s);
   sc.difficulties = r.strings("difficulties");
+
+  {  // colour sensor (first: its preset sets the camera's motion blur default)
+    ConfigReader s = r.section("colour_sensor");
+    const std::string preset = s.oneOf("preset", "ideal", {"ideal", "realistic"});
+    ColourSensorConfig& cs = sc.colour_sensor;
+    cs = ColourSensorConfig::fromPreset(preset);
+    if (preset == "realistic") {
+      sc.camera.motion_blur = true;
+      sc.camera.exposure_s = 0.02;
+    }
+    cs.misregistration_xyz_m = s.vec3("misregistration_xyz_m", cs.misregistration_xyz_m);
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(cs.misregistration_xyz_m[i]) > kMaxMisregistrationM) {
+        s.fail("misregistration_xyz_m",
+               "offsets within +-0.05 m (a registration error, not another camera)",
+               s.describe("misregistration_xyz_m"));
+      }
+    }
+    if (s.has("misregistration_rpy_deg")) {  // (the preset's value unchanged when absent)
+      cs.misregistration_rpy_rad = s.vec3("misregistration_rpy_deg") * M_PI / 180.0;
+    }
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(cs.misregistration_rpy_rad[i]) > kMaxMisregistrationDeg * M_PI / 180.0 + 1e-12) {
+        s.fail("misregistration_rpy_deg", "angles within +-5 deg (a registration error)",
+               s.describe("misregistration_rpy_deg"));
+      }
+    }
+    cs.time_offset_s = s.inRange("time_offset_s", cs.time_offset_s, -0.1, 0.1);
+    cs.rolling_shutter_s = s.inRange("rolling_shutter_s", cs.rolling_shutter_s, 0.0, 0.1);
+    cs.auto_exposure = s.boolean("auto_exposure", cs.auto_exposure);
+    cs.ae_target = s.inRange("ae_target", cs.ae_target, 0.05, 0.95);
+    cs.ae_time_constant_s = s.positive("ae_time_constant_s", cs.ae_time_constant_s);
+    cs.ae_gain_min = s.positive("ae_gain_min", cs.ae_gain_min);
+    cs.ae_gain_max = s.positive("ae_gain_max", cs.ae_gain_max);
+    if (cs.ae_gain_min > cs.ae_gain_max) {
+      s.fail(s.has("ae_gain_max") ? "ae_gain_max" : "ae_gain_min", "ae_gain_min <= ae_gain_max",
+             "ae_gain_min " + num(cs.ae_gain_min) + " > ae_gain_max " + num(cs.ae_gain_max));
+    }
+    cs.white_balance_drift_per_sqrt_s =
+        s.nonNegative("white_balance_drift_per_sqrt_s", cs.white_balance_drift_per_sqrt_s);
+    cs.white_balance_max_deviation =
+        s.inRange("white_balance_max_deviation", cs.white_balance_max_deviation, 0.0, 0.5);
+    s.finish();
+  }
 
   {  // camera
     ConfigReader c = r.section("camera");
@@ -399,11 +504,6 @@ Scenario loadScenario(const std::string& path) {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream o;
-  o << std::setprecision(12) << v;
-  return o.str();
-}
 std::string vec(const Eigen::Vector3d& v, double scale = 1.0) {
   return "[" + num(v.x() * scale) + ", " + num(v.y() * scale) + ", " + num(v.z() * scale) + "]";
 }
@@ -472,6 +572,16 @@ std::string scenarioToYaml(const Scenario& sc, const std::string& world_file) {
   const ColorNoiseConfig& cn = sc.color_noise;
   o << "color_noise:\n  enabled: " << b(cn.enabled) << "\n  sigma_const: " << num(cn.sigma_const)
     << "\n  sigma_shot: " << num(cn.sigma_shot) << "\n  gain: " << num(cn.gain) << "\n";
+  const ColourSensorConfig& cs = sc.colour_sensor;
+  o << "colour_sensor:\n  preset: " << cs.preset << "\n  misregistration_xyz_m: "
+    << vec(cs.misregistration_xyz_m) << "\n  misregistration_rpy_deg: "
+    << vec(cs.misregistration_rpy_rad, d) << "\n  time_offset_s: " << num(cs.time_offset_s)
+    << "\n  rolling_shutter_s: " << num(cs.rolling_shutter_s) << "\n  auto_exposure: "
+    << b(cs.auto_exposure) << "\n  ae_target: " << num(cs.ae_target)
+    << "\n  ae_time_constant_s: " << num(cs.ae_time_constant_s) << "\n  ae_gain_min: "
+    << num(cs.ae_gain_min) << "\n  ae_gain_max: " << num(cs.ae_gain_max)
+    << "\n  white_balance_drift_per_sqrt_s: " << num(cs.white_balance_drift_per_sqrt_s)
+    << "\n  white_balance_max_deviation: " << num(cs.white_balance_max_deviation) << "\n";
   const RobotConfig& r = sc.robot;
   o << "robot:\n  start: {x_m: " << num(r.start_x_m) << ", y_m: " << num(r.start_y_m)
     << ", yaw_deg: " << num(r.start_yaw_rad * d) << "}\n  max_v_mps: " << num(r.max_v_mps)

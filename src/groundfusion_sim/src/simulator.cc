@@ -59,6 +59,8 @@ Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
   cfg.motion_blur = cam.motion_blur;
   cfg.motion_blur_samples = cam.motion_blur_samples;
   cfg.exposure_s = cam.exposure_s;
+  cfg.colour_sensor = scenario_.colour_sensor;
+  cfg.frame_period_s = 1.0 / cam.rate_hz;
   renderer_ = std::make_unique<Renderer>(cfg);
 
   if (!scenario_.drive.segments.empty()) {
@@ -141,11 +143,17 @@ RenderedFrame Simulator::renderFrame() {
     addPedestrians(world, f.t_s, &with_people);
     mesh = &with_people;
   }
-  // Angular velocity of the camera in the optical frame: R_C_B * (0, 0, w).
-  const Eigen::Vector3d omega_C =
-      T_B_C_.rotation().transpose() * Eigen::Vector3d(0.0, 0.0, robot_->w());
+  // The camera's body twist in the optical frame from the base's (v, 0, 0)
+  // and (0, 0, w): omega_C = R_C_B w_B, v_C = R_C_B (v_B + w_B x p_B_C) (the
+  // base's constant-velocity arc is then exactly the camera's exp(tau xi)).
+  const Eigen::Matrix3d R_C_B = T_B_C_.rotation().transpose();
+  const Eigen::Vector3d w_B(0.0, 0.0, robot_->w());
+  const Eigen::Vector3d v_B(robot_->v(), 0.0, 0.0);
+  Renderer::Motion motion;
+  motion.omega_C_radps = R_C_B * w_B;
+  motion.v_C_mps = R_C_B * (v_B + w_B.cross(T_B_C_.translation()));
   Renderer::Output out;
-  renderer_->render(*mesh, groundTruthCameraPose(), f.index, omega_C, &out);
+  renderer_->render(*mesh, groundTruthCameraPose(), f.index, motion, &out);
   f.rgb = out.rgb;
   f.depth_m = out.depth_m;
   if (robot_->cameraCovered()) {

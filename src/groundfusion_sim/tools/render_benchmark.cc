@@ -84,7 +84,7 @@ int run(int argc, char** argv) {
   omp_set_num_threads(threads);
   Simulator sim(sc);
   const double frame_dt = 1.0 / sc.camera.rate_hz;
-  std::vector<double> ms, cpu, setup, raster, shade, blur, depth;
+  std::vector<double> ms, cpu, setup, raster, shade, blur, sensor, depth;
   const double load_before = loadAverage();
   long valid_pixels = 0;
   for (int k = 0; k < warmup + frames; ++k) {
@@ -104,6 +104,7 @@ int run(int argc, char** argv) {
       raster.push_back(tm.raster_ms);
       shade.push_back(tm.shade_ms);
       blur.push_back(tm.blur_ms);
+      sensor.push_back(tm.colour_sensor_ms);
       depth.push_back(tm.depth_ms);
       valid_pixels += cv::countNonZero(f.depth_m);
     }
@@ -123,9 +124,10 @@ int run(int argc, char** argv) {
               median, p90, mean, 1000.0 / median, 100.0 * valid_pixels / (double(frames) * cam.width * cam.height));
   std::printf("  CPU time (all threads) median %.2f ms per frame; load average %.2f before, %.2f after; OMP_WAIT_POLICY %s\n",
               cpu_median, load_before, load_after, wait_policy.c_str());
-  std::printf("  stages (median ms): setup %.2f, rasterise %.2f, shade+colour noise %.2f, motion blur %.2f, depth model %.2f\n",
+  std::printf("  stages (median ms): setup %.2f, rasterise %.2f, shade+colour noise %.2f, motion blur %.2f, "
+              "colour sensor %.2f, depth model %.2f\n",
               percentile(setup, 0.5), percentile(raster, 0.5), percentile(shade, 0.5),
-              percentile(blur, 0.5), percentile(depth, 0.5));
+              percentile(blur, 0.5), percentile(sensor, 0.5), percentile(depth, 0.5));
   for (const std::string& output : outputs) {
     utsname un;
     uname(&un);

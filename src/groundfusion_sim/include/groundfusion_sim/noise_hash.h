@@ -91,6 +91,7 @@ enum NoiseStream : std::uint64_t {
   kStreamRobot = 6,
   kStreamOdometry = 7,
   kStreamEdgeDropout = 8,
+  kStreamWhiteBalance = 9,
 };
 
 }  // namespace sim

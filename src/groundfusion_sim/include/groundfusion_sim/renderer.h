@@ -15,6 +15,15 @@
 //     lights (Lambertian, no shadows) and gamma-encoded (sRGB-like, 1/2.2).
 //  4. Optional motion blur of the colour along the rotational image motion of
 //     the camera's angular velocity during the exposure.
+//  4b. The colour sensor's faults (Config::colour_sensor, all off by default):
+//     misregistration, colour-depth time offset and rolling shutter as one
+//     backward warp (cv::remap, bilinear) of the linear colour: colour pixel
+//     (u, v) with clean depth z (pixels without one: the median depth) shows
+//     the rendered image at pi(T_e p), p = z K^-1 (u, v, 1), where the colour
+//     camera when row v is exposed is C * T_e, T_e = exp(tau(v) xi) * T_mis,
+//     tau(v) = time_offset + rolling_shutter (v / (H - 1) - 0.5), xi the
+//     camera's twist (Motion). Auto exposure and white balance are per-frame
+//     gains in linear colour; their state advances with the frame index.
 //  5. Depth: IR projector shadow (projector baseline_m to the camera's +x),
 //     dropouts at depth edges, grazing angles and at random, axial noise,
 //     disparity quantisation, range limits (kinect_model.h).
@@ -52,6 +61,8 @@ class Renderer {
     bool motion_blur = false;
     int motion_blur_samples = 9;
     double exposure_s = 0.02;
+    ColourSensorConfig colour_sensor;  // default: ideal (colour = depth camera, constant gain)
+    double frame_period_s = 1.0 / 30.0;  // time per frame index (auto exposure, white balance)
     double near_m = 0.05;
     Eigen::Vector3f background{0.0f, 0.0f, 0.0f};  // linear RGB where nothing is hit
   };
@@ -64,19 +75,44 @@ class Renderer {
     cv::Mat triangle_id;  // CV_32SC1 visible triangle (-1 = none)
   };
 
+  /// The camera's true velocity at the render time, in the optical frame C:
+  /// the body twist, so that its motion from t to t + tau is
+  /// T_C(t)_C(t+tau) = SE3::exp(tau * (v_C_mps, omega_C_radps)).
+  struct Motion {
+    Eigen::Vector3d omega_C_radps = Eigen::Vector3d::Zero();  // angular velocity
+    Eigen::Vector3d v_C_mps = Eigen::Vector3d::Zero();        // velocity of the optical centre
+  };
+
+  /// The colour sensor's per-frame state (auto exposure, white balance).
+  struct ColourState {
+    double exposure_gain = 1.0;  // auto-exposure gain used for the last frame
+    double red_gain = 1.0;       // white balance relative to green, last frame
+    double blue_gain = 1.0;
+    double mean_brightness = 0.0;  // mean encoded value of the last frame's 8-bit colour, [0, 1]
+  };
+
+  /// Throws std::invalid_argument on an invalid camera or colour sensor.
   explicit Renderer(const Config& config);
 
-  /// Renders `mesh` from T_W_C (optical frame). `omega_C_radps` is the camera's
-  /// angular velocity in the optical frame (for motion blur); `frame_index`
-  /// keys the noise. Throws std::invalid_argument on an invalid camera.
+  /// Renders `mesh` from T_W_C (optical frame) at the time of the depth image.
+  /// `motion` (for motion blur, the colour time offset and the rolling
+  /// shutter); `frame_index` keys the noise and, with auto exposure or white
+  /// balance drift, advances their state by (index - last index) *
+  /// frame_period_s: render a sequence in order (the output is deterministic
+  /// for a given sequence of calls).
+  void render(const SceneMesh& mesh, const SE3& T_W_C, long frame_index, const Motion& motion,
+              Output* out);
+  /// The same with only the angular velocity (v_C = 0).
   void render(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
               const Eigen::Vector3d& omega_C_radps, Output* out);
 
   const Config& config() const { return config_; }
+  const ColourState& colourState() const { return colour_state_; }
 
   /// Wall time of the stages of the last render() (milliseconds).
   struct Timing {
     double setup_ms = 0, raster_ms = 0, shade_ms = 0, blur_ms = 0, depth_ms = 0;
+    double colour_sensor_ms = 0;  // warp, exposure / white balance gains, colour noise
     int triangles_drawn = 0;
   };
   const Timing& lastTiming() const { return timing_; }
@@ -101,7 +137,14 @@ class Renderer {
   void rasterize();
   void shade(const SceneMesh& mesh, const SE3& T_W_C, long frame_index, bool add_color_noise,
              Output* out);
-  void motionBlur(const Eigen::Vector3d& omega_C, long frame_index, Output* out);
+  // With linear_out, writes the blurred linear colour there (no noise).
+  void motionBlur(const Eigen::Vector3d& omega_C, long frame_index, cv::Mat* linear_out,
+                  Output* out);
+  // Stage 4b: advances the gains, warps `linear`, applies the gains and the
+  // colour noise into out->rgb, measures its brightness.
+  void colourSensor(const cv::Mat& linear, const Motion& motion, long frame_index, Output* out);
+  void advanceColourState(long frame_index);
+  void buildWarpMaps(const Motion& motion, const cv::Mat& clean_depth);
   void depthModel(long frame_index, Output* out);
 
   Config config_;
@@ -111,6 +154,13 @@ class Renderer {
   cv::Mat inv_depth_;                         // CV_32FC1 z-buffer
   cv::Mat ids_;                               // CV_32SC1
   cv::Mat clean_rgb_;                         // CV_32FC3 linear, before noise (blur input)
+  cv::Mat blurred_rgb_;                       // CV_32FC3 linear, motion-blurred (sensor input)
+  cv::Mat warped_rgb_;                        // CV_32FC3 linear, after the colour sensor's warp
+  cv::Mat map_x_, map_y_;                     // CV_32FC1 warp: where each colour pixel samples
+  ColourState colour_state_;
+  bool colour_started_ = false;               // a frame has been rendered (state is set)
+  long colour_last_index_ = 0;
+  double wb_dev_[2] = {0.0, 0.0};             // red, blue gain - 1
   cv::Mat cos_incidence_;                     // CV_32FC1 |cos| of the incidence angle
   Timing timing_;
   std::vector<float> ray_norm_;               // per pixel |(x', y', 1)| of its ray

@@ -73,6 +73,48 @@ struct ColorNoiseConfig {
   double gain = 1.0;            // exposure gain applied before noise
 };
 
+/// The Kinect v1 colour camera's faults relative to the depth camera (scenario
+/// key `colour_sensor`, see the simulator README, "Sensor models"). All off /
+/// zero is the "ideal" preset: colour perfectly registered to and in sync with
+/// the depth, constant exposure (the renderer's output is then bit-identical
+/// to that without this block). fromPreset("realistic") holds the Kinect v1
+/// defaults; in a scenario, `preset: realistic` also turns on the camera's
+/// motion blur (exposure 0.02 s) unless the camera block sets it.
+struct ColourSensorConfig {
+  std::string preset = "ideal";  // "ideal" or "realistic": the defaults the keys started from
+  // True colour camera pose error relative to the nominal registration, in
+  // the optical frame: C_colour = C_depth * T_mis (rpy about the optical x, y,
+  // z axes, R = Rz(yaw) Ry(pitch) Rx(roll)).
+  Eigen::Vector3d misregistration_xyz_m{0.0, 0.0, 0.0};
+  Eigen::Vector3d misregistration_rpy_rad{0.0, 0.0, 0.0};
+  double time_offset_s = 0.0;      // colour captured this much after the depth (may be < 0)
+  double rolling_shutter_s = 0.0;  // readout time from the top row to the bottom row
+  // Auto exposure: a per-frame gain in linear colour, moved towards the gain
+  // that brings the mean encoded brightness of the last frame to ae_target,
+  // with time constant ae_time_constant_s, within [ae_gain_min, ae_gain_max].
+  bool auto_exposure = false;
+  double ae_target = 0.45;
+  double ae_time_constant_s = 0.5;
+  double ae_gain_min = 0.25;
+  double ae_gain_max = 4.0;
+  // Auto white balance drift: the red and blue gains relative to green do a
+  // random walk (per sqrt(s)), reflected at 1 +- white_balance_max_deviation.
+  double white_balance_drift_per_sqrt_s = 0.0;
+  double white_balance_max_deviation = 0.1;
+
+  /// The presets: "ideal" (all off) and "realistic" (Kinect v1). Throws
+  /// std::invalid_argument for another name.
+  static ColourSensorConfig fromPreset(const std::string& name);
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const;
+  bool geometricErrors() const {
+    return misregistration_xyz_m != Eigen::Vector3d::Zero() ||
+           misregistration_rpy_rad != Eigen::Vector3d::Zero() || time_offset_s != 0.0 ||
+           rolling_shutter_s != 0.0;
+  }
+  bool photometricErrors() const { return auto_exposure || white_balance_drift_per_sqrt_s > 0.0; }
+};
+
 /// TurtleBot2 / Kobuki base.
 struct RobotConfig {
   double start_x_m = 0.0;       // start pose of base_footprint in the world
@@ -173,6 +215,7 @@ struct Scenario {
   CameraConfig camera;
   DepthNoiseConfig depth_noise;
   ColorNoiseConfig color_noise;
+  ColourSensorConfig colour_sensor;
   RobotConfig robot;
   OdometryConfig odometry;
   DriveConfig drive;

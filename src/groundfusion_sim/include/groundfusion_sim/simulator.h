@@ -87,7 +87,10 @@ class Simulator {
   PinholeCamera camera() const;
 
   /// Renders colour and depth at timeS() from the true camera pose, with the
-  /// scenario's noise, and applies the drop schedule.
+  /// scenario's noise, and applies the drop schedule. The depth is at timeS();
+  /// with the scenario's colour_sensor faults the colour is what the real
+  /// colour camera sees (misregistered, time_offset_s later, rolling shutter),
+  /// from the base's current velocity (constant over the offset).
   RenderedFrame renderFrame();
 
   /// (v, w) of the scenario's scripted drive for the current time and the
