@@ -20,7 +20,17 @@ tracker:
   level0_stride: 3              # finest level: every n-th pixel in x and y (system scaled by n^2)
   level0_final_full: false      # with a stride: the last finest-level iteration uses all pixels
   level1_stride: 2              # second level (320x240): every n-th pixel in x and y
-  w_rgb: 0.1                    # E = E_icp + w_rgb * E_rgb (metres vs intensity in [0, 1])
+  w_rgb: 1.0                    # photometric weight: x sigma_icp^2 / sigma_rgb^2 (rgb_weighting noise), or E_icp + w_rgb E_rgb (fixed)
+  rgb_weighting: noise          # noise | fixed (bench/results/tracking_ablation.md)
+  rgb_affine: true              # gain and bias of the current intensity, refitted every iteration (exposure, white balance)
+  rgb_affine_max_gain: 2.0
+  rgb_affine_max_bias: 0.3
+  rgb_gradient_scale: 0.05      # per-pixel weight c^2 / (c^2 + |grad I|^2), intensity per pixel at 640x480 (0: off)
+  rgb_edge_band_px: 4           # pixels this close to a depth discontinuity or hole: no photometric term (0: off)
+  rgb_edge_jump_ratio: 0.03
+  rgb_consistency_chi2: 1.0     # the photometric term pulling against the geometry beyond this: weighed down (0: off)
+  rgb_consistency_pixels: 1000
+  rgb_weak_direction_weight: 0.1  # the photometric weight along the directions ICP leaves free (a floor, a wall; 0: off)
   robust_kernel: huber          # huber | none
   huber_icp_m: 0.01
   huber_rgb: 0.02

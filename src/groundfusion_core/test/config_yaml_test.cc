@@ -26,7 +26,11 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_EQ(c.tracker.level0_stride, d.tracker.level0_stride);
   EXPECT_EQ(c.tracker.level0_final_full, d.tracker.level0_final_full);
   EXPECT_EQ(c.tracker.level1_stride, d.tracker.level1_stride);
-  EXPECT_DOUBLE_EQ(c.tracker.w_rgb, 0.1);
+  EXPECT_DOUBLE_EQ(c.tracker.w_rgb, d.tracker.w_rgb);
+  EXPECT_EQ(c.tracker.rgb_weighting, d.tracker.rgb_weighting);
+  EXPECT_EQ(c.tracker.rgb_affine, d.tracker.rgb_affine);
+  EXPECT_DOUBLE_EQ(c.tracker.rgb_consistency_chi2, d.tracker.rgb_consistency_chi2);
+  EXPECT_DOUBLE_EQ(c.tracker.rgb_weak_direction_weight, d.tracker.rgb_weak_direction_weight);
   EXPECT_EQ(c.tracker.robust_kernel, RobustKernel::kHuber);
   EXPECT_DOUBLE_EQ(c.tracker.huber_icp_m, d.tracker.huber_icp_m);
   EXPECT_DOUBLE_EQ(c.tracker.min_inlier_ratio, d.tracker.min_inlier_ratio);

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <opencv2/imgproc.hpp>
 
 #include "groundfusion_core/mapping/surfel_map.h"
 #include "synthetic_scene.h"
@@ -54,6 +56,22 @@ void expectPoseNear(const SE3& est, const SE3& truth, double max_t_m, double max
       << "translation error " << translationDistance(est, truth) * 1000 << " mm";
   EXPECT_LT(rotationDistance(est, truth) / kDeg, max_r_deg)
       << "rotation error " << rotationDistance(est, truth) / kDeg << " deg";
+}
+
+// The photometric term as a fixed-weight sum with none of the refinements
+// (noise ratio, affine brightness, gradient weights, edge band, consistency
+// check, weak-direction weight): what the straightforward reference below
+// accumulates, and the base the refinements' tests switch on one by one.
+DenseTrackerConfig plainPhotometric() {
+  DenseTrackerConfig c;
+  c.w_rgb = 0.1;
+  c.rgb_weighting = RgbWeighting::kFixed;
+  c.rgb_affine = false;
+  c.rgb_gradient_scale = 0.0;
+  c.rgb_edge_band_px = 0;
+  c.rgb_consistency_chi2 = 0.0;
+  c.rgb_weak_direction_weight = 0.0;
+  return c;
 }
 
 TEST(DenseTrackerTest, RecoversKnownMotionAgainstExactPrediction) {
@@ -421,13 +439,13 @@ void expectSystemsMatchReference(const DenseTrackerConfig& c) {
 }
 
 TEST(DenseTrackerTest, NormalEquationsMatchAStraightforwardAccumulation) {
-  DenseTrackerConfig c;
+  DenseTrackerConfig c = plainPhotometric();
   c.level0_stride = 1;
   expectSystemsMatchReference(c);
   c.robust_kernel = RobustKernel::kNone;
   c.icp_noise_weighting = false;
   expectSystemsMatchReference(c);
-  c = DenseTrackerConfig();
+  c = plainPhotometric();
   c.level0_stride = 2;  // strided level-0 iterations, then a full-resolution one
   expectSystemsMatchReference(c);
   c.level0_stride = 3;
@@ -532,6 +550,200 @@ TEST(DenseTrackerTest, ConfigValidationNamesTheField) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("iterations_per_level"), std::string::npos);
   }
+}
+
+TEST(DenseTrackerTest, NewPhotometricKeysAreValidated) {
+  auto expectRefused = [](DenseTrackerConfig c, const std::string& key) {
+    try {
+      DenseTracker t(c);
+      ADD_FAILURE() << "expected an exception for " << key;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  DenseTrackerConfig c;
+  c.rgb_affine_max_gain = 0.5;
+  expectRefused(c, "rgb_affine_max_gain");
+  c = DenseTrackerConfig();
+  c.rgb_gradient_scale = -1.0;
+  expectRefused(c, "rgb_gradient_scale");
+  c = DenseTrackerConfig();
+  c.rgb_edge_band_px = 40;
+  expectRefused(c, "rgb_edge_band_px");
+  c = DenseTrackerConfig();
+  c.rgb_consistency_chi2 = std::numeric_limits<double>::infinity();
+  expectRefused(c, "rgb_consistency_chi2");
+}
+
+// The current frame of the room, T_W_C from T_W_R, its intensity remapped by
+// `edit` (misregistration, exposure), tracked against an exact prediction.
+struct PhotometricCase {
+  PinholeCamera cam;
+  SE3 T_W_R = poseFrom({0.05, -0.02, 0.1}, {0.01, -0.02, 0.015});
+  SE3 T_W_C = T_W_R * poseFrom({0.02, 0.01, -0.015}, {0.02, -0.01, 0.03});
+  std::vector<PredictionLevel> pyr;
+  TrackingFrame cur;
+  template <typename Edit>
+  explicit PhotometricCase(Edit edit) {
+    const SyntheticScene scene = SyntheticScene::room();
+    const RgbdFrame ref = scene.render(cam, T_W_R, 0.0, 0.0005, 0.001, 7);
+    pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+    RgbdFrame c = scene.render(cam, T_W_C, 1.0, 0.0005, 0.001, 11);
+    edit(&c.intensity);
+    cur = trackingFrame(c, cam, 3);
+  }
+  TrackingResult track(const DenseTrackerConfig& c) const {
+    return DenseTracker(c).track(cur, pyr, T_W_R, T_W_R);
+  }
+  double error_m(const TrackingResult& r) const { return translationDistance(r.T_W_C, T_W_C); }
+};
+
+TEST(DenseTrackerTest, AffineBrightnessAbsorbsAnExposureChange) {
+  // The current frame exposed darker and offset: I' = 0.7 I + 0.1.
+  const PhotometricCase k([](cv::Mat* i) { *i = *i * 0.7 + 0.1; });
+  DenseTrackerConfig c = plainPhotometric();
+  c.rgb_affine = true;
+  const TrackingResult on = k.track(c);
+  ASSERT_TRUE(on.ok()) << on.message;
+  // Towards the model's exposure (gain 1 / 0.7, bias -0.1 / 0.7; a least-
+  // squares fit against the smoother, interpolated prediction comes out
+  // lower, as any joint fit of the same error would).
+  EXPECT_GT(on.health.rgb_gain, 1.25);
+  EXPECT_LT(on.health.rgb_gain, 1.5);
+  EXPECT_LT(on.health.rgb_bias, -0.06);
+  EXPECT_GT(on.health.rgb_bias, -0.2);
+  c.rgb_affine = false;
+  const TrackingResult off = k.track(c);
+  EXPECT_DOUBLE_EQ(off.health.rgb_gain, 1.0);
+  // Without the model most photometric residuals are the exposure change,
+  // and they pull the pose.
+  EXPECT_GT(off.health.rgb_rmse, 3.0 * on.health.rgb_rmse);
+  EXPECT_LT(k.error_m(on), 1.5e-3);
+  EXPECT_LT(k.error_m(on), 0.5 * k.error_m(off))
+      << "with the model " << k.error_m(on) * 1e3 << " mm, without " << k.error_m(off) * 1e3 << " mm";
+}
+
+TEST(DenseTrackerTest, NoiseWeightingFollowsTheMeasuredIntensityNoise) {
+  DenseTrackerConfig c = plainPhotometric();
+  c.rgb_weighting = RgbWeighting::kNoise;
+  c.w_rgb = 0.1;
+  const PhotometricCase clean([](cv::Mat*) {});
+  const TrackingResult a = clean.track(c);
+  ASSERT_TRUE(a.ok()) << a.message;
+  DenseTrackerConfig icp_only = c;
+  icp_only.w_rgb = 0.0;
+  // The noisy depth of the case leaves ICP alone a few mm off; the
+  // photometric term, weighted by the measured noise, corrects most of it.
+  EXPECT_LT(clean.error_m(a), 0.5 * clean.error_m(clean.track(icp_only)));
+  // Intensity noise of 0.04 (fixed seed): the photometric term counts less.
+  const PhotometricCase noisy([](cv::Mat* i) {
+    cv::Mat n(i->size(), CV_32FC1);
+    cv::RNG rng(3);
+    rng.fill(n, cv::RNG::NORMAL, 0.0, 0.04);
+    *i += n;
+  });
+  const TrackingResult b = noisy.track(c);
+  ASSERT_TRUE(b.ok()) << b.message;
+  EXPECT_GT(a.health.rgb_weight, 0.0);
+  EXPECT_LT(b.health.rgb_weight, 0.5 * a.health.rgb_weight)
+      << "clean " << a.health.rgb_weight << ", noisy " << b.health.rgb_weight;
+  // Fixed weighting reports w_rgb itself.
+  c.rgb_weighting = RgbWeighting::kFixed;
+  EXPECT_DOUBLE_EQ(clean.track(c).health.rgb_weight, 0.1);
+}
+
+TEST(DenseTrackerTest, ConsistencyCheckLowersAMisregisteredColour) {
+  // Colour shifted 3 px to the right of the depth (a misregistration).
+  const PhotometricCase k([](cv::Mat* i) {
+    cv::Mat shifted;
+    const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 3, 0, 1, 0);
+    cv::warpAffine(*i, shifted, M, i->size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    *i = shifted;
+  });
+  DenseTrackerConfig c = plainPhotometric();
+  c.w_rgb = 0.1;
+  const TrackingResult off = k.track(c);
+  ASSERT_TRUE(off.ok()) << off.message;
+  EXPECT_DOUBLE_EQ(off.health.rgb_consistency_factor, 1.0);
+  c.rgb_consistency_chi2 = 10.0;
+  const TrackingResult on = k.track(c);
+  ASSERT_TRUE(on.ok()) << on.message;
+  EXPECT_GT(on.health.rgb_consistency_chi2, 0.0);
+  EXPECT_LT(on.health.rgb_consistency_factor, 0.5);
+  EXPECT_LT(k.error_m(on), 0.5 * k.error_m(off))
+      << "with the check " << k.error_m(on) * 1e3 << " mm, without " << k.error_m(off) * 1e3 << " mm";
+  // Registered colour passes the check untouched.
+  const PhotometricCase aligned([](cv::Mat*) {});
+  EXPECT_GT(aligned.track(c).health.rgb_consistency_factor, 0.9);
+}
+
+TEST(DenseTrackerTest, TheColourCarriesTheDirectionsAPlaneLeavesFree) {
+  // A textured wall, the camera moved 2 cm sideways and up: ICP sees tz, rx,
+  // ry only; along tx, ty, rz the photometric system gets
+  // rgb_weak_direction_weight instead of w_rgb.
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::plane({0, 0, -1}, -2.0);
+  const SE3 T_W_R;
+  const auto pyr = buildPredictionPyramid(exactPrediction(scene.render(cam, T_W_R, 0.0), cam, T_W_R), 3);
+  const SE3 T_W_C = SE3::fromTranslation({0.02, -0.015, 0.01});
+  const TrackingFrame cur = trackingFrame(scene.render(cam, T_W_C, 1.0, 0.0005, 0.001, 5), cam, 3);
+  auto firstSystem = [&](const DenseTrackerConfig& c, TrackingResult* r) {
+    SystemRecorder rec;
+    *r = DenseTracker(c).track(cur, pyr, T_W_R, T_W_R, &rec);
+    EXPECT_FALSE(rec.entries.empty());
+    return rec.entries.empty() ? Matrix6d(Matrix6d::Zero()) : rec.entries.front().H;
+  };
+  DenseTrackerConfig c = plainPhotometric();
+  c.w_rgb = 0.0;
+  TrackingResult r_icp, r_low, r_weak;
+  const Matrix6d H_icp = firstSystem(c, &r_icp);
+  c.w_rgb = 0.001;
+  const Matrix6d H_low = firstSystem(c, &r_low);
+  c.rgb_weak_direction_weight = 0.1;
+  const Matrix6d H_weak = firstSystem(c, &r_weak);
+  // The same linearisation point: H_low = H_icp + w H_rgb, and the weak
+  // weight adds (0.1 - w) P H_rgb P, P the projector onto ICP's weak directions.
+  const EigenAnalysis ea = analyseSystem(H_icp, c.weak_eigenvalue_ratio);
+  ASSERT_EQ(ea.weak_count, 3);
+  Matrix6d P = Matrix6d::Zero();
+  for (int i = 0; i < 3; ++i) P += ea.eigenvectors.col(i) * ea.eigenvectors.col(i).transpose();
+  const Matrix6d H_rgb = (H_low - H_icp) / 0.001;
+  const Matrix6d expected = H_low + (0.1 - 0.001) * (P * H_rgb * P);
+  EXPECT_LT((H_weak - expected).norm(), 1e-6 * expected.norm());
+  // ... which raises the photometric information along the weak block 100-fold.
+  EXPECT_NEAR((P * (H_weak - H_icp) * P).trace() / (P * (H_low - H_icp) * P).trace(), 100.0, 1e-3);
+  ASSERT_TRUE(r_weak.ok()) << r_weak.message;
+  EXPECT_LT(translationDistance(r_weak.T_W_C, T_W_C), 2e-3);
+  EXPECT_NEAR(r_weak.T_W_C.translation().z(), 0.01, 1e-3);
+}
+
+TEST(DenseTrackerTest, EdgeMaskLeavesOutABandAroundDepthSteps) {
+  // A step from 1 m to 2 m at x = 100 and a hole at (300, 50).
+  cv::Mat d(120, 400, CV_32FC1, cv::Scalar(1.0f));
+  d.colRange(100, 400).setTo(2.0f);
+  d.at<float>(50, 300) = 0.0f;
+  const cv::Mat m = photometricEdgeMask(d, 3, 0.03);
+  ASSERT_EQ(m.type(), CV_8UC1);
+  EXPECT_EQ(m.at<uint8_t>(60, 95), 255);
+  EXPECT_EQ(m.at<uint8_t>(60, 96), 0);   // within 3 px of the edge pixel 99
+  EXPECT_EQ(m.at<uint8_t>(60, 102), 0);
+  EXPECT_EQ(m.at<uint8_t>(60, 103), 255);
+  EXPECT_EQ(m.at<uint8_t>(50, 302), 0);  // beside the hole
+  EXPECT_EQ(m.at<uint8_t>(50, 304), 255);
+  // A slanted plane (1 % per pixel) is no edge at 3 %.
+  cv::Mat slope(50, 50, CV_32FC1);
+  for (int x = 0; x < 50; ++x) slope.col(x).setTo(1.0f + 0.01f * x);
+  EXPECT_EQ(cv::countNonZero(photometricEdgeMask(slope, 3, 0.03)(cv::Rect(0, 0, 46, 46))), 46 * 46);
+  // The tracker then uses fewer photometric pixels, and still converges.
+  const PhotometricCase k([](cv::Mat*) {});
+  DenseTrackerConfig c = plainPhotometric();
+  const TrackingResult all = k.track(c);
+  c.rgb_edge_band_px = 4;
+  const TrackingResult masked = k.track(c);
+  ASSERT_TRUE(masked.ok()) << masked.message;
+  EXPECT_LT(masked.health.rgb_inliers, all.health.rgb_inliers);
+  EXPECT_GT(masked.health.rgb_inliers, all.health.rgb_inliers / 3);
+  EXPECT_LT(k.error_m(masked), 1e-3);
 }
 
 }  // namespace

@@ -3,11 +3,14 @@
 #include <omp.h>
 
 #include <Eigen/Eigenvalues>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
 
 namespace groundfusion {
 
@@ -55,7 +58,19 @@ void DenseTrackerConfig::validate() const {
     fail("min_inlier_ratio must be in [0, 1]");
   if (!(max_motion_translation_m > 0.0)) fail("max_motion_translation_m must be > 0");
   if (!(max_motion_rotation_rad > 0.0)) fail("max_motion_rotation_rad must be > 0");
+  if (!(rgb_affine_max_gain >= 1.0) || !std::isfinite(rgb_affine_max_gain)) fail("rgb_affine_max_gain must be >= 1");
+  if (!(rgb_affine_max_bias >= 0.0) || !std::isfinite(rgb_affine_max_bias)) fail("rgb_affine_max_bias must be >= 0");
+  if (!(rgb_gradient_scale >= 0.0) || !std::isfinite(rgb_gradient_scale)) fail("rgb_gradient_scale must be >= 0");
+  if (rgb_edge_band_px < 0 || rgb_edge_band_px > 16) fail("rgb_edge_band_px must be in [0, 16]");
+  if (!(rgb_edge_jump_ratio > 0.0) || !std::isfinite(rgb_edge_jump_ratio)) fail("rgb_edge_jump_ratio must be > 0");
+  if (!(rgb_consistency_chi2 >= 0.0) || !std::isfinite(rgb_consistency_chi2)) fail("rgb_consistency_chi2 must be >= 0");
+  if (rgb_consistency_pixels < 1) fail("rgb_consistency_pixels must be >= 1");
+  if (!(rgb_weak_direction_weight >= 0.0) || !std::isfinite(rgb_weak_direction_weight)) {
+    fail("rgb_weak_direction_weight must be >= 0");
+  }
 }
+
+const char* toString(RgbWeighting w) { return w == RgbWeighting::kNoise ? "noise" : "fixed"; }
 
 const char* toString(TrackingStatus status) {
   switch (status) {
@@ -172,10 +187,33 @@ TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
 struct DenseTracker::System {
   Matrix6d H = Matrix6d::Zero();
   Vector6d b = Vector6d::Zero();
+  Matrix6d H_icp = Matrix6d::Zero();  // the ICP term alone (consistency check)
+  Vector6d b_icp = Vector6d::Zero();
+  double icp_scale = 1.0;               // the factor H_icp and b_icp carry over the raw sums
+  double rgb_weight = 0.0;              // the factor of the photometric system in H
   int n_icp = 0, n_rgb = 0;
   double rho_icp = 0.0, rho_rgb = 0.0;  // robust error sums
   double sq_icp = 0.0, sq_rgb = 0.0;    // squared residual sums
+  // Weighted sums over the photometric inliers of the predicted (P) against
+  // the current (I) intensity: the affine brightness fit.
+  double aw = 0.0, ai = 0.0, ap = 0.0, aii = 0.0, aip = 0.0;
   int stride = 1;                       // pixel stride it was evaluated with
+};
+
+// The Gauss-Newton state of one track() call, carried from level to level.
+struct DenseTracker::Solve {
+  SE3 T_R_C;               // the estimate: the current camera in the reference camera
+  TrackingIteration info;  // what the hook is shown
+  System last;             // the finest level's last system (valid with have_last)
+  bool have_last = false;
+  bool degenerate = false;  // the finest level's system could not be solved
+  int global_it = 0;        // iterations over all levels so far
+  // Photometric state: brightness of the current frame, the measured noise
+  // of both terms (previous iteration), the consistency factor.
+  double gain = 1.0, bias = 0.0;
+  double sigma2_icp = 0.0, sigma2_rgb = 0.0;  // 0: not measured yet (priors)
+  double consistency_factor = 1.0;
+  double consistency_chi2 = 0.0;
 };
 
 namespace {
@@ -339,10 +377,94 @@ DenseTracker::DenseTracker(const DenseTrackerConfig& config) : config_(config) {
   config_.validate();
 }
 
+double DenseTracker::rgbWeight(const Solve& solve) const {
+  double w = config_.w_rgb * solve.consistency_factor;
+  if (config_.rgb_weighting == RgbWeighting::kNoise) {
+    // Priors until measured: the depth noise at 1 m (what the ICP residuals
+    // are scaled to) and 0.03 intensity units.
+    const double sigma_1m = config_.depth_noise_a_m + config_.depth_noise_b_per_m * 0.36;
+    const double s2_icp = solve.sigma2_icp > 0.0 ? solve.sigma2_icp : sigma_1m * sigma_1m;
+    const double s2_rgb = solve.sigma2_rgb > 0.0 ? solve.sigma2_rgb : 0.03 * 0.03;
+    w *= s2_icp / s2_rgb;
+  }
+  return w;
+}
+
+void DenseTracker::updatePhotometricState(const System& s, Solve* solve) const {
+  // Noise: 2 rho / n, the robust mean square (quadratic within the Huber
+  // threshold, linear beyond: outliers do not inflate it).
+  constexpr int kMinPixels = 50;
+  if (s.n_icp >= kMinPixels) solve->sigma2_icp = s.icp_scale * 2.0 * s.rho_icp / s.n_icp;
+  if (s.n_rgb >= kMinPixels) solve->sigma2_rgb = std::max(1e-8, 2.0 * s.rho_rgb / s.n_rgb);
+  if (!config_.rgb_affine || s.n_rgb < kMinPixels || !(s.aw > 0.0)) return;
+  // Weighted least squares of P = gain I + bias, with a weak prior towards
+  // (1, 0) (a scene of one grey leaves the gain undetermined).
+  const double lambda = 1e-3 * s.aw;
+  Eigen::Matrix2d A;
+  A << s.aii + lambda, s.ai, s.ai, s.aw + lambda;
+  const Eigen::Vector2d rhs(s.aip + lambda, s.ap);
+  const Eigen::Vector2d x = A.ldlt().solve(rhs);
+  if (!x.allFinite()) return;
+  const double gmax = config_.rgb_affine_max_gain, bmax = config_.rgb_affine_max_bias;
+  solve->gain = std::min(gmax, std::max(1.0 / gmax, x(0)));
+  solve->bias = std::min(bmax, std::max(-bmax, x(1)));
+}
+
+void DenseTracker::checkConsistency(const System& s, Solve* solve) const {
+  if (config_.rgb_consistency_chi2 <= 0.0 || s.n_rgb == 0 || s.n_icp < 6) return;
+  // The step of the ICP term alone from the joint estimate, in the ICP's own
+  // information: b^T H^+ b (weak directions left out), per raw residual
+  // variance, scaled to rgb_consistency_pixels pixels.
+  const EigenAnalysis ea = analyseSystem(s.H_icp, config_.weak_eigenvalue_ratio);
+  double q = 0.0;
+  for (int i = ea.weak_count; i < 6; ++i) {
+    const double proj = ea.eigenvectors.col(i).dot(s.b_icp);
+    q += proj * proj / ea.eigenvalues(i);
+  }
+  const double area = static_cast<double>(s.stride) * s.stride;
+  const double s2 = solve->sigma2_icp > 0.0 ? solve->sigma2_icp : 1e-6;
+  const double chi2 = q / (area * s2) * config_.rgb_consistency_pixels / s.n_icp;
+  solve->consistency_chi2 = chi2;
+  if (chi2 > config_.rgb_consistency_chi2) solve->consistency_factor *= config_.rgb_consistency_chi2 / chi2;
+}
+
+cv::Mat photometricEdgeMask(const cv::Mat& depth, int band_px, double jump_ratio) {
+  if (depth.type() != CV_32FC1) throw std::invalid_argument("photometricEdgeMask: depth must be CV_32FC1");
+  const float ratio = static_cast<float>(jump_ratio);
+  cv::Mat edge(depth.size(), CV_8UC1);
+#pragma omp parallel for schedule(static)
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* z = depth.ptr<float>(y);
+    const float* zd = depth.ptr<float>(y + 1 < depth.rows ? y + 1 : y);
+    uint8_t* e = edge.ptr<uint8_t>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const float zr = z[x + 1 < depth.cols ? x + 1 : x];
+      const float lim = ratio * z[x];
+      const bool hole = !(z[x] > 0.0f) || !(zr > 0.0f) || !(zd[x] > 0.0f);
+      e[x] = (hole || std::fabs(zr - z[x]) > lim || std::fabs(zd[x] - z[x]) > lim) ? 255 : 0;
+    }
+  }
+  cv::Mat grown, mask;
+  const int b = std::max(0, band_px);
+  cv::dilate(edge, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * b + 1, 2 * b + 1)));
+  cv::bitwise_not(grown, mask);
+  return mask;
+}
+
+std::vector<cv::Mat> DenseTracker::photometricMasks(const TrackingFrame& frame, int levels) const {
+  std::vector<cv::Mat> masks(levels);
+  if (config_.rgb_edge_band_px <= 0) return masks;
+  for (int l = 0; l < levels; ++l) {
+    masks[l] = photometricEdgeMask(frame.depth[l], std::max(1, config_.rgb_edge_band_px >> l),
+                                   config_.rgb_edge_jump_ratio);
+  }
+  return masks;
+}
+
 DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
                                                const PredictionLevel& ref, const cv::Mat& photo,
-                                               int level, const SE3& T_R_C, bool use_rgb,
-                                               int stride) const {
+                                               const cv::Mat& mask, int level, const SE3& T_R_C,
+                                               bool use_rgb, int stride, const Solve& solve) const {
   const cv::Mat& cur_v = frame.vertices[level];
   const cv::Mat& cur_n = frame.normals[level];
   const cv::Mat& cur_i = frame.intensity[level];
@@ -364,6 +486,10 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   const float noise_a = static_cast<float>(config_.depth_noise_a_m);
   const float noise_b = static_cast<float>(config_.depth_noise_b_per_m);
   const float sigma_1m = noise_a + noise_b * 0.36f;
+  const float gain = static_cast<float>(solve.gain), bias = static_cast<float>(solve.bias);
+  const float gscale = static_cast<float>(config_.rgb_gradient_scale * (1 << level));
+  const float gscale2 = gscale * gscale;
+  const bool use_mask = !mask.empty();
 
   // Rows are summed in fixed blocks handed out dynamically (the valid pixels
   // are unevenly spread over the image: a static split leaves one thread
@@ -373,6 +499,7 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   constexpr int kBlockRows = 4;
   const int nblocks = (rows + kBlockRows - 1) / kBlockRows;
   std::vector<Accumulator> acc_icp(nblocks), acc_rgb(nblocks);
+  std::vector<std::array<double, 5>> acc_aff(nblocks, std::array<double, 5>{});
 #pragma omp parallel
   {
     TermBuffer ri(cur_v.cols), rr(cur_v.cols);
@@ -380,12 +507,14 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
     for (int blk = 0; blk < nblocks; ++blk) {
       Accumulator& ai = acc_icp[blk];
       Accumulator& ar = acc_rgb[blk];
+      std::array<double, 5>& aa = acc_aff[blk];
       const int yi_end = std::min(rows, (blk + 1) * kBlockRows);
       for (int yi = blk * kBlockRows; yi < yi_end; ++yi) {
         const int y = yi * stride;
         const cv::Vec3f* V = cur_v.ptr<cv::Vec3f>(y);
         const cv::Vec3f* N = cur_n.ptr<cv::Vec3f>(y);
         const float* I = cur_i.ptr<float>(y);
+        const uint8_t* M = use_mask ? mask.ptr<uint8_t>(y) : nullptr;
         for (int x = 0; x < cur_v.cols; x += stride) {
           const cv::Vec3f& vc = V[x];
           if (!validVertex(vc)) continue;
@@ -421,6 +550,7 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
           }
           // Photometric term: bilinear predicted intensity at the warped pixel.
           if (!use_rgb || std::fabs(p.z() - rv[2]) > rgb_dz) continue;
+          if (use_mask && M[x] == 0) continue;
           if (!(u >= 0.0f && v >= 0.0f)) continue;
           const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
           if (x0 + 1 >= rw || y0 + 1 >= rh) continue;
@@ -435,7 +565,7 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
                           w11 * GF_LOAD4(P1 + 4);
           const float gx = bil[1], gy = bil[2];
           if (gx * gx + gy * gy < min_g2) continue;
-          const float r = bil[0] - I[x];
+          const float r = bil[0] - (gain * I[x] + bias);
           if (std::fabs(r) > max_rgb) continue;
           const float jx = gx * fx * iz, jy = gy * fy * iz;
           const Eigen::Vector3f JT(jx, jy, -(jx * p.x() + jy * p.y()) * iz);
@@ -443,7 +573,17 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
           const float J[6] = {JT.x(), JT.y(), JT.z(), Jw.x(), Jw.y(), Jw.z()};
           float w, rho;
           robust(huber, d_rgb, r, &w, &rho);
+          if (gscale2 > 0.0f) {
+            const float wg = gscale2 / (gscale2 + gx * gx + gy * gy);
+            w *= wg;
+            rho *= wg;
+          }
           rr.push(J, r, w, rho);
+          aa[0] += w;
+          aa[1] += w * I[x];
+          aa[2] += w * bil[0];
+          aa[3] += w * I[x] * I[x];
+          aa[4] += w * I[x] * bil[0];
         }
         ri.flushInto(&ai);
         rr.flushInto(&ar);
@@ -451,18 +591,47 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
     }
   }
   Accumulator icp, rgb;
+  System s;
   for (int i = 0; i < nblocks; ++i) {
     icp.merge(acc_icp[i]);
     rgb.merge(acc_rgb[i]);
+    s.aw += acc_aff[i][0];
+    s.ai += acc_aff[i][1];
+    s.ap += acc_aff[i][2];
+    s.aii += acc_aff[i][3];
+    s.aip += acc_aff[i][4];
   }
-  System s;
   // The noise scaling redistributes the ICP weight over depths; normalising
   // by the mean squared scale keeps the balance with the photometric term.
   // A subsampled level stands for stride^2 times as many pixels.
   const double area = static_cast<double>(stride) * stride;
   const double icp_scale = icp.k2 > 0.0 ? icp.n / icp.k2 : 1.0;
-  icp.unpack(area * icp_scale, &s.H, &s.b);
-  if (use_rgb) rgb.unpack(area * config_.w_rgb, &s.H, &s.b);
+  icp.unpack(area * icp_scale, &s.H_icp, &s.b_icp);
+  s.H = s.H_icp;
+  s.b = s.b_icp;
+  s.icp_scale = icp_scale;
+  if (use_rgb) {
+    s.rgb_weight = rgbWeight(solve);
+    const double w_weak = config_.rgb_weak_direction_weight;
+    if (w_weak > 0.0) {
+      Matrix6d H_rgb = Matrix6d::Zero();
+      Vector6d b_rgb = Vector6d::Zero();
+      rgb.unpack(area, &H_rgb, &b_rgb);
+      const EigenAnalysis ea = analyseSystem(s.H_icp, config_.weak_eigenvalue_ratio);
+      Matrix6d P = Matrix6d::Zero();  // projector onto ICP's weak directions
+      for (int i = 0; i < ea.weak_count && i < 6; ++i) P += ea.eigenvectors.col(i) * ea.eigenvectors.col(i).transpose();
+      if (ea.weak_count >= 6) P.setIdentity();
+      // w everywhere, raised to w_weak on the weak block: H_rgb' = w H_rgb +
+      // (w_weak - w) P H_rgb P (b alike), which is W H_rgb for the block-
+      // diagonal part (W = w on the constrained, w_weak on the weak directions)
+      // and stays positive semi-definite when w_weak > w.
+      const double extra = std::max(0.0, w_weak - s.rgb_weight);
+      s.H += s.rgb_weight * H_rgb + extra * (P * H_rgb * P);
+      s.b += s.rgb_weight * b_rgb + extra * (P * b_rgb);
+    } else {
+      rgb.unpack(area * s.rgb_weight, &s.H, &s.b);
+    }
+  }
   s.n_icp = icp.n;
   s.n_rgb = rgb.n;
   s.rho_icp = icp.rho;
@@ -472,16 +641,6 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   s.stride = stride;
   return s;
 }
-
-// The Gauss-Newton state of one track() call, carried from level to level.
-struct DenseTracker::Solve {
-  SE3 T_R_C;               // the estimate: the current camera in the reference camera
-  TrackingIteration info;  // what the hook is shown
-  System last;             // the finest level's last system (valid with have_last)
-  bool have_last = false;
-  bool degenerate = false;  // the finest level's system could not be solved
-  int global_it = 0;        // iterations over all levels so far
-};
 
 namespace {
 
@@ -577,8 +736,9 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   solve.T_R_C = result.T_R_C;
   solve.info.T_W_R = T_W_R;
   solve.info.T_R_C_initial = solve.T_R_C;
+  const std::vector<cv::Mat> masks = use_rgb ? photometricMasks(frame, levels) : std::vector<cv::Mat>(levels);
   for (int level = levels - 1; level >= 0; --level) {
-    solveLevel(frame, reference[level], photo[level], level, use_rgb, hook, &solve,
+    solveLevel(frame, reference[level], photo[level], masks[level], level, use_rgb, hook, &solve,
                &result.health);
   }
   solve.T_R_C.normalize();
@@ -586,13 +746,17 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   result.T_W_C = T_W_R * solve.T_R_C;
   result.health.total_iterations = solve.global_it;
   if (solve.have_last) finalHealth(frame, solve.last, &result.health);
+  result.health.rgb_gain = solve.gain;
+  result.health.rgb_bias = solve.bias;
+  result.health.rgb_consistency_chi2 = solve.consistency_chi2;
+  result.health.rgb_consistency_factor = solve.consistency_factor;
   classifyResult(config_, T_R_C_guess, !solve.degenerate && solve.have_last, &result);
   return result;
 }
 
 void DenseTracker::solveLevel(const TrackingFrame& frame, const PredictionLevel& ref,
-                              const cv::Mat& photo, int level, bool use_rgb, TrackingHook* hook,
-                              Solve* solve, TrackingHealth* health) const {
+                              const cv::Mat& photo, const cv::Mat& mask, int level, bool use_rgb,
+                              TrackingHook* hook, Solve* solve, TrackingHealth* health) const {
   const int max_it = config_.iterations_per_level[level];
   SE3& T_R_C = solve->T_R_C;
   TrackingIteration& info = solve->info;
@@ -604,12 +768,17 @@ void DenseTracker::solveLevel(const TrackingFrame& frame, const PredictionLevel&
   const bool strided = level == 0 && config_.level0_stride > 1;
   const bool final_full = strided && config_.level0_final_full;
   bool final_pass = false;
+  System level_last;
+  bool have_level_last = false;
   for (; it < max_it; ++it) {
     if (final_full && it == max_it - 1) final_pass = true;
     const int stride = strided && !final_pass ? config_.level0_stride
                        : level == 1           ? config_.level1_stride
                                               : 1;
-    System s = buildSystem(frame, ref, photo, level, T_R_C, use_rgb, stride);
+    System s = buildSystem(frame, ref, photo, mask, level, T_R_C, use_rgb, stride, *solve);
+    if (use_rgb) updatePhotometricState(s, solve);
+    level_last = s;
+    have_level_last = true;
     if (level == 0) {
       solve->last = s;
       solve->have_last = true;
@@ -624,7 +793,7 @@ void DenseTracker::solveLevel(const TrackingFrame& frame, const PredictionLevel&
     info.stride = stride;
     info.icp_inliers = s.n_icp;
     info.rgb_inliers = s.n_rgb;
-    info.error = (s.rho_icp + config_.w_rgb * s.rho_rgb) / (s.n_icp + s.n_rgb);
+    info.error = (s.rho_icp + s.rgb_weight * s.rho_rgb) / (s.n_icp + s.n_rgb);
     info.H = s.H;
     info.b = s.b;
     info.xi.setZero();
@@ -659,6 +828,9 @@ void DenseTracker::solveLevel(const TrackingFrame& frame, const PredictionLevel&
     }
   }
   health->iterations[level] = it;
+  // Levels above the finest: how far the photometric term pulled the
+  // estimate from the geometry sets its weight on the finer levels.
+  if (use_rgb && level > 0 && have_level_last) checkConsistency(level_last, solve);
 }
 
 void DenseTracker::finalHealth(const TrackingFrame& frame, const System& last,
@@ -671,7 +843,8 @@ void DenseTracker::finalHealth(const TrackingFrame& frame, const System& last,
   h.icp_rmse_m = last.n_icp > 0 ? std::sqrt(last.sq_icp / last.n_icp) : 0.0;
   h.rgb_rmse = last.n_rgb > 0 ? std::sqrt(last.sq_rgb / last.n_rgb) : 0.0;
   const int n = last.n_icp + last.n_rgb;
-  h.final_error = n > 0 ? (last.rho_icp + config_.w_rgb * last.rho_rgb) / n : 0.0;
+  h.final_error = n > 0 ? (last.rho_icp + last.rgb_weight * last.rho_rgb) / n : 0.0;
+  h.rgb_weight = last.rgb_weight;
   const EigenAnalysis ea = analyseSystem(last.H, config_.weak_eigenvalue_ratio);
   h.eigenvalues = ea.eigenvalues;
   h.eigenvectors = ea.eigenvectors;

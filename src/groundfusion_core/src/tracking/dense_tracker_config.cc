@@ -11,6 +11,17 @@ void readDenseTrackerConfig(ConfigReader& r, DenseTrackerConfig* c) {
   r.get("level0_final_full", &c->level0_final_full);
   r.get("level1_stride", &c->level1_stride);
   r.get("w_rgb", &c->w_rgb);
+  r.getChoice("rgb_weighting", &c->rgb_weighting,
+              {{"fixed", RgbWeighting::kFixed}, {"noise", RgbWeighting::kNoise}});
+  r.get("rgb_affine", &c->rgb_affine);
+  r.get("rgb_affine_max_gain", &c->rgb_affine_max_gain);
+  r.get("rgb_affine_max_bias", &c->rgb_affine_max_bias);
+  r.get("rgb_gradient_scale", &c->rgb_gradient_scale);
+  r.get("rgb_edge_band_px", &c->rgb_edge_band_px);
+  r.get("rgb_edge_jump_ratio", &c->rgb_edge_jump_ratio);
+  r.get("rgb_consistency_chi2", &c->rgb_consistency_chi2);
+  r.get("rgb_consistency_pixels", &c->rgb_consistency_pixels);
+  r.get("rgb_weak_direction_weight", &c->rgb_weak_direction_weight);
   r.getChoice("robust_kernel", &c->robust_kernel,
               {{"huber", RobustKernel::kHuber}, {"none", RobustKernel::kNone}});
   r.get("huber_icp_m", &c->huber_icp_m);

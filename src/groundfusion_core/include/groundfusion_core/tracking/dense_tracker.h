@@ -38,6 +38,14 @@ namespace groundfusion {
 
 enum class RobustKernel { kNone, kHuber };
 
+/// How the photometric system is weighted against the ICP system.
+///  kFixed: H = H_icp + w_rgb H_rgb (metres vs intensity units in [0, 1]).
+///  kNoise: H = H_icp + w_rgb (sigma_icp^2 / sigma_rgb^2) H_rgb, each sigma the
+///          RMS of its inlier residuals at the previous iteration: each term
+///          counts by its measured noise (w_rgb = 1: as if both were white).
+enum class RgbWeighting { kFixed, kNoise };
+const char* toString(RgbWeighting w);
+
 struct DenseTrackerConfig {
   static constexpr int kMaxLevels = 5;
   int num_levels = 3;
@@ -57,8 +65,43 @@ struct DenseTrackerConfig {
   /// and y (1 = all), scaled by level1_stride^2 like level0_stride. 2: the
   /// tracker ~1.5x faster, office_loop ATE 0.342 vs 0.336 cm, TUM unchanged.
   int level1_stride = 2;
-  /// Weight of the photometric term; 0 disables it (ICP only).
-  double w_rgb = 0.1;
+  /// Weight of the photometric term (see RgbWeighting); 0 disables it (ICP only).
+  double w_rgb = 1.0;
+  RgbWeighting rgb_weighting = RgbWeighting::kNoise;
+  /// Affine brightness: the residual is I_pred - (gain I_cur + bias), gain
+  /// and bias refitted to the photometric inliers after every iteration
+  /// (alternation, as DSO / BAD SLAM model exposure), so that an exposure or
+  /// white-balance change does not pull the pose. Bounded by rgb_affine_max_*.
+  bool rgb_affine = true;
+  double rgb_affine_max_gain = 2.0;   // gain in [1 / max, max]
+  double rgb_affine_max_bias = 0.3;   // |bias|, intensity units
+  /// Per-pixel weight c^2 / (c^2 + |grad I|^2) (c = rgb_gradient_scale at
+  /// 640x480, x 2 per coarser level; intensity units per pixel): a pixel of
+  /// strong gradient turns a colour-depth misregistration or blur of a pixel
+  /// into a large residual, so it counts less. 0 = off (all weights 1).
+  double rgb_gradient_scale = 0.05;
+  /// Pixels within this many pixels (at 640x480, halved per level, at least
+  /// 1) of a depth discontinuity or a depth hole are left out of the
+  /// photometric term: there colour and depth disagree most (misregistration,
+  /// IR shadows, mixed pixels). 0 = off. A discontinuity: neighbouring depths
+  /// differing by more than rgb_edge_jump_ratio times the depth.
+  int rgb_edge_band_px = 4;
+  double rgb_edge_jump_ratio = 0.03;
+  /// Colour-depth consistency: after each level, the step that the ICP term
+  /// alone would take from the joint estimate, chi^2 = b_icp^T H_icp^+ b_icp
+  /// / sigma_icp^2 scaled to rgb_consistency_pixels ICP pixels. Above
+  /// rgb_consistency_chi2 the photometric term pulled the pose against the
+  /// geometry (colour misregistered or out of sync with depth): the finer
+  /// levels weigh it by rgb_consistency_chi2 / chi^2. 0 = off.
+  double rgb_consistency_chi2 = 1.0;
+  int rgb_consistency_pixels = 1000;
+  /// Along the directions the ICP term leaves weakly constrained (its
+  /// eigenvalues below weak_eigenvalue_ratio x the largest: a floor or a lone
+  /// wall), the photometric system has this weight instead (same units as a
+  /// fixed w_rgb; not lowered by the consistency check): there the colour is
+  /// the only measurement and must not be scaled down to the noise ratio of
+  /// the constrained ones. 0 = off (one weight for all directions).
+  double rgb_weak_direction_weight = 0.1;
   RobustKernel robust_kernel = RobustKernel::kHuber;
   double huber_icp_m = 0.01;        // Huber threshold of point-to-plane residuals
   double huber_rgb = 0.02;          // Huber threshold of intensity residuals
@@ -120,6 +163,12 @@ TrackingFrame buildTrackingFrame(const cv::Mat& depth, const cv::Mat& intensity,
                                  const cv::Mat& normal_depth = cv::Mat(),
                                  int normal_level = 0);
 
+/// The pixels of a depth image (CV_32FC1, metres, 0 invalid) the photometric
+/// term may use: 255 farther than band_px pixels from a depth discontinuity
+/// (neighbouring depths differing by more than jump_ratio times the depth) or
+/// a hole, 0 within (CV_8UC1). See DenseTrackerConfig::rgb_edge_band_px.
+cv::Mat photometricEdgeMask(const cv::Mat& depth, int band_px, double jump_ratio);
+
 /// Health of one tracking run, computed on the finest level's last iteration.
 struct TrackingHealth {
   int icp_inliers = 0;             // evaluated pixels only (see level0_stride)
@@ -127,6 +176,14 @@ struct TrackingHealth {
   int rgb_inliers = 0;
   double icp_rmse_m = 0.0;         // RMS point-to-plane residual of the inliers
   double rgb_rmse = 0.0;           // RMS intensity residual of the photometric inliers
+  double rgb_gain = 1.0;           // affine brightness of the current frame (rgb_affine)
+  double rgb_bias = 0.0;
+  /// The weight the photometric system had at the finest level's last
+  /// iteration (w_rgb, x sigma_icp^2 / sigma_rgb^2 with kNoise, x the
+  /// consistency factor); 0 when the term is off.
+  double rgb_weight = 0.0;
+  double rgb_consistency_chi2 = 0.0;   // at the second-finest level's end (0: not evaluated)
+  double rgb_consistency_factor = 1.0; // applied to the finest level
   double final_error = 0.0;        // robust E_icp + w_rgb E_rgb, per inlier
   Vector6d eigenvalues = Vector6d::Zero();   // of H (ascending), (v, w) units
   Matrix6d eigenvectors = Matrix6d::Zero();  // columns match eigenvalues
@@ -230,13 +287,24 @@ class DenseTracker {
   struct Solve;  // the Gauss-Newton state of one track() call
   // `photo`: the level's photometric records (PredictionLevel::photometric);
   // unused when use_rgb is false.
+  // `mask` (CV_8UC1, may be empty): photometric pixels of the current frame
+  // (0 = left out). The photometric weight, gain and bias come from *solve.
   System buildSystem(const TrackingFrame& frame, const PredictionLevel& ref, const cv::Mat& photo,
-                     int level, const SE3& T_R_C, bool use_rgb, int stride) const;
+                     const cv::Mat& mask, int level, const SE3& T_R_C, bool use_rgb, int stride,
+                     const Solve& solve) const;
   // The Gauss-Newton iterations of one level; its iteration count and
   // convergence go to *health.
   void solveLevel(const TrackingFrame& frame, const PredictionLevel& ref, const cv::Mat& photo,
-                  int level, bool use_rgb, TrackingHook* hook, Solve* solve,
+                  const cv::Mat& mask, int level, bool use_rgb, TrackingHook* hook, Solve* solve,
                   TrackingHealth* health) const;
+  // The photometric system's weight in H (w_rgb, noise ratio, consistency).
+  double rgbWeight(const Solve& solve) const;
+  // After each iteration: the noise of both terms and the affine brightness.
+  void updatePhotometricState(const System& s, Solve* solve) const;
+  // After a level above the finest: the colour-depth consistency factor.
+  void checkConsistency(const System& s, Solve* solve) const;
+  // Per level, the current pixels the photometric term may use (empty: all).
+  std::vector<cv::Mat> photometricMasks(const TrackingFrame& frame, int levels) const;
   // The health of the finest level's last system: inliers, residuals and
   // the eigen-analysis of H.
   void finalHealth(const TrackingFrame& frame, const System& last, TrackingHealth* health) const;
