@@ -84,6 +84,7 @@ if(CATKIN_ENABLE_TESTING)
   # The live fault suite: odometry teleports and gaps on TF, stale and future
   # stamps, malformed data, NaN in K, a failed save over a previous one.
   add_rostest(test/slam_fault.test DEPENDENCIES groundfusion_slam_nodelet)
+  add_rostest(test/slam_fault_services.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
   # run_dataset and the nodelet on the same frames: same trajectory, same OctoMap.
   add_rostest(test/mapper_equivalence.test DEPENDENCIES groundfusion_slam_nodelet)
   # launch/replay.launch with a rosbag written by tum_player.py --to-bag.
