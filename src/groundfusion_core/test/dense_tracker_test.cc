@@ -8,6 +8,7 @@
 
 #include "groundfusion_core/mapping/surfel_map.h"
 #include "synthetic_scene.h"
+#include "tracker_configs.h"
 
 namespace groundfusion {
 namespace {
@@ -62,17 +63,7 @@ void expectPoseNear(const SE3& est, const SE3& truth, double max_t_m, double max
 // (noise ratio, affine brightness, gradient weights, edge band, consistency
 // check, weak-direction weight): what the straightforward reference below
 // accumulates, and the base the refinements' tests switch on one by one.
-DenseTrackerConfig plainPhotometric() {
-  DenseTrackerConfig c;
-  c.w_rgb = 0.1;
-  c.rgb_weighting = RgbWeighting::kFixed;
-  c.rgb_affine = false;
-  c.rgb_gradient_scale = 0.0;
-  c.rgb_edge_band_px = 0;
-  c.rgb_consistency_chi2 = 0.0;
-  c.rgb_weak_direction_weight = 0.0;
-  return c;
-}
+DenseTrackerConfig plainPhotometric() { return test::plainPhotometricTracker(); }
 
 TEST(DenseTrackerTest, RecoversKnownMotionAgainstExactPrediction) {
   const PinholeCamera cam;

@@ -10,6 +10,7 @@
 #include "groundfusion_core/config/config_reader.h"
 #include "groundfusion_core/eval/trajectory_eval.h"
 #include "synthetic_drive.h"
+#include "tracker_configs.h"
 #include "synthetic_scene.h"
 
 namespace groundfusion {
@@ -36,14 +37,7 @@ SlamSystemConfig systemConfig(FusionMode mode) {
   // a 4 px depth-edge band on this 160-pixel-wide image, ...) were chosen on
   // real and realistic data (bench/results/tracking_ablation.md) and are
   // tested in dense_tracker_test; here they leave d up to ~3 mm.
-  DenseTrackerConfig& t = c.front_end.tracker;
-  t.w_rgb = 0.1;
-  t.rgb_weighting = RgbWeighting::kFixed;
-  t.rgb_affine = false;
-  t.rgb_gradient_scale = 0.0;
-  t.rgb_edge_band_px = 0;
-  t.rgb_consistency_chi2 = 0.0;
-  t.rgb_weak_direction_weight = 0.0;
+  c.front_end.tracker = test::plainPhotometricTracker(c.front_end.tracker);
   return c;
 }
 

@@ -60,19 +60,6 @@ SceneMesh plainPlane(float albedo) {
   return mesh;
 }
 
-// No colour or depth noise, no dropouts.
-Renderer::Config exactConfig() {
-  Renderer::Config c;
-  c.depth_noise.sigma_a_m = 0.0;
-  c.depth_noise.sigma_b_per_m = 0.0;
-  c.depth_noise.angle_term = false;
-  c.depth_noise.projector_shadow = false;
-  c.depth_noise.edge_dropout_prob = 0.0;
-  c.depth_noise.random_dropout_prob = 0.0;
-  c.color_noise.enabled = false;
-  return c;
-}
-
 // A small camera for the photometric tests (the gains do not depend on it).
 PinholeCamera smallCamera() {
   PinholeCamera cam;
@@ -125,12 +112,12 @@ double centralShift(const cv::Mat& ref, const cv::Mat& img, int v0 = 200, int v1
 
 TEST(ColourSensorTest, RotationMisregistrationShiftsByFocalTimesAngle) {
   const SceneMesh mesh = texturedPlane(2.0);
-  Renderer ideal(exactConfig());
+  Renderer ideal(test::exactRendererConfig());
   const cv::Mat ref = render(ideal, mesh, 0, Renderer::Motion());
   EXPECT_NEAR(centralShift(ref, ref), 0.0, 0.01);  // the measurement itself
   for (double delta : {0.01, -0.006}) {
     SCOPED_TRACE(delta);
-    Renderer::Config c = exactConfig();
+    Renderer::Config c = test::exactRendererConfig();
     c.colour_sensor.misregistration_rpy_rad = Eigen::Vector3d(0.0, delta, 0.0);  // about optical y
     Renderer r(c);
     const cv::Mat img = render(r, mesh, 0, Renderer::Motion());
@@ -149,8 +136,8 @@ TEST(ColourSensorTest, TranslationMisregistrationShiftDependsOnDepth) {
   for (double d : {1.0, 2.0}) {
     SCOPED_TRACE(d);
     const SceneMesh mesh = texturedPlane(d);
-    Renderer ideal(exactConfig());
-    Renderer::Config c = exactConfig();
+    Renderer ideal(test::exactRendererConfig());
+    Renderer::Config c = test::exactRendererConfig();
     c.colour_sensor.misregistration_xyz_m = Eigen::Vector3d(0.01, 0.0, 0.0);
     Renderer r(c);
     const double expected = kF * 0.01 / d;
@@ -163,7 +150,7 @@ TEST(ColourSensorTest, TranslationMisregistrationShiftDependsOnDepth) {
 
 TEST(ColourSensorTest, TimeOffsetWithAYawRateShiftsByFocalTimesRateTimesOffset) {
   const SceneMesh mesh = texturedPlane(2.0);
-  Renderer ideal(exactConfig());
+  Renderer ideal(test::exactRendererConfig());
   Renderer::Motion yaw;
   yaw.omega_C_radps = Eigen::Vector3d(0.0, 1.0, 0.0);  // 1 rad/s about the optical y axis
   // Without the colour sensor's faults the velocity changes nothing (no blur).
@@ -171,7 +158,7 @@ TEST(ColourSensorTest, TimeOffsetWithAYawRateShiftsByFocalTimesRateTimesOffset) 
   EXPECT_EQ(cv::norm(ref, render(ideal, mesh, 0, yaw), cv::NORM_INF), 0.0);
   for (double dt : {0.012, -0.008}) {
     SCOPED_TRACE(dt);
-    Renderer::Config c = exactConfig();
+    Renderer::Config c = test::exactRendererConfig();
     c.colour_sensor.time_offset_s = dt;
     Renderer r(c);
     const double expected = kF * 1.0 * dt;  // 6.3 px, -4.2 px
@@ -182,7 +169,7 @@ TEST(ColourSensorTest, TimeOffsetWithAYawRateShiftsByFocalTimesRateTimesOffset) 
     EXPECT_EQ(cv::norm(ref, render(r, mesh, 0, Renderer::Motion()), cv::NORM_INF), 0.0);
   }
   // Translation: 0.5 m/s to the right for 20 ms at 2 m: f v dt / z = 2.6 px.
-  Renderer::Config c = exactConfig();
+  Renderer::Config c = test::exactRendererConfig();
   c.colour_sensor.time_offset_s = 0.02;
   Renderer r(c);
   Renderer::Motion slide;
@@ -195,8 +182,8 @@ TEST(ColourSensorTest, TimeOffsetWithAYawRateShiftsByFocalTimesRateTimesOffset) 
 
 TEST(ColourSensorTest, RollingShutterShiftVariesLinearlyWithTheRow) {
   const SceneMesh mesh = texturedPlane(2.0);
-  Renderer ideal(exactConfig());
-  Renderer::Config c = exactConfig();
+  Renderer ideal(test::exactRendererConfig());
+  Renderer::Config c = test::exactRendererConfig();
   c.colour_sensor.rolling_shutter_s = 0.03;
   Renderer r(c);
   Renderer::Motion yaw;

@@ -39,26 +39,12 @@ void addSimpleBox(SceneMesh* mesh, const Eigen::Vector3d& center, const Eigen::V
   mesh->static_triangles = static_cast<int>(mesh->triangles.size());
 }
 
-Renderer::Config exactConfig() {
-  Renderer::Config c;
-  c.depth_noise.sigma_a_m = 0.0;
-  c.depth_noise.sigma_b_per_m = 0.0;
-  c.depth_noise.angle_term = false;
-  c.depth_noise.projector_shadow = false;
-  c.depth_noise.edge_dropout_prob = 0.0;
-  c.depth_noise.random_dropout_prob = 0.0;
-  c.depth_noise.grazing_start_deg = 89.0;
-  c.depth_noise.grazing_max_deg = 89.5;
-  c.color_noise.enabled = false;
-  return c;
-}
-
 TEST(RendererTest, FrontoParallelPlaneDepthWithinQuantisationStep) {
   for (double d : {0.8, 1.0, 2.0, 3.0, 4.0}) {
     SCOPED_TRACE(d);
     SceneMesh mesh = emptyMesh();
     addSimpleBox(&mesh, Eigen::Vector3d(d + 0.5, 0, 0), Eigen::Vector3d(0.5, 5, 5));
-    Renderer r(exactConfig());
+    Renderer r(test::exactRendererConfig());
     Renderer::Output out;
     r.render(mesh, lookAlongX(), 0, Eigen::Vector3d::Zero(), &out);
     const double step = quantizationStep(r.config().depth_noise, d);
@@ -89,7 +75,7 @@ TEST(RendererTest, FrontoParallelPlaneDepthWithinQuantisationStep) {
 TEST(RendererTest, TiltedFloorDepthIsExact) {
   SceneMesh mesh = emptyMesh();
   addSimpleBox(&mesh, Eigen::Vector3d(0, 0, -0.5), Eigen::Vector3d(50, 50, 0.5));
-  Renderer::Config c = exactConfig();
+  Renderer::Config c = test::exactRendererConfig();
   c.depth_noise.enabled = false;
   Renderer r(c);
   const double pitch = 25.0 * M_PI / 180.0, h = 1.6;
@@ -124,7 +110,7 @@ TEST(RendererTest, KnownPointProjectsToItsPixel) {
   // v in [173.9, 200.1], i.e. pixels 228..253 x 174..200 (centres at integers).
   SceneMesh mesh = emptyMesh();
   addSimpleBox(&mesh, Eigen::Vector3d(2.05, 0.3, 0.2), Eigen::Vector3d(0.05, 0.05, 0.05));
-  Renderer r(exactConfig());
+  Renderer r(test::exactRendererConfig());
   Renderer::Output out;
   r.render(mesh, lookAlongX(), 0, Eigen::Vector3d::Zero(), &out);
   const PinholeCamera& cam = r.config().camera;
@@ -189,7 +175,7 @@ TEST(RendererTest, SharedEdgesLeaveNoGapsOrOverlaps) {
     }
   }
   mesh.static_triangles = static_cast<int>(mesh.triangles.size());
-  Renderer r(exactConfig());
+  Renderer r(test::exactRendererConfig());
   Renderer::Output out;
   r.render(mesh, lookAlongX(), 0, Eigen::Vector3d::Zero(), &out);
   EXPECT_EQ(cv::countNonZero(out.triangle_id < 0), 0) << "holes between triangles";
@@ -206,7 +192,7 @@ TEST(RendererTest, ProjectorShadowLeftOfForegroundObjects) {
   SceneMesh mesh = emptyMesh();
   addSimpleBox(&mesh, Eigen::Vector3d(3.5, 0, 0), Eigen::Vector3d(0.5, 5, 5));
   addSimpleBox(&mesh, Eigen::Vector3d(1.55, 0, 0), Eigen::Vector3d(0.05, 0.05, 1.0));
-  Renderer::Config c = exactConfig();
+  Renderer::Config c = test::exactRendererConfig();
   c.depth_noise.projector_shadow = true;
   Renderer r(c);
   Renderer::Output out;
@@ -242,7 +228,7 @@ TEST(RendererTest, RenderedPlaneNoiseMatchesNguyenWithin10Percent) {
     addBox(&mesh, Eigen::Vector3d(d, 0, 0) + R * Eigen::Vector3d(0.5, 0, 0), R,
            Eigen::Vector3d(0.5, 6, 6), mats, true, false, "wall");
     mesh.static_triangles = static_cast<int>(mesh.triangles.size());
-    Renderer::Config c = exactConfig();
+    Renderer::Config c = test::exactRendererConfig();
     c.depth_noise.sigma_a_m = 0.0012;
     c.depth_noise.sigma_b_per_m = 0.0019;
     Renderer r(c);
@@ -321,7 +307,7 @@ TEST(RendererTest, MotionBlurSmearsAlongTheRotation) {
   addBox(&mesh, Eigen::Vector3d(2.5, 2.5, 0), Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.5, 2.5, 3), wm, true, false, "w");
   addBox(&mesh, Eigen::Vector3d(2.5, -2.5, 0), Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.5, 2.5, 3), bm, true, false, "b");
   mesh.static_triangles = static_cast<int>(mesh.triangles.size());
-  Renderer::Config c = exactConfig();
+  Renderer::Config c = test::exactRendererConfig();
   c.motion_blur = true;
   c.exposure_s = 0.02;
   Renderer r(c);

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "groundfusion_sim/renderer.h"
+
 #ifndef GF_SIM_CONFIG_DIR
 #define GF_SIM_CONFIG_DIR "config"
 #endif
@@ -17,6 +19,23 @@
 namespace groundfusion {
 namespace sim {
 namespace test {
+
+/// A renderer without colour or depth noise, dropouts, projector shadow or
+/// grazing-angle loss (below 89 deg): what the renderer's and the colour
+/// sensor's tests measure exact shifts and depths against.
+inline Renderer::Config exactRendererConfig() {
+  Renderer::Config c;
+  c.depth_noise.sigma_a_m = 0.0;
+  c.depth_noise.sigma_b_per_m = 0.0;
+  c.depth_noise.angle_term = false;
+  c.depth_noise.projector_shadow = false;
+  c.depth_noise.edge_dropout_prob = 0.0;
+  c.depth_noise.random_dropout_prob = 0.0;
+  c.depth_noise.grazing_start_deg = 89.0;
+  c.depth_noise.grazing_max_deg = 89.5;
+  c.color_noise.enabled = false;
+  return c;
+}
 
 /// A fresh temp folder, removed when the object goes out of scope.
 class TempDir {
