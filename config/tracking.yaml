@@ -79,3 +79,5 @@ map:
   render_surface_sigmas: 6.0    # predict: surfels within 5 mm + this many sigmas behind the nearest are one surface (most confident wins)
   blend_colour: true            # predict: intensity = mean of the covering discs on the surface, weighted 1 - (d/r)^2 (false: the most confident disc's colour, which shifts the texture on turns)
   min_splat_radius_px: 1.5      # predict: disc radius floor (fills the gaps between centres)
+  block_size_m: 0.5             # spatial index: block edge; predict and maintenance visit only the blocks in view, a block leaves the active window whole
+  render_max_depth_m: 0.0       # predict: surfels beyond this depth are not rendered (0: no limit)

@@ -47,6 +47,8 @@ TEST(ConfigYamlTest, ShippedTrackingYamlLoadsAndMatchesDefaults) {
   EXPECT_FLOAT_EQ(c.map.render_surface_sigmas, d.map.render_surface_sigmas);
   EXPECT_EQ(c.map.blend_colour, d.map.blend_colour);
   EXPECT_FLOAT_EQ(c.map.min_splat_radius_px, d.map.min_splat_radius_px);
+  EXPECT_FLOAT_EQ(c.map.block_size_m, d.map.block_size_m);
+  EXPECT_FLOAT_EQ(c.map.render_max_depth_m, d.map.render_max_depth_m);
   EXPECT_EQ(c.bilateral_filter, d.bilateral_filter);
   EXPECT_EQ(c.normal_level, d.normal_level);
   EXPECT_EQ(c.fusion_level, d.fusion_level);

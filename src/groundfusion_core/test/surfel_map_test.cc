@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -612,6 +613,205 @@ TEST(SurfelMapTest, SurfelsFollowCorrectedAnchorPoses) {
   EXPECT_LT(translationDistance(map.framePoses().at(1), corrected_b), 1e-12);
 }
 
+// Fuses the room along a path that turns 90 degrees (noisy depth, short
+// unstable timeout: outliers are removed every frame) into a map with blocks
+// of `block_size_m`.
+SurfelMap fuseTurningRoom(float block_size_m, std::vector<SE3>* poses) {
+  const PinholeCamera cam;
+  SurfelMapConfig c;
+  c.block_size_m = block_size_m;
+  c.unstable_timeout_frames = 5;
+  SurfelMap map(c);
+  const SyntheticScene scene = SyntheticScene::room();
+  ModelPrediction pred;
+  const int frames = 20;
+  for (int i = 0; i < frames; ++i) {
+    const double s = double(i) / (frames - 1);
+    const SE3 T_W_C = poseFrom({0.1 * s, 0.0, 0.05 * s}, {0.0, 0.5 * M_PI * s, 0.0});
+    poses->push_back(T_W_C);
+    const RgbdFrame f = scene.render(cam, T_W_C, i / 30.0, 0.002, 0.002, 31 + i);
+    const Prepared p = prepare(f, cam);
+    map.fuse(p.vertices, p.normals, f.rgb, cam, T_W_C, i / 30.0, i, i > 0 ? &pred : nullptr);
+    pred = map.predict(cam, T_W_C);
+  }
+  return map;
+}
+
+// Every active surfel is in exactly one block, the one it was indexed in,
+// and the stable count is that of the arrays.
+void expectConsistentIndex(const SurfelMap& map) {
+  const SurfelBlockIndex& index = map.blockIndex();
+  const SurfelArray& a = map.active();
+  ASSERT_EQ(index.surfelCount(), a.size());
+  std::vector<int> seen(a.size(), 0);
+  size_t members = 0;
+  for (const int32_t b : index.blockIds()) {
+    for (const int32_t i : index.block(b).members) {
+      ASSERT_GE(i, 0);
+      ASSERT_LT(static_cast<size_t>(i), a.size());
+      ++seen[i];
+      ++members;
+      ASSERT_EQ(index.blockOf(i), b);
+    }
+  }
+  EXPECT_EQ(members, a.size());
+  for (size_t i = 0; i < a.size(); ++i) ASSERT_EQ(seen[i], 1) << "surfel " << i;
+  size_t stable = 0;
+  for (size_t i = 0; i < a.size(); ++i) stable += a.confidence[i] >= map.config().confidence_stable;
+  EXPECT_EQ(map.stats().stable_active, stable);
+}
+
+TEST(SurfelMapTest, SpatialIndexChangesTheCostNotTheResult) {
+  // Blocks of 0.25 m (the room spans hundreds) and of 100 m (the whole room
+  // in the 8 blocks around the origin): the same frames give the same map,
+  // surfel for surfel, and the same predictions, while culling visits fewer.
+  std::vector<SE3> poses_fine, poses_coarse;
+  const SurfelMap fine = fuseTurningRoom(0.25f, &poses_fine);
+  const SurfelMap coarse = fuseTurningRoom(100.0f, &poses_coarse);
+  EXPECT_GT(fine.blockIndex().blockCount(), 100u);
+  EXPECT_LE(coarse.blockIndex().blockCount(), 8u);
+  const SurfelArray &a = fine.active(), &b = coarse.active();
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 100000u);
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.px[i], b.px[i]) << i;
+    ASSERT_EQ(a.pz[i], b.pz[i]) << i;
+    ASSERT_EQ(a.confidence[i], b.confidence[i]) << i;
+    ASSERT_EQ(a.first_frame[i], b.first_frame[i]) << i;
+  }
+  expectConsistentIndex(fine);
+  expectConsistentIndex(coarse);
+  const PinholeCamera cam;
+  for (const SE3& T : {poses_fine.front(), poses_fine[7], poses_fine.back()}) {
+    const ModelPrediction pf = fine.predict(cam, T), pc = coarse.predict(cam, T);
+    ASSERT_GT(pf.valid_pixels, 100000);
+    EXPECT_EQ(pf.valid_pixels, pc.valid_pixels);
+    EXPECT_EQ(cv::countNonZero(pf.index != pc.index), 0);
+    EXPECT_EQ(cv::countNonZero(pf.depth != pc.depth), 0);
+    EXPECT_LE(pf.candidates, pc.candidates);
+  }
+  // Looking back at where the path started, the blocks seen at its end are
+  // behind the camera: the prediction considers under 70 % of the surfels.
+  const ModelPrediction start = fine.predict(cam, poses_fine.front());
+  std::printf("prediction at the start: %zu of %zu surfels considered (blocks of 0.25 m)\n",
+              start.candidates, a.size());
+  EXPECT_LT(start.candidates, a.size() * 7 / 10);
+}
+
+TEST(SurfelMapTest, BlocksLeaveTheActiveWindowWholeAndTheIndexStaysConsistent) {
+  const PinholeCamera cam;
+  SurfelMapConfig c;
+  c.active_window_frames = 3;
+  c.block_size_m = 0.3f;
+  SurfelMap map(c);
+  const SyntheticScene room = SyntheticScene::room();
+  // Look one way for 5 frames, then turn around and stay: the first view's
+  // blocks leave the window (stable and unstable surfels alike).
+  const SE3 a, b = poseFrom({0, 0, 0}, {0, M_PI, 0});
+  ModelPrediction pred;
+  size_t moved = 0, first = 0;
+  const int frames = 14;
+  for (int i = 0; i < frames; ++i) {
+    const SE3& T = i < 5 ? a : b;
+    const RgbdFrame f = room.render(cam, T, 0.1 * i, 0.002, 0.002, 5 + i);
+    const Prepared p = prepare(f, cam);
+    const FusionStats s = map.fuse(p.vertices, p.normals, f.rgb, cam, T, 0.1 * i, i,
+                                   i > 0 && i != 5 ? &pred : nullptr);
+    moved += s.moved_inactive;
+    if (i == 4) first = map.active().size();
+    pred = map.predict(cam, T);
+    expectConsistentIndex(map);
+  }
+  EXPECT_GT(moved, first * 9 / 10);
+  EXPECT_EQ(map.stats().inactive, moved);
+  // No active block that nothing was fused into for the window.
+  for (const int32_t id : map.blockIndex().blockIds()) {
+    EXPECT_GE(map.blockIndex().block(id).last_frame, frames - 1 - c.active_window_frames);
+  }
+  // Looking back, nothing is rendered: the first view's blocks are inactive.
+  EXPECT_EQ(map.predict(cam, a).valid_pixels, 0);
+}
+
+TEST(BlockIndexTest, FrustumCullingIsConservative) {
+  // Random boxes and points: a point inside a box that projects into the
+  // image within the depth range always has its box reported visible.
+  const PinholeCamera cam;
+  ViewFrustum f;
+  f.R_C_W = poseFrom({0.3, -0.2, 0.1}, {0.2, 0.7, -0.1}).inverse().rotation().cast<float>();
+  f.t_C_W = poseFrom({0.3, -0.2, 0.1}, {0.2, 0.7, -0.1}).inverse().translation().cast<float>();
+  f.fx = float(cam.fx);
+  f.fy = float(cam.fy);
+  f.cx = float(cam.cx);
+  f.cy = float(cam.cy);
+  f.width = cam.width;
+  f.height = cam.height;
+  f.near_m = 0.3f;
+  f.far_m = 5.0f;
+  std::srand(7);
+  auto uniform = [](float lo, float hi) { return lo + (hi - lo) * float(std::rand()) / RAND_MAX; };
+  int visible_points = 0, culled = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const Eigen::Vector3f lo(uniform(-6, 6), uniform(-6, 6), uniform(-6, 6));
+    const Eigen::Vector3f hi = lo + Eigen::Vector3f::Constant(uniform(0.05f, 0.6f));
+    const bool may = f.mayIntersect(lo, hi);
+    culled += !may;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3f w(uniform(lo.x(), hi.x()), uniform(lo.y(), hi.y()), uniform(lo.z(), hi.z()));
+      const Eigen::Vector3f p = f.R_C_W * w + f.t_C_W;
+      if (p.z() < f.near_m || p.z() > f.far_m) continue;
+      const float u = f.fx * p.x() / p.z() + f.cx, v = f.fy * p.y() / p.z() + f.cy;
+      if (u < -0.5f || v < -0.5f || u >= cam.width - 0.5f || v >= cam.height - 0.5f) continue;
+      ++visible_points;
+      ASSERT_TRUE(may) << "a visible point's box was culled (trial " << trial << ")";
+    }
+  }
+  EXPECT_GT(visible_points, 100);
+  EXPECT_GT(culled, 15000);  // most random boxes are outside a 57 x 43 degree view
+}
+
+TEST(BlockIndexTest, DetachAndRenumberKeepEveryBlockConsistent) {
+  SurfelBlockIndex index(0.5f, 0.1f);
+  std::vector<Eigen::Vector3f> pos;
+  std::srand(3);
+  auto uniform = [](float lo, float hi) { return lo + (hi - lo) * float(std::rand()) / RAND_MAX; };
+  for (int round = 0; round < 20; ++round) {
+    for (int k = 0; k < 500; ++k) {
+      pos.emplace_back(uniform(-2, 2), uniform(-2, 2), uniform(0, 1));
+      index.add(static_cast<int32_t>(pos.size() - 1), pos.back().x(), pos.back().y(), pos.back().z());
+    }
+    // Remove a random fifth, largest index first, the last taking each place.
+    std::vector<int32_t> gone;
+    for (size_t i = 0; i < pos.size(); ++i) {
+      if (std::rand() % 5 == 0) gone.push_back(static_cast<int32_t>(i));
+    }
+    std::sort(gone.begin(), gone.end(), std::greater<int32_t>());
+    for (const int32_t i : gone) {
+      index.detach(i);
+      const int32_t last = static_cast<int32_t>(pos.size() - 1);
+      if (i != last) {
+        pos[i] = pos[last];
+        index.renumber(last, i);
+      }
+      pos.pop_back();
+    }
+    index.truncate(pos.size());
+  }
+  ASSERT_EQ(index.surfelCount(), pos.size());
+  size_t members = 0;
+  for (const int32_t b : index.blockIds()) {
+    const SurfelBlockIndex::Block& blk = index.block(b);
+    for (const int32_t i : blk.members) {
+      ++members;
+      ASSERT_EQ(index.blockOf(i), b);
+      ASSERT_EQ(index.keyOf(pos[i].x(), pos[i].y(), pos[i].z()), blk.key) << "surfel " << i;
+    }
+  }
+  EXPECT_EQ(members, pos.size());
+  EXPECT_LE(index.blockCount(), 8u * 8u * 2u);
+  EXPECT_THROW(SurfelBlockIndex(0.0f, 0.1f), std::invalid_argument);
+  EXPECT_THROW(index.add(0, 0, 0, 0), std::logic_error);
+}
+
 TEST(SurfelMapTest, RejectsMalformedInput) {
   SurfelMap map{SurfelMapConfig()};
   const PinholeCamera cam;
@@ -620,6 +820,12 @@ TEST(SurfelMapTest, RejectsMalformedInput) {
   SurfelMapConfig bad;
   bad.max_depth_m = 0.1f;
   EXPECT_THROW(SurfelMap{bad}, std::invalid_argument);
+  SurfelMapConfig bad_block;
+  bad_block.block_size_m = 0.0f;
+  EXPECT_THROW(SurfelMap{bad_block}, std::invalid_argument);
+  SurfelMapConfig bad_far;
+  bad_far.render_max_depth_m = -1.0f;
+  EXPECT_THROW(SurfelMap{bad_far}, std::invalid_argument);
 }
 
 }  // namespace

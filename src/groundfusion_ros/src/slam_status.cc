@@ -134,6 +134,7 @@ void addMemory(diagnostic_msgs::DiagnosticStatus& track, const gf::Mapper& mappe
     const gf::SurfelMapStats ms = system->map().stats();
     add(track, "surfels_active", std::to_string(ms.active));
     add(track, "surfels_inactive", std::to_string(ms.inactive));
+    add(track, "map_active_blocks", std::to_string(ms.active_blocks));
     add(track, "map_memory_mb", mb(static_cast<double>(ms.memory_bytes)));
   }
   double kf_bytes = 0.0;

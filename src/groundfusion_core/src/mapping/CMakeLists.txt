@@ -1,4 +1,5 @@
 gf_add_library(groundfusion_mapping
+  block_index.cc
   surfel_map.cc
   surfel_map_config.cc
   surfel_render.cc)

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 
@@ -87,6 +88,13 @@ void checkFuseInputs(const cv::Mat& vertices, const cv::Mat& normals, const cv::
   }
 }
 
+// The config's block size once the whole config is validated (for the
+// constructor's initialiser list).
+float validatedBlockSize(const SurfelMapConfig& config) {
+  config.validate();
+  return config.block_size_m;
+}
+
 }  // namespace
 
 void SurfelMapConfig::validate() const {
@@ -124,6 +132,8 @@ void SurfelMapConfig::validate() const {
     fail("association_centre_accept_score must be >= 0");
   }
   if (!(min_splat_radius_px >= 0.0f)) fail("min_splat_radius_px must be >= 0");
+  if (!(block_size_m >= 0.05f && block_size_m <= 100.0f)) fail("block_size_m must be in [0.05, 100]");
+  if (!(render_max_depth_m >= 0.0f)) fail("render_max_depth_m must be >= 0 (0: no limit)");
 }
 
 void SurfelArray::resize(size_t n) {
@@ -160,6 +170,25 @@ void SurfelArray::append(const SurfelArray& o, size_t i) {
   first_frame.push_back(o.first_frame[i]);
   last_frame.push_back(o.last_frame[i]);
   anchor_frame.push_back(o.anchor_frame[i]);
+}
+
+void SurfelArray::moveEntry(size_t from, size_t to) {
+  px[to] = px[from];
+  py[to] = py[from];
+  pz[to] = pz[from];
+  nx[to] = nx[from];
+  ny[to] = ny[from];
+  nz[to] = nz[from];
+  red[to] = red[from];
+  green[to] = green[from];
+  blue[to] = blue[from];
+  radius_m[to] = radius_m[from];
+  confidence[to] = confidence[from];
+  first_seen_s[to] = first_seen_s[from];
+  last_seen_s[to] = last_seen_s[from];
+  first_frame[to] = first_frame[from];
+  last_frame[to] = last_frame[from];
+  anchor_frame[to] = anchor_frame[from];
 }
 
 void SurfelArray::eraseFront(size_t n) {
@@ -223,9 +252,10 @@ size_t SurfelArray::bytesUsed() const {
          capacityBytes(first_frame) + capacityBytes(last_frame) + capacityBytes(anchor_frame);
 }
 
-SurfelMap::SurfelMap(const SurfelMapConfig& config) : config_(config) {
-  config_.validate();
-}
+SurfelMap::SurfelMap(const SurfelMapConfig& config)
+    : config_(config),
+      // Blocks padded for the drift of fused surfels and a disc's radius.
+      blocks_(validatedBlockSize(config), 0.05f + config.max_radius_m) {}
 
 void SurfelMap::clear() {
   active_.clear();
@@ -234,6 +264,8 @@ void SurfelMap::clear() {
   claims_.clear();
   hot_.clear();
   taken_.clear();
+  blocks_.clear();
+  stable_active_ = 0;
   ++generation_;
   last_frame_index_ = -1;
   recent_fused_frames_.clear();
@@ -243,10 +275,9 @@ SurfelMapStats SurfelMap::stats() const {
   SurfelMapStats s;
   s.active = active_.size();
   s.inactive = inactive_.size();
-  for (size_t i = 0; i < active_.size(); ++i) {
-    if (active_.confidence[i] >= config_.confidence_stable) ++s.stable_active;
-  }
-  s.memory_bytes = active_.bytesUsed() + inactive_.bytesUsed() +
+  s.stable_active = stable_active_;
+  s.active_blocks = blocks_.blockCount();
+  s.memory_bytes = active_.bytesUsed() + inactive_.bytesUsed() + blocks_.bytesUsed() +
                    claims_.capacity() * sizeof(uint64_t) + hot_.capacity() * sizeof(HotSurfel) +
                    taken_.capacity() * sizeof(uint32_t) +
                    frame_poses_.size() * (sizeof(SE3) + sizeof(int) + 32);
@@ -662,9 +693,11 @@ void SurfelMap::fuseWinners(const FuseFrame& f, FusionStats* stats) {
   const Measurement* meas = f.meas;
   const uint8_t* colour = f.colour;
   const float ratio = config_.max_fuse_radius_ratio;
-  int fused = 0, covered = 0, noise_tail = 0;
+  int fused = 0, covered = 0, noise_tail = 0, became_stable = 0;
+  const float c_stable = config_.confidence_stable;
   HotSurfel* hotw = hot_.data();
-#pragma omp parallel for schedule(dynamic, 2048) reduction(+ : fused, covered, noise_tail)
+#pragma omp parallel for schedule(dynamic, 2048) \
+    reduction(+ : fused, covered, noise_tail, became_stable)
   for (int pix = 0; pix < npix; ++pix) {
     int32_t si = assoc[pix];
     if (si == kCovered && ref_px[pix] < -1) {
@@ -702,10 +735,13 @@ void SurfelMap::fuseWinners(const FuseFrame& f, FusionStats* stats) {
       active_.blue[si] = (c * active_.blue[si] + a * col[2]) * inv;
     }
     hs.confidence = c + a;
+    became_stable += c < c_stable && c + a >= c_stable;
     active_.last_seen_s[si] = timestamp_s;
     active_.last_frame[si] = frame_index;
+    blocks_.touch(si);
     ++fused;
   }
+  stable_active_ += became_stable;
   stats->fused = fused;
   stats->covered = covered;
   stats->noise_tail = noise_tail;
@@ -776,20 +812,80 @@ void SurfelMap::createSurfels(const FuseFrame& f, FusionStats* stats) {
   }
   if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
   claims_.resize(active_.size(), ~uint64_t(0));
+  // The new surfels join the blocks of their centres.
+  for (size_t si = base; si < base + allowed; ++si) {
+    const HotSurfel& hs = hotw[si];
+    const int32_t b = blocks_.add(static_cast<int32_t>(si), hs.p[0], hs.p[1], hs.p[2]);
+    SurfelBlockIndex::Block& blk = blocks_.block(b);
+    blk.touched = 1;
+    if (hs.confidence < config_.confidence_stable) {
+      blk.has_unstable = true;
+    } else {
+      ++stable_active_;
+    }
+  }
+}
+
+ViewFrustum SurfelMap::viewFrustum(const PinholeCamera& camera, const SE3& T_W_C, float near_m,
+                                   float far_m) const {
+  ViewFrustum f;
+  const SE3 T_C_W = T_W_C.inverse();
+  f.R_C_W = T_C_W.rotation().cast<float>();
+  f.t_C_W = T_C_W.translation().cast<float>();
+  f.fx = float(camera.fx);
+  f.fy = float(camera.fy);
+  f.cx = float(camera.cx);
+  f.cy = float(camera.cy);
+  f.width = camera.width;
+  f.height = camera.height;
+  f.near_m = near_m;
+  f.far_m = far_m;
+  return f;
+}
+
+void SurfelMap::removeActive(const std::vector<int32_t>& indices) {
+  if (indices.empty()) return;
+  size_t n = active_.size();
+  for (const int32_t i : indices) {
+    blocks_.detach(i);
+    const size_t last = n - 1;
+    if (static_cast<size_t>(i) != last) {
+      active_.moveEntry(last, static_cast<size_t>(i));
+      hot_[i] = hot_[last];
+      taken_[i] = taken_[last];
+      blocks_.renumber(static_cast<int32_t>(last), i);
+    }
+    --n;
+  }
+  active_.resize(n);
+  hot_.resize(n);
+  blocks_.truncate(n);
+}
+
+void SurfelMap::rebuildIndex() {
+  blocks_.clear();
+  stable_active_ = 0;
+  for (size_t i = 0; i < active_.size(); ++i) {
+    const int32_t b = blocks_.add(static_cast<int32_t>(i), active_.px[i], active_.py[i], active_.pz[i]);
+    SurfelBlockIndex::Block& blk = blocks_.block(b);
+    blk.last_frame = std::max(blk.last_frame, active_.last_frame[i]);
+    if (active_.confidence[i] < config_.confidence_stable) {
+      blk.has_unstable = true;
+    } else {
+      ++stable_active_;
+    }
+  }
 }
 
 void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
                          int frame_index, FusionStats* stats) {
-  enum : uint8_t { kKeep = 1, kOutlier = 0, kFreeSpace = 2, kInactive = 3 };
-  const size_t n = active_.size();
-  std::vector<uint8_t> action(n, kKeep);
   const SE3 T_C_W = T_W_C.inverse();
   const Eigen::Matrix3f R = T_C_W.rotation().cast<float>();
   const Eigen::Vector3f t = T_C_W.translation().cast<float>();
   const int w = vertices.cols, h = vertices.rows;
   const float fx = float(camera.fx), fy = float(camera.fy), cx = float(camera.cx),
               cy = float(camera.cy);
-  int outliers = 0, free_space = 0, inactive = 0;
+  const float c_stable = config_.confidence_stable;
   // Ages in fused frames: "more than T fused frames ago" is "before the
   // frame index of the fused frame T back" (surfels are created and seen
   // only in fused frames); with every frame fused this is frame_index - f > T.
@@ -800,89 +896,140 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   };
   const int unstable_cut = before_fused(config_.unstable_timeout_frames);
   const int window_cut = before_fused(config_.active_window_frames);
-  // Dynamic: the recently created surfels (in view, the expensive ones)
-  // are all at the end of the arrays.
-#pragma omp parallel for schedule(dynamic, 4096) reduction(+ : outliers, free_space, inactive)
-  for (size_t i = 0; i < n; ++i) {
-    if (active_.last_frame[i] == frame_index) {
-      // Fused or created now: copy the geometry fuse() wrote to hot_ only.
-      const HotSurfel& hs = hot_[i];
-      active_.px[i] = hs.p[0];
-      active_.py[i] = hs.p[1];
-      active_.pz[i] = hs.p[2];
-      active_.nx[i] = hs.n[0];
-      active_.ny[i] = hs.n[1];
-      active_.nz[i] = hs.n[2];
-      active_.radius_m[i] = hs.radius_m;
-      active_.confidence[i] = hs.confidence;
-    }
-    const bool stable = active_.confidence[i] >= config_.confidence_stable;
-    if (!stable && active_.first_frame[i] < unstable_cut) {
-      action[i] = kOutlier;
-      ++outliers;
+
+  // The blocks to visit: fused into or created in now (touched), in view
+  // (free-space violations), or holding unstable surfels (their timeout);
+  // blocks unseen for the active window leave the active map.
+  const ViewFrustum view = viewFrustum(camera, T_W_C, config_.min_depth_m, 0.0f);
+  std::vector<int32_t> expired;
+  maintain_blocks_.clear();
+  for (const int32_t b : blocks_.blockIds()) {
+    SurfelBlockIndex::Block& blk = blocks_.block(b);
+    if (blk.touched) {
+      blk.last_frame = frame_index;
+      blk.touched = 0;
+      maintain_blocks_.push_back(b);
       continue;
     }
-    if (active_.last_frame[i] < window_cut) {
-      action[i] = kInactive;
-      ++inactive;
+    if (blk.last_frame < window_cut) {
+      expired.push_back(b);
       continue;
     }
-    if (active_.last_frame[i] == frame_index) continue;  // just fused or created
-    const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
-    if (p.z() < config_.min_depth_m) continue;
-    const int u = static_cast<int>(fastRound(fx * p.x() / p.z() + cx));
-    const int v = static_cast<int>(fastRound(fy * p.y() / p.z() + cy));
-    if (u < 1 || v < 1 || u >= w - 1 || v >= h - 1) continue;
-    // Seen through: the measured surface around the pixel lies clearly behind it.
-    float dmin = std::numeric_limits<float>::max();
-    bool all_valid = true;
-    for (int dy = -1; dy <= 1 && all_valid; ++dy) {
-      const cv::Vec3f* row = vertices.ptr<cv::Vec3f>(v + dy);
-      for (int dx = -1; dx <= 1; ++dx) {
-        const float z = row[u + dx][2];
-        if (std::isnan(z)) {
-          all_valid = false;
-          break;
-        }
-        dmin = std::min(dmin, z);
+    Eigen::Vector3f lo, hi;
+    blocks_.bounds(b, &lo, &hi);
+    if (blk.has_unstable || view.mayIntersect(lo, hi)) maintain_blocks_.push_back(b);
+  }
+  maintain_begin_.assign(1, 0);
+  maintain_list_.clear();
+  for (const int32_t b : maintain_blocks_) {
+    const std::vector<int32_t>& m = blocks_.block(b).members;
+    maintain_list_.insert(maintain_list_.end(), m.begin(), m.end());
+    maintain_begin_.push_back(static_cast<int32_t>(maintain_list_.size()));
+  }
+
+  enum : uint8_t { kKeep = 1, kOutlier = 0, kFreeSpace = 2 };
+  const int nlist = static_cast<int>(maintain_list_.size());
+  std::vector<uint8_t> action(nlist, kKeep);
+  const int nblocks = static_cast<int>(maintain_blocks_.size());
+  int outliers = 0, free_space = 0, lost_stable = 0;
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : outliers, free_space, lost_stable)
+  for (int bi = 0; bi < nblocks; ++bi) {
+    bool has_unstable = false;
+    for (int k = maintain_begin_[bi]; k < maintain_begin_[bi + 1]; ++k) {
+      const int32_t i = maintain_list_[k];
+      if (active_.last_frame[i] == frame_index) {
+        // Fused or created now: copy the geometry fuse() wrote to hot_ only.
+        const HotSurfel& hs = hot_[i];
+        active_.px[i] = hs.p[0];
+        active_.py[i] = hs.p[1];
+        active_.pz[i] = hs.p[2];
+        active_.nx[i] = hs.n[0];
+        active_.ny[i] = hs.n[1];
+        active_.nz[i] = hs.n[2];
+        active_.radius_m[i] = hs.radius_m;
+        active_.confidence[i] = hs.confidence;
       }
-    }
-    if (!all_valid) continue;
-    const float margin =
-        std::max(config_.free_space_min_margin_m, config_.free_space_sigmas * depthSigma(dmin));
-    if (p.z() < dmin - margin) {
-      if (!stable) {
-        action[i] = kFreeSpace;
-        ++free_space;
-      } else {
-        active_.confidence[i] -= config_.free_space_penalty;
-        hot_[i].confidence = active_.confidence[i];
-        if (active_.confidence[i] <= 0.0f) {
-          action[i] = kFreeSpace;
+      const bool stable = active_.confidence[i] >= c_stable;
+      if (!stable && active_.first_frame[i] < unstable_cut) {
+        action[k] = kOutlier;
+        ++outliers;
+        continue;
+      }
+      has_unstable |= !stable;
+      if (active_.last_frame[i] == frame_index) continue;  // just fused or created
+      const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + t;
+      if (p.z() < config_.min_depth_m) continue;
+      const int u = static_cast<int>(fastRound(fx * p.x() / p.z() + cx));
+      const int v = static_cast<int>(fastRound(fy * p.y() / p.z() + cy));
+      if (u < 1 || v < 1 || u >= w - 1 || v >= h - 1) continue;
+      // Seen through: the measured surface around the pixel lies clearly behind it.
+      float dmin = std::numeric_limits<float>::max();
+      bool all_valid = true;
+      for (int dy = -1; dy <= 1 && all_valid; ++dy) {
+        const cv::Vec3f* row = vertices.ptr<cv::Vec3f>(v + dy);
+        for (int dx = -1; dx <= 1; ++dx) {
+          const float z = row[u + dx][2];
+          if (std::isnan(z)) {
+            all_valid = false;
+            break;
+          }
+          dmin = std::min(dmin, z);
+        }
+      }
+      if (!all_valid) continue;
+      const float margin =
+          std::max(config_.free_space_min_margin_m, config_.free_space_sigmas * depthSigma(dmin));
+      if (p.z() < dmin - margin) {
+        if (!stable) {
+          action[k] = kFreeSpace;
           ++free_space;
+        } else {
+          active_.confidence[i] -= config_.free_space_penalty;
+          hot_[i].confidence = active_.confidence[i];
+          if (active_.confidence[i] < c_stable) {
+            ++lost_stable;
+            has_unstable = true;
+          }
+          if (active_.confidence[i] <= 0.0f) {
+            action[k] = kFreeSpace;
+            ++free_space;
+          }
         }
       }
+    }
+    blocks_.block(maintain_blocks_[bi]).has_unstable = has_unstable;
+  }
+  stable_active_ -= static_cast<size_t>(lost_stable);
+
+  // Expired blocks: their unconfirmed surfels are outliers, the rest move
+  // to inactive storage (in block order, then the block's order).
+  std::vector<int32_t> removed;
+  int inactive = 0;
+  for (const int32_t b : expired) {
+    for (const int32_t i : blocks_.block(b).members) {
+      removed.push_back(i);
+      if (active_.confidence[i] < c_stable && active_.first_frame[i] < unstable_cut) {
+        ++outliers;
+        continue;
+      }
+      ++inactive;
     }
   }
   stats->removed_outliers = outliers;
   stats->removed_free_space = free_space;
   stats->moved_inactive = inactive;
-  if (outliers + free_space + inactive == 0) return;
+  if (removed.empty() && outliers + free_space == 0) return;
   inactive_.reserveFor(inactive_.size() + inactive);
-  for (size_t i = 0; i < n; ++i) {
-    if (action[i] == kInactive) inactive_.append(active_, i);
+  for (const int32_t i : removed) {
+    if (active_.confidence[i] < c_stable && active_.first_frame[i] < unstable_cut) continue;
+    inactive_.append(active_, i);
   }
-  std::vector<uint8_t> keep(n);
-  for (size_t i = 0; i < n; ++i) keep[i] = action[i] == kKeep;
-  // The 16 arrays of active_ and the hot mirror, on all threads.
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int a = 0; a <= kSurfelArrayFields; ++a) {
-    if (a == 0) {
-      compactVector(hot_, keep);  // the largest first
-    } else {
-      compactField(active_, a - 1, keep);
-    }
+  for (int k = 0; k < nlist; ++k) {
+    if (action[k] != kKeep) removed.push_back(maintain_list_[k]);
   }
+  for (const int32_t i : removed) stable_active_ -= active_.confidence[i] >= c_stable;
+  std::sort(removed.begin(), removed.end(), std::greater<int32_t>());
+  removeActive(removed);
   // fuse() resets every claim it made: all entries are unclaimed.
   claims_.resize(active_.size());
   // Surfels that left the active set give their memory back (the inactive
@@ -931,6 +1078,8 @@ void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {
       }
     }
   }
+  // Surfels moved out of their blocks: index them again.
+  rebuildIndex();
   ++generation_;
 }
 

@@ -33,6 +33,8 @@ void readSurfelMapConfig(ConfigReader& r, SurfelMapConfig* c) {
   r.get("render_surface_sigmas", &c->render_surface_sigmas);
   r.get("blend_colour", &c->blend_colour);
   r.get("min_splat_radius_px", &c->min_splat_radius_px);
+  r.get("block_size_m", &c->block_size_m);
+  r.get("render_max_depth_m", &c->render_max_depth_m);
   r.check([&] { c->validate(); });
 }
 

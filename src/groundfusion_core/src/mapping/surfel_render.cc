@@ -428,6 +428,16 @@ struct SurfelMap::RenderView {
     const SE3 T_C_W = T_W_C.inverse();
     R = T_C_W.rotation().cast<float>();
     t = T_C_W.translation().cast<float>();
+    frustum.R_C_W = R;
+    frustum.t_C_W = t;
+    frustum.fx = fx;
+    frustum.fy = fy;
+    frustum.cx = cx;
+    frustum.cy = cy;
+    frustum.width = w;
+    frustum.height = h;
+    frustum.near_m = kMinZ;
+    frustum.far_m = config.render_max_depth_m;
   }
 
   int w, h;
@@ -439,6 +449,7 @@ struct SurfelMap::RenderView {
   int hfill;  // the fallback's footprint cap (>= hmax), the grid's padding
   float c_stable;
   float band_sigmas;
+  ViewFrustum frustum;  // of the image, depths [kMinZ, render_max_depth_m]
 };
 
 ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C) const {
@@ -463,6 +474,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   }
   const RenderView view(camera, T_W_C, config_);
   zBufferCentres(view);
+  pred.candidates = render_scratch_.list.size();
   layOutCentreGrid(view);
   dropFloatingCentres(view);
   pred.valid_pixels = renderDiscs(view, &pred);
@@ -473,7 +485,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
 // as a confidence key per pixel in render_scratch_.choice.
 void SurfelMap::zBufferCentres(const RenderView& view) const {
   const int w = view.w, h = view.h;
-  const size_t npix = view.npix, n = active_.size();
+  const size_t npix = view.npix;
   const Eigen::Matrix3f& R = view.R;
   const Eigen::Vector3f& t = view.t;
   const float fx = view.fx, fy = view.fy, cx = view.cx, cy = view.cy;
@@ -495,6 +507,17 @@ void SurfelMap::zBufferCentres(const RenderView& view) const {
       cb0[i] = kEmpty;
     }
   }
+  // The surfels of the blocks in the view frustum and depth range.
+  const float far = config_.render_max_depth_m;
+  s.blocks.clear();
+  blocks_.visibleBlocks(view.frustum, &s.blocks);
+  s.list.clear();
+  for (const int32_t b : s.blocks) {
+    const std::vector<int32_t>& m = blocks_.block(b).members;
+    s.list.insert(s.list.end(), m.begin(), m.end());
+  }
+  const size_t n = s.list.size();
+  const int32_t* list = s.list.data();
   s.proj_pix.resize(n);
   s.proj_z.resize(n);
   uint32_t* zb = s.depth_bits.data();
@@ -509,29 +532,31 @@ void SurfelMap::zBufferCentres(const RenderView& view) const {
   // depends on where the surface is; every result is independent of the
   // order.)
 #pragma omp parallel for schedule(dynamic, 4096)
-  for (size_t i = 0; i < n; ++i) {
-    proj_pix[i] = -1;
+  for (size_t k = 0; k < n; ++k) {
+    proj_pix[k] = -1;
+    const int32_t i = list[k];
     if (!unstable && conf[i] < c_stable) continue;
     const float x = R(0, 0) * px[i] + R(0, 1) * py[i] + R(0, 2) * pz[i] + t(0);
     const float y = R(1, 0) * px[i] + R(1, 1) * py[i] + R(1, 2) * pz[i] + t(1);
     const float z = R(2, 0) * px[i] + R(2, 1) * py[i] + R(2, 2) * pz[i] + t(2);
-    if (!(z >= kMinZ)) continue;
+    if (!(z >= kMinZ) || (far > 0.0f && z > far)) continue;
     const float iz = 1.0f / z;
     const int u = fastRound(fx * x * iz + cx), v = fastRound(fy * y * iz + cy);
     if (u < 0 || v < 0 || u >= w || v >= h) continue;
     const int32_t pix = v * w + u;
-    proj_pix[i] = pix;
-    proj_z[i] = z;
+    proj_pix[k] = pix;
+    proj_z[k] = z;
     atomicMin(zb + pix, floatBits(z));
   }
 
   // Pass 2: the most confident centre on each pixel's nearest surface.
 #pragma omp parallel for schedule(dynamic, 4096)
-  for (size_t i = 0; i < n; ++i) {
-    const int32_t pix = proj_pix[i];
+  for (size_t k = 0; k < n; ++k) {
+    const int32_t pix = proj_pix[k];
     if (pix < 0) continue;
     const float zmin = bitsFloat(zb[pix]);
-    if (proj_z[i] > zmin + band(zmin)) continue;
+    if (proj_z[k] > zmin + band(zmin)) continue;
+    const int32_t i = list[k];
     atomicMin<uint64_t>(cb + pix, confidenceKey(conf[i], static_cast<uint32_t>(i)));
   }
 }

@@ -22,8 +22,21 @@
 //  - correctPoses(): moves every surfel rigidly with the corrected pose of its
 //    anchor frame (for loop closure); first/last-seen times are also kept for
 //    an embedded deformation graph.
-// Memory is bounded by `max_surfels` (active + inactive): when full, the
-// oldest inactive surfels are dropped first, then new surfels are refused.
+//
+// The active surfels are indexed by blocks of space (SurfelBlockIndex, cubes
+// of `block_size_m`): predict() renders only the blocks in the view frustum,
+// and fuse()'s maintenance visits only the blocks in view, fused into, or
+// holding unconfirmed surfels; a surfel removed from the active arrays takes
+// the last one's place (no compaction). The active window is a property of
+// blocks: a block none of whose surfels was fused for `active_window_frames`
+// moves to inactive storage whole. The per-frame cost is then a function of
+// the view (and of the number of active blocks, a hash walk), not of the map.
+//
+// Memory is bounded by `max_surfels` (active + inactive, ~80 B each with the
+// index): when full, the oldest inactive surfels (those that left the active
+// window first, i.e. the places seen longest ago) are dropped first, then new
+// surfels are refused. Unstable surfels not confirmed within
+// `unstable_timeout_frames` and surfels the depth sees through are removed.
 //
 // Threading: not thread-safe, not even predict() (it reuses scratch buffers);
 // call from one thread. fuse() and predict() use OpenMP internally.
@@ -39,6 +52,7 @@
 
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/geometry/se3.h"
+#include "groundfusion_core/mapping/block_index.h"
 #include "groundfusion_core/prediction/model_prediction.h"
 
 namespace groundfusion {
@@ -109,6 +123,12 @@ struct SurfelMapConfig {
   bool blend_colour = true;
   /// predict(): disc radius floor in pixels (fills the gaps between centres).
   float min_splat_radius_px = 1.5f;
+  /// Edge of the spatial index's blocks (metres): the unit of view culling
+  /// and of the active window.
+  float block_size_m = 0.5f;
+  /// predict(): surfels farther than this from the camera are not rendered
+  /// (metres; 0: no limit).
+  float render_max_depth_m = 0.0f;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
@@ -138,6 +158,8 @@ struct SurfelArray {
   void append(const SurfelArray& other, size_t i);
   /// Removes the first n entries.
   void eraseFront(size_t n);
+  /// Copies entry `from` over entry `to`.
+  void moveEntry(size_t from, size_t to);
   size_t capacity() const { return px.capacity(); }
   /// Room for n entries: grows the arrays to max(n, 1.25 x size) when they
   /// are too small (a quarter of headroom, not the doubling of push_back).
@@ -167,7 +189,8 @@ struct FusionStats {
 
 struct SurfelMapStats {
   size_t active = 0, inactive = 0, stable_active = 0;
-  size_t memory_bytes = 0;   // bytes allocated by surfel storage and frame poses
+  size_t active_blocks = 0;  // blocks of the spatial index holding active surfels
+  size_t memory_bytes = 0;   // bytes allocated by surfel storage, the index and frame poses
   size_t max_surfels = 0;
 };
 
@@ -199,6 +222,7 @@ class SurfelMap {
   const SurfelArray& active() const { return active_; }
   const SurfelArray& inactive() const { return inactive_; }
   const std::map<int, SE3>& framePoses() const { return frame_poses_; }
+  const SurfelBlockIndex& blockIndex() const { return blocks_; }
   SurfelMapStats stats() const;
   /// Incremented by every change of the active array (invalidates index maps).
   uint64_t generation() const { return generation_; }
@@ -210,6 +234,14 @@ class SurfelMap {
     const float d = z - 0.4f;
     return config_.depth_noise_a_m + config_.depth_noise_b_per_m * d * d;
   }
+  // The view volume of `camera` at T_W_C over depths [near_m, far_m].
+  ViewFrustum viewFrustum(const PinholeCamera& camera, const SE3& T_W_C, float near_m,
+                          float far_m) const;
+  // Takes the active surfels at `indices` out (sorted descending, unique):
+  // each takes the last one's place.
+  void removeActive(const std::vector<int32_t>& indices);
+  // Rebuilds the spatial index and the stable count from the active arrays.
+  void rebuildIndex();
   // fuse()'s steps (surfel_map.cc), in order; then maintain().
   struct FuseFrame;  // one fuse() call's frame, association gates and scratch
   // The radial measurement weights of `camera`'s pixels (weight_lut_).
@@ -245,8 +277,10 @@ class SurfelMap {
   struct RenderScratch {
     std::vector<uint32_t> depth_bits;         // per pixel: nearest centre depth's float bits
     std::vector<uint64_t> choice;             // per pixel: confidence key of the chosen centre
-    std::vector<int32_t> proj_pix;            // per surfel, -1 = not in view
-    std::vector<float> proj_z;                // per surfel
+    std::vector<int32_t> blocks;              // the blocks in view
+    std::vector<int32_t> list;                // their surfels
+    std::vector<int32_t> proj_pix;            // per listed surfel, -1 = not in view
+    std::vector<float> proj_z;                // per listed surfel
     // The chosen centre of each pixel (camera coordinates), structure of
     // arrays on a grid padded by `pad` pixels on every side (the padding
     // never has a centre), so that pass 3 reads its neighbours without
@@ -291,6 +325,11 @@ class SurfelMap {
   mutable RenderScratch render_scratch_;
   SurfelArray active_;
   SurfelArray inactive_;
+  SurfelBlockIndex blocks_;     // spatial index of active_
+  size_t stable_active_ = 0;    // active surfels with confidence >= confidence_stable
+  // maintain()'s scratch: the blocks it visits, their surfels, and per block
+  // the range of those in `maintain_list_`.
+  std::vector<int32_t> maintain_blocks_, maintain_list_, maintain_begin_;
   std::map<int, SE3> frame_poses_;
   std::vector<uint64_t> claims_;  // scratch: per-surfel claim of fuse()
   std::vector<float> weight_lut_;  // radial measurement weight per pixel

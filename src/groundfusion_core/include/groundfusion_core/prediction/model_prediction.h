@@ -56,6 +56,9 @@ struct ModelPrediction {
   /// nearest surface the most confident), -1 = none.
   cv::Mat index;
   int valid_pixels = 0;   // pixels with a predicted surface
+  /// Surfels the renderer considered: those of the map's blocks in the view
+  /// frustum (the cost of the prediction follows it, not the map's size).
+  size_t candidates = 0;
 
   bool empty() const { return vertices.empty() || valid_pixels == 0; }
 };
