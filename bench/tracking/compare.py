@@ -124,6 +124,16 @@ def times_of(work, method):
         return [float(x) for x in f if x.strip()], None
 
 
+STAGES = ['preprocess_ms', 'tracking_ms', 'fusion_ms', 'prediction_ms']
+
+
+def stage_medians(work):
+    """Median of each pipeline stage over the tracked frames (frames.csv)."""
+    with open(os.path.join(work, 'frames.csv')) as f:
+        ok = [r for r in csv.DictReader(f) if r['status'] in ('ok', 'tracking_failed')][1:]
+    return {c: float(np.median([float(r[c]) for r in ok])) for c in STAGES} if ok else {}
+
+
 def write_atomic(path, text):
     tmp = path + '.tmp'
     with open(tmp, 'w') as f:
@@ -157,6 +167,8 @@ def main():
                 entry['frames_timed'] = len(times)
             if failures is not None:
                 entry['tracking_failures'] = failures
+            if method == 'groundfusion':
+                entry['stages_ms'] = stage_medians(wdir)
             if gt is not None:
                 ev = evaluate(gt, read_tum(traj))
                 if ev:
@@ -189,6 +201,15 @@ def main():
             r['dataset'], r['label'], f('ate_rmse_m', 100.0, '%.3f'), f('drift_percent_1m'),
             f('median_ms', fmt='%.1f'), f('p90_ms', fmt='%.1f'),
             r.get('tracking_failures', '-')))
+    md += ['', 'Our pipeline by stage (medians over the frames, ms; they need not add up '
+           'to the median total): preprocess = checks, filtering, pyramids; tracking = '
+           'Gauss-Newton over the pyramid; fusion = fusion and map maintenance; prediction = '
+           'rendering the map and its pyramid.', '',
+           '| dataset | preprocess | tracking | fusion | prediction |', '|---|---|---|---|---|']
+    for r in results:
+        if r.get('method') == 'groundfusion' and r.get('stages_ms'):
+            md.append('| %s | %s |' % (r['dataset'], ' | '.join(
+                '%.1f' % r['stages_ms'][c] for c in STAGES)))
     md += ['', 'Targets: ATE <= 0.5 cm on tum_fr1_xyz_first37; median <= 33 ms '
            '(goal 16 ms); office_loop drift < 1 % with no tracking failure.', '']
     write_atomic(os.path.join(out, 'tracking.md'), '\n'.join(md) + '\n')

@@ -6,6 +6,7 @@
 #include <functional>
 #include <limits>
 #include <stdexcept>
+#include <tuple>
 
 namespace groundfusion {
 namespace {
@@ -191,6 +192,38 @@ void SurfelArray::moveEntry(size_t from, size_t to) {
   anchor_frame[to] = anchor_frame[from];
 }
 
+namespace {
+template <typename T>
+void gatherVector(std::vector<T>& dst, const std::vector<T>& src, const std::vector<int32_t>& order) {
+  dst.resize(order.size());
+  for (size_t k = 0; k < order.size(); ++k) dst[k] = src[order[k]];
+}
+}  // namespace
+
+void SurfelArray::gather(const SurfelArray& src, const std::vector<int32_t>& order) {
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int a = 0; a < kSurfelArrayFields; ++a) {
+    switch (a) {
+      case 0: gatherVector(px, src.px, order); break;
+      case 1: gatherVector(py, src.py, order); break;
+      case 2: gatherVector(pz, src.pz, order); break;
+      case 3: gatherVector(nx, src.nx, order); break;
+      case 4: gatherVector(ny, src.ny, order); break;
+      case 5: gatherVector(nz, src.nz, order); break;
+      case 6: gatherVector(red, src.red, order); break;
+      case 7: gatherVector(green, src.green, order); break;
+      case 8: gatherVector(blue, src.blue, order); break;
+      case 9: gatherVector(radius_m, src.radius_m, order); break;
+      case 10: gatherVector(confidence, src.confidence, order); break;
+      case 11: gatherVector(first_seen_s, src.first_seen_s, order); break;
+      case 12: gatherVector(last_seen_s, src.last_seen_s, order); break;
+      case 13: gatherVector(first_frame, src.first_frame, order); break;
+      case 14: gatherVector(last_frame, src.last_frame, order); break;
+      default: gatherVector(anchor_frame, src.anchor_frame, order); break;
+    }
+  }
+}
+
 void SurfelArray::eraseFront(size_t n) {
   for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &red, &green, &blue, &radius_m, &confidence}) {
     eraseFrontVector(*v, n);
@@ -266,6 +299,7 @@ void SurfelMap::clear() {
   taken_.clear();
   blocks_.clear();
   stable_active_ = 0;
+  scattered_ = 0;
   ++generation_;
   last_frame_index_ = -1;
   recent_fused_frames_.clear();
@@ -854,6 +888,7 @@ void SurfelMap::removeActive(const std::vector<int32_t>& indices) {
       hot_[i] = hot_[last];
       taken_[i] = taken_[last];
       blocks_.renumber(static_cast<int32_t>(last), i);
+      ++scattered_;
     }
     --n;
   }
@@ -875,6 +910,32 @@ void SurfelMap::rebuildIndex() {
       ++stable_active_;
     }
   }
+}
+
+void SurfelMap::reorderByBlock() {
+  std::vector<int32_t> ids = blocks_.blockIds();
+  std::sort(ids.begin(), ids.end(), [&](int32_t a, int32_t b) {
+    const Eigen::Vector3i &ka = blocks_.block(a).key, &kb = blocks_.block(b).key;
+    return std::tie(ka.z(), ka.y(), ka.x()) < std::tie(kb.z(), kb.y(), kb.x());
+  });
+  std::vector<int32_t> order;
+  order.reserve(active_.size());
+  for (const int32_t b : ids) {
+    const size_t begin = order.size();
+    const std::vector<int32_t>& m = blocks_.block(b).members;
+    order.insert(order.end(), m.begin(), m.end());
+    std::sort(order.begin() + begin, order.end());
+  }
+  SurfelArray sorted;
+  sorted.gather(active_, order);
+  std::swap(active_, sorted);
+  std::vector<HotSurfel> hot(order.size());
+  for (size_t k = 0; k < order.size(); ++k) hot[k] = hot_[order[k]];
+  hot_.swap(hot);
+  // Stamps of earlier frames only: none equals the next frame's.
+  std::fill(taken_.begin(), taken_.end(), 0u);
+  rebuildIndex();
+  scattered_ = 0;
 }
 
 void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, const SE3& T_W_C,
@@ -1030,6 +1091,10 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   for (const int32_t i : removed) stable_active_ -= active_.confidence[i] >= c_stable;
   std::sort(removed.begin(), removed.end(), std::greater<int32_t>());
   removeActive(removed);
+  // Once a fifth of the surfels sit in removed ones' places (their blocks'
+  // surfels scattered over the arrays, every access a cache miss), lay the
+  // arrays out by block again: amortised, a few moves per removal.
+  if (scattered_ > active_.size() / 5 + 4096) reorderByBlock();
   // fuse() resets every claim it made: all entries are unclaimed.
   claims_.resize(active_.size());
   // Surfels that left the active set give their memory back (the inactive

@@ -160,6 +160,9 @@ struct SurfelArray {
   void eraseFront(size_t n);
   /// Copies entry `from` over entry `to`.
   void moveEntry(size_t from, size_t to);
+  /// Entry k of the result is entry order[k] of `src` (this becomes a
+  /// permuted copy; the fields are gathered on all threads).
+  void gather(const SurfelArray& src, const std::vector<int32_t>& order);
   size_t capacity() const { return px.capacity(); }
   /// Room for n entries: grows the arrays to max(n, 1.25 x size) when they
   /// are too small (a quarter of headroom, not the doubling of push_back).
@@ -242,6 +245,10 @@ class SurfelMap {
   void removeActive(const std::vector<int32_t>& indices);
   // Rebuilds the spatial index and the stable count from the active arrays.
   void rebuildIndex();
+  // Lays the active arrays out block by block (blocks in key order), so that
+  // a block's surfels are contiguous in memory again after removals filled
+  // their places with surfels from elsewhere; then rebuilds the index.
+  void reorderByBlock();
   // fuse()'s steps (surfel_map.cc), in order; then maintain().
   struct FuseFrame;  // one fuse() call's frame, association gates and scratch
   // The radial measurement weights of `camera`'s pixels (weight_lut_).
@@ -327,6 +334,7 @@ class SurfelMap {
   SurfelArray inactive_;
   SurfelBlockIndex blocks_;     // spatial index of active_
   size_t stable_active_ = 0;    // active surfels with confidence >= confidence_stable
+  size_t scattered_ = 0;        // surfels moved into a removed one's place since the last reorder
   // maintain()'s scratch: the blocks it visits, their surfels, and per block
   // the range of those in `maintain_list_`.
   std::vector<int32_t> maintain_blocks_, maintain_list_, maintain_begin_;
