@@ -124,14 +124,15 @@ def times_of(work, method):
         return [float(x) for x in f if x.strip()], None
 
 
-STAGES = ['preprocess_ms', 'tracking_ms', 'fusion_ms', 'prediction_ms']
+STAGES = ['preprocess_ms', 'tracking_ms', 'tracking_l2_ms', 'tracking_l1_ms', 'tracking_l0_ms',
+          'fusion_ms', 'prediction_ms']
 
 
 def stage_medians(work):
     """Median of each pipeline stage over the tracked frames (frames.csv)."""
     with open(os.path.join(work, 'frames.csv')) as f:
         ok = [r for r in csv.DictReader(f) if r['status'] in ('ok', 'tracking_failed')][1:]
-    return {c: float(np.median([float(r[c]) for r in ok])) for c in STAGES} if ok else {}
+    return {c: float(np.median([float(r[c]) for r in ok])) for c in STAGES if c in ok[0]} if ok else {}
 
 
 def write_atomic(path, text):
@@ -203,13 +204,14 @@ def main():
             r.get('tracking_failures', '-')))
     md += ['', 'Our pipeline by stage (medians over the frames, ms; they need not add up '
            'to the median total): preprocess = checks, filtering, pyramids; tracking = '
-           'Gauss-Newton over the pyramid; fusion = fusion and map maintenance; prediction = '
-           'rendering the map and its pyramid.', '',
-           '| dataset | preprocess | tracking | fusion | prediction |', '|---|---|---|---|---|']
+           'Gauss-Newton over the pyramid (and per level, 2 coarsest, 0 640x480); fusion = '
+           'fusion and map maintenance; prediction = rendering the map and its pyramid.', '',
+           '| dataset | preprocess | tracking | level 2 | level 1 | level 0 | fusion | prediction |',
+           '|---|---|---|---|---|---|---|---|']
     for r in results:
         if r.get('method') == 'groundfusion' and r.get('stages_ms'):
             md.append('| %s | %s |' % (r['dataset'], ' | '.join(
-                '%.1f' % r['stages_ms'][c] for c in STAGES)))
+                '%.1f' % r['stages_ms'][c] if c in r['stages_ms'] else '-' for c in STAGES)))
     md += ['', 'Targets: ATE <= 0.5 cm on tum_fr1_xyz_first37; median <= 33 ms '
            '(goal 16 ms); office_loop drift < 1 % with no tracking failure.', '']
     write_atomic(os.path.join(out, 'tracking.md'), '\n'.join(md) + '\n')

@@ -140,7 +140,8 @@ std::string csvHeader() {
          "memory_mb,state,odometry_used,fusion_weight,fusion_distance,fusion_degenerate_iterations,"
          "planar,planar_correction_m,planar_correction_rad,floor_found,fusion_interval_periods,"
          "faults,odometry_distrusted,source_z,source_pixels,source_effect,rgb_weight,rgb_gain,rgb_bias,"
-         "rgb_consistency_chi2,rgb_consistency_factor,active_blocks\n";
+         "rgb_consistency_chi2,rgb_consistency_factor,active_blocks,tracking_l0_ms,tracking_l1_ms,"
+         "tracking_l2_ms\n";
 }
 
 std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
@@ -153,7 +154,7 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f,%s,%d,%.2f,%d,%.4f,%.6g,%.4f,%.4f,%.4g,%.4f,%zu\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f,%s,%d,%.2f,%d,%.4f,%.6g,%.4f,%.4f,%.4g,%.4f,%zu,%.3f,%.3f,%.3f\n",
       i, t, pipeline_ran ? toString(r.status) : toString(m.status),
       r.tracked ? toString(r.tracking.status) : "first", r.times.preprocess_ms, r.times.tracking_ms,
       r.times.fusion_ms, r.times.prediction_ms, r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio,
@@ -168,7 +169,8 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
       sr.fusion.interval_periods, sr.faults ? faultsToString(sr.faults).c_str() : "-",
       sr.odometry_distrusted ? 1 : 0, sr.source_evidence.z, sr.source_evidence.pixels,
       sr.source_evidence.mean_b - sr.source_evidence.mean_a, h.rgb_weight, h.rgb_gain, h.rgb_bias,
-      h.rgb_consistency_chi2, h.rgb_consistency_factor, r.map.active_blocks);
+      h.rgb_consistency_chi2, h.rgb_consistency_factor, r.map.active_blocks, h.level_ms[0],
+      h.level_ms[1], h.level_ms[2]);
   return buf;
 }
 

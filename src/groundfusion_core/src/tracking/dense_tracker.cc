@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -738,8 +739,11 @@ TrackingResult DenseTracker::track(const TrackingFrame& frame,
   solve.info.T_R_C_initial = solve.T_R_C;
   const std::vector<cv::Mat> masks = use_rgb ? photometricMasks(frame, levels) : std::vector<cv::Mat>(levels);
   for (int level = levels - 1; level >= 0; --level) {
+    const auto start = std::chrono::steady_clock::now();
     solveLevel(frame, reference[level], photo[level], masks[level], level, use_rgb, hook, &solve,
                &result.health);
+    result.health.level_ms[level] =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   }
   solve.T_R_C.normalize();
   result.T_R_C = solve.T_R_C;

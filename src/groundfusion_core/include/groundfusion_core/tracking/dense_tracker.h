@@ -196,6 +196,7 @@ struct TrackingHealth {
   /// component above 0.5 in some weak direction.
   int weak_axes_mask = 0;
   std::array<int, DenseTrackerConfig::kMaxLevels> iterations{};  // per level
+  std::array<double, DenseTrackerConfig::kMaxLevels> level_ms{};  // wall time per level
   int total_iterations = 0;
   bool converged = false;  // the finest level stopped on the step threshold
 
