@@ -735,17 +735,7 @@ TEST(BlockIndexTest, FrustumCullingIsConservative) {
   // Random boxes and points: a point inside a box that projects into the
   // image within the depth range always has its box reported visible.
   const PinholeCamera cam;
-  ViewFrustum f;
-  f.R_C_W = poseFrom({0.3, -0.2, 0.1}, {0.2, 0.7, -0.1}).inverse().rotation().cast<float>();
-  f.t_C_W = poseFrom({0.3, -0.2, 0.1}, {0.2, 0.7, -0.1}).inverse().translation().cast<float>();
-  f.fx = float(cam.fx);
-  f.fy = float(cam.fy);
-  f.cx = float(cam.cx);
-  f.cy = float(cam.cy);
-  f.width = cam.width;
-  f.height = cam.height;
-  f.near_m = 0.3f;
-  f.far_m = 5.0f;
+  const ViewFrustum f = ViewFrustum::of(cam, poseFrom({0.3, -0.2, 0.1}, {0.2, 0.7, -0.1}), 0.3f, 5.0f);
   std::srand(7);
   auto uniform = [](float lo, float hi) { return lo + (hi - lo) * float(std::rand()) / RAND_MAX; };
   int visible_points = 0, culled = 0;

@@ -6,6 +6,23 @@
 
 namespace groundfusion {
 
+ViewFrustum ViewFrustum::of(const PinholeCamera& camera, const SE3& T_W_C, float near_m,
+                            float far_m) {
+  ViewFrustum f;
+  const SE3 T_C_W = T_W_C.inverse();
+  f.R_C_W = T_C_W.rotation().cast<float>();
+  f.t_C_W = T_C_W.translation().cast<float>();
+  f.fx = float(camera.fx);
+  f.fy = float(camera.fy);
+  f.cx = float(camera.cx);
+  f.cy = float(camera.cy);
+  f.width = camera.width;
+  f.height = camera.height;
+  f.near_m = near_m;
+  f.far_m = far_m;
+  return f;
+}
+
 bool ViewFrustum::mayIntersect(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) const {
   // The box's corners in the camera frame; the box is outside if all of them
   // are outside one plane. The side planes pass through the optical centre:

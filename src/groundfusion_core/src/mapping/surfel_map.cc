@@ -860,23 +860,6 @@ void SurfelMap::createSurfels(const FuseFrame& f, FusionStats* stats) {
   }
 }
 
-ViewFrustum SurfelMap::viewFrustum(const PinholeCamera& camera, const SE3& T_W_C, float near_m,
-                                   float far_m) const {
-  ViewFrustum f;
-  const SE3 T_C_W = T_W_C.inverse();
-  f.R_C_W = T_C_W.rotation().cast<float>();
-  f.t_C_W = T_C_W.translation().cast<float>();
-  f.fx = float(camera.fx);
-  f.fy = float(camera.fy);
-  f.cx = float(camera.cx);
-  f.cy = float(camera.cy);
-  f.width = camera.width;
-  f.height = camera.height;
-  f.near_m = near_m;
-  f.far_m = far_m;
-  return f;
-}
-
 void SurfelMap::removeActive(const std::vector<int32_t>& indices) {
   if (indices.empty()) return;
   size_t n = active_.size();
@@ -961,7 +944,7 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   // The blocks to visit: fused into or created in now (touched), in view
   // (free-space violations), or holding unstable surfels (their timeout);
   // blocks unseen for the active window leave the active map.
-  const ViewFrustum view = viewFrustum(camera, T_W_C, config_.min_depth_m, 0.0f);
+  const ViewFrustum view = ViewFrustum::of(camera, T_W_C, config_.min_depth_m, 0.0f);
   std::vector<int32_t> expired;
   maintain_blocks_.clear();
   for (const int32_t b : blocks_.blockIds()) {

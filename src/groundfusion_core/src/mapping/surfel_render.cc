@@ -428,16 +428,7 @@ struct SurfelMap::RenderView {
     const SE3 T_C_W = T_W_C.inverse();
     R = T_C_W.rotation().cast<float>();
     t = T_C_W.translation().cast<float>();
-    frustum.R_C_W = R;
-    frustum.t_C_W = t;
-    frustum.fx = fx;
-    frustum.fy = fy;
-    frustum.cx = cx;
-    frustum.cy = cy;
-    frustum.width = w;
-    frustum.height = h;
-    frustum.near_m = kMinZ;
-    frustum.far_m = config.render_max_depth_m;
+    frustum = ViewFrustum::of(camera, T_W_C, kMinZ, config.render_max_depth_m);
   }
 
   int w, h;

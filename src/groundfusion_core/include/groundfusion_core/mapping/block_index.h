@@ -21,6 +21,9 @@
 #include <unordered_map>
 #include <vector>
 
+#include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/geometry/se3.h"
+
 namespace groundfusion {
 
 /// A pinhole camera's view volume: the world-to-camera transform, the
@@ -32,6 +35,9 @@ struct ViewFrustum {
   float fx = 1, fy = 1, cx = 0, cy = 0;
   int width = 0, height = 0;
   float near_m = 0.0f, far_m = 0.0f;
+
+  /// The view volume of `camera` at pose T_W_C over depths [near_m, far_m].
+  static ViewFrustum of(const PinholeCamera& camera, const SE3& T_W_C, float near_m, float far_m);
 
   /// False only if the axis-aligned box [lo, hi] (world) lies entirely
   /// outside one of the frustum's planes: conservative, a box that is

@@ -237,9 +237,6 @@ class SurfelMap {
     const float d = z - 0.4f;
     return config_.depth_noise_a_m + config_.depth_noise_b_per_m * d * d;
   }
-  // The view volume of `camera` at T_W_C over depths [near_m, far_m].
-  ViewFrustum viewFrustum(const PinholeCamera& camera, const SE3& T_W_C, float near_m,
-                          float far_m) const;
   // Takes the active surfels at `indices` out (sorted descending, unique):
   // each takes the last one's place.
   void removeActive(const std::vector<int32_t>& indices);
