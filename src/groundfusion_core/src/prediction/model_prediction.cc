@@ -4,6 +4,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace groundfusion {
 namespace {
@@ -22,38 +23,82 @@ void require(const cv::Mat& m, int type, const cv::Size& size, const char* what,
 
 // Central-difference gradients where both neighbours carry a surface, and
 // the packed photometric records (intensity, gx, gy, 2x2 footprint valid).
+// 1 where row `y`'s vertex carries a surface (its z is not NaN), else 0.
+inline void validRow(const cv::Mat& vertices, int y, float* out) {
+  const float* v = vertices.ptr<float>(y);
+  const int w = vertices.cols;
+#pragma omp simd
+  for (int x = 0; x < w; ++x) out[x] = v[3 * x + 2] == v[3 * x + 2] ? 1.0f : 0.0f;
+}
+
 void computeGradients(const cv::Mat& intensity, const cv::Mat& vertices, cv::Mat* gx,
                       cv::Mat* gy, cv::Mat* photometric) {
   const int w = intensity.cols, h = intensity.rows;
   gx->create(h, w, CV_32FC1);
   gy->create(h, w, CV_32FC1);
   photometric->create(h, w, CV_32FC4);
-#pragma omp parallel for schedule(static)
-  for (int y = 0; y < h; ++y) {
-    const float* I = intensity.ptr<float>(y);
-    const cv::Vec3f* V = vertices.ptr<cv::Vec3f>(y);
-    float* ox = gx->ptr<float>(y);
-    float* oy = gy->ptr<float>(y);
-    cv::Vec4f* op = photometric->ptr<cv::Vec4f>(y);
-    const bool inner_row = y >= 1 && y < h - 1;
-    const float* Iu = intensity.ptr<float>(inner_row ? y - 1 : y);
-    const float* Id = intensity.ptr<float>(inner_row ? y + 1 : y);
-    const cv::Vec3f* Vu = vertices.ptr<cv::Vec3f>(inner_row ? y - 1 : y);
-    const cv::Vec3f* Vd = vertices.ptr<cv::Vec3f>(y + 1 < h ? y + 1 : y);
-    for (int x = 0; x < w; ++x) {
-      float gxv = 0.0f, gyv = 0.0f;
-      const bool c = !std::isnan(V[x][2]);
-      if (inner_row && x >= 1 && x < w - 1 && c) {
-        if (!std::isnan(V[x - 1][2]) && !std::isnan(V[x + 1][2])) {
-          gxv = 0.5f * (I[x + 1] - I[x - 1]);
-        }
-        if (!std::isnan(Vu[x][2]) && !std::isnan(Vd[x][2])) gyv = 0.5f * (Id[x] - Iu[x]);
+#pragma omp parallel
+  {
+    // Validity of this row, the row above and the row below (branch-free
+    // selects below, so that the loop over a row is vectorised).
+    std::vector<float> valid_c(w), valid_u(w), valid_d(w);
+#pragma omp for schedule(static)
+    for (int y = 0; y < h; ++y) {
+      const float* I = intensity.ptr<float>(y);
+      float* ox = gx->ptr<float>(y);
+      float* oy = gy->ptr<float>(y);
+      float* op = photometric->ptr<float>(y);
+      const bool inner_row = y >= 1 && y < h - 1;
+      const bool has_below = y + 1 < h;
+      const float* Iu = intensity.ptr<float>(inner_row ? y - 1 : y);
+      const float* Id = intensity.ptr<float>(inner_row ? y + 1 : y);
+      float* vc = valid_c.data();
+      float* vu = valid_u.data();
+      float* vd = valid_d.data();
+      validRow(vertices, y, vc);
+      validRow(vertices, inner_row ? y - 1 : y, vu);
+      validRow(vertices, has_below ? y + 1 : y, vd);
+      if (w == 1) {  // no neighbours: no gradient, no 2x2 footprint
+        ox[0] = oy[0] = 0.0f;
+        op[0] = I[0];
+        op[1] = op[2] = op[3] = 0.0f;
+        continue;
       }
-      ox[x] = gxv;
-      oy[x] = gyv;
-      const bool q = c && x + 1 < w && y + 1 < h && !std::isnan(V[x + 1][2]) &&
-                     !std::isnan(Vd[x][2]) && !std::isnan(Vd[x + 1][2]);
-      op[x] = cv::Vec4f(I[x], gxv, gyv, q ? 1.0f : 0.0f);
+      // gx where this pixel and both horizontal neighbours have a surface,
+      // gy likewise vertically (inner rows and columns only); q where the
+      // 2x2 footprint to the lower right has a surface. The first and last
+      // columns (no left or right neighbour) apart.
+      {
+        const bool c = vc[0] != 0.0f;
+        const bool q = c && has_below && vc[1] != 0.0f && vd[0] != 0.0f && vd[1] != 0.0f;
+        ox[0] = oy[0] = 0.0f;
+        op[0] = I[0];
+        op[1] = op[2] = 0.0f;
+        op[3] = q ? 1.0f : 0.0f;
+      }
+#pragma omp simd
+      for (int x = 1; x < w - 1; ++x) {
+        const bool c = vc[x] != 0.0f;
+        const bool gx_ok = inner_row & c & (vc[x - 1] != 0.0f) & (vc[x + 1] != 0.0f);
+        const bool gy_ok = inner_row & c & (vu[x] != 0.0f) & (vd[x] != 0.0f);
+        const bool q = c & has_below & (vc[x + 1] != 0.0f) & (vd[x] != 0.0f) & (vd[x + 1] != 0.0f);
+        // Computed everywhere, then selected (built with -fno-trapping-math).
+        const float dx = 0.5f * (I[x + 1] - I[x - 1]), dy = 0.5f * (Id[x] - Iu[x]);
+        const float gxv = gx_ok ? dx : 0.0f;
+        const float gyv = gy_ok ? dy : 0.0f;
+        ox[x] = gxv;
+        oy[x] = gyv;
+        op[4 * x] = I[x];
+        op[4 * x + 1] = gxv;
+        op[4 * x + 2] = gyv;
+        op[4 * x + 3] = q ? 1.0f : 0.0f;
+      }
+      {
+        const int x = w - 1;
+        ox[x] = oy[x] = 0.0f;
+        op[4 * x] = I[x];
+        op[4 * x + 1] = op[4 * x + 2] = op[4 * x + 3] = 0.0f;
+      }
     }
   }
 }
