@@ -438,12 +438,19 @@ cv::Mat photometricEdgeMask(const cv::Mat& depth, int band_px, double jump_ratio
     const float* z = depth.ptr<float>(y);
     const float* zd = depth.ptr<float>(y + 1 < depth.rows ? y + 1 : y);
     uint8_t* e = edge.ptr<uint8_t>(y);
-    for (int x = 0; x < depth.cols; ++x) {
-      const float zr = z[x + 1 < depth.cols ? x + 1 : x];
-      const float lim = ratio * z[x];
-      const bool hole = !(z[x] > 0.0f) || !(zr > 0.0f) || !(zd[x] > 0.0f);
-      e[x] = (hole || std::fabs(zr - z[x]) > lim || std::fabs(zd[x] - z[x]) > lim) ? 255 : 0;
-    }
+    // Branch-free (vectorised; the file is built with -fno-trapping-math);
+    // the last column compares with itself on the right.
+    auto edgeAt = [&](int x, float zr) -> uint8_t {
+      const float zc = z[x], zb = zd[x];
+      const float lim = ratio * zc;
+      const bool hole = !(zc > 0.0f) | !(zr > 0.0f) | !(zb > 0.0f);
+      const bool jump = (std::fabs(zr - zc) > lim) | (std::fabs(zb - zc) > lim);
+      return (hole | jump) ? 255 : 0;
+    };
+    const int last = depth.cols - 1;
+#pragma omp simd
+    for (int x = 0; x < last; ++x) e[x] = edgeAt(x, z[x + 1]);
+    e[last] = edgeAt(last, z[last]);
   }
   cv::Mat grown, mask;
   const int b = std::max(0, band_px);
