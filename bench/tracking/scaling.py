@@ -43,6 +43,16 @@ def git(*args, cwd=REPO):
         return "unknown"
 
 
+def cpu_jiffies():
+    """(user + nice + system, steal) of all CPUs from /proc/stat, or None."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        return v[0] + v[1] + v[2], v[7]
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def mapped_area_m2(out_dir):
     """Known cells (free or occupied) of the occupancy grid, in m^2."""
     pgm, yml = os.path.join(out_dir, "map.pgm"), os.path.join(out_dir, "map.yaml")
@@ -152,6 +162,9 @@ def main():
         builds.append((name, os.path.abspath(devel), config))
     os.makedirs(a.work, exist_ok=True)
     env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "2"))
+    if "OMP_WAIT_POLICY" not in env:
+        # As bench/tracking/run.sh: idle threads spin ~0.1 ms, then sleep.
+        env.setdefault("GOMP_SPINCOUNT", "100000")
     results, meta = {}, {}
     for scen in a.scenarios.split(","):
         data = os.path.join(a.work, scen + "_data")
@@ -168,8 +181,16 @@ def main():
                 cmd += ["--fusion-config", os.path.join(os.path.dirname(config), "fusion.yaml")]
             if a.max_frames:
                 cmd += ["--max-frames", str(a.max_frames)]
+            j0 = cpu_jiffies()
             run(cmd, env=env, stdout=subprocess.DEVNULL)
+            j1 = cpu_jiffies()
             r = summarise(os.path.join(out, "frames.csv"))
+            # The share of the CPU time the hypervisor gave to others while
+            # this run wanted it (a shared VM: times are only comparable at
+            # a similar steal).
+            if j0 and j1:
+                busy, steal = j1[0] - j0[0], j1[1] - j0[1]
+                r["steal_percent"] = 100.0 * steal / max(1, busy + steal)
             summ = json.load(open(os.path.join(out, "summary.json")))
             r["ate_cm"] = 100.0 * summ["ate_rmse_m"] if "ate_rmse_m" in summ else None
             r["area_m2"] = mapped_area_m2(out)
@@ -185,7 +206,7 @@ def main():
                                                            cwd=os.path.dirname(d))}
                    for n, d, c in builds},
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-                   f"OMP_NUM_THREADS={env['OMP_NUM_THREADS']}",
+                   f"OMP_NUM_THREADS={env['OMP_NUM_THREADS']}, GOMP_SPINCOUNT={env.get('GOMP_SPINCOUNT', 'default')}",
         "load_average_end": " ".join(f"{x:.2f}" for x in os.getloadavg()),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
@@ -211,11 +232,12 @@ def main():
         f"run_dataset --mode {a.mode}. Times are medians of run_dataset's per-frame times (`frames.csv`, the whole pipeline: "
         "preprocess, tracking, fusion and maintenance, prediction), over all frames and over the "
         "first and the last 10 % of them; ratio = last / first. Active surfels and blocks: medians "
-        "over the same frames. Area: the known cells of the saved occupancy grid.",
+        "over the same frames. Area: the known cells of the saved occupancy grid. CPU stolen: the "
+        "share of the CPU time the hypervisor gave to other machines during the run (/proc/stat steal).",
         "",
         "| scenario | build | frames | area [m²] | ATE [cm] | median [ms] | first 10 % [ms] | last 10 % [ms] | ratio | "
-        "stages, first 10 % (pre / track / fuse / predict) | stages, last 10 % | active surfels first / last | active blocks last |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "stages, first 10 % (pre / track / fuse / predict) | stages, last 10 % | active surfels first / last | active blocks last | CPU stolen |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (b, s), r in sorted(results.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         st = lambda p: " / ".join(f"{r[p][c]:.1f}" for c in STAGES[:4])
@@ -226,7 +248,8 @@ def main():
             f"| {s} | {b} | {r['frames']} | {area} | {ate} | {r['all']['total_ms']:.1f} | "
             f"{r['first']['total_ms']:.1f} | {r['last']['total_ms']:.1f} | {r['ratio_last_first']:.2f} | "
             f"{st('first')} | {st('last')} | {r['first']['surfels_active']:.0f} / "
-            f"{r['last']['surfels_active']:.0f} | {blocks} |")
+            f"{r['last']['surfels_active']:.0f} | {blocks} | "
+            f"{r.get('steal_percent', float('nan')):.0f} % |")
     if has_plot:
         lines += ["", "![per-frame time against frame index and map size](map_scaling.png)"]
     with open(os.path.join(a.out, "map_scaling.md") + ".tmp", "w") as f:
