@@ -54,6 +54,33 @@ class SyntheticScene {
     return s;
   }
 
+  /// The same scene with its colour multiplied by patchwork() (on) or not:
+  /// texture with corners for feature detectors (ORB finds a few dozen
+  /// keypoints on the smooth colour alone, ~600 with the patchwork).
+  SyntheticScene withPatchwork(bool on = true) const {
+    SyntheticScene s = *this;
+    s.patchwork_ = on;
+    return s;
+  }
+
+  /// A brightness factor in [0.3, 1] per cell of a 3D grid of 8 cm cubes,
+  /// from a hash of the cell: a random patchwork on every surface, the same in
+  /// every view. The grid is offset so that no wall or box face of room() lies
+  /// on a cell boundary.
+  static double patchwork(const Eigen::Vector3d& p) {
+    const double cell = 0.08, offset = 0.37;
+    const int64_t x = static_cast<int64_t>(std::floor(p.x() / cell + offset));
+    const int64_t y = static_cast<int64_t>(std::floor(p.y() / cell + offset));
+    const int64_t z = static_cast<int64_t>(std::floor(p.z() / cell + offset));
+    uint64_t h = static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull ^
+                 static_cast<uint64_t>(y) * 0xC2B2AE3D27D4EB4Full ^
+                 static_cast<uint64_t>(z) * 0x165667B19E3779F9ull;
+    h ^= h >> 33;
+    h *= 0xFF51AFD7ED558CCDull;
+    h ^= h >> 33;
+    return 0.3 + 0.7 * static_cast<double>(h & 0xFFFF) / 65535.0;
+  }
+
   /// Distance along the unit ray dir from o to the nearest surface (inf if none).
   double intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& dir) const {
     double best = std::numeric_limits<double>::infinity();
@@ -116,7 +143,12 @@ class SyntheticScene {
         const double z = t / ray_c.norm();
         if (z > max_depth_m) continue;
         depth.at<float>(v, u) = static_cast<float>(z);
-        rgb.at<cv::Vec3b>(v, u) = textured_ ? colour(o + t * dir) : cv::Vec3b(128, 128, 128);
+        cv::Vec3b c = textured_ ? colour(o + t * dir) : cv::Vec3b(128, 128, 128);
+        if (patchwork_) {
+          const double f = patchwork(o + t * dir);
+          for (int k = 0; k < 3; ++k) c[k] = cv::saturate_cast<uint8_t>(c[k] * f);
+        }
+        rgb.at<cv::Vec3b>(v, u) = c;
       }
     }
     if (sigma_a_m > 0.0 || sigma_b_per_m > 0.0) {
@@ -138,6 +170,7 @@ class SyntheticScene {
   std::vector<Box> boxes_;
   std::vector<Sphere> spheres_;
   bool textured_ = true;
+  bool patchwork_ = false;
 };
 
 /// The Kinect camera at half resolution (320 x 240, f = 262.5 px), as the
