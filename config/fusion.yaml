@@ -55,6 +55,7 @@ recovery:
   # stayed lost).
   extend_below_coverage: 0.3
   extend_confidence: 0.25        # their measurements' weight: 4x as many views to become stable
+  relocalise_every_frames: 3     # with loop closure on: while lost without odometry, every 3rd frame against the keyframes
 
 # Which source is wrong (adaptive mode; fusion/source_monitor.h): vision's pose
 # and the odometry's are both tried on the map's prediction the frame was
@@ -81,3 +82,48 @@ sources:
   frozen_m: 0.01
   degenerate_frames: 5           # visual_degenerate after this many degenerate frames in a row
   reacquire_inlier_ratio: 0.7    # after a lift, a frame counts towards re-acquisition only with this inlier ratio
+
+# Loop closure and relocalisation (loop/loop_closer.h): keyframes, place
+# recognition gated by the pose, ORB + RANSAC then dense verification, a Ceres
+# pose graph whose corrections move the map (surfels with the keyframe that
+# created them). run_dataset --loop-closure turns it on whatever this says.
+loop_closure:
+  enabled: false
+  background: true               # solve on a thread; false: between frames (deterministic)
+  keyframe_distance_m: 0.3       # a new keyframe (graph node) after this much motion
+  keyframe_angle_deg: 15.0       # or this much turn
+  max_keyframes: 2000            # beyond: nodes without images (memory bound), not recognised
+  min_travel_m: 2.0              # a keyframe is a loop candidate after this much travel since
+  gate_radius_m: 0.3             # candidates within gate_radius_m + gate_drift * travel of the pose
+  gate_drift: 0.05
+  gate_angle_deg: 30.0           # and whose optical axis is within this angle
+  max_candidates: 3              # most similar candidates verified per keyframe
+  min_keyframes_between_loops: 3
+  dense_max_rmse_m: 0.015        # dense verification: point-to-plane residual, at most
+  dense_min_inlier_ratio: 0.4    # share of pixels in agreement, at least
+  dense_max_shift_m: 0.05        # the dense estimate within this of RANSAC's
+  dense_max_shift_deg: 3.0
+  # Too few features with depth (a far wall beyond the depth range): verified
+  # densely from the graph's estimate, twice (from it and from a start moved
+  # 5 cm / 2 deg off); both must pass and end within 1 cm / 0.5 deg.
+  dense_without_features: true
+  dense_restart_m: 0.05
+  dense_restart_deg: 2.0
+  dense_agree_m: 0.01
+  dense_agree_deg: 0.5
+  edge_sigma_m: 0.002            # sequential edges: sigma_t = 2 mm + 2 % of the step
+  edge_drift: 0.02
+  edge_sigma_deg: 0.2            # sigma_r = 0.2 deg + 2 % of the turn + 1 deg per metre
+  edge_drift_per_rad: 0.02
+  edge_drift_deg_per_m: 1.0
+  loop_sigma_m: 0.01             # loop edges
+  loop_sigma_deg: 0.5
+  planar_prior: true             # nodes kept on the floor plane (when the planar constraint found it)
+  loop_loss_scale: 3.0           # Cauchy loss of loop edges: quadratic to ~3 sigma
+  outlier_chi2: 16.0             # a loop edge the solution leaves beyond this chi^2 is rejected
+  relocalise_candidates: 5
+  relocalise_min_similarity: 0.2
+  orb_features: 600
+  min_inliers: 25
+  min_inlier_ratio: 0.25
+  ransac_inlier_m: 0.03

@@ -4,7 +4,7 @@ project(groundfusion_core)
 # ROS-free core: catkin is used only to build, export and run gtests.
 find_package(catkin REQUIRED)
 find_package(Eigen3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
 find_package(OpenMP REQUIRED)
 
 if(NOT CMAKE_BUILD_TYPE)
@@ -35,6 +35,7 @@ set(GF_CORE_LIBS
   groundfusion_odometry
   groundfusion_fusion
   groundfusion_navmap
+  groundfusion_loop
   groundfusion_system
   groundfusion_calibration_core
   groundfusion_motion
@@ -92,6 +93,7 @@ add_subdirectory(src/pipeline)
 add_subdirectory(src/odometry)
 add_subdirectory(src/fusion)
 add_subdirectory(src/navmap)
+add_subdirectory(src/loop)
 add_subdirectory(src/system)
 add_subdirectory(src/calibration)
 add_subdirectory(src/motion)

@@ -17,5 +17,6 @@
   <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
   <depend>liboctomap-dev</depend>
+  <depend>libceres-dev</depend>
   <test_depend>gtest</test_depend>
 </package>

@@ -314,7 +314,8 @@ TEST_F(MapperTest, SnapshotCopiesTheSurfelsAndThePlyListsThem) {
   EXPECT_NE(header.find("property float nx"), std::string::npos);
   EXPECT_NE(header.find("property uchar red"), std::string::npos);
   EXPECT_NE(header.find("property float confidence"), std::string::npos);
-  EXPECT_EQ(ply.size() - end - 11, all.surfels.size() * (6 * 4 + 3 + 2 * 4));
+  EXPECT_NE(header.find("property float first_seen_s"), std::string::npos);
+  EXPECT_EQ(ply.size() - end - 11, all.surfels.size() * (6 * 4 + 3 + 3 * 4));
   EXPECT_NE(formatSurfelPly(MapSnapshot()).find("element vertex 0\n"), std::string::npos);
 }
 

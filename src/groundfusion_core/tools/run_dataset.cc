@@ -4,6 +4,7 @@
 //   run_dataset DATASET_DIR OUT_DIR [--config FILE] [--fusion-config FILE]
 //               [--mode visual|odometry|fixed|adaptive|tight] [--extrinsic FILE[:BLOCK]]
 //               [--start N] [--max-frames N] [--track-only N]
+//               [--loop-closure | --no-loop-closure] [--loop-closure-inline]
 //               [--no-ply] [--ply-all] [--no-octomap] [--no-grid] [--strict]
 //               [--progress | --no-progress]
 //
@@ -11,7 +12,9 @@
 // has one) fused as the mode says (default `visual`: vision alone). Writes
 // into OUT_DIR the robot's map files (map.ply, map.bt, map.pgm + map.yaml,
 // trajectory.txt, all in the map frame; see mapper/map_export.h), plus
-// frames.csv (stage times and health per frame) and summary.json, all or
+// frames.csv (stage times and health per frame), summary.json and, with loop
+// closure, loops.csv (every verified candidate) and keyframes.txt (the pose
+// graph's nodes, TUM format, map frame), all or
 // nothing; prints a summary with frames per second and, when the dataset has
 // ground truth, ATE and RPE. A frame whose image cannot be read is skipped and
 // named (frames.csv: invalid_colour, invalid_depth, size_mismatch) unless
@@ -62,6 +65,10 @@ constexpr char kUsage[] =
     "  --track-only N       after each frame that updates the map, track the next N\n"
     "                       without updating it, as the live nodelet does when it falls\n"
     "                       behind (max_track_only_frames); default 0\n"
+    "  --loop-closure       loop closure and relocalisation on (loop/loop_closer.h), whatever\n"
+    "                       the fusion config says; --no-loop-closure: off\n"
+    "  --loop-closure-inline  its worker runs between frames instead of on a thread:\n"
+    "                       deterministic results, the solve's time counted in the frame's\n"
     "  --no-ply             do not write map.ply\n"
     "  --ply-all            map.ply with every surfel (default: the stable ones, as the robot;\n"
     "                       --ply-stable-only, the default, is accepted for older scripts)\n"
@@ -78,12 +85,14 @@ struct Options {
   long start = 0, max_frames = -1, track_only = 0;
   bool ply = true, ply_all = false, octomap = true, grid = true, strict = false;
   int progress = -1;  // -1 auto
+  int loop_closure = -1;  // -1: as the fusion config says
+  bool loop_inline = false;
 };
 
 Options parseArgs(int argc, char** argv) {
   Options o;
   std::vector<std::string> pos;
-  bool progress = false, no_progress = false;
+  bool progress = false, no_progress = false, lc_on = false, lc_off = false;
   CommandLine cli("run_dataset", kUsage);
   cli.string("--config", &o.config)
       .count("--start", &o.start)
@@ -96,6 +105,9 @@ Options parseArgs(int argc, char** argv) {
       .flag("--progress", &progress)
       .flag("--no-progress", &no_progress)
       .flag("--strict", &o.strict)
+      .flag("--loop-closure-inline", &o.loop_inline)
+      .flag("--loop-closure", &lc_on)
+      .flag("--no-loop-closure", &lc_off)
       .option("--mode",
               [&](const std::string& v) {
                 fusionModeFromString(v);  // validates early
@@ -107,6 +119,10 @@ Options parseArgs(int argc, char** argv) {
       .positionals(&pos, 2, 2, "DATASET_DIR and OUT_DIR");
   cli.parse(argc, argv);
   if (progress && no_progress) throw UsageError("--progress and --no-progress contradict each other");
+  if (lc_on && lc_off) throw UsageError("--loop-closure and --no-loop-closure contradict each other");
+  if (lc_on) o.loop_closure = 1;
+  if (lc_off) o.loop_closure = 0;
+  if (o.loop_inline && lc_off) throw UsageError("--loop-closure-inline with --no-loop-closure");
   if (progress) o.progress = 1;
   if (no_progress) o.progress = 0;
   o.dataset = pos[0];
@@ -141,7 +157,7 @@ std::string csvHeader() {
          "planar,planar_correction_m,planar_correction_rad,floor_found,fusion_interval_periods,"
          "faults,odometry_distrusted,source_z,source_pixels,source_effect,rgb_weight,rgb_gain,rgb_bias,"
          "rgb_consistency_chi2,rgb_consistency_factor,active_blocks,tracking_l0_ms,tracking_l1_ms,"
-         "tracking_l2_ms\n";
+         "tracking_l2_ms,keyframe,loop_corrected,relocalised,loop_ms,correction_ms\n";
 }
 
 std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
@@ -154,7 +170,7 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
   std::snprintf(
       buf, sizeof(buf),
       "%zu,%.6f,%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.4f,%d,%.6f,%.5f,%.6g,%.6g,%.6g,%s,%d,%d,%d,"
-      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f,%s,%d,%.2f,%d,%.4f,%.6g,%.4f,%.4f,%.4g,%.4f,%zu,%.3f,%.3f,%.3f\n",
+      "%d,%d,%d,%d,%d,%d,%d,%zu,%zu,%zu,%.2f,%s,%d,%.5f,%.6f,%d,%d,%.6f,%.7f,%d,%.3f,%s,%d,%.2f,%d,%.4f,%.6g,%.4f,%.4f,%.4g,%.4f,%zu,%.3f,%.3f,%.3f,%d,%d,%d,%.3f,%.3f\n",
       i, t, pipeline_ran ? toString(r.status) : toString(m.status),
       r.tracked ? toString(r.tracking.status) : "first", r.times.preprocess_ms, r.times.tracking_ms,
       r.times.fusion_ms, r.times.prediction_ms, r.times.total_ms, h.icp_inliers, h.icp_inlier_ratio,
@@ -170,7 +186,8 @@ std::string csvRow(size_t i, double t, const MapperFrameResult& m) {
       sr.odometry_distrusted ? 1 : 0, sr.source_evidence.z, sr.source_evidence.pixels,
       sr.source_evidence.mean_b - sr.source_evidence.mean_a, h.rgb_weight, h.rgb_gain, h.rgb_bias,
       h.rgb_consistency_chi2, h.rgb_consistency_factor, r.map.active_blocks, h.level_ms[0],
-      h.level_ms[1], h.level_ms[2]);
+      h.level_ms[1], h.level_ms[2], sr.keyframe ? 1 : 0, sr.loop_corrected ? 1 : 0, sr.relocalised ? 1 : 0,
+      sr.loop_ms, sr.correction_ms);
   return buf;
 }
 
@@ -183,6 +200,11 @@ std::unique_ptr<Mapper> makeMapper(const Options& o, const TumDataset& ds) {
   mc.system.front_end.validate();  // with the dataset's camera
   if (!o.fusion_config.empty()) loadFusionConfig(o.fusion_config, &mc.system);
   mc.system.fusion.mode = fusionModeFromString(o.mode);
+  if (o.loop_closure >= 0) mc.system.loop.enabled = o.loop_closure == 1;
+  if (o.loop_inline) {
+    mc.system.loop.enabled = true;
+    mc.system.loop.background = false;
+  }
   const bool fused = mc.system.fusion.mode != FusionMode::kVisual;
   if (!ds.hasOdometry() && fused) {
     throw std::runtime_error(o.dataset + ": --mode " + o.mode + " needs odometry.txt");
@@ -206,8 +228,9 @@ std::unique_ptr<Mapper> makeMapper(const Options& o, const TumDataset& ds) {
   } else {
     mapper->setExtrinsic(SE3(), false);
   }
-  std::printf("run_dataset: fusion mode %s, extrinsic %s\n", o.mode.c_str(),
-              spec.empty() ? "unknown (map frame = first camera)" : spec.c_str());
+  std::printf("run_dataset: fusion mode %s, extrinsic %s, loop closure %s\n", o.mode.c_str(),
+              spec.empty() ? "unknown (map frame = first camera)" : spec.c_str(),
+              !mc.system.loop.enabled ? "off" : mc.system.loop.background ? "on" : "on (inline)");
   return mapper;
 }
 
@@ -306,6 +329,56 @@ void summarise(const Options& o, const Mapper& mapper, size_t n, const RunTimes&
               median, p90, fps, omp_get_max_threads());
 }
 
+// Loop closure's figures (summary, stdout) and files: loops.csv, every
+// verified candidate and relocalisation; keyframes.txt, the graph's nodes.
+void addLoopClosure(const LoopCloser& lc, const Mapper& mapper, JsonObject* json,
+                    std::vector<ExtraFile>* files) {
+  const LoopClosureStats st = lc.stats();
+  const SlamSystemStats& ss = mapper.system()->stats();
+  std::printf("loop closure: %d keyframes, %d candidates verified, %d loops accepted, %d rejected by the "
+              "graph, %d corrections applied (longest %.1f ms), %d relocalisations (%d attempts), "
+              "keyframes %.1f MB\n",
+              st.keyframes, st.candidates_verified, st.loops_accepted, st.loops_rejected_by_graph,
+              ss.loop_corrections, ss.max_correction_ms, st.relocalisations, st.relocalisation_attempts,
+              st.memory_bytes / 1048576.0);
+  json->add("loop_keyframes", st.keyframes)
+      .add("loop_candidates_verified", st.candidates_verified)
+      .add("loops_accepted", st.loops_accepted)
+      .add("loops_rejected_by_graph", st.loops_rejected_by_graph)
+      .add("loop_last_optimise_ms", st.last_optimise_ms)
+      .add("loop_keyframes_mb", st.memory_bytes / 1048576.0);
+  std::string csv =
+      "query_node,match_node,query_frame,match_frame,query_time,match_time,accepted,rejected_by_graph,"
+      "similarity,inliers,dense_only,dense_rmse_m,correction_m,tx,ty,tz,qx,qy,qz,qw,reason\n";
+  for (const LoopDetection& d : lc.detections()) {
+    const Eigen::Quaterniond q = d.T_match_query.quaternion();
+    const Eigen::Vector3d& t = d.T_match_query.translation();
+    std::string reason = d.reason;
+    std::replace(reason.begin(), reason.end(), '"', '\'');
+    char buf[512];
+    std::snprintf(buf, sizeof(buf), "%d,%d,%d,%d,%.6f,%.6f,%d,%d,%.4f,%d,%d,%.5f,%.4f,%.6f,%.6f,%.6f,%.7f,%.7f,%.7f,%.7f,\"%s\"\n",
+                  d.query_node, d.match_node, d.query_frame, d.match_frame, d.query_time_s, d.match_time_s,
+                  d.accepted ? 1 : 0, d.rejected_by_graph ? 1 : 0, d.similarity, d.inliers, d.dense_only ? 1 : 0, d.dense_rmse_m,
+                  d.correction_m, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w(), reason.c_str());
+    csv += buf;
+  }
+  files->push_back({"loops.csv", csv});
+  std::vector<StampedPose> nodes;
+  const std::vector<StampedPose>& traj = mapper.system()->trajectory();
+  for (const auto& fp : lc.nodePoses()) {
+    if (fp.first >= 0 && static_cast<size_t>(fp.first) < traj.size()) {
+      nodes.push_back({traj[fp.first].t, mapper.T_map_W() * fp.second});
+    }
+  }
+  files->push_back({"keyframes.txt", formatTrajectoryTum(nodes, "keyframes (pose-graph nodes), map frame")});
+}
+
+std::vector<ExtraFile> withSummary(std::vector<ExtraFile> files,
+                                                             const JsonObject& json) {
+  files.push_back({"summary.json", json.str()});
+  return files;
+}
+
 volatile std::sig_atomic_t g_signal = 0;
 void onSignal(int sig) { g_signal = sig; }
 
@@ -397,9 +470,14 @@ int run(const Options& o) {
                  static_cast<int>(g_signal), i - first, n);
   }
 
+  mapper->finishLoopClosure();
   MapSnapshot snapshot = mapper->snapshot(true, !o.ply_all);
   JsonObject json;
   summarise(o, *mapper, n, times, &json);
+  std::vector<ExtraFile> extra_files = {{"frames.csv", csv}};
+  if (const LoopCloser* lc = mapper->system() ? mapper->system()->loopCloser() : nullptr) {
+    addLoopClosure(*lc, *mapper, &json, &extra_files);
+  }
   json.add("unreadable_frames", unreadable).add("complete", !interrupted);
   evaluateTrajectory(ds, snapshot.trajectory_map, &json);
   MapExportConfig exports = mapper->config().exports;
@@ -408,7 +486,7 @@ int run(const Options& o) {
     exports.write_ply = exports.write_octomap = exports.write_grid = false;
   }
   const SaveResult saved =
-      saveMap(o.out_dir, snapshot, exports, {{"frames.csv", csv}, {"summary.json", json.str()}});
+      saveMap(o.out_dir, snapshot, exports, withSummary(extra_files, json));
   if (!saved.success) throw std::runtime_error(saved.message);
   std::printf("wrote %s\n", saved.message.c_str());
   return interrupted ? 128 + static_cast<int>(g_signal) : 0;

@@ -2,6 +2,7 @@
 
 #include <stdlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -59,6 +60,16 @@ std::string formatSurfelPly(const MapSnapshot& s) {
   }
   c.colours = s.surfels.colours;
   c.scalars = {{"radius", s.surfels.radii_m}, {"confidence", s.surfels.confidences}};
+  if (s.surfels.first_seen_s.size() == s.surfels.size() && s.surfels.size() > 0) {
+    // Seconds since the map's first frame (a float holds that to the
+    // millisecond for days, not a stamp since 1970).
+    const double t0 = s.trajectory_map.empty()
+                          ? *std::min_element(s.surfels.first_seen_s.begin(), s.surfels.first_seen_s.end())
+                          : s.trajectory_map.front().t;
+    std::vector<float> since(s.surfels.size());
+    for (size_t i = 0; i < since.size(); ++i) since[i] = static_cast<float>(s.surfels.first_seen_s[i] - t0);
+    c.scalars.push_back({"first_seen_s", since});
+  }
   return formatPly(c);
 }
 

@@ -11,6 +11,7 @@ void SurfelCloud::reserve(size_t n) {
   colours.reserve(n);
   radii_m.reserve(n);
   confidences.reserve(n);
+  first_seen_s.reserve(n);
 }
 
 SurfelCloud copySurfels(const SurfelMap& map, bool stable_only) {
@@ -26,6 +27,7 @@ SurfelCloud copySurfels(const SurfelMap& map, bool stable_only) {
       out.colours.push_back({channel(a->red[i]), channel(a->green[i]), channel(a->blue[i])});
       out.radii_m.push_back(a->radius_m[i]);
       out.confidences.push_back(a->confidence[i]);
+      out.first_seen_s.push_back(a->first_seen_s[i]);
     }
   }
   return out;

@@ -329,7 +329,10 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
   has_last_stamp_ = true;
   stale_odometry_.clear();
   odometry_wait_start_s_ = -1.0;
-  if (r.fused) result.keyframe_added = keyframes_.maybeAdd(r.T_W_C, camera_, in.frame.depth);
+  if (r.loop_corrected) reposeKeyframes();
+  if (r.fused) {
+    result.keyframe_added = keyframes_.maybeAdd(r.T_W_C, camera_, in.frame.depth, r.front_end.frame_index);
+  }
   result.T_map_C = T_map_W_ * r.T_W_C;
   if (q.ok()) {
     // map -> odom such that map -> odom -> base equals the SLAM estimate.
@@ -337,6 +340,19 @@ MapperFrameResult Mapper::process(const MapperInput& in) {
     result.T_map_odom = T_map_odom_;
   }
   return result;
+}
+
+void Mapper::reposeKeyframes() {
+  const std::vector<StampedPose>& traj = system_->trajectory();
+  keyframes_.repose([&](int f, const SE3& old) {
+    return f >= 0 && static_cast<size_t>(f) < traj.size() ? traj[f].T : old;
+  });
+}
+
+void Mapper::finishLoopClosure() {
+  if (!system_ || !system_->loopCloser()) return;
+  system_->finishLoopClosure();
+  reposeKeyframes();
 }
 
 MapSnapshot Mapper::snapshot(bool with_surfels, bool stable_only, bool with_trajectory) const {
@@ -376,6 +392,9 @@ void Mapper::addSummary(JsonObject* json) const {
       .add("frames_odometry_distrusted", st.frames_odometry_distrusted)
       .add("source_faults", st.source_faults)
       .add("floor_fits", st.floor_fits)
+      .add("loop_corrections", st.loop_corrections)
+      .add("relocalisations", st.relocalisations)
+      .add("max_correction_ms", st.max_correction_ms)
       .add("surfels_active", static_cast<unsigned long>(ms.active))
       .add("surfels_inactive", static_cast<unsigned long>(ms.inactive))
       .add("surfels_stable_active", static_cast<unsigned long>(ms.stable_active))

@@ -1131,4 +1131,60 @@ void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {
   ++generation_;
 }
 
+size_t SurfelMap::reactivate(const PinholeCamera& camera, const SE3& T_W_C) {
+  const size_t n = inactive_.size();
+  if (n == 0) return 0;
+  const SE3 T_C_W = T_W_C.inverse();
+  const Eigen::Matrix3f R = T_C_W.rotation().cast<float>();
+  const Eigen::Vector3f t = T_C_W.translation().cast<float>();
+  const Eigen::Vector3f c = T_W_C.translation().cast<float>();
+  const float fx = float(camera.fx), fy = float(camera.fy), cx = float(camera.cx), cy = float(camera.cy);
+  const float w = float(camera.width), h = float(camera.height);
+  std::vector<uint8_t> keep(n, 1);
+  size_t moved = 0;
+#pragma omp parallel for schedule(static) reduction(+ : moved)
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f p(inactive_.px[i], inactive_.py[i], inactive_.pz[i]);
+    const Eigen::Vector3f q = R * p + t;
+    if (!(q.z() >= config_.min_depth_m && q.z() <= config_.max_depth_m)) continue;
+    const float u = fx * q.x() / q.z() + cx, v = fy * q.y() / q.z() + cy;
+    if (!(u >= 0.0f && u < w && v >= 0.0f && v < h)) continue;
+    const Eigen::Vector3f nn(inactive_.nx[i], inactive_.ny[i], inactive_.nz[i]);
+    if (nn.dot(p - c) >= 0.0f) continue;
+    keep[i] = 0;
+    ++moved;
+  }
+  if (moved == 0) return 0;
+  const size_t base = active_.size();
+  active_.reserveFor(base + moved);
+  for (size_t i = 0; i < n; ++i) {
+    if (!keep[i]) active_.append(inactive_, i);
+  }
+  inactive_.compact(keep);
+  hot_.resize(active_.size());
+  for (size_t i = base; i < active_.size(); ++i) {
+    HotSurfel& hs = hot_[i];
+    hs.p[0] = active_.px[i]; hs.p[1] = active_.py[i]; hs.p[2] = active_.pz[i];
+    hs.n[0] = active_.nx[i]; hs.n[1] = active_.ny[i]; hs.n[2] = active_.nz[i];
+    hs.radius_m = active_.radius_m[i];
+    hs.confidence = active_.confidence[i];
+    // Counted as seen now, so that the active window (and a rebuild of the
+    // index, which takes the blocks' ages from their surfels) keeps it.
+    active_.last_frame[i] = std::max(active_.last_frame[i], last_frame_index_);
+    const int32_t b = blocks_.add(static_cast<int32_t>(i), hs.p[0], hs.p[1], hs.p[2]);
+    SurfelBlockIndex::Block& blk = blocks_.block(b);
+    blk.last_frame = std::max(blk.last_frame, last_frame_index_);
+    if (hs.confidence < config_.confidence_stable) {
+      blk.has_unstable = true;
+    } else {
+      ++stable_active_;
+    }
+  }
+  if (taken_.size() < active_.size()) taken_.resize(active_.size(), 0);
+  claims_.resize(active_.size(), ~uint64_t(0));
+  inactive_.fitCapacity();
+  ++generation_;
+  return moved;
+}
+
 }  // namespace groundfusion

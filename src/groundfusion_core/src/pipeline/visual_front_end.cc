@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -299,6 +300,29 @@ void VisualFrontEnd::acceptFrame(double timestamp_s, const SE3& pose, bool track
 void VisualFrontEnd::renderReference(const SE3& T_W_C) {
   renderPrediction(T_W_C, prediction_.frame_index);
   last_pose_ = T_W_C;
+}
+
+size_t VisualFrontEnd::applyCorrection(const std::function<SE3(int)>& delta_of_frame) {
+  std::map<int, SE3> corrected;
+  for (const auto& kv : map_.framePoses()) corrected.emplace_hint(corrected.end(), kv.first, delta_of_frame(kv.first) * kv.second);
+  map_.correctPoses(corrected);
+  for (size_t i = 0; i < trajectory_.size(); ++i) {
+    trajectory_[i].T_W_C = delta_of_frame(static_cast<int>(i)) * trajectory_[i].T_W_C;
+  }
+  const int last = next_frame_index_ - 1;
+  last_pose_ = delta_of_frame(last) * last_pose_;
+  const int ref_frame = prediction_.frame_index >= 0 ? prediction_.frame_index : last;
+  const SE3 T_ref = delta_of_frame(ref_frame) * prediction_.T_W_C;
+  const size_t reactivated = map_.reactivate(config_.camera, T_ref);
+  // The reference is not rendered again (a render is the largest part of a
+  // correction's time): the recent surfels it shows moved with the frames
+  // around it, so its images, in its camera's coordinates, still hold; only
+  // its pose moves. Correction and reactivation keep the active surfels'
+  // indices, so its index map still serves fusion's association. The
+  // reactivated surfels join the render after the next frame.
+  prediction_.T_W_C = T_ref;
+  prediction_.map_generation = map_.generation();
+  return reactivated;
 }
 
 }  // namespace groundfusion

@@ -1,6 +1,6 @@
 gf_add_library(groundfusion_system slam_system.cc slam_system_config.cc)
 target_link_libraries(groundfusion_system PUBLIC groundfusion_pipeline groundfusion_fusion
-  groundfusion_odometry groundfusion_config)
+  groundfusion_odometry groundfusion_config groundfusion_loop)
 gf_add_gtest(slam_system_test ${PROJECT_SOURCE_DIR}/test/slam_system_test.cc groundfusion_system
   groundfusion_eval)
 if(TARGET slam_system_test)

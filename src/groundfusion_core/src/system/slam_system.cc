@@ -1,5 +1,7 @@
 #include "groundfusion_core/system/slam_system.h"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -26,6 +28,11 @@ void SlamSystemConfig::validate() const {
   fusion.validate();
   odometry.validate();
   sources.validate();
+  loop.validate();
+  if (relocalise_every_frames < 1) {
+    throw std::invalid_argument("SlamSystemConfig: relocalise_every_frames must be >= 1, got " +
+                                std::to_string(relocalise_every_frames));
+  }
   if (recover_after_frames < 1) {
     throw std::invalid_argument("SlamSystemConfig: recover_after_frames must be >= 1, got " +
                                 std::to_string(recover_after_frames));
@@ -49,6 +56,9 @@ SlamSystem::SlamSystem(const SlamSystemConfig& config, const SE3& T_B_C)
       monitor_(config.sources) {
   config_.validate();
   front_end_ = std::make_unique<VisualFrontEnd>(config_.front_end);
+  if (config_.loop.enabled) {
+    loop_ = std::make_unique<LoopCloser>(config_.loop, config_.front_end.camera, config_.front_end.tracker);
+  }
 }
 
 void SlamSystem::reset() {
@@ -63,6 +73,11 @@ void SlamSystem::reset() {
   trajectory_.clear();
   monitor_.reset();
   has_previous_ = false;
+  lost_frames_ = 0;
+  if (loop_) {
+    loop_.reset();
+    loop_ = std::make_unique<LoopCloser>(config_.loop, config_.front_end.camera, config_.front_end.tracker);
+  }
 }
 
 void SlamSystem::setFusionConfig(const FusionConfig& fusion) {
@@ -306,10 +321,75 @@ void SlamSystem::noteBlindFrame(const RgbdFrame& frame, SlamFrameResult* out) {
   previous_visual_valid_ = false;  // no visual pose at this time
 }
 
+// Between two frames: the corrections the loop closer's worker published move
+// the map, the trajectory and the tracking reference.
+void SlamSystem::applyLoopCorrections(SlamFrameResult* out) {
+  LoopCorrection c;
+  while (loop_->takeCorrection(&c)) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto delta = [&](int frame) { return loop_->frameDelta(c, frame); };
+    const size_t reactivated = front_end_->applyCorrection(delta);
+    for (size_t i = 0; i < trajectory_.size(); ++i) {
+      trajectory_[i].T = delta(static_cast<int>(i)) * trajectory_[i].T;
+    }
+    const int last = static_cast<int>(trajectory_.size()) - 1;
+    const SE3 d_last = delta(last);
+    reference_pose_ = front_end_->lastPrediction().T_W_C;
+    previous_visual_pose_ = d_last * previous_visual_pose_;
+    ++stats_.loop_corrections;
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    stats_.max_correction_ms = std::max(stats_.max_correction_ms, ms);
+    out->correction_ms += ms;
+    out->loop_ms += ms;
+    out->loop_corrected = true;
+    char buf[256];
+    std::snprintf(buf, sizeof(buf),
+                  "loop closure: map corrected (%d loop edges; nodes moved up to %.3f m; the current pose "
+                  "%.3f m; %zu surfels reactivated; %.1f ms)",
+                  c.loop_edges, c.max_shift_m, d_last.translation().norm(), reactivated, ms);
+    out->events.push_back(buf);
+  }
+}
+
+void SlamSystem::finishLoopClosure() {
+  if (!loop_) return;
+  loop_->waitIdle();
+  SlamFrameResult ignored;
+  applyLoopCorrections(&ignored);
+}
+
+// While lost and odometry cannot bridge the gap (none, or the base was lifted):
+// the frame against the keyframes. Found: the frame is placed there and the
+// map seen from there becomes the tracking reference.
+bool SlamSystem::tryRelocalise(const RgbdFrame& frame, bool have_odo, SlamFrameResult* out) {
+  if (!loop_ || state_ != TrackingState::kLost) return false;
+  if (have_odo && !monitor_.poseUncertain()) return false;
+  if (lost_frames_ % config_.relocalise_every_frames != 0) return false;
+  SE3 T;
+  LoopDetection d;
+  if (!loop_->relocalise(frame.rgb, frame.depth, frame.timestamp_s, &T, &d)) return false;
+  front_end_->mutableMap().reactivate(config_.front_end.camera, T);
+  front_end_->renderReference(T);
+  reference_pose_ = T;
+  reference_time_s_ = frame.timestamp_s;
+  previous_visual_pose_ = T;
+  out->T_W_C = T;
+  out->relocalised = true;
+  ++stats_.relocalisations;
+  char buf[200];
+  std::snprintf(buf, sizeof(buf),
+                "relocalised against keyframe %d (frame %d; %d feature inliers, dense residual %.1f mm): "
+                "tracking from there",
+                d.match_node, d.match_frame, d.inliers, 1000.0 * d.dense_rmse_m);
+  out->events.push_back(buf);
+  return true;
+}
+
 SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map) {
   SlamFrameResult out;
   const FusionMode mode = hook_.config().mode;
   const bool first = state_ == TrackingState::kInitializing;
+  if (loop_ && !first) applyLoopCorrections(&out);
   if (first) update_map = true;
   SourceInputs sources;
   sources.T_W_R = reference_pose_;  // what the hook's visual estimate is relative to
@@ -377,6 +457,18 @@ SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map
   if (have_odo) {
     const OdometryQuery q = odometry_.poseAt(frame.timestamp_s);
     if (q.ok() && camera_odometry_.hasOrigin()) out.T_W_C_odometry = camera_odometry_.cameraPose(q.T_O_B);
+  }
+  lost_frames_ = state_ == TrackingState::kLost ? lost_frames_ + 1 : 0;
+  if (loop_) {
+    const auto t_loop = std::chrono::steady_clock::now();
+    if (!tryRelocalise(frame, have_odo, &out) && state_ == TrackingState::kTracking && fr.ok() &&
+        !fr.fused_at_guess && (fr.fusion.measurements > 0 || fr.fusion.created > 0)) {
+      const Eigen::Vector3d n = floor_.ready() ? floor_.normal() : Eigen::Vector3d::Zero();
+      const LoopFrameInfo info = loop_->addFrame(fr.frame_index, frame.timestamp_s, out.T_W_C, frame.rgb, frame.depth,
+                                                 floor_.ready() ? &n : nullptr);
+      out.keyframe = info.keyframe;
+    }
+    out.loop_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_loop).count();
   }
   out.state = state_;
   out.front_end = fr;

@@ -17,6 +17,9 @@ void readRecoveryConfig(ConfigReader& r, SlamSystemConfig* c) {
       !(c->extend_confidence > 0.0 && c->extend_confidence <= 1.0)) {
     r.fail("extend_confidence", "a number in (0, 1]", r.describe("extend_confidence"));
   }
+  if (r.get("relocalise_every_frames", &c->relocalise_every_frames) && c->relocalise_every_frames < 1) {
+    r.fail("relocalise_every_frames", "an integer >= 1", r.describe("relocalise_every_frames"));
+  }
 }
 
 void readSlamSystemConfig(ConfigReader& r, SlamSystemConfig* c) {
@@ -28,6 +31,8 @@ void readSlamSystemConfig(ConfigReader& r, SlamSystemConfig* c) {
   readRecoveryConfig(recovery, c);
   ConfigReader sources = r.section("sources");
   readSourceMonitorConfig(sources, &c->sources);
+  ConfigReader loop = r.section("loop_closure");
+  readLoopClosureConfig(loop, &c->loop);
 }
 
 void loadFusionConfig(const std::string& path, SlamSystemConfig* config) {

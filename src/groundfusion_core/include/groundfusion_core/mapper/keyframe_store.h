@@ -7,6 +7,7 @@
 // cv::Mat copies) may be read on other threads.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "groundfusion_core/camera/pinhole_camera.h"
@@ -30,7 +31,10 @@ class KeyframeStore {
 
   /// Adds the frame (depth CV_32FC1 metres of `camera`, pose T_W_C) when it
   /// is far enough from the last keyframe; true if it was added.
-  bool maybeAdd(const SE3& T_W_C, const PinholeCamera& camera, const cv::Mat& depth_m);
+  bool maybeAdd(const SE3& T_W_C, const PinholeCamera& camera, const cv::Mat& depth_m, int frame_index = -1);
+  /// Sets each keyframe's pose to pose_of(frame_index, old pose) (after a
+  /// loop-closure correction moved the trajectory).
+  void repose(const std::function<SE3(int, const SE3&)>& pose_of);
   const std::vector<KeyframeDepth>& keyframes() const { return keyframes_; }
   size_t size() const { return keyframes_.size(); }
   void clear() { keyframes_.clear(); }

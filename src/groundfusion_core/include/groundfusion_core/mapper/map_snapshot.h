@@ -26,6 +26,7 @@ struct SurfelCloud {
   std::vector<std::array<uint8_t, 3>> colours;  // RGB, rounded
   std::vector<float> radii_m;
   std::vector<float> confidences;
+  std::vector<double> first_seen_s;             // stamp of the frame that created it
 
   size_t size() const { return positions_W.size(); }
   void reserve(size_t n);

@@ -190,6 +190,9 @@ class Mapper {
   /// Drops the map, keyframes and trajectory; the next frame starts a new map
   /// at the current map -> odom correction.
   void reset();
+  /// Waits for loop closure's worker and applies its last corrections to the
+  /// map and the keyframes (offline runs, before the final map is read).
+  void finishLoopClosure();
   /// Validates (std::invalid_argument) and applies new fusion parameters,
   /// also to the running map.
   void setFusionConfig(const FusionConfig& fusion);
@@ -223,6 +226,8 @@ class Mapper {
   bool checkOdometry(const MapperInput& input, const OdometryQuery& q, MapperFrameResult* result);
   void reportSystemEvents(const SlamFrameResult& r, MapperFrameResult* result);
   void reject(const std::string& why, MapperFrameResult* result);
+  // After a loop-closure correction: the keyframes take their frames' new poses.
+  void reposeKeyframes();
 
   MapperConfig config_;
   std::unique_ptr<SlamSystem> system_;

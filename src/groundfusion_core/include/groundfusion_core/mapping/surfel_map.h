@@ -222,6 +222,13 @@ class SurfelMap {
   /// new pose) by new * old^-1, and records the new poses.
   void correctPoses(const std::map<int, SE3>& corrected_T_W_C);
 
+  /// Moves the inactive surfels that `camera` at T_W_C sees (centre in the
+  /// image, depth in [min_depth_m, max_depth_m], normal facing the camera)
+  /// back to the active map, their blocks counted as seen by the last fused
+  /// frame: after a loop closure or a relocalisation the map seen long ago is
+  /// tracked against and fused into again. Returns how many moved.
+  size_t reactivate(const PinholeCamera& camera, const SE3& T_W_C);
+
   const SurfelArray& active() const { return active_; }
   const SurfelArray& inactive() const { return inactive_; }
   const std::map<int, SE3>& framePoses() const { return frame_poses_; }

@@ -56,6 +56,7 @@ struct KeyframeDepth {
   SE3 T_W_C;
   PinholeCamera camera;
   cv::Mat depth_m;  // CV_32FC1, 0 = invalid
+  int frame_index = -1;  // the SLAM system's index of the frame (-1: unknown)
 };
 
 struct OctoMapStats {

@@ -21,6 +21,7 @@
 // Threading: not thread-safe; one caller thread. OpenMP is used inside.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -169,6 +170,13 @@ class VisualFrontEnd {
   /// tracked against) at T_W_C, e.g. the pose carried on odometry while vision
   /// failed, and makes it the last pose. The map is unchanged.
   void renderReference(const SE3& T_W_C);
+  /// Applies a loop-closure correction: every accepted frame's pose (the
+  /// trajectory and the last pose) T becomes delta_of_frame(index) * T, the
+  /// map's surfels move with their anchor frames, the inactive surfels the
+  /// corrected reference camera sees are made active again, and the
+  /// reference moves to its corrected pose (its images are kept: see the
+  /// .cc). Returns the surfels reactivated.
+  size_t applyCorrection(const std::function<SE3(int)>& delta_of_frame);
 
  private:
   // process()'s steps.

@@ -43,6 +43,7 @@
 #include "groundfusion_core/fusion/odometry_fusion.h"
 #include "groundfusion_core/fusion/source_monitor.h"
 #include "groundfusion_core/io/trajectory_io.h"
+#include "groundfusion_core/loop/loop_closer.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_core/odometry/odometry_buffer.h"
 #include "groundfusion_core/pipeline/visual_front_end.h"
@@ -66,6 +67,12 @@ struct SlamSystemConfig {
   double extend_confidence = 0.25;
   /// Which source is wrong (the `sources:` block of fusion.yaml); adaptive mode.
   SourceMonitorConfig sources;
+  /// Loop closure and relocalisation (loop/loop_closer.h; the `loop_closure:`
+  /// block of slam.yaml); off unless enabled.
+  LoopClosureConfig loop;
+  /// While lost without a usable odometry motion (none, or the base lifted),
+  /// relocalisation is tried on every this-many-th frame.
+  int relocalise_every_frames = 3;
   /// Validates every part; throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -108,6 +115,15 @@ struct SlamFrameResult {
   bool odometry_distrusted = false;  // the odometry was not fused: a fault of the base (faults)
   MotionEvidence source_evidence;    // vision's motion (a) against the odometry's (b), when compared
   std::vector<std::string> events;  // failures, recoveries, odometry problems, fault starts / ends
+  bool keyframe = false;         // the frame became a loop-closure keyframe
+  bool loop_corrected = false;   // a loop-closure correction was applied before this frame
+  bool relocalised = false;      // the pose of this frame comes from relocalisation
+  /// Loop closure's time on the caller's thread for this frame (ms): the
+  /// correction applied before it, the keyframe handed over (with the
+  /// worker inline, its whole processing), relocalisation. Not in
+  /// front_end.times.
+  double loop_ms = 0.0;
+  double correction_ms = 0.0;    // of which applying a correction
 };
 
 struct SlamSystemStats {
@@ -125,6 +141,9 @@ struct SlamSystemStats {
   int frames_fused_at_odometry = 0;  // lost frames fused at the carried pose (extend_below_coverage)
   int frames_odometry_distrusted = 0;  // frames tracked visually during a fault of the base
   int source_faults = 0;     // wheel_slip, stuck and lifted faults started
+  int loop_corrections = 0;  // loop-closure corrections applied to the map
+  int relocalisations = 0;   // lost frames placed by relocalisation
+  double max_correction_ms = 0.0;  // longest application of a correction (between two frames)
 };
 
 class SlamSystem {
@@ -159,6 +178,11 @@ class SlamSystem {
   /// The odometry received so far (addOdometry).
   const OdometryBuffer& odometry() const { return odometry_; }
   const SourceMonitor& sources() const { return monitor_; }
+  /// The loop closer (nullptr when loop closure is off).
+  const LoopCloser* loopCloser() const { return loop_.get(); }
+  /// Waits for the loop closer's worker, then applies what it found (offline
+  /// runs call this before reading the final trajectory and map).
+  void finishLoopClosure();
 
  private:
   bool odometryMotion(double t_ref, double t_cur, SE3* T_odo, SE3* T_odo_base,
@@ -180,6 +204,10 @@ class SlamSystem {
   void updateSources(const RgbdFrame& frame, const VisualFrameResult& fr, const SourceInputs& in,
                      SlamFrameResult* out);
   void noteBlindFrame(const RgbdFrame& frame, SlamFrameResult* out);
+  // Loop closure: the corrections the worker found, applied between frames.
+  void applyLoopCorrections(SlamFrameResult* out);
+  // While lost without odometry: the pose against the keyframes; true when found.
+  bool tryRelocalise(const RgbdFrame& frame, bool have_odo, SlamFrameResult* out);
   // The frame was tracked well enough to count (after a lift: with
   // sources.reacquire_inlier_ratio of its pixels in agreement).
   bool visionOk(const VisualFrameResult& fr) const;
@@ -198,6 +226,8 @@ class SlamSystem {
   SlamSystemStats stats_;
   std::vector<StampedPose> trajectory_;
   SourceMonitor monitor_;
+  std::unique_ptr<LoopCloser> loop_;
+  int lost_frames_ = 0;  // consecutive frames in kLost (relocalisation cadence)
   // The previous processed frame, for the source monitor's comparison.
   bool has_previous_ = false;
   double previous_time_s_ = 0.0;
