@@ -23,6 +23,10 @@ extrinsic_source: tf
 # config/fusion.yaml (~fusion_config); ROS parameters of those names, given by
 # a launch file or dynamic_reconfigure, override it.
 
+# Loop closure and relocalisation (the loop_closure block of config/fusion.yaml);
+# this overrides its `enabled`.
+loop_closure: false
+
 # In a fused mode, a frame without odometry at its stamp: skipped with an error
 # (true) or tracked visually with a warning (false).
 require_odometry: true

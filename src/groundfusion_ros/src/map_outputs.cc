@@ -1,5 +1,7 @@
 #include "groundfusion_ros/map_outputs.h"
 
+#include "groundfusion_ros_common/conversions.h"
+
 #include <sensor_msgs/PointField.h>
 
 #include <algorithm>
@@ -112,6 +114,22 @@ bool appendToPath(nav_msgs::Path* path, const geometry_msgs::PoseStamped& pose, 
                    pose.header.stamp < path->header.stamp;
   if (due) path->header.stamp = pose.header.stamp;
   return due;
+}
+
+void setPathFromTrajectory(nav_msgs::Path* path, const std::vector<groundfusion::StampedPose>& trajectory_map,
+                           size_t max_poses) {
+  path->poses.clear();
+  const size_t n = trajectory_map.size();
+  if (n == 0 || max_poses == 0) return;
+  const size_t step = (n + max_poses - 1) / max_poses;
+  for (size_t i = (n - 1) % step; i < n; i += step) {
+    geometry_msgs::PoseStamped p;
+    p.header.frame_id = path->header.frame_id;
+    p.header.stamp.fromSec(trajectory_map[i].t);
+    p.pose = toPose(trajectory_map[i].T);
+    path->poses.push_back(p);
+  }
+  path->header.stamp = path->poses.back().header.stamp;
 }
 
 sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& frame_id,

@@ -185,6 +185,7 @@ SlamNodeConfig loadSlamNodeConfig(const ros::NodeHandle& pnh) {
   readRosParams(r, &c.ros);
   validateRosParams(r, c.ros);
   loadCoreFiles(r, c.ros, &c.mapper.system);
+  r.get("loop_closure", c.mapper.system.loop.enabled);  // over fusion_config's loop_closure.enabled
   readFusionParams(r, &c.mapper.system.fusion);
   readMapperParams(r, &c.mapper);
   r.check({"tracking_config", "fusion_config"}, [&] { c.mapper.validate(); });

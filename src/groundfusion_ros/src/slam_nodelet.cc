@@ -279,7 +279,13 @@ void SlamNodelet::publishResult(const gf::MapperFrameResult& r, const ros::Time&
   status_.latency_s = (ros::Time::now() - stamp).toSec();
   if (r.map_started) path_.poses.clear();
   const SlamRosConfig& c = config_.ros;  // ~path: bounded, at most once per period
-  if (appendToPath(&path_, pose, static_cast<size_t>(c.max_path_poses), c.path_publish_period_s)) path_pub_.publish(path_);
+  if (r.slam.loop_corrected) {
+    // A loop closure moved the whole trajectory: the path is rebuilt from it.
+    setPathFromTrajectory(&path_, mapper_->snapshot(false).trajectory_map, static_cast<size_t>(c.max_path_poses));
+    path_pub_.publish(path_);
+  } else if (appendToPath(&path_, pose, static_cast<size_t>(c.max_path_poses), c.path_publish_period_s)) {
+    path_pub_.publish(path_);
+  }
   if (r.odometry_at_frame) {
     geometry_msgs::TransformStamped tf;
     tf.header.stamp = stamp;

@@ -204,5 +204,25 @@ TEST(MapOutputsTest, PathIsBoundedAndPublishedAtItsPeriod) {
   EXPECT_TRUE(appendToPath(&back, p, 10, 1.0));
 }
 
+TEST(MapOutputsTest, PathRebuiltFromACorrectedTrajectory) {
+  std::vector<groundfusion::StampedPose> traj;
+  for (int i = 0; i < 2501; ++i) traj.push_back({100.0 + i / 30.0, groundfusion::SE3::fromTranslation({0.01 * i, 0.0, 0.0})});
+  nav_msgs::Path path;
+  path.header.frame_id = "map";
+  geometry_msgs::PoseStamped stale;
+  path.poses.assign(7, stale);
+  setPathFromTrajectory(&path, traj, 1000);
+  ASSERT_LE(path.poses.size(), 1000u);
+  EXPECT_GE(path.poses.size(), 800u);
+  EXPECT_DOUBLE_EQ(path.poses.back().pose.position.x, 0.01 * 2500);  // the newest pose is kept
+  EXPECT_EQ(path.poses.back().header.frame_id, "map");
+  EXPECT_NEAR(path.header.stamp.toSec(), 100.0 + 2500 / 30.0, 1e-6);
+  for (size_t i = 1; i < path.poses.size(); ++i) {
+    ASSERT_LT(path.poses[i - 1].header.stamp, path.poses[i].header.stamp);
+  }
+  setPathFromTrajectory(&path, {}, 1000);
+  EXPECT_TRUE(path.poses.empty());
+}
+
 }  // namespace
 }  // namespace groundfusion_ros

@@ -42,6 +42,13 @@ sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& snapshot, const std::s
 bool appendToPath(nav_msgs::Path* path, const geometry_msgs::PoseStamped& pose, size_t max_poses,
                   double period_s);
 
+/// The path rebuilt from a trajectory (map frame; after a loop-closure
+/// correction moved it): every k-th pose, k the smallest that keeps at most
+/// max_poses, always with the newest. Its header keeps frame_id; the stamp
+/// becomes the newest pose's.
+void setPathFromTrajectory(nav_msgs::Path* path, const std::vector<groundfusion::StampedPose>& trajectory_map,
+                           size_t max_poses);
+
 /// Occupied leaves as CUBE_LIST markers (one marker per leaf size, namespace
 /// "occupied", id = tree depth), coloured by height from blue (z_low_m) to red
 /// (z_high_m). An empty tree gives a DELETEALL marker.
