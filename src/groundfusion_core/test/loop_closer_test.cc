@@ -17,16 +17,6 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-PinholeCamera kinect() {
-  PinholeCamera c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = c.fy = 525.0;
-  c.cx = 319.5;
-  c.cy = 239.5;
-  return c;
-}
-
 const test::SyntheticScene& room() {
   static const test::SyntheticScene scene = test::SyntheticScene::room().withPatchwork();
   return scene;
@@ -73,7 +63,7 @@ LoopClosureConfig testConfig(bool background) {
 TEST(LoopCloserTest, FramesBelongToTheLastKeyframeBeforeThem) {
   LoopClosureConfig c = testConfig(false);
   c.max_keyframes = 1;  // nodes without images: only the bookkeeping is under test
-  LoopCloser lc(c, kinect(), DenseTrackerConfig());
+  LoopCloser lc(c, test::kinectCamera(), DenseTrackerConfig());
   const cv::Mat rgb(480, 640, CV_8UC3, cv::Scalar(0, 0, 0)), depth(480, 640, CV_32FC1, cv::Scalar(0));
   std::vector<int> nodes;
   for (int f = 0; f < 12; ++f) {
@@ -105,10 +95,10 @@ TEST_P(LoopCloserDrift, ClosesTheLoopAndRemovesTheDrift) {
   const bool background = GetParam();
   const std::vector<SE3> truth = squarePath();
   const std::vector<SE3> est = drifted(truth, 0.1 * kDeg, 0.02);
-  LoopCloser lc(testConfig(background), kinect(), DenseTrackerConfig());
+  LoopCloser lc(testConfig(background), test::kinectCamera(), DenseTrackerConfig());
   std::vector<int> node_frames;
   for (size_t f = 0; f < truth.size(); ++f) {
-    const RgbdFrame frame = room().render(kinect(), truth[f], 0.1 * f);
+    const RgbdFrame frame = room().render(test::kinectCamera(), truth[f], 0.1 * f);
     if (lc.addFrame(static_cast<int>(f), 0.1 * f, est[f], frame.rgb, frame.depth, nullptr).keyframe) {
       node_frames.push_back(static_cast<int>(f));
     }
@@ -157,10 +147,10 @@ TEST(LoopCloserTest, NoLoopWithoutTravel) {
   // keyframes that see the same place... until it has: before that, nothing.
   LoopClosureConfig c = testConfig(false);
   c.min_travel_m = 100.0;
-  LoopCloser lc(c, kinect(), DenseTrackerConfig());
+  LoopCloser lc(c, test::kinectCamera(), DenseTrackerConfig());
   const std::vector<SE3> truth = squarePath();
   for (size_t f = 0; f < truth.size(); ++f) {
-    const RgbdFrame frame = room().render(kinect(), truth[f], 0.1 * f);
+    const RgbdFrame frame = room().render(test::kinectCamera(), truth[f], 0.1 * f);
     lc.addFrame(static_cast<int>(f), 0.1 * f, truth[f], frame.rgb, frame.depth, nullptr);
   }
   EXPECT_EQ(lc.stats().candidates_verified, 0);
@@ -169,18 +159,18 @@ TEST(LoopCloserTest, NoLoopWithoutTravel) {
 }
 
 TEST(LoopCloserTest, RelocalisesFromAKeyframesOwnImageAndNotElsewhere) {
-  LoopCloser lc(testConfig(false), kinect(), DenseTrackerConfig());
+  LoopCloser lc(testConfig(false), test::kinectCamera(), DenseTrackerConfig());
   const std::vector<SE3> truth = squarePath();
   std::vector<int> keyframes;
   for (size_t f = 0; f < 12; ++f) {
-    const RgbdFrame frame = room().render(kinect(), truth[f], 0.1 * f);
+    const RgbdFrame frame = room().render(test::kinectCamera(), truth[f], 0.1 * f);
     if (lc.addFrame(static_cast<int>(f), 0.1 * f, truth[f], frame.rgb, frame.depth, nullptr).keyframe) {
       keyframes.push_back(static_cast<int>(f));
     }
   }
   ASSERT_GE(keyframes.size(), 3u);
   const int f = keyframes[2];
-  const RgbdFrame own = room().render(kinect(), truth[f], 5.0);
+  const RgbdFrame own = room().render(test::kinectCamera(), truth[f], 5.0);
   SE3 T;
   LoopDetection d;
   ASSERT_TRUE(lc.relocalise(own.rgb, own.depth, 5.0, &T, &d)) << d.reason;
@@ -188,12 +178,12 @@ TEST(LoopCloserTest, RelocalisesFromAKeyframesOwnImageAndNotElsewhere) {
   EXPECT_LT(rotationDistance(T, truth[f]), 0.5 * kDeg);
   // Between two keyframes, 5 cm off the path: found too, at its own pose.
   const SE3 between = truth[f] * test::poseFrom({0.05, 0.0, 0.05}, {0.0, 2.0 * kDeg, 0.0});
-  const RgbdFrame near = room().render(kinect(), between, 6.0);
+  const RgbdFrame near = room().render(test::kinectCamera(), between, 6.0);
   ASSERT_TRUE(lc.relocalise(near.rgb, near.depth, 6.0, &T, &d)) << d.reason;
   EXPECT_LT(translationDistance(T, between), 0.02);
   // Facing the back wall, which no keyframe saw: not recognised.
   const SE3 away = test::poseFrom({0.0, 0.0, 0.0}, {0.0, M_PI, 0.0});
-  const RgbdFrame unseen = room().render(kinect(), away, 7.0);
+  const RgbdFrame unseen = room().render(test::kinectCamera(), away, 7.0);
   EXPECT_FALSE(lc.relocalise(unseen.rgb, unseen.depth, 7.0, &T, &d)) << "matched keyframe " << d.match_node;
   EXPECT_EQ(lc.stats().relocalisations, 2);
 }

@@ -24,17 +24,6 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-// The full-resolution Kinect-like camera (PinholeCamera's defaults).
-PinholeCamera kinectCamera() {
-  PinholeCamera c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = c.fy = 525.0;
-  c.cx = 319.5;
-  c.cy = 239.5;
-  return c;
-}
-
 // The room rendered with exact depth, its smooth colour multiplied by the
 // patchwork texture (SyntheticScene::patchwork) when `patch` is set.
 RgbdFrame renderRoom(const test::SyntheticScene& scene, const PinholeCamera& cam,
@@ -148,7 +137,7 @@ class SyntheticPlaces : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const test::SyntheticScene room = test::SyntheticScene::room();
-    const PinholeCamera cam = kinectCamera();
+    const PinholeCamera cam = test::kinectCamera();
     frame_a_ = new RgbdFrame(renderRoom(room, cam, viewA(), true));
     features_a_ = new PlaceFeatures(featuresOf(*frame_a_, cam));
     features_b_ = new PlaceFeatures(featuresOf(renderRoom(room, cam, viewB(), true), cam));
@@ -175,7 +164,7 @@ TEST_F(SyntheticPlaces, SmoothSceneColourAloneGivesFewOrbCorners) {
   // The scene's own colour is deliberately smooth (periods of a metre or
   // more), which is why the other tests add the patchwork texture. This
   // records the yields so a change of either is noticed.
-  const PinholeCamera cam = kinectCamera();
+  const PinholeCamera cam = test::kinectCamera();
   const PlaceFeatures smooth =
       featuresOf(renderRoom(test::SyntheticScene::room(), cam, viewA(), false), cam);
   std::cout << "[ info ] ORB keypoints at viewA: smooth colour " << smooth.keypoints.size()
@@ -201,7 +190,7 @@ TEST_F(SyntheticPlaces, FeaturesAreConsistent) {
   EXPECT_NEAR(sum, 0.0, 1e-3);
   EXPECT_NEAR(sq, 1.0, 1e-4);
   // Every 3D point re-projects onto its keypoint, at the depth rendered there.
-  const PinholeCamera cam = kinectCamera();
+  const PinholeCamera cam = test::kinectCamera();
   int checked = 0;
   for (size_t i = 0; i < f.points.size(); ++i) {
     if (!f.points[i].allFinite()) continue;
@@ -278,7 +267,7 @@ TEST_F(SyntheticPlaces, RejectsUnrelatedViews) {
   const float opposite_sim = globalSimilarity(*features_a_, *features_opposite_);
 
   // Uniform random colour on a wall 2 m away (so its keypoints have 3D points).
-  const PinholeCamera cam = kinectCamera();
+  const PinholeCamera cam = test::kinectCamera();
   cv::Mat rgb(cam.height, cam.width, CV_8UC3);
   const cv::Mat depth(cam.height, cam.width, CV_32FC1, cv::Scalar(2.0f));
   cv::RNG rng(11);

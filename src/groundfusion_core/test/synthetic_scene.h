@@ -173,6 +173,17 @@ class SyntheticScene {
   bool patchwork_ = false;
 };
 
+/// The Kinect camera at full resolution (640 x 480, f = 525 px).
+inline PinholeCamera kinectCamera() {
+  PinholeCamera c;
+  c.width = 640;
+  c.height = 480;
+  c.fx = c.fy = 525.0;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  return c;
+}
+
 /// The Kinect camera at half resolution (320 x 240, f = 262.5 px), as the
 /// system-level tests render it.
 inline PinholeCamera halfKinectCamera() {
