@@ -92,7 +92,9 @@ loop_closure:
   background: true               # solve on a thread; false: between frames (deterministic)
   keyframe_distance_m: 0.3       # a new keyframe (graph node) after this much motion
   keyframe_angle_deg: 15.0       # or this much turn
-  max_keyframes: 2000            # beyond: nodes without images (memory bound), not recognised
+  max_keyframes: 1000            # keyframes keeping their images (~0.3 MB each); beyond: nodes without images
+  redundant_distance_m: 0.15     # a keyframe this close to an older one (a later pass) gives its images back
+  redundant_angle_deg: 10.0
   min_travel_m: 2.0              # a keyframe is a loop candidate after this much travel since
   gate_radius_m: 0.3             # candidates within gate_radius_m + gate_drift * travel of the pose
   gate_drift: 0.05

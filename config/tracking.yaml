@@ -81,3 +81,4 @@ map:
   min_splat_radius_px: 1.5      # predict: disc radius floor (fills the gaps between centres)
   block_size_m: 0.5             # spatial index: block edge; predict and maintenance visit only the blocks in view, a block leaves the active window whole
   render_max_depth_m: 0.0       # predict: surfels beyond this depth are not rendered (0: no limit)
+  inactive_correction_chunk: 250000  # a loop-closure correction moves this many inactive surfels per fused frame

@@ -212,6 +212,7 @@ TEST(LoopCloserTest, SurfelsMoveExactlyWithTheirNode) {
   auto delta = [&](int frame) { return frame < 3 ? d0 : d1; };
   fe.applyCorrection(delta);
   const SurfelArray& after = fe.map().active();
+  EXPECT_EQ(fe.map().correctionPending(), 0u);  // nothing inactive to follow
   ASSERT_EQ(after.size(), before.size());
   int anchored[2] = {0, 0};
   for (size_t i = 0; i < before.size(); ++i) {
@@ -262,6 +263,60 @@ TEST(LoopCloserTest, ReactivatesTheInactiveSurfelsInView) {
   // They stay active through the next frame's upkeep (counted as seen now).
   fuseAt(back, 7);
   EXPECT_GE(map.stats().active, s1.active);
+}
+
+// A correction deferred for the inactive surfels (moved a chunk per fused
+// frame) ends where an immediate one does, and reads corrected meanwhile.
+TEST(LoopCloserTest, DeferredCorrectionMatchesTheImmediateOne) {
+  SurfelMapConfig mc;
+  mc.active_window_frames = 2;
+  mc.unstable_timeout_frames = 1000;
+  mc.inactive_correction_chunk = 5000;
+  SurfelMap deferred(mc), immediate(mc);
+  const PinholeCamera cam = test::halfKinectCamera();
+  const SE3 front = SE3(), back = test::poseFrom({0, 0, 0}, {0.0, M_PI, 0.0});
+  auto fuseAt = [&](SurfelMap& map, const SE3& T, int frame) {
+    const RgbdFrame f = room().render(cam, T, 0.1 * frame);
+    const cv::Mat v = depthToVertexMap(f.depth, cam);
+    map.fuse(v, vertexToNormalMap(v), f.rgb, cam, T, 0.1 * frame, frame, nullptr);
+  };
+  for (SurfelMap* m : {&deferred, &immediate}) {
+    fuseAt(*m, front, 0);
+    for (int f = 1; f <= 4; ++f) fuseAt(*m, back, f);
+  }
+  ASSERT_GT(deferred.inactive().size(), 20000u);
+  std::map<int, SE3> corrected;
+  const SE3 d = test::poseFrom({0.03, -0.01, 0.02}, {0.0, 0.02, 0.01});
+  for (const auto& kv : deferred.framePoses()) corrected[kv.first] = d * kv.second;
+  deferred.correctPoses(corrected, true);
+  immediate.correctPoses(corrected, false);
+  EXPECT_EQ(immediate.correctionPending(), 0u);
+  ASSERT_EQ(deferred.correctionPending(), deferred.inactive().size());
+  auto same = [&](const char* when) {
+    ASSERT_EQ(deferred.inactive().size(), immediate.inactive().size()) << when;
+    for (size_t i = 0; i < deferred.inactive().size(); i += 97) {
+      Eigen::Vector3f p, n, q, m;
+      deferred.inactiveSurfel(i, &p, &n);
+      immediate.inactiveSurfel(i, &q, &m);
+      ASSERT_LT((p - q).norm(), 1e-6) << when << ", surfel " << i;
+      ASSERT_LT((n - m).norm(), 1e-6) << when << ", surfel " << i;
+    }
+  };
+  same("before any frame");
+  fuseAt(deferred, back, 5);
+  fuseAt(immediate, back, 5);
+  EXPECT_GT(deferred.correctionPending(), 0u);
+  EXPECT_LT(deferred.correctionPending(), deferred.inactive().size());
+  same("half way");
+  for (int f = 6; deferred.correctionPending() > 0 && f < 40; ++f) {
+    fuseAt(deferred, back, f);
+    fuseAt(immediate, back, f);
+  }
+  EXPECT_EQ(deferred.correctionPending(), 0u);
+  same("done");
+  const SurfelArray& a = deferred.inactive();
+  const SurfelArray& b = immediate.inactive();
+  for (size_t i = 0; i < a.size(); i += 101) ASSERT_FLOAT_EQ(a.px[i], b.px[i]) << i;
 }
 
 TEST(LoopCloserTest, ConfigIsValidatedAndTheShippedFileHasTheDefaults) {

@@ -48,6 +48,8 @@ void LoopClosureConfig::validate() const {
     fail("keyframe_distance_m and keyframe_angle_deg are both 0 (every frame a keyframe)");
   }
   if (max_keyframes < 1) fail("max_keyframes must be >= 1");
+  nonneg(redundant_distance_m, "redundant_distance_m");
+  nonneg(redundant_angle_deg, "redundant_angle_deg");
   nonneg(min_travel_m, "min_travel_m");
   positive(gate_radius_m, "gate_radius_m");
   nonneg(gate_drift, "gate_drift");
@@ -86,6 +88,8 @@ void readLoopClosureConfig(ConfigReader& r, LoopClosureConfig* c) {
   r.get("keyframe_distance_m", &c->keyframe_distance_m);
   r.get("keyframe_angle_deg", &c->keyframe_angle_deg);
   r.get("max_keyframes", &c->max_keyframes);
+  r.get("redundant_distance_m", &c->redundant_distance_m);
+  r.get("redundant_angle_deg", &c->redundant_angle_deg);
   r.get("min_travel_m", &c->min_travel_m);
   r.get("gate_radius_m", &c->gate_radius_m);
   r.get("gate_drift", &c->gate_drift);
@@ -129,11 +133,34 @@ struct LoopCloser::Keyframe {
   double travel_m = 0.0;      // camera path length when it was made
   bool has_features = false;
   PlaceFeatures features;
-  cv::Mat depth_half;         // CV_32FC1 metres, half resolution
-  cv::Mat intensity_half;     // CV_32FC1 [0, 1]
+  // Half resolution, stored compactly: depth in millimetres (CV_16UC1, 0 =
+  // none), intensity in 1/255 (CV_8UC1); depthHalf() / intensityHalf() give
+  // the metres and [0, 1] images the tracker takes.
+  cv::Mat depth_half_mm;
+  cv::Mat intensity_half_u8;
+  void setImages(const cv::Mat& depth_half_m, const cv::Mat& intensity_half) {
+    depth_half_m.convertTo(depth_half_mm, CV_16UC1, 1000.0);
+    intensity_half.convertTo(intensity_half_u8, CV_8UC1, 255.0);
+  }
+  cv::Mat depthHalf() const {
+    cv::Mat d;
+    depth_half_mm.convertTo(d, CV_32FC1, 0.001);
+    return d;
+  }
+  cv::Mat intensityHalf() const {
+    cv::Mat i;
+    intensity_half_u8.convertTo(i, CV_32FC1, 1.0 / 255.0);
+    return i;
+  }
+  void dropImages() {
+    features = PlaceFeatures();
+    depth_half_mm.release();
+    intensity_half_u8.release();
+    has_features = false;
+  }
   size_t bytes() const {
-    return features.bytes() + depth_half.total() * depth_half.elemSize() +
-           intensity_half.total() * intensity_half.elemSize();
+    return features.bytes() + depth_half_mm.total() * depth_half_mm.elemSize() +
+           intensity_half_u8.total() * intensity_half_u8.elemSize();
   }
 };
 
@@ -202,10 +229,8 @@ LoopFrameInfo LoopCloser::addFrame(int frame_index, double timestamp_s, const SE
   job.travel_m = travel_m_;
   job.T_prev_node = first ? SE3() : last_node_pose_.inverse() * T_W_C;
   job.T_W_C = T_W_C;
-  if (job.node < config_.max_keyframes) {
-    job.rgb = rgb.clone();
-    job.depth = depth_m.clone();
-  }
+  job.rgb = rgb.clone();
+  job.depth = depth_m.clone();
   if (floor_normal_W != nullptr) {
     job.has_normal = true;
     job.normal_W = *floor_normal_W;
@@ -260,8 +285,7 @@ std::shared_ptr<LoopCloser::Keyframe> LoopCloser::makeKeyframe(const Job& job) c
   kf->travel_m = job.travel_m;
   if (!job.rgb.empty()) {
     kf->features = extractPlaceFeatures(job.rgb, job.depth, camera_, config_.place);
-    kf->depth_half = downsampleDepth(job.depth);
-    kf->intensity_half = downsampleIntensity(rgbToIntensity(job.rgb));
+    kf->setImages(downsampleDepth(job.depth), downsampleIntensity(rgbToIntensity(job.rgb)));
     kf->has_features = true;
   }
   return kf;
@@ -270,6 +294,10 @@ std::shared_ptr<LoopCloser::Keyframe> LoopCloser::makeKeyframe(const Job& job) c
 // Runs on the worker (or inline): the keyframe's features outside the lock,
 // then the graph, the search and the solve.
 void LoopCloser::processJob(Job& job) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stats_.keyframes_with_features >= config_.max_keyframes) job.rgb.release();  // a node without images
+  }
   std::shared_ptr<Keyframe> kf = makeKeyframe(job);
   job.rgb.release();
   job.depth.release();
@@ -302,6 +330,26 @@ void LoopCloser::processJob(Job& job) {
     }
   }
   if (kf->has_features && k - last_loop_node_ >= config_.min_keyframes_between_loops) searchLoop(k);
+  // A keyframe whose place an older one already holds (a later pass over the
+  // same path) keeps its node but gives its images back, once searched: the
+  // keyframes' memory follows the space mapped, not the distance driven.
+  if (kf->has_features) {
+    const SE3 T_k = graph_.pose(k);
+    for (int j = 0; j + 1 < k; ++j) {
+      const Keyframe& o = *keyframes_[j];
+      if (!o.has_features || kf->travel_m - o.travel_m < config_.min_travel_m) continue;
+      const SE3 T_j = graph_.pose(j);
+      if (translationDistance(T_j, T_k) < config_.redundant_distance_m &&
+          axisAngle(T_j, T_k) < config_.redundant_angle_deg * kDeg) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        stats_.memory_bytes -= kf->bytes();
+        --stats_.keyframes_with_features;
+        ++stats_.keyframes_redundant;
+        kf->dropImages();
+        break;
+      }
+    }
+  }
 }
 
 bool LoopCloser::refine(const Keyframe& q, const Keyframe& m, const SE3& init, SE3* T_m_q,
@@ -312,11 +360,11 @@ bool LoopCloser::refine(const Keyframe& q, const Keyframe& m, const SE3& init, S
   const int levels = refine_config_.num_levels;
   ModelPrediction ref;
   ref.camera = cam;
-  ref.depth = m.depth_half;
-  ref.vertices = depthToVertexMap(m.depth_half, cam);
+  ref.depth = m.depthHalf();
+  ref.vertices = depthToVertexMap(ref.depth, cam);
   ref.normals = vertexToNormalMap(ref.vertices);
-  ref.intensity = m.intensity_half;
-  ref.valid_pixels = cv::countNonZero(m.depth_half > 0.0f);
+  ref.intensity = m.intensityHalf();
+  ref.valid_pixels = cv::countNonZero(ref.depth > 0.0f);
   if (ref.valid_pixels == 0) {
     d->reason = "dense: the match keyframe has no depth";
     return false;
@@ -328,7 +376,7 @@ bool LoopCloser::refine(const Keyframe& q, const Keyframe& m, const SE3& init, S
     d->reason = std::string("dense: ") + e.what();
     return false;
   }
-  const TrackingFrame frame = buildTrackingFrame(q.depth_half, q.intensity_half, cam, levels);
+  const TrackingFrame frame = buildTrackingFrame(q.depthHalf(), q.intensityHalf(), cam, levels);
   const DenseTracker tracker(refine_config_);
   const TrackingResult tr = tracker.track(frame, pyramid, SE3(), init);
   d->dense_rmse_m = tr.health.icp_rmse_m;
@@ -519,8 +567,7 @@ bool LoopCloser::relocalise(const cv::Mat& rgb, const cv::Mat& depth_m, double t
   Keyframe q;
   q.timestamp_s = timestamp_s;
   q.features = extractPlaceFeatures(rgb, depth_m, camera_, config_.place);
-  q.depth_half = downsampleDepth(depth_m);
-  q.intensity_half = downsampleIntensity(rgbToIntensity(rgb));
+  q.setImages(downsampleDepth(depth_m), downsampleIntensity(rgbToIntensity(rgb)));
   q.has_features = true;
   LoopDetection best;
   best.query_time_s = timestamp_s;

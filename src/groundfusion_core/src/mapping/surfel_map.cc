@@ -135,6 +135,7 @@ void SurfelMapConfig::validate() const {
   if (!(min_splat_radius_px >= 0.0f)) fail("min_splat_radius_px must be >= 0");
   if (!(block_size_m >= 0.05f && block_size_m <= 100.0f)) fail("block_size_m must be in [0.05, 100]");
   if (!(render_max_depth_m >= 0.0f)) fail("render_max_depth_m must be >= 0 (0: no limit)");
+  if (inactive_correction_chunk < 1) fail("inactive_correction_chunk must be >= 1");
 }
 
 void SurfelArray::resize(size_t n) {
@@ -300,6 +301,7 @@ void SurfelMap::clear() {
   blocks_.clear();
   stable_active_ = 0;
   scattered_ = 0;
+  pending_ = PendingCorrection();
   ++generation_;
   last_frame_index_ = -1;
   recent_fused_frames_.clear();
@@ -549,6 +551,7 @@ FusionStats SurfelMap::fuse(const cv::Mat& vertices, const cv::Mat& normals, con
   checkFuseInputs(vertices, normals, rgb, camera, frame_index, last_frame_index_,
                   confidence_scale);
   FusionStats stats;
+  if (correctionPending() > 0) advanceCorrection(static_cast<size_t>(config_.inactive_correction_chunk));
   updateWeightLut(camera);
   const FuseFrame f(*this, vertices, normals, rgb, camera, T_W_C, timestamp_s, frame_index,
                     association, confidence_scale);
@@ -803,8 +806,12 @@ void SurfelMap::createSurfels(const FuseFrame& f, FusionStats* stats) {
   const size_t cap = static_cast<size_t>(config_.max_surfels);
   size_t total = active_.size() + inactive_.size();
   if (total + wanted > cap && inactive_.size() > 0) {
-    // Inactive storage is in the order surfels left the window: drop the oldest.
-    const size_t drop = std::min(inactive_.size(), total + wanted - cap);
+    // Inactive storage is in the order surfels left the window: drop the
+    // oldest, a 32nd of the storage at least, so that a full map does not
+    // shift the whole inactive storage every frame (which cost hundreds of
+    // milliseconds a frame at 4 M surfels).
+    const size_t drop = std::min(inactive_.size(), std::max(total + wanted - cap, inactive_.size() / 32));
+    finishCorrection();  // the pending range is in today's indices
     inactive_.eraseFront(drop);
     stats->dropped_inactive = static_cast<int>(drop);
     total -= drop;
@@ -1089,8 +1096,9 @@ void SurfelMap::maintain(const cv::Mat& vertices, const PinholeCamera& camera, c
   if (oversized(taken_)) fitVector(taken_);
 }
 
-void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {
+void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C, bool defer_inactive) {
   if (corrected_T_W_C.empty()) return;
+  finishCorrection();
   std::map<int, SE3> delta;
   for (const auto& kv : corrected_T_W_C) {
     auto it = frame_poses_.find(kv.first);
@@ -1099,39 +1107,74 @@ void SurfelMap::correctPoses(const std::map<int, SE3>& corrected_T_W_C) {
     it->second = kv.second;
   }
   if (delta.empty()) return;
-  const int lo = delta.begin()->first, hi = delta.rbegin()->first;
-  std::vector<Eigen::Matrix3f> Rs(hi - lo + 1, Eigen::Matrix3f::Identity());
-  std::vector<Eigen::Vector3f> ts(hi - lo + 1, Eigen::Vector3f::Zero());
-  std::vector<uint8_t> has(hi - lo + 1, 0);
+  PendingCorrection c;
+  c.lo = delta.begin()->first;
+  const int hi = delta.rbegin()->first;
+  c.Rs.assign(hi - c.lo + 1, Eigen::Matrix3f::Identity());
+  c.ts.assign(hi - c.lo + 1, Eigen::Vector3f::Zero());
+  c.has.assign(hi - c.lo + 1, 0);
   for (const auto& kv : delta) {
-    Rs[kv.first - lo] = kv.second.rotation().cast<float>();
-    ts[kv.first - lo] = kv.second.translation().cast<float>();
-    has[kv.first - lo] = 1;
+    c.Rs[kv.first - c.lo] = kv.second.rotation().cast<float>();
+    c.ts[kv.first - c.lo] = kv.second.translation().cast<float>();
+    c.has[kv.first - c.lo] = 1;
   }
-  for (SurfelArray* a : {&active_, &inactive_}) {
-    const size_t n = a->size();
+  const size_t n = active_.size();
 #pragma omp parallel for schedule(static)
-    for (size_t i = 0; i < n; ++i) {
-      const int f = a->anchor_frame[i];
-      if (f < lo || f > hi || !has[f - lo]) continue;
-      const Eigen::Matrix3f& R = Rs[f - lo];
-      const Eigen::Vector3f p = R * Eigen::Vector3f(a->px[i], a->py[i], a->pz[i]) + ts[f - lo];
-      const Eigen::Vector3f nn = R * Eigen::Vector3f(a->nx[i], a->ny[i], a->nz[i]);
-      a->px[i] = p.x(); a->py[i] = p.y(); a->pz[i] = p.z();
-      a->nx[i] = nn.x(); a->ny[i] = nn.y(); a->nz[i] = nn.z();
-      if (a == &active_) {
-        HotSurfel& hs = hot_[i];
-        hs.p[0] = p.x(); hs.p[1] = p.y(); hs.p[2] = p.z();
-        hs.n[0] = nn.x(); hs.n[1] = nn.y(); hs.n[2] = nn.z();
-      }
-    }
+  for (size_t i = 0; i < n; ++i) {
+    const int f = active_.anchor_frame[i];
+    if (!c.applies(f)) continue;
+    const Eigen::Matrix3f& R = c.Rs[f - c.lo];
+    const Eigen::Vector3f p = R * Eigen::Vector3f(active_.px[i], active_.py[i], active_.pz[i]) + c.ts[f - c.lo];
+    const Eigen::Vector3f nn = R * Eigen::Vector3f(active_.nx[i], active_.ny[i], active_.nz[i]);
+    active_.px[i] = p.x(); active_.py[i] = p.y(); active_.pz[i] = p.z();
+    active_.nx[i] = nn.x(); active_.ny[i] = nn.y(); active_.nz[i] = nn.z();
+    HotSurfel& hs = hot_[i];
+    hs.p[0] = p.x(); hs.p[1] = p.y(); hs.p[2] = p.z();
+    hs.n[0] = nn.x(); hs.n[1] = nn.y(); hs.n[2] = nn.z();
   }
+  c.next = 0;
+  c.end = inactive_.size();
+  pending_ = std::move(c);
+  if (!defer_inactive) finishCorrection();
   // Surfels moved out of their blocks: index them again.
   rebuildIndex();
   ++generation_;
 }
 
+void SurfelMap::advanceCorrection(size_t count) {
+  const PendingCorrection& c = pending_;
+  const size_t begin = c.next, end = std::min(c.end, c.next + count);
+#pragma omp parallel for schedule(static)
+  for (size_t i = begin; i < end; ++i) {
+    const int f = inactive_.anchor_frame[i];
+    if (!c.applies(f)) continue;
+    const Eigen::Matrix3f& R = c.Rs[f - c.lo];
+    const Eigen::Vector3f p = R * Eigen::Vector3f(inactive_.px[i], inactive_.py[i], inactive_.pz[i]) + c.ts[f - c.lo];
+    const Eigen::Vector3f nn = R * Eigen::Vector3f(inactive_.nx[i], inactive_.ny[i], inactive_.nz[i]);
+    inactive_.px[i] = p.x(); inactive_.py[i] = p.y(); inactive_.pz[i] = p.z();
+    inactive_.nx[i] = nn.x(); inactive_.ny[i] = nn.y(); inactive_.nz[i] = nn.z();
+  }
+  pending_.next = end;
+  if (pending_.next >= pending_.end) pending_ = PendingCorrection();
+}
+
+void SurfelMap::finishCorrection() {
+  if (correctionPending() > 0) advanceCorrection(correctionPending());
+}
+
+void SurfelMap::inactiveSurfel(size_t i, Eigen::Vector3f* p, Eigen::Vector3f* n) const {
+  *p = Eigen::Vector3f(inactive_.px[i], inactive_.py[i], inactive_.pz[i]);
+  *n = Eigen::Vector3f(inactive_.nx[i], inactive_.ny[i], inactive_.nz[i]);
+  const int f = inactive_.anchor_frame[i];
+  if (i >= pending_.next && i < pending_.end && pending_.applies(f)) {
+    const Eigen::Matrix3f& R = pending_.Rs[f - pending_.lo];
+    *p = R * *p + pending_.ts[f - pending_.lo];
+    *n = R * *n;
+  }
+}
+
 size_t SurfelMap::reactivate(const PinholeCamera& camera, const SE3& T_W_C) {
+  finishCorrection();
   const size_t n = inactive_.size();
   if (n == 0) return 0;
   const SE3 T_C_W = T_W_C.inverse();
@@ -1160,7 +1203,15 @@ size_t SurfelMap::reactivate(const PinholeCamera& camera, const SE3& T_W_C) {
   for (size_t i = 0; i < n; ++i) {
     if (!keep[i]) active_.append(inactive_, i);
   }
-  inactive_.compact(keep);
+  // Out of the inactive storage: from the back, the last surfel takes each
+  // moved one's place (no copy of the whole storage).
+  size_t size = n;
+  for (size_t i = n; i-- > 0;) {
+    if (keep[i]) continue;
+    if (i != size - 1) inactive_.moveEntry(size - 1, i);
+    --size;
+  }
+  inactive_.resize(n - moved);
   hot_.resize(active_.size());
   for (size_t i = base; i < active_.size(); ++i) {
     HotSurfel& hs = hot_[i];

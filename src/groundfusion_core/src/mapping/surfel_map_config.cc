@@ -35,6 +35,7 @@ void readSurfelMapConfig(ConfigReader& r, SurfelMapConfig* c) {
   r.get("min_splat_radius_px", &c->min_splat_radius_px);
   r.get("block_size_m", &c->block_size_m);
   r.get("render_max_depth_m", &c->render_max_depth_m);
+  r.get("inactive_correction_chunk", &c->inactive_correction_chunk);
   r.check([&] { c->validate(); });
 }
 

@@ -74,6 +74,7 @@ void VisualFrontEnd::reset() {
   last_pose_ = SE3();
   last_timestamp_s_ = 0.0;
   next_frame_index_ = 0;
+  reactivate_after_correction_ = false;
 }
 
 PreprocessedFrame VisualFrontEnd::preprocess(const RgbdFrame& frame,
@@ -167,6 +168,14 @@ VisualFrameResult VisualFrontEnd::process(const RgbdFrame& frame, const SE3* T_W
 
   // 4. Fusion (raw depth vertices, filtered normals) and the next prediction.
   if (fuse) fuseFrame(frame, pre, pose, frame_index, confidence, &res);
+  if (fuse && reactivate_after_correction_ && map_.correctionPending() == 0) {
+    // A loop-closure correction has reached every surfel: the map seen
+    // long ago joins the active map where the camera now looks.
+    const auto t0 = Clock::now();
+    res.reactivated = map_.reactivate(config_.camera, pose);
+    reactivate_after_correction_ = false;
+    res.times.fusion_ms += msSince(t0);
+  }
   if (fuse || options.render || reference_.empty()) {
     const auto t0 = Clock::now();
     renderPrediction(pose, frame_index);
@@ -302,27 +311,25 @@ void VisualFrontEnd::renderReference(const SE3& T_W_C) {
   last_pose_ = T_W_C;
 }
 
-size_t VisualFrontEnd::applyCorrection(const std::function<SE3(int)>& delta_of_frame) {
+void VisualFrontEnd::applyCorrection(const std::function<SE3(int)>& delta_of_frame) {
   std::map<int, SE3> corrected;
   for (const auto& kv : map_.framePoses()) corrected.emplace_hint(corrected.end(), kv.first, delta_of_frame(kv.first) * kv.second);
-  map_.correctPoses(corrected);
+  // The active surfels move now, the inactive ones over the next frames.
+  map_.correctPoses(corrected, true);
   for (size_t i = 0; i < trajectory_.size(); ++i) {
     trajectory_[i].T_W_C = delta_of_frame(static_cast<int>(i)) * trajectory_[i].T_W_C;
   }
   const int last = next_frame_index_ - 1;
   last_pose_ = delta_of_frame(last) * last_pose_;
   const int ref_frame = prediction_.frame_index >= 0 ? prediction_.frame_index : last;
-  const SE3 T_ref = delta_of_frame(ref_frame) * prediction_.T_W_C;
-  const size_t reactivated = map_.reactivate(config_.camera, T_ref);
   // The reference is not rendered again (a render is the largest part of a
   // correction's time): the recent surfels it shows moved with the frames
   // around it, so its images, in its camera's coordinates, still hold; only
-  // its pose moves. Correction and reactivation keep the active surfels'
-  // indices, so its index map still serves fusion's association. The
-  // reactivated surfels join the render after the next frame.
-  prediction_.T_W_C = T_ref;
+  // its pose moves. Correcting the active surfels keeps their indices, so its
+  // index map still serves fusion's association.
+  prediction_.T_W_C = delta_of_frame(ref_frame) * prediction_.T_W_C;
   prediction_.map_generation = map_.generation();
-  return reactivated;
+  reactivate_after_correction_ = true;
 }
 
 }  // namespace groundfusion

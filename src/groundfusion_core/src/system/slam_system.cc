@@ -328,7 +328,7 @@ void SlamSystem::applyLoopCorrections(SlamFrameResult* out) {
   while (loop_->takeCorrection(&c)) {
     const auto t0 = std::chrono::steady_clock::now();
     auto delta = [&](int frame) { return loop_->frameDelta(c, frame); };
-    const size_t reactivated = front_end_->applyCorrection(delta);
+    front_end_->applyCorrection(delta);
     for (size_t i = 0; i < trajectory_.size(); ++i) {
       trajectory_[i].T = delta(static_cast<int>(i)) * trajectory_[i].T;
     }
@@ -345,8 +345,8 @@ void SlamSystem::applyLoopCorrections(SlamFrameResult* out) {
     char buf[256];
     std::snprintf(buf, sizeof(buf),
                   "loop closure: map corrected (%d loop edges; nodes moved up to %.3f m; the current pose "
-                  "%.3f m; %zu surfels reactivated; %.1f ms)",
-                  c.loop_edges, c.max_shift_m, d_last.translation().norm(), reactivated, ms);
+                  "%.3f m; %zu inactive surfels follow over the next frames; %.1f ms)",
+                  c.loop_edges, c.max_shift_m, d_last.translation().norm(), map().correctionPending(), ms);
     out->events.push_back(buf);
   }
 }
@@ -369,7 +369,7 @@ bool SlamSystem::tryRelocalise(const RgbdFrame& frame, bool have_odo, SlamFrameR
   LoopDetection d;
   if (!loop_->relocalise(frame.rgb, frame.depth, frame.timestamp_s, &T, &d)) return false;
   front_end_->mutableMap().reactivate(config_.front_end.camera, T);
-  front_end_->renderReference(T);
+  front_end_->renderReference(T);  // the reactivated surfels are the reference
   reference_pose_ = T;
   reference_time_s_ = frame.timestamp_s;
   previous_visual_pose_ = T;

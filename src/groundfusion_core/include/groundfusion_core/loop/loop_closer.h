@@ -70,7 +70,13 @@ struct LoopClosureConfig {
   /// Beyond this many keyframes new ones keep their node (the pose graph and
   /// the map's anchors) but not their images and features: memory stays
   /// bounded, places first seen after that are not recognised.
-  int max_keyframes = 2000;
+  int max_keyframes = 1000;
+  /// A keyframe within this distance and optical-axis angle of an older one
+  /// that keeps its images (min_travel_m of travel before it: a later pass
+  /// over the same place) is searched for loops, then keeps its node but not
+  /// its images: the keyframes' memory follows the space mapped. 0: never.
+  double redundant_distance_m = 0.15;
+  double redundant_angle_deg = 10.0;
   // Candidates.
   double min_travel_m = 2.0;     // travel since a keyframe before it is a loop candidate
   double gate_radius_m = 0.3;    // position gate at zero travel
@@ -148,7 +154,8 @@ struct LoopDetection {
 
 struct LoopClosureStats {
   int keyframes = 0;           // nodes
-  int keyframes_with_features = 0;
+  int keyframes_with_features = 0;  // keeping their images (about 0.3 MB each)
+  int keyframes_redundant = 0;       // gave their images back: an older keyframe holds the place
   int candidates_verified = 0;
   int loops_accepted = 0;
   int loops_rejected_by_graph = 0;

@@ -34,8 +34,8 @@
 //
 // Memory is bounded by `max_surfels` (active + inactive, ~80 B each with the
 // index): when full, the oldest inactive surfels (those that left the active
-// window first, i.e. the places seen longest ago) are dropped first, then new
-// surfels are refused. Unstable surfels not confirmed within
+// window first, i.e. the places seen longest ago) are dropped first, a 32nd
+// of the inactive storage at a time, then new surfels are refused. Unstable surfels not confirmed within
 // `unstable_timeout_frames` and surfels the depth sees through are removed.
 //
 // Threading: not thread-safe, not even predict() (it reuses scratch buffers);
@@ -129,6 +129,9 @@ struct SurfelMapConfig {
   /// predict(): surfels farther than this from the camera are not rendered
   /// (metres; 0: no limit).
   float render_max_depth_m = 0.0f;
+  /// A deferred correction (correctPoses) moves this many inactive surfels
+  /// per fused frame, >= 1.
+  int inactive_correction_chunk = 250000;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
@@ -219,14 +222,30 @@ class SurfelMap {
   ModelPrediction predict(const PinholeCamera& camera, const SE3& T_W_C) const;
 
   /// Moves surfels anchored to the frames in `corrected_T_W_C` (frame index ->
-  /// new pose) by new * old^-1, and records the new poses.
-  void correctPoses(const std::map<int, SE3>& corrected_T_W_C);
+  /// new pose) by new * old^-1, and records the new poses. With
+  /// defer_inactive the active surfels move at once and the inactive ones
+  /// (most of a large map, used by neither tracking nor fusion) over the
+  /// next fused frames, `inactive_correction_chunk` at a time, so that a
+  /// correction of a large map does not stall one frame by tens of
+  /// milliseconds; inactiveSurfel() and reactivate() see them corrected
+  /// meanwhile. A new correction first completes a pending one.
+  void correctPoses(const std::map<int, SE3>& corrected_T_W_C, bool defer_inactive = false);
+  /// Completes a deferred correction of the inactive surfels now.
+  void finishCorrection();
+  /// Inactive surfels still waiting for a deferred correction.
+  size_t correctionPending() const { return pending_.end - pending_.next; }
+  /// Position and normal of inactive surfel i as corrected (a deferred
+  /// correction applied if it has not reached i yet).
+  void inactiveSurfel(size_t i, Eigen::Vector3f* p, Eigen::Vector3f* n) const;
 
   /// Moves the inactive surfels that `camera` at T_W_C sees (centre in the
   /// image, depth in [min_depth_m, max_depth_m], normal facing the camera)
   /// back to the active map, their blocks counted as seen by the last fused
   /// frame: after a loop closure or a relocalisation the map seen long ago is
-  /// tracked against and fused into again. Returns how many moved.
+  /// tracked against and fused into again. Completes a deferred correction
+  /// first. The last inactive surfels take the moved ones' places, so the
+  /// inactive storage is only roughly in the order surfels left the window
+  /// (what max_surfels drops first). Returns how many moved.
   size_t reactivate(const PinholeCamera& camera, const SE3& T_W_C);
 
   const SurfelArray& active() const { return active_; }
@@ -343,6 +362,21 @@ class SurfelMap {
   // the range of those in `maintain_list_`.
   std::vector<int32_t> maintain_blocks_, maintain_list_, maintain_begin_;
   std::map<int, SE3> frame_poses_;
+  // A deferred correction of the inactive surfels [next, end): per anchor
+  // frame lo + k, the rigid motion Rs[k], ts[k] (has[k] = 0: none).
+  struct PendingCorrection {
+    int lo = 0;
+    std::vector<Eigen::Matrix3f> Rs;
+    std::vector<Eigen::Vector3f> ts;
+    std::vector<uint8_t> has;
+    size_t next = 0, end = 0;
+    bool applies(int frame) const {
+      return frame >= lo && frame < lo + static_cast<int>(has.size()) && has[frame - lo];
+    }
+  };
+  PendingCorrection pending_;
+  // Applies pending_ to inactive surfels [next, next + n).
+  void advanceCorrection(size_t n);
   std::vector<uint64_t> claims_;  // scratch: per-surfel claim of fuse()
   std::vector<float> weight_lut_;  // radial measurement weight per pixel
   PinholeCamera weight_lut_camera_;

@@ -93,6 +93,7 @@ struct VisualFrameResult {
   bool fused_at_guess = false;
   TrackingResult tracking;
   FusionStats fusion;
+  size_t reactivated = 0;     // inactive surfels made active after a loop closure
   SurfelMapStats map;
   StageTimes times;
   bool ok() const { return status == FrameStatus::kOk; }
@@ -171,12 +172,13 @@ class VisualFrontEnd {
   /// failed, and makes it the last pose. The map is unchanged.
   void renderReference(const SE3& T_W_C);
   /// Applies a loop-closure correction: every accepted frame's pose (the
-  /// trajectory and the last pose) T becomes delta_of_frame(index) * T, the
-  /// map's surfels move with their anchor frames, the inactive surfels the
-  /// corrected reference camera sees are made active again, and the
-  /// reference moves to its corrected pose (its images are kept: see the
-  /// .cc). Returns the surfels reactivated.
-  size_t applyCorrection(const std::function<SE3(int)>& delta_of_frame);
+  /// trajectory and the last pose) T becomes delta_of_frame(index) * T and
+  /// the map's surfels move with their anchor frames (the active ones now,
+  /// the inactive ones over the next fused frames: SurfelMap::correctPoses);
+  /// the reference keeps its images at its corrected pose (see the .cc).
+  /// Once every surfel has moved, the next fused frame makes the inactive
+  /// surfels it sees active again (VisualFrameResult::reactivated).
+  void applyCorrection(const std::function<SE3(int)>& delta_of_frame);
 
  private:
   // process()'s steps.
@@ -204,6 +206,7 @@ class VisualFrontEnd {
   SE3 last_pose_;
   double last_timestamp_s_ = 0.0;
   int next_frame_index_ = 0;
+  bool reactivate_after_correction_ = false;  // applyCorrection() happened; see process()
 };
 
 }  // namespace groundfusion
