@@ -302,6 +302,22 @@ TEST_F(SyntheticPlaces, RejectsADegenerateInlierSpread) {
 
 // -------------------------------------------------------------- bad input
 
+// A pure turn: the keypoints alone (no depth used) give the rotation through
+// the infinite homography; the opposite view gives none.
+TEST_F(SyntheticPlaces, RotationFromKeypointsOfATurn) {
+  const PinholeCamera cam = test::kinectCamera();
+  const SE3 turned = test::poseFrom({0.0, 0.0, 0.0}, {0.01, 6.0 * kDeg, 0.0});
+  const PlaceFeatures f = featuresOf(renderRoom(test::SyntheticScene::room(), cam, turned, true), cam);
+  Eigen::Matrix3d R;
+  int inliers = 0;
+  ASSERT_TRUE(rotationFromFarMatches(*features_a_, f, cam, PlaceRecognitionConfig(), &R, &inliers));
+  const double err = rotationDistance(SE3(R, Eigen::Vector3d::Zero()), SE3(turned.rotation(), Eigen::Vector3d::Zero()));
+  std::printf("rotation from keypoints: %d inliers, error %.3f deg\n", inliers, degrees(err));
+  EXPECT_LT(degrees(err), 0.3);
+  EXPECT_GE(inliers, 25);
+  EXPECT_FALSE(rotationFromFarMatches(*features_a_, *features_opposite_, cam, PlaceRecognitionConfig(), &R, &inliers));
+}
+
 TEST(PlaceRecognitionInput, WrongTypesAndSizesThrow) {
   const PinholeCamera cam = test::halfKinectCamera();
   const PlaceRecognitionConfig config;

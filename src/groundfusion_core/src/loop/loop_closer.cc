@@ -422,15 +422,24 @@ bool LoopCloser::verify(const Keyframe& q, const Keyframe& m, const SE3* prior, 
     d->reason = "features: " + pm.message;
     return false;
   }
-  // Too few features: dense from the graph's estimate, and again from a start
-  // moved off it; both must pass and agree.
+  // Too few features with depth: dense from the graph's estimate (its
+  // rotation replaced by the far keypoints' when they give one: drift is
+  // mostly heading), and again from a start moved off it; both must pass and
+  // agree.
   d->dense_only = true;
+  SE3 start = *prior;
+  Eigen::Matrix3d R_m_q;
+  int rot_inliers = 0;
+  if (rotationFromFarMatches(m.features, q.features, camera_, config_.place, &R_m_q, &rot_inliers)) {
+    start = SE3(R_m_q, prior->translation());
+    d->inliers = rot_inliers;
+  }
   SE3 a, b;
-  if (!refine(q, m, *prior, &a, d)) {
+  if (!refine(q, m, start, &a, d)) {
     d->reason = "features: " + pm.message + "; " + d->reason;
     return false;
   }
-  const SE3 moved = *prior * SE3(so3Exp(Eigen::Vector3d(0.0, config_.dense_restart_deg * kDeg, 0.0)),
+  const SE3 moved = start * SE3(so3Exp(Eigen::Vector3d(0.0, config_.dense_restart_deg * kDeg, 0.0)),
                                     Eigen::Vector3d(config_.dense_restart_m, 0.0, 0.0));
   if (!refine(q, m, moved, &b, d)) {
     d->reason = "features: " + pm.message + "; second dense start: " + d->reason;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -260,6 +261,61 @@ bool fitRigid(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::
   return fitRigidIndexed(src, dst, idx, T_dst_src);
 }
 
+std::vector<std::pair<int, int>> mutualMatches(const PlaceFeatures& a, const PlaceFeatures& b,
+                                               const PlaceRecognitionConfig& config) {
+  std::vector<std::pair<int, int>> out;
+  if (a.descriptors.empty() || b.descriptors.empty() || a.descriptors.cols != b.descriptors.cols) return out;
+  cv::BFMatcher matcher(cv::NORM_HAMMING, false);
+  std::vector<std::vector<cv::DMatch>> knn_ba;
+  matcher.knnMatch(b.descriptors, a.descriptors, knn_ba, 2);
+  std::vector<cv::DMatch> best_ab;
+  matcher.match(a.descriptors, b.descriptors, best_ab);
+  for (size_t ib = 0; ib < knn_ba.size(); ++ib) {
+    const std::vector<cv::DMatch>& k = knn_ba[ib];
+    if (k.empty()) continue;
+    if (k.size() >= 2 && !(k[0].distance < config.ratio_test * k[1].distance)) continue;
+    const int ia = k[0].trainIdx;
+    if (best_ab[ia].trainIdx != static_cast<int>(ib)) continue;
+    out.push_back({ia, static_cast<int>(ib)});
+  }
+  return out;
+}
+
+bool rotationFromFarMatches(const PlaceFeatures& a, const PlaceFeatures& b, const PinholeCamera& camera,
+                            const PlaceRecognitionConfig& config, Eigen::Matrix3d* R_a_b, int* inliers) {
+  *inliers = 0;
+  const std::vector<std::pair<int, int>> m = mutualMatches(a, b, config);
+  if (static_cast<int>(m.size()) < config.min_inliers) return false;
+  std::vector<cv::Point2f> pa, pb;
+  for (const auto& [ia, ib] : m) {
+    pa.push_back(a.keypoints[ia].pt);
+    pb.push_back(b.keypoints[ib].pt);
+  }
+  cv::Mat mask;
+  const cv::Mat H = cv::findHomography(pb, pa, cv::RANSAC, 2.0, mask, 2000, 0.999);
+  if (H.empty()) return false;
+  *inliers = cv::countNonZero(mask);
+  if (*inliers < config.min_inliers) return false;
+  Eigen::Matrix3d He, K = Eigen::Matrix3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) He(r, c) = H.at<double>(r, c);
+  }
+  K(0, 0) = camera.fx;
+  K(1, 1) = camera.fy;
+  K(0, 2) = camera.cx;
+  K(1, 2) = camera.cy;
+  // The infinite homography H = K R_a_b K^-1 up to scale.
+  Eigen::Matrix3d R = K.inverse() * He * K;
+  const double det = R.determinant();
+  if (!(std::abs(det) > 1e-12)) return false;
+  R /= std::cbrt(det);
+  const Eigen::Matrix3d Ro = orthonormalize(R);
+  // A homography of a near plane is not a rotation: refuse what is far from one.
+  if ((Ro - R).norm() > 0.05) return false;
+  *R_a_b = Ro;
+  return true;
+}
+
 PlaceMatch matchPlaces(const PlaceFeatures& a, const PlaceFeatures& b,
                        const PlaceRecognitionConfig& config, uint32_t seed) {
   config.validate();
@@ -279,20 +335,9 @@ PlaceMatch matchPlaces(const PlaceFeatures& a, const PlaceFeatures& b,
 
   // Descriptor matching over all keypoints (those without depth still act as
   // distractors in the ratio test), then keep the pairs with 3D on both sides.
-  cv::BFMatcher matcher(cv::NORM_HAMMING, false);
-  std::vector<std::vector<cv::DMatch>> knn_ba;
-  matcher.knnMatch(b.descriptors, a.descriptors, knn_ba, 2);
-  std::vector<cv::DMatch> best_ab;
-  matcher.match(a.descriptors, b.descriptors, best_ab);
-
   std::vector<Eigen::Vector3d> pa, pb;  // dst (a) and src (b) of each correspondence
   std::vector<double> thr2;             // squared inlier threshold per correspondence
-  for (size_t ib = 0; ib < knn_ba.size(); ++ib) {
-    const std::vector<cv::DMatch>& k = knn_ba[ib];
-    if (k.empty()) continue;
-    if (k.size() >= 2 && !(k[0].distance < config.ratio_test * k[1].distance)) continue;
-    const int ia = k[0].trainIdx;
-    if (best_ab[ia].trainIdx != static_cast<int>(ib)) continue;
+  for (const auto& [ia, ib] : mutualMatches(a, b, config)) {
     const Eigen::Vector3f& qa = a.points[ia];
     const Eigen::Vector3f& qb = b.points[ib];
     if (!finitePoint(qa) || !finitePoint(qb)) continue;

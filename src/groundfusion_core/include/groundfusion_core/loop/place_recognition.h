@@ -25,6 +25,7 @@
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "groundfusion_core/camera/pinhole_camera.h"
@@ -125,6 +126,19 @@ struct PlaceMatch {
 /// which). Throws std::invalid_argument for an invalid config.
 PlaceMatch matchPlaces(const PlaceFeatures& a, const PlaceFeatures& b,
                        const PlaceRecognitionConfig& config, uint32_t seed = 1);
+
+/// The mutual, ratio-tested descriptor matches (index in a, index in b).
+std::vector<std::pair<int, int>> mutualMatches(const PlaceFeatures& a, const PlaceFeatures& b,
+                                               const PlaceRecognitionConfig& config);
+
+/// The rotation of b's camera in a's from the keypoints alone, with or
+/// without depth: a homography fitted to the matches (RANSAC, 2 px) is the
+/// infinite homography K R K^-1 when the matched points are far (a textured
+/// wall beyond the depth range), whatever the small translation. False when
+/// fewer than min_inliers agree or the homography is not close to a rotation
+/// (a near plane).
+bool rotationFromFarMatches(const PlaceFeatures& a, const PlaceFeatures& b, const PinholeCamera& camera,
+                            const PlaceRecognitionConfig& config, Eigen::Matrix3d* R_a_b, int* inliers);
 
 /// Best rigid transform (no scale) minimising sum_i |dst_i - T src_i|^2
 /// (Kabsch, with the determinant fix so that the result is a rotation, never
