@@ -4,6 +4,7 @@
 #   - octomap_build.md/.json the nodelet's periodic OctoMap / grid build (issue 6)
 #   - tracking.md/.csv/.json dense pipeline vs OpenCV / Open3D peers (issue 4)
 #   - map_scaling.md/.json/.png per-frame cost against the map's size, long_office and office_loop (issue 32)
+#   - loop_closure.md/.json/.png loop closure and relocalisation, off and on (issue 33)
 #   - slam_latency.md/.json the nodelet with the live simulator, 3 runs and their median: frames, latency (issue 6)
 #   - evo_crosscheck.txt    evaluate_trajectory against evo (issue 2)
 # The peers' Python packages (evo, open3d) go into a virtualenv under
@@ -41,6 +42,9 @@ bash bench/tracking/run.sh bench/results || status=1
 
 echo "== per-frame cost against the map's size (bench/tracking/scaling.py)"
 /usr/bin/python3 bench/tracking/scaling.py --out bench/results || status=1
+
+echo "== loop closure and relocalisation (bench/slam/loop_closure.py)"
+/usr/bin/python3 bench/slam/loop_closure.py --out bench/results || status=1
 
 echo "== SLAM nodelet with the live simulator in real time (bench/slam/run_latency.sh)"
 bash bench/slam/run_latency.sh bench/results || status=1
