@@ -58,9 +58,10 @@ TEST(ScenarioTest, EveryShippedDriveFinishesWithoutCollision) {
     }
     EXPECT_TRUE(sim.scriptFinished()) << "script not finished after " << sim.timeS() << " s";
     EXPECT_FALSE(bumped);
-    // Duration of the shipped runs: between 15 s and 2.5 min.
+    // Duration of the shipped runs: between 15 s and 6 min (the longest,
+    // long_office_laps, drives long_office's loop three times in 5.5 min).
     EXPECT_GT(sim.timeS(), 15.0);
-    EXPECT_LT(sim.timeS(), 150.0);
+    EXPECT_LT(sim.timeS(), 360.0);
     std::printf("%-28s script finished at %6.1f s\n", sc.name.c_str(), sim.timeS());
   }
 }
