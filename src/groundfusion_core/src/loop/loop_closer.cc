@@ -152,6 +152,7 @@ struct LoopCloser::Keyframe {
     intensity_half_u8.convertTo(i, CV_32FC1, 1.0 / 255.0);
     return i;
   }
+  std::string error;          // why it has no features although it had images
   void dropImages() {
     features = PlaceFeatures();
     depth_half_mm.release();
@@ -284,9 +285,16 @@ std::shared_ptr<LoopCloser::Keyframe> LoopCloser::makeKeyframe(const Job& job) c
   kf->timestamp_s = job.timestamp_s;
   kf->travel_m = job.travel_m;
   if (!job.rgb.empty()) {
-    kf->features = extractPlaceFeatures(job.rgb, job.depth, camera_, config_.place);
-    kf->setImages(downsampleDepth(job.depth), downsampleIntensity(rgbToIntensity(job.rgb)));
-    kf->has_features = true;
+    // The frame passed the front end's checks; should features still fail,
+    // the node is kept without them (the graph's ids follow the caller's).
+    try {
+      kf->features = extractPlaceFeatures(job.rgb, job.depth, camera_, config_.place);
+      kf->setImages(downsampleDepth(job.depth), downsampleIntensity(rgbToIntensity(job.rgb)));
+      kf->has_features = true;
+    } catch (const std::exception& e) {
+      kf->dropImages();
+      kf->error = std::string("keyframe features: ") + e.what();
+    }
   }
   return kf;
 }
@@ -329,7 +337,29 @@ void LoopCloser::processJob(Job& job) {
       stats_.memory_bytes += kf->bytes();
     }
   }
-  if (kf->has_features && k - last_loop_node_ >= config_.min_keyframes_between_loops) searchLoop(k);
+  if (!kf->error.empty()) {
+    LoopDetection d;
+    d.query_node = k;
+    d.query_frame = kf->frame_index;
+    d.query_time_s = kf->timestamp_s;
+    d.reason = kf->error;
+    detections_.push_back(d);
+  }
+  if (kf->has_features && k - last_loop_node_ >= config_.min_keyframes_between_loops) {
+    try {
+      searchLoop(k);
+    } catch (const std::exception& e) {
+      // A failed search or solve costs this loop, never the worker (or the
+      // caller's frame, inline): the graph goes back to the published poses.
+      for (size_t i = 0; i < published_pose_.size(); ++i) graph_.setPose(static_cast<int>(i), published_pose_[i]);
+      LoopDetection d;
+      d.query_node = k;
+      d.query_frame = kf->frame_index;
+      d.query_time_s = kf->timestamp_s;
+      d.reason = std::string("loop search failed: ") + e.what();
+      detections_.push_back(d);
+    }
+  }
   // A keyframe whose place an older one already holds (a later pass over the
   // same path) keeps its node but gives its images back, once searched: the
   // keyframes' memory follows the space mapped, not the distance driven.

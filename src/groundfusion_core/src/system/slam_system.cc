@@ -328,6 +328,7 @@ void SlamSystem::applyLoopCorrections(SlamFrameResult* out) {
   while (loop_->takeCorrection(&c)) {
     const auto t0 = std::chrono::steady_clock::now();
     auto delta = [&](int frame) { return loop_->frameDelta(c, frame); };
+    const SE3 last_before = trajectory_.empty() ? SE3() : trajectory_.back().T;
     front_end_->applyCorrection(delta);
     for (size_t i = 0; i < trajectory_.size(); ++i) {
       trajectory_[i].T = delta(static_cast<int>(i)) * trajectory_[i].T;
@@ -345,8 +346,9 @@ void SlamSystem::applyLoopCorrections(SlamFrameResult* out) {
     char buf[256];
     std::snprintf(buf, sizeof(buf),
                   "loop closure: map corrected (%d loop edges; nodes moved up to %.3f m; the current pose "
-                  "%.3f m; %zu inactive surfels follow over the next frames; %.1f ms)",
-                  c.loop_edges, c.max_shift_m, d_last.translation().norm(), map().correctionPending(), ms);
+                  "moved %.3f m; %zu inactive surfels follow over the next frames; %.1f ms)",
+                  c.loop_edges, c.max_shift_m, translationDistance(d_last * last_before, last_before),
+                  map().correctionPending(), ms);
     out->events.push_back(buf);
   }
 }
