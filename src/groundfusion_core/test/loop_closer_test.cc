@@ -142,6 +142,75 @@ TEST_P(LoopCloserDrift, ClosesTheLoopAndRemovesTheDrift) {
 
 INSTANTIATE_TEST_SUITE_P(InlineAndBackground, LoopCloserDrift, ::testing::Values(false, true));
 
+// Orthonormality of a rotation: |R R^T - I|.
+double orthoError(const SE3& T) {
+  return (T.rotation() * T.rotation().transpose() - Eigen::Matrix3d::Identity()).norm();
+}
+
+// The square driven three times by a caller that does what SlamSystem does:
+// its poses chain the drifting steps from its last (corrected) pose, and every
+// correction it takes moves its trajectory. Many corrections and keyframes
+// later, the caller's poses at the keyframes are still the graph's nodes, and
+// the rotations the corrections produce stay rotations (the inverse of a
+// composed pose is its transpose only while it is orthonormal: a correction
+// computed from one that is not would scale the map, a little more at every
+// correction).
+TEST_P(LoopCloserDrift, RepeatedCorrectionsKeepTheCallerOnTheGraph) {
+  const bool background = GetParam();
+  std::vector<SE3> truth = squarePath();
+  truth.pop_back();
+  const size_t lap = truth.size();
+  for (int l = 1; l < 3; ++l) {
+    for (size_t i = 0; i < lap; ++i) truth.push_back(truth[i]);
+  }
+  truth.push_back(truth.front());
+  LoopClosureConfig c = testConfig(background);
+  c.min_keyframes_between_loops = 0;
+  LoopCloser lc(c, test::kinectCamera(), DenseTrackerConfig());
+  std::vector<SE3> traj;
+  int corrections = 0;
+  double worst_ortho = 0.0;
+  const SE3 bias = test::poseFrom(Eigen::Vector3d::Zero(), {0.0, 0.1 * kDeg, 0.0});
+  for (size_t f = 0; f < truth.size(); ++f) {
+    LoopCorrection corr;
+    while (lc.takeCorrection(&corr)) {
+      ++corrections;
+      for (const SE3& d : corr.delta) worst_ortho = std::max(worst_ortho, orthoError(d));
+      for (size_t i = 0; i < traj.size(); ++i) traj[i] = lc.frameDelta(corr, static_cast<int>(i)) * traj[i];
+    }
+    if (f == 0) {
+      traj.push_back(truth[0]);
+    } else {
+      SE3 step = truth[f - 1].inverse() * truth[f];
+      step = SE3(step.rotation(), step.translation() * 1.02);
+      traj.push_back(traj.back() * step * bias);
+    }
+    const RgbdFrame frame = room().render(test::kinectCamera(), truth[f], 0.1 * f);
+    lc.addFrame(static_cast<int>(f), 0.1 * f, traj.back(), frame.rgb, frame.depth, nullptr);
+    if (background && f % 8 == 0) lc.waitIdle();  // let corrections land while frames keep coming
+  }
+  lc.waitIdle();
+  LoopCorrection corr;
+  while (lc.takeCorrection(&corr)) {
+    ++corrections;
+    for (const SE3& d : corr.delta) worst_ortho = std::max(worst_ortho, orthoError(d));
+    for (size_t i = 0; i < traj.size(); ++i) traj[i] = lc.frameDelta(corr, static_cast<int>(i)) * traj[i];
+  }
+  ASSERT_GE(corrections, 3) << "loops accepted: " << lc.stats().loops_accepted;
+  EXPECT_LT(worst_ortho, 1e-9);
+  double worst_m = 0.0, worst_rad = 0.0;
+  for (const auto& np : lc.nodePoses()) {
+    worst_m = std::max(worst_m, translationDistance(np.second, traj[np.first]));
+    worst_rad = std::max(worst_rad, rotationDistance(np.second, traj[np.first]));
+    EXPECT_LT(orthoError(np.second), 1e-9) << "node at frame " << np.first;
+  }
+  std::printf("%d corrections; caller vs graph: %.2e m, %.2e rad; delta orthonormality %.1e\n", corrections,
+              worst_m, worst_rad, worst_ortho);
+  EXPECT_LT(worst_m, 1e-6);
+  EXPECT_LT(worst_rad, 1e-6);
+  for (const SE3& T : traj) EXPECT_LT(orthoError(T), 1e-9);
+}
+
 TEST(LoopCloserTest, NoLoopWithoutTravel) {
   // Walking back and forth over 0.6 m never travels min_travel_m between two
   // keyframes that see the same place... until it has: before that, nothing.

@@ -228,7 +228,10 @@ LoopFrameInfo LoopCloser::addFrame(int frame_index, double timestamp_s, const SE
   job.frame_index = frame_index;
   job.timestamp_s = timestamp_s;
   job.travel_m = travel_m_;
-  job.T_prev_node = first ? SE3() : last_node_pose_.inverse() * T_W_C;
+  if (!first) {
+    job.T_prev_node = last_node_pose_.inverse() * T_W_C;
+    job.T_prev_node.normalize();
+  }
   job.T_W_C = T_W_C;
   job.rgb = rgb.clone();
   job.depth = depth_m.clone();
@@ -315,7 +318,10 @@ void LoopCloser::processJob(Job& job) {
     graph_.addNode(job.T_W_C);
     published_pose_.push_back(job.T_W_C);
   } else {
-    const SE3 T = published_pose_[k - 1] * job.T_prev_node;
+    // Composed poses are kept orthonormal: a correction is computed with
+    // their inverse, which is the transpose only for a rotation.
+    SE3 T = published_pose_[k - 1] * job.T_prev_node;
+    T.normalize();
     graph_.addNode(T);
     published_pose_.push_back(T);
     const double d = job.T_prev_node.translation().norm();
@@ -568,9 +574,11 @@ void LoopCloser::publish(const PoseGraphSummary& summary) {
   c.summary = summary;
   const size_t n = graph_.numNodes();
   c.delta.resize(n);
+  c.before = published_pose_;
   for (size_t i = 0; i < n; ++i) {
     const SE3 T = graph_.pose(static_cast<int>(i));
     c.delta[i] = T * published_pose_[i].inverse();
+    c.delta[i].normalize();
     c.max_shift_m = std::max(c.max_shift_m, translationDistance(T, published_pose_[i]));
     published_pose_[i] = T;
   }
@@ -588,8 +596,10 @@ bool LoopCloser::takeCorrection(LoopCorrection* out) {
   taken_version_ = out->version;
   ++stats_.corrections;
   // The caller's last node moves with its correction.
-  last_node_pose_ = frameDelta(*out, node_first_frame_.empty() ? 0 : node_first_frame_.back()) * last_node_pose_;
-  last_frame_pose_ = frameDelta(*out, node_first_frame_.empty() ? 0 : node_first_frame_.back()) * last_frame_pose_;
+  const SE3 d = frameDelta(*out, node_first_frame_.empty() ? 0 : node_first_frame_.back());
+  last_node_pose_ = d * last_node_pose_;
+  last_node_pose_.normalize();
+  last_frame_pose_ = d * last_frame_pose_;
   return true;
 }
 

@@ -328,6 +328,25 @@ void SlamSystem::applyLoopCorrections(SlamFrameResult* out) {
   while (loop_->takeCorrection(&c)) {
     const auto t0 = std::chrono::steady_clock::now();
     auto delta = [&](int frame) { return loop_->frameDelta(c, frame); };
+    // The worker's node poses before the correction are this trajectory's at
+    // the nodes' frames; a difference would mean the two worlds parted.
+    double part_m = 0.0, part_rad = 0.0;
+    int part_node = -1;
+    for (size_t k = 0; k < c.before.size(); ++k) {
+      const int f = loop_->firstFrameOf(static_cast<int>(k));
+      if (f < 0 || static_cast<size_t>(f) >= trajectory_.size()) continue;
+      const double dt = translationDistance(c.before[k], trajectory_[f].T);
+      const double dr = rotationDistance(c.before[k], trajectory_[f].T);
+      if (dt > part_m || dr > part_rad) part_node = static_cast<int>(k);
+      part_m = std::max(part_m, dt);
+      part_rad = std::max(part_rad, dr);
+    }
+    if (part_m > 1e-3 || part_rad > 1e-3) {
+      char why[200];
+      std::snprintf(why, sizeof(why), "loop closure: the graph's node poses differ from the trajectory's by up to "
+                    "%.4f m / %.3f deg (node %d)", part_m, part_rad * 180.0 / M_PI, part_node);
+      out->events.push_back(why);
+    }
     const SE3 last_before = trajectory_.empty() ? SE3() : trajectory_.back().T;
     front_end_->applyCorrection(delta);
     for (size_t i = 0; i < trajectory_.size(); ++i) {

@@ -130,6 +130,9 @@ void readLoopClosureConfig(ConfigReader& reader, LoopClosureConfig* config);
 struct LoopCorrection {
   int version = 0;             // 1, 2, ... in the order they are taken
   std::vector<SE3> delta;
+  /// Per node, the pose the correction moves it from (delta[k] * before[k]
+  /// is its corrected pose): the caller's own node poses must equal these.
+  std::vector<SE3> before;
   PoseGraphSummary summary;
   int loop_edges = 0;          // enabled in the solved graph
   double max_shift_m = 0.0;    // the largest node translation of this correction
@@ -194,6 +197,10 @@ class LoopCloser {
   SE3 frameDelta(const LoopCorrection& c, int frame_index) const;
   /// The node a frame belongs to (-1: before the first keyframe).
   int nodeOf(int frame_index) const;
+  /// The frame that made node `node` a keyframe (-1: no such node).
+  int firstFrameOf(int node) const {
+    return node >= 0 && static_cast<size_t>(node) < node_first_frame_.size() ? node_first_frame_[node] : -1;
+  }
 
   /// Matches the frame against every keyframe; true and *T_W_C (in the
   /// world of the corrections taken) when one verifies. Runs on the caller's
