@@ -1,3 +1,4 @@
-gf_add_library(groundfusion_motion drive_follower.cc movement_patterns.cc)
+gf_add_library(groundfusion_motion drive_follower.cc movement_patterns.cc pattern_planner.cc)
 target_link_libraries(groundfusion_motion PUBLIC groundfusion_geometry groundfusion_camera)
 gf_add_gtest(movement_patterns_test ${PROJECT_SOURCE_DIR}/test/movement_patterns_test.cc groundfusion_motion)
+gf_add_gtest(pattern_planner_test ${PROJECT_SOURCE_DIR}/test/pattern_planner_test.cc groundfusion_motion)
