@@ -14,6 +14,11 @@ max_sync_dt_s: 0.02
 
 # Odometry through TF: wait this long for odom -> base_footprint at an image stamp.
 tf_wait_s: 0.1
+# map -> odom is broadcast every transform_publish_period s (<= 0: once per
+# processed frame, at the image stamp) from the latest estimate, stamped
+# transform_tolerance s ahead of now; it holds its last value while no frame arrives.
+transform_publish_period: 0.05
+transform_tolerance: 0.05
 # Camera-to-base extrinsic: "tf" (base_footprint -> camera optical frame) or a
 # calibration YAML path (see calibration/).
 extrinsic_source: tf

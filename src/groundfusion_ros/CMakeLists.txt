@@ -79,6 +79,8 @@ if(CATKIN_ENABLE_TESTING)
   # The nodelet on the live simulator: map -> odom, pose within 5 cm of ground
   # truth, map cloud, save service, OctoMap read back, /map.
   add_rostest(test/slam_sim.test DEPENDENCIES groundfusion_slam_nodelet evaluate_octomap)
+  # map -> odom on its timer in every fusion mode, and held while no frame arrives.
+  add_rostest(test/map_to_odom.test DEPENDENCIES groundfusion_slam_nodelet)
   # Bad input on every topic, services, dynamic_reconfigure, the standalone node.
   add_rostest(test/slam_bad_input.test DEPENDENCIES groundfusion_slam_nodelet slam_node)
   # The live fault suite: odometry teleports and gaps on TF, stale and future

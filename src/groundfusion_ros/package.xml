@@ -31,6 +31,7 @@
   <test_depend>rostest</test_depend>
   <test_depend>groundfusion_sim</test_depend>
   <test_depend>rosunit</test_depend>
+  <test_depend>topic_tools</test_depend>
   <exec_depend>rospy</exec_depend>
 
   <export>

@@ -19,6 +19,8 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("sync_queue_size", c->sync_queue_size);
   r.get("max_sync_dt_s", c->max_sync_dt_s);
   r.get("tf_wait_s", c->tf_wait_s);
+  r.get("transform_publish_period", c->transform_publish_period);
+  r.get("transform_tolerance", c->transform_tolerance);
   r.get("extrinsic_source", c->extrinsic_source);
   r.get("rgb_topic", c->rgb_topic);
   r.get("depth_topic", c->depth_topic);
@@ -50,6 +52,12 @@ void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
   if (c.sync_queue_size < 1) r.fail("sync_queue_size", "must be >= 1");
   if (!(c.max_sync_dt_s > 0.0) || !std::isfinite(c.max_sync_dt_s)) r.fail("max_sync_dt_s", "must be > 0");
   if (!(c.tf_wait_s >= 0.0) || !std::isfinite(c.tf_wait_s)) r.fail("tf_wait_s", "must be >= 0");
+  if (!std::isfinite(c.transform_publish_period)) {
+    r.fail("transform_publish_period", "must be finite (s; <= 0: once per frame)");
+  }
+  if (!(c.transform_tolerance >= 0.0 && c.transform_tolerance <= 1.0)) {
+    r.fail("transform_tolerance", "must be in [0, 1] s");
+  }
   if (c.extrinsic_source.empty()) {
     r.fail("extrinsic_source", "must be 'tf' or the path of a calibration YAML file");
   }

@@ -19,6 +19,8 @@ namespace gf = groundfusion;
 
 SlamNodelet::~SlamNodelet() {
   diagnostics_timer_.stop();
+  tf_timer_.stop();
+  if (tf_spinner_) tf_spinner_->stop();
   watchdog_timer_.stop();
   cloud_timer_.stop();
   octomap_timer_.stop();
@@ -111,6 +113,24 @@ void SlamNodelet::onInit() {
   exporter_ = std::make_unique<gf::BackgroundExporter>(config_.mapper.exports, cb);
   process_thread_ = std::thread(&SlamNodelet::processLoop, this);
   subscribe();
+  if (config_.ros.transform_publish_period > 0.0) {
+    // Identity until the first frame: the map starts at the odometry's origin.
+    // On its own queue and thread: a manager busy with images (or another
+    // nodelet) does not delay it.
+    ros::NodeHandle tf_nh(nh);
+    tf_nh.setCallbackQueue(&tf_queue_);
+    tf_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &tf_queue_);
+    tf_spinner_->start();
+    tf_timer_ = tf_nh.createTimer(ros::Duration(config_.ros.transform_publish_period), [this](const ros::TimerEvent& e) {
+      // Stamped from the event's schedule, so that two events a busy manager
+      // runs together (or a simulated clock that advances in steps) still
+      // give distinct, evenly spaced stamps; never behind now.
+      const ros::Duration ahead(config_.ros.transform_tolerance);
+      const ros::Time now = ros::Time::now();
+      const ros::Time stamp = e.current_expected + ahead < now ? now + ahead : e.current_expected + ahead;
+      publishMapToOdom(stamp);
+    });
+  }
   if (config_.ros.map_publish_period_s > 0.0) {
     cloud_timer_ = nh.createTimer(ros::Duration(config_.ros.map_publish_period_s), &SlamNodelet::publishMapCloud, this);
   }
@@ -248,6 +268,7 @@ void SlamNodelet::processFrame(const PendingFrame& f) {
     return reject(stamp, why);
   }
   const gf::MapperFrameResult p = mapper_->process(in);
+  updateMapToOdom();
   for (const gf::MapperEvent& e : p.events) {
     if (e.level == gf::MapperEvent::Level::kInfo) {
       NODELET_INFO("%s", e.text.c_str());
@@ -286,14 +307,7 @@ void SlamNodelet::publishResult(const gf::MapperFrameResult& r, const ros::Time&
   } else if (appendToPath(&path_, pose, static_cast<size_t>(c.max_path_poses), c.path_publish_period_s)) {
     path_pub_.publish(path_);
   }
-  if (r.odometry_at_frame) {
-    geometry_msgs::TransformStamped tf;
-    tf.header.stamp = stamp;
-    tf.header.frame_id = config_.ros.map_frame;
-    tf.child_frame_id = config_.ros.odom_frame;
-    tf.transform = toTransform(r.T_map_odom);
-    tf_broadcaster_.sendTransform(tf);
-  }
+  if (r.odometry_at_frame && config_.ros.transform_publish_period <= 0.0) publishMapToOdom(stamp);
   const groundfusion_msgs::TrackingHealth h = healthMessage(*mapper_, status_, config_.ros.map_frame, stamp, "");
   health_pub_.publish(h);
   if (health_text_pub_.getNumSubscribers() > 0) health_text_pub_.publish(healthText(h, r.T_map_C));
@@ -301,6 +315,30 @@ void SlamNodelet::publishResult(const gf::MapperFrameResult& r, const ros::Time&
     NODELET_WARN_THROTTLE(5.0, "slow frame: %.1f ms in the mapper (queue wait %.1f ms)", r.slam.front_end.times.total_ms,
                           status_.queue_wait_s * 1e3);
   }
+}
+
+void SlamNodelet::updateMapToOdom() {
+  std::lock_guard<std::mutex> lock(tf_mutex_);
+  map_to_odom_ = mapper_->T_map_odom();
+}
+
+void SlamNodelet::publishMapToOdom(const ros::Time& stamp) {
+  geometry_msgs::TransformStamped tf;
+  {
+    std::lock_guard<std::mutex> lock(tf_mutex_);
+    // No clock yet (simulated time before /clock), or a clock that stands
+    // (a paused simulation): nothing new to say (listeners warn about a
+    // repeated or older stamp). Time going back by more than a second (a
+    // restarted simulator, a looping bag) starts over.
+    if (stamp.isZero()) return;
+    if (stamp <= last_tf_stamp_ && stamp + ros::Duration(1.0) > last_tf_stamp_) return;
+    last_tf_stamp_ = stamp;
+    tf.transform = toTransform(map_to_odom_);
+  }
+  tf.header.stamp = stamp;
+  tf.header.frame_id = config_.ros.map_frame;
+  tf.child_frame_id = config_.ros.odom_frame;
+  tf_broadcaster_.sendTransform(tf);
 }
 
 void SlamNodelet::reject(const ros::Time& stamp, const std::string& why) {
@@ -354,6 +392,7 @@ bool SlamNodelet::onSetFusionMode(groundfusion_msgs::SetFusionMode::Request& req
 bool SlamNodelet::onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   std::lock_guard<std::mutex> lock(mutex_);
   mapper_->reset();
+  updateMapToOdom();
   path_.poses.clear();
   res.success = true;
   res.message = "map, keyframes and path cleared; the next frame starts a new map";

@@ -35,6 +35,13 @@ struct SlamRosConfig {
   double max_sync_dt_s = 0.02;  // approximate sync: largest stamp difference accepted
   // Odometry through TF: how long to wait for odom -> base at an image stamp.
   double tf_wait_s = 0.1;
+  // map -> odom (REP-105) is broadcast every transform_publish_period seconds
+  // (<= 0: once per processed frame, at the image stamp), from the latest
+  // estimate, stamped transform_tolerance seconds ahead of now (as gmapping
+  // and amcl do), so that a navigation stack's lookups at "now" succeed
+  // between frames. The names are gmapping's; both in seconds.
+  double transform_publish_period = 0.05;
+  double transform_tolerance = 0.05;
   // Where the camera-to-base extrinsic comes from: "tf" or a calibration YAML path.
   std::string extrinsic_source = "tf";
   // Inputs (the OpenNI2 driver's topics).

@@ -10,7 +10,8 @@
 //              subscribed), ~map_cloud (sensor_msgs/PointCloud2, while subscribed),
 //              ~octomap_markers (visualization_msgs/MarkerArray, latched),
 //              grid_topic (nav_msgs/OccupancyGrid, latched, default /map),
-//              TF map_frame -> odom_frame (REP-105), /diagnostics
+//              TF map_frame -> odom_frame (REP-105; on a timer, every
+//              transform_publish_period, from the latest estimate), /diagnostics
 //  services    ~save_map (groundfusion_msgs/SaveMap), ~reset (std_srvs/Trigger),
 //              ~set_fusion_mode (groundfusion_msgs/SetFusionMode);
 //              dynamic_reconfigure (cfg/SlamFusion.cfg) for the fusion parameters
@@ -33,6 +34,7 @@
 #include <message_filters/synchronizer.h>
 #include <nav_msgs/Path.h>
 #include <nodelet/nodelet.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
@@ -93,6 +95,10 @@ class SlamNodelet : public nodelet::Nodelet {
   void onReconfigure(SlamFusionConfig& config, uint32_t level);
   void publishMapCloud(const ros::TimerEvent&);
   void publishDiagnostics(const ros::TimerEvent&);
+  /// map -> odom from the latest estimate (the timer), or at `stamp`.
+  void publishMapToOdom(const ros::Time& stamp);
+  /// Takes the Mapper's map -> odom for the timer (mutex_ held).
+  void updateMapToOdom();
 
   SlamNodeConfig config_;
   bool configured_ = false;
@@ -109,6 +115,14 @@ class SlamNodelet : public nodelet::Nodelet {
   std::unique_ptr<groundfusion::BackgroundExporter> exporter_;
   InputWatchdog watchdog_;
 
+  // map -> odom as the timer publishes it: its own lock, so that the timer
+  // never waits for a frame's processing.
+  std::mutex tf_mutex_;
+  groundfusion::SE3 map_to_odom_;
+  ros::Time last_tf_stamp_;
+  ros::CallbackQueue tf_queue_;
+  std::unique_ptr<ros::AsyncSpinner> tf_spinner_;
+  ros::Timer tf_timer_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
