@@ -6,8 +6,12 @@
          roslaunch launch/patterns.launch sim:=true pattern:=1 [slam:=true] [rviz:=true]
        Pattern 1: a full circle at each of `spots` spots `spacing_m` apart; Pattern 2:
        `loops` rectangles from the start corner, the first length_m x width_m, each
-       growth_m larger. The base starts at the first odometry (autostart) and stops
-       on the bumper, a cliff, or rosservice call /patterns/stop (/patterns/resume). -->
+       growth_m larger. On the robot the executor waits (autostart false): start the
+       parameters' pattern with rosservice call /patterns/start, or send a goal to the
+       /patterns/execute action (groundfusion_msgs/ExecutePattern: a fixed pattern or
+       one planned over a rectangle or /map); in simulation it starts at the first
+       odometry (autostart:=true). It stops on the bumper, a cliff, or rosservice call
+       /patterns/stop (/patterns/resume). -->
   <arg name="sim" default="false"/>
   <arg name="scenario" default="office_loop"/>
   <arg name="slam" default="false"/>
@@ -22,6 +26,8 @@
   <arg name="clockwise" default="false"/>
   <arg name="extrinsic" default="$(dirname)/../calibration/camera_to_base.yaml"/>
   <arg name="shutdown_when_done" default="false"/>
+  <!-- Off on the robot: a base that drives at the first odometry surprises people. -->
+  <arg name="autostart" default="$(arg sim)"/>
 
   <include if="$(arg sim)" file="$(dirname)/sim.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -44,5 +50,6 @@
     <param name="clockwise" value="$(arg clockwise)"/>
     <param name="extrinsic" value="$(arg extrinsic)"/>
     <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
+    <param name="autostart" value="$(arg autostart)"/>
   </node>
 </launch>

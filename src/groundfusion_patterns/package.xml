@@ -7,7 +7,9 @@
     Movement Pattern 1 (a full circle at each spot) or Pattern 2 (growing closed
     loops that overlap), closed-loop on odometry within speed and acceleration
     limits, stopping on the bumper, a cliff, an obstacle seen in the depth image,
-    or a command, and reporting its progress.
+    or a command, and reporting its progress; as the parameters' pattern through
+    services, or as an actionlib action (a fixed pattern or one planned over an
+    area) with feedback, preemption and a result.
   </description>
   <maintainer email="groundfusion@example.org">groundfusion developers</maintainer>
   <license>BSD-3-Clause</license>
@@ -22,7 +24,11 @@
   <depend>geometry_msgs</depend>
   <depend>std_msgs</depend>
   <depend>std_srvs</depend>
+  <depend>actionlib</depend>
+  <depend>actionlib_msgs</depend>
+  <depend>tf2_ros</depend>
   <test_depend>rostest</test_depend>
   <test_depend>groundfusion_sim</test_depend>
   <test_depend>rospy</test_depend>
+  <test_depend>rosunit</test_depend>
 </package>

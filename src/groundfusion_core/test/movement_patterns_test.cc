@@ -29,7 +29,9 @@ struct Unicycle {
 
 struct RunLog {
   double t_end = 0.0;
-  double max_v = 0.0, max_w = 0.0, max_dv = 0.0, max_dw = 0.0;
+  double max_v = 0.0, max_w = 0.0;
+  double max_dv = 0.0, max_dw = 0.0;        // speeding up (m/s^2, rad/s^2)
+  double max_brake_v = 0.0, max_brake_w = 0.0;  // slowing down
   DrivePose2 pose;
 };
 
@@ -48,8 +50,11 @@ RunLog drive(PatternExecutor* ex, double max_t,
     const auto cmd = ex->update(t, u.pose, obstacle(t));
     log.max_v = std::max(log.max_v, std::abs(cmd.first));
     log.max_w = std::max(log.max_w, std::abs(cmd.second));
-    log.max_dv = std::max(log.max_dv, std::abs(cmd.first - v0) / dt);
-    log.max_dw = std::max(log.max_dw, std::abs(cmd.second - w0) / dt);
+    const double dv = std::abs(cmd.first - v0) / dt, dw = std::abs(cmd.second - w0) / dt;
+    double& rv = std::abs(cmd.first) > std::abs(v0) ? log.max_dv : log.max_brake_v;
+    double& rw = std::abs(cmd.second) > std::abs(w0) ? log.max_dw : log.max_brake_w;
+    rv = std::max(rv, dv);
+    rw = std::max(rw, dw);
     v0 = cmd.first;
     w0 = cmd.second;
     u.step(cmd.first, cmd.second, dt);
@@ -65,6 +70,8 @@ PatternExecutorConfig limits() {
   c.max_w_radps = 1.0;
   c.max_accel_mps2 = 0.5;
   c.max_alpha_radps2 = 1.5;
+  c.max_decel_mps2 = 1.0;
+  c.max_decel_alpha_radps2 = 3.0;
   return c;
 }
 
@@ -89,6 +96,8 @@ TEST(MovementPatternsTest, Pattern1CirclesAtEachSpot) {
   EXPECT_LE(log.max_w, 1.0 + 1e-9);
   EXPECT_LE(log.max_dv, 0.5 + 1e-6);
   EXPECT_LE(log.max_dw, 1.5 + 1e-6);
+  EXPECT_LE(log.max_brake_v, 1.0 + 1e-6);
+  EXPECT_LE(log.max_brake_w, 3.0 + 1e-6);
   // The paper's speeds: 0.4 rad/s turns take ~15.7 s each.
   EXPECT_GT(log.t_end, 3 * 2 * M_PI / 0.4 + 2 * 1.0 / 0.2);
 }
@@ -139,7 +148,9 @@ TEST(MovementPatternsTest, AnObstaclePausesWithinTheLimitsAndTheWayClearResumes)
   ASSERT_EQ(ex.state(), PatternState::kDone) << ex.progress();
   EXPECT_NEAR(paused_at, 18.0, 0.05);
   EXPECT_NEAR(stood_until, 26.0, 0.05);  // clear at 25 s, then obstacle_clear_s
-  EXPECT_LE(log.max_dv, 0.5 + 1e-6);     // braked within the limits
+  EXPECT_LE(log.max_dv, 0.5 + 1e-6);     // sped up again within the limits,
+  EXPECT_LE(log.max_brake_v, 1.0 + 1e-6);  // braked within the deceleration limit
+  EXPECT_GT(log.max_brake_v, 0.5 + 1e-6);  // and harder than it accelerates
   EXPECT_NEAR(log.pose.x, 1.0, 0.03);    // and still ended on the plan
   EXPECT_NEAR(log.pose.yaw, 4 * M_PI, 1.0 * kDeg);
 }

@@ -651,8 +651,10 @@ TEST(PatternPlannerTest, TheExecutorDrivesAPlanWithinTheLimitsAndTheMargin) {
     const auto [v, w] = ex.update(t, pose, false);
     max_v = std::max(max_v, std::abs(v));
     max_w = std::max(max_w, std::abs(w));
-    max_dv = std::max(max_dv, std::abs(v - v0) / dt);
-    max_dw = std::max(max_dw, std::abs(w - w0) / dt);
+    // Speeding up within the planner's accelerations (braking has the
+    // executor's deceleration limits).
+    if (std::abs(v) > std::abs(v0)) max_dv = std::max(max_dv, std::abs(v - v0) / dt);
+    if (std::abs(w) > std::abs(w0)) max_dw = std::max(max_dw, std::abs(w - w0) / dt);
     v0 = v;
     w0 = w;
     pose.x += v * std::cos(pose.yaw) * dt;

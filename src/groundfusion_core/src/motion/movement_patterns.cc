@@ -131,6 +131,8 @@ void PatternExecutorConfig::validate() const {
   positive(max_w_radps, "max_w_radps");
   positive(max_accel_mps2, "max_accel_mps2");
   positive(max_alpha_radps2, "max_alpha_radps2");
+  positive(max_decel_mps2, "max_decel_mps2");
+  positive(max_decel_alpha_radps2, "max_decel_alpha_radps2");
   nonNegative(obstacle_clear_s, "obstacle_clear_s");
   positive(follower.linear_speed_mps, "linear_speed_mps");
   positive(follower.angular_speed_radps, "angular_speed_radps");
@@ -228,8 +230,11 @@ std::pair<double, double> PatternExecutor::update(double t_s, const DrivePose2& 
   }
   tv = std::clamp(tv, -config_.max_v_mps, config_.max_v_mps);
   tw = std::clamp(tw, -config_.max_w_radps, config_.max_w_radps);
-  v_ = rampTowards(v_, tv, config_.max_accel_mps2 * dt);
-  w_ = rampTowards(w_, tw, config_.max_alpha_radps2 * dt);
+  // Towards zero (same sign, smaller): the deceleration limits.
+  const bool slow_v = tv * v_ >= 0.0 && std::abs(tv) < std::abs(v_);
+  const bool slow_w = tw * w_ >= 0.0 && std::abs(tw) < std::abs(w_);
+  v_ = rampTowards(v_, tv, (slow_v ? config_.max_decel_mps2 : config_.max_accel_mps2) * dt);
+  w_ = rampTowards(w_, tw, (slow_w ? config_.max_decel_alpha_radps2 : config_.max_alpha_radps2) * dt);
   return {v_, w_};
 }
 

@@ -84,6 +84,12 @@ struct PatternExecutorConfig {
   double max_w_radps = 1.0;
   double max_accel_mps2 = 0.5;
   double max_alpha_radps2 = 1.5;
+  /// Slowing down (a pause for an obstacle or a hold, a preemption, the end
+  /// of a segment) ramps within these: harder than speeding up, as a
+  /// velocity smoother's decel limits (the Kobuki brakes at 1 m/s^2), so
+  /// that a stop from 0.2 m/s takes 0.2 s, not 0.4 s.
+  double max_decel_mps2 = 1.0;
+  double max_decel_alpha_radps2 = 3.0;
   double obstacle_clear_s = 1.0;  // a paused pattern resumes after this long without an obstacle
   void validate() const;
 };
