@@ -3,6 +3,11 @@
 // exit statuses.
 #include "groundfusion_core/io/command_line.h"
 
+#include <clocale>
+#include <cmath>
+
+#include "groundfusion_core/io/parse_number.h"
+
 #include <gtest/gtest.h>
 
 #include <string>
@@ -156,6 +161,43 @@ TEST(CommandLineTest, RunToolMapsErrorsToExitStatuses) {
   EXPECT_EQ(err,
             "tool: --x expects a number, got 'y'\n\nusage: tool IN OUT [options]\n"
             "tool: data.txt: cannot open\n");
+}
+
+}  // namespace
+}  // namespace groundfusion
+
+namespace groundfusion {
+namespace {
+
+bool parses(const std::string& s, double* v) { return parseDecimal(s.data(), s.data() + s.size(), v); }
+
+// Numbers read without std::from_chars for doubles (GCC 9's libstdc++ lacks
+// it): the whole text, the "C" decimal point, nothing before or after.
+TEST(ParseDecimalTest, ReadsTheWholeTextAsADecimalNumber) {
+  double v = -1.0;
+  ASSERT_TRUE(parses("0.25", &v));
+  EXPECT_EQ(v, 0.25);
+  ASSERT_TRUE(parses("-1.5e-3", &v));
+  EXPECT_EQ(v, -1.5e-3);
+  ASSERT_TRUE(parses("+2", &v));
+  EXPECT_EQ(v, 2.0);
+  ASSERT_TRUE(parses("1798145301.666033", &v));
+  EXPECT_NEAR(v, 1798145301.666033, 1e-6);
+  ASSERT_TRUE(parses("inf", &v));
+  EXPECT_TRUE(std::isinf(v));
+  v = 7.0;
+  for (const char* bad : {"", " 1", "1 ", "1,5", "abc", "1.2.3", "0x10", "1e999", "--1"}) {
+    EXPECT_FALSE(parses(bad, &v)) << "'" << bad << "'";
+  }
+  EXPECT_EQ(v, 7.0);  // untouched by a failure
+  // A process locale with a comma decimal point (when this machine has one)
+  // changes nothing.
+  if (std::setlocale(LC_NUMERIC, "de_DE.UTF-8") != nullptr) {
+    EXPECT_TRUE(parses("0.5", &v));
+    EXPECT_EQ(v, 0.5);
+    EXPECT_FALSE(parses("0,5", &v));
+    std::setlocale(LC_NUMERIC, "C");
+  }
 }
 
 }  // namespace

@@ -2,6 +2,7 @@ gf_add_library(groundfusion_io
   atomic_file.cc
   command_line.cc
   json_writer.cc
+  parse_number.cc
   ply_writer.cc
   text_table.cc
   timestamp_association.cc

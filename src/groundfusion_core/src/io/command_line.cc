@@ -1,5 +1,7 @@
 #include "groundfusion_core/io/command_line.h"
 
+#include "groundfusion_core/io/parse_number.h"
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -28,8 +30,7 @@ CommandLine::CommandLine(std::string program, std::string usage)
 double CommandLine::parseNumber(const std::string& name, const std::string& text) {
   double v = 0.0;
   const char* end = text.data() + text.size();
-  const auto r = std::from_chars(text.data(), end, v);
-  if (r.ec != std::errc() || r.ptr != end || !std::isfinite(v)) {
+  if (!parseDecimal(text.data(), end, &v) || !std::isfinite(v)) {
     throw badValue(name, "a number", text);
   }
   return v;

@@ -1,12 +1,12 @@
 #include "text_table.h"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
 #include "groundfusion_core/io/dataset_error.h"
+#include "groundfusion_core/io/parse_number.h"
 
 namespace groundfusion {
 namespace io_internal {
@@ -51,10 +51,8 @@ double parseDouble(const std::string& path, const DataLine& line, size_t index,
   const std::string& s = line.fields.at(index);
   const char* begin = s.data();
   const char* end = s.data() + s.size();
-  if (begin != end && *begin == '+') ++begin;
   double value = 0.0;
-  const auto result = std::from_chars(begin, end, value);
-  if (result.ec != std::errc() || result.ptr != end || begin == end) {
+  if (!parseDecimal(begin, end, &value)) {
     throw DatasetError(
         path, line.line_number,
         "field " + std::to_string(index + 1) + " (" + name + ") is '" + s + "', expected a number");

@@ -1,12 +1,12 @@
 #include "groundfusion_core/io/trajectory_io.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 #include "groundfusion_core/io/atomic_file.h"
+#include "groundfusion_core/io/parse_number.h"
 #include "text_table.h"
 
 namespace groundfusion {
@@ -42,7 +42,7 @@ std::string formatStamp(double t, size_t index, double* previous_printed) {
   }
   std::string s = formatDouble("%.6f", t);
   double printed = 0.0;
-  std::from_chars(s.data(), s.data() + s.size(), printed);
+  parseDecimal(s.data(), s.data() + s.size(), &printed);
   if (index > 0 && !(printed > *previous_printed)) {
     throw std::invalid_argument("pose " + std::to_string(index) + ": timestamp " + s +
                                 " is not after the previous one as printed with %.6f "
