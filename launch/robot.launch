@@ -3,16 +3,18 @@
        drivers are NOT in Debian 12 and must be provided by the user:
          * a Kobuki base driver publishing odom -> base_footprint on /tf (e.g.
            kobuki_node from source), and
-         * an OpenNI2 camera driver publishing /camera/rgb/image_raw,
-           /camera/depth_registered/image_raw (registered depth, 16UC1 mm) and
-           /camera/rgb/camera_info (e.g. openni2_camera / openni2_launch from
-           source, with depth_registration:=true; groundfusion's own driver is a
-           later issue).
-       Pass their launch files to have them started here:
-         roslaunch launch/robot.launch base_launch:=/path/kobuki.launch camera_launch:=/path/openni2.launch
+         * the camera: groundfusion's camera nodelet (groundfusion_camera) runs in
+           the SLAM's manager, camera_backend:=freenect for the Kinect v1 (default),
+           openni2 for an Xtion / PrimeSense; or pass another driver's launch file
+           as camera_launch (it must publish /camera/rgb/image_raw,
+           /camera/depth_registered/image_raw 16UC1 mm and /camera/rgb/camera_info),
+           or camera_backend:=none when the camera runs elsewhere.
+       For example:
+         roslaunch launch/robot.launch base_launch:=/path/kobuki.launch [camera_backend:=openni2]
        The camera extrinsic comes from the calibration YAML (no camera TF needed). -->
   <arg name="base_launch" default=""/>
   <arg name="camera_launch" default=""/>
+  <arg name="camera_backend" default="freenect"/>
   <arg name="extrinsic" default="$(dirname)/../calibration/camera_to_base.yaml"/>
   <arg name="fusion_mode" default="adaptive"/>
   <arg name="rviz" default="false"/>
@@ -21,6 +23,12 @@
   <param name="/use_sim_time" value="false"/>
   <include if="$(eval base_launch != '')" file="$(arg base_launch)"/>
   <include if="$(eval camera_launch != '')" file="$(arg camera_launch)"/>
+  <include if="$(eval camera_launch == '' and camera_backend != 'none')"
+           file="$(find groundfusion_camera)/launch/camera.launch">
+    <arg name="backend" value="$(arg camera_backend)"/>
+    <arg name="manager" value="/slam_manager"/>
+    <arg name="start_manager" value="false"/>
+  </include>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>
     <arg name="extrinsic_source" value="$(arg extrinsic)"/>
