@@ -11,7 +11,14 @@
        /patterns/execute action (groundfusion_msgs/ExecutePattern: a fixed pattern or
        one planned over a rectangle or /map); in simulation it starts at the first
        odometry (autostart:=true). It stops on the bumper, a cliff, or rosservice call
-       /patterns/stop (/patterns/resume). -->
+       /patterns/stop (/patterns/resume).
+       On the robot the executor's command goes through the velocity multiplexer
+       (mux, default true unless sim): it publishes on /cmd_vel_mux/input/patterns, the
+       lowest of the Kobuki arrangement (launch/base_mux.launch, started here), below
+       the safety controller, teleop and navigation; mux:=false publishes straight on
+       base_cmd_topic (when a mux of your own runs, set cmd_topic to its input). In
+       simulation it publishes on /mobile_base/commands/velocity, the topic the
+       simulator listens on (mux:=true puts the mux in between there too). -->
   <arg name="sim" default="false"/>
   <arg name="scenario" default="office_loop"/>
   <arg name="slam" default="false"/>
@@ -28,6 +35,9 @@
   <arg name="shutdown_when_done" default="false"/>
   <!-- Off on the robot: a base that drives at the first odometry surprises people. -->
   <arg name="autostart" default="$(arg sim)"/>
+  <arg name="mux" default="$(eval not sim)"/>
+  <arg name="base_cmd_topic" default="/mobile_base/commands/velocity"/>
+  <arg name="cmd_topic" default="$(eval '/cmd_vel_mux/input/patterns' if mux else base_cmd_topic)"/>
 
   <include if="$(arg sim)" file="$(dirname)/sim.launch">
     <arg name="scenario" value="$(arg scenario)"/>
@@ -36,6 +46,10 @@
   </include>
   <include if="$(arg slam)" file="$(dirname)/slam.launch">
     <arg name="extrinsic_source" value="$(arg extrinsic)"/>
+  </include>
+
+  <include if="$(arg mux)" file="$(dirname)/base_mux.launch">
+    <arg name="base_cmd_topic" value="$(arg base_cmd_topic)"/>
   </include>
 
   <node pkg="groundfusion_patterns" type="pattern_executor" name="patterns" output="screen"
@@ -51,5 +65,6 @@
     <param name="extrinsic" value="$(arg extrinsic)"/>
     <param name="shutdown_when_done" value="$(arg shutdown_when_done)"/>
     <param name="autostart" value="$(arg autostart)"/>
+    <param name="cmd_topic" value="$(arg cmd_topic)"/>
   </node>
 </launch>

@@ -9,7 +9,9 @@
     limits, stopping on the bumper, a cliff, an obstacle seen in the depth image,
     or a command, and reporting its progress; as the parameters' pattern through
     services, or as an actionlib action (a fixed pattern or one planned over an
-    area) with feedback, preemption and a result.
+    area) with feedback, preemption and a result. Also a velocity multiplexer in the
+    yocs_cmd_vel_mux format (cmd_vel_mux), which puts the executor below a safety
+    controller, teleop and navigation on the real Kobuki base.
   </description>
   <maintainer email="groundfusion@example.org">groundfusion developers</maintainer>
   <license>BSD-3-Clause</license>
@@ -28,6 +30,7 @@
   <depend>actionlib_msgs</depend>
   <depend>tf2_ros</depend>
   <test_depend>rostest</test_depend>
+  <test_depend>roslib</test_depend>
   <test_depend>groundfusion_sim</test_depend>
   <test_depend>rospy</test_depend>
   <test_depend>rosunit</test_depend>
