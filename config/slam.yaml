@@ -98,6 +98,9 @@ mutating_services: true
 rgb_topic: /camera/rgb/image_raw
 depth_topic: /camera/depth_registered/image_raw
 camera_info_topic: /camera/rgb/camera_info
+# The images' image_transport: raw, or an installed plugin (Debian 12 ships none
+# besides raw; compressed_image_transport built from source adds "compressed").
+image_transport: raw
 # Core parameter files, relative paths from the launch file ("" = built-in defaults).
 tracking_config: ""
 fusion_config: ""

@@ -10,7 +10,7 @@ add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
   groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs std_msgs std_srvs
-  sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters tf2_ros dynamic_reconfigure)
+  sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters image_transport tf2_ros dynamic_reconfigure)
 find_package(octomap REQUIRED)
 
 # The fusion parameters on dynamic_reconfigure (Python generator, Debian's
@@ -24,7 +24,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES groundfusion_ros_params groundfusion_map_outputs groundfusion_slam_nodelet
   CATKIN_DEPENDS groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs std_msgs
-    std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters tf2_ros
+    std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters image_transport tf2_ros
     dynamic_reconfigure
 )
 

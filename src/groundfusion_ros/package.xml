@@ -27,6 +27,7 @@
   <depend>dynamic_reconfigure</depend>
   <depend>liboctomap-dev</depend>
   <depend>message_filters</depend>
+  <depend>image_transport</depend>
   <depend>tf2_ros</depend>
   <test_depend>rostest</test_depend>
   <test_depend>groundfusion_sim</test_depend>

@@ -25,6 +25,7 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("rgb_topic", c->rgb_topic);
   r.get("depth_topic", c->depth_topic);
   r.get("camera_info_topic", c->camera_info_topic);
+  r.get("image_transport", c->image_transport);
   r.get("tracking_config", c->tracking_config);
   r.get("fusion_config", c->fusion_config);
   r.get("map_publish_period_s", c->map_publish_period_s);
@@ -74,7 +75,8 @@ void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
   for (const auto& [name, topic] : {std::pair<const char*, const std::string&>{"grid_topic", c.grid_topic},
                                     {"rgb_topic", c.rgb_topic},
                                     {"depth_topic", c.depth_topic},
-                                    {"camera_info_topic", c.camera_info_topic}}) {
+                                    {"camera_info_topic", c.camera_info_topic},
+                                    {"image_transport", c.image_transport}}) {
     if (topic.empty()) r.fail(name, "must not be empty");
   }
 }

@@ -164,8 +164,12 @@ void SlamNodelet::advertise() {
 void SlamNodelet::subscribe() {
   ros::NodeHandle& nh = getNodeHandle();
   const int q = config_.ros.sync_queue_size;
-  rgb_sub_.subscribe(nh, config_.ros.rgb_topic, q);
-  depth_sub_.subscribe(nh, config_.ros.depth_topic, q);
+  // image_transport: the transport by parameter (a depth image keeps its
+  // encoding only with "raw" or a lossless plugin).
+  image_transport_ = std::make_unique<image_transport::ImageTransport>(nh);
+  const image_transport::TransportHints hints(config_.ros.image_transport);
+  rgb_sub_.subscribe(*image_transport_, config_.ros.rgb_topic, q, hints);
+  depth_sub_.subscribe(*image_transport_, config_.ros.depth_topic, q, hints);
   info_sub_.subscribe(nh, config_.ros.camera_info_topic, q);
   using Img = sensor_msgs::ImageConstPtr;
   rgb_sub_.registerCallback(boost::function<void(const Img&)>([this](const Img&) { watchdog_.seen(InputWatchdog::kRgb); }));

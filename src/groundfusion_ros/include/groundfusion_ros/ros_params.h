@@ -48,6 +48,9 @@ struct SlamRosConfig {
   std::string rgb_topic = "/camera/rgb/image_raw";
   std::string depth_topic = "/camera/depth_registered/image_raw";
   std::string camera_info_topic = "/camera/rgb/camera_info";
+  // The images' image_transport ("raw"; another installed plugin, e.g.
+  // "compressed", to take the images across a network).
+  std::string image_transport = "raw";
   // Core parameter files ("" = the core's defaults).
   std::string tracking_config;
   std::string fusion_config;

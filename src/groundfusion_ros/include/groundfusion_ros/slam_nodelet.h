@@ -26,6 +26,8 @@
 #pragma once
 
 #include <dynamic_reconfigure/server.h>
+#include <image_transport/image_transport.h>
+#include <image_transport/subscriber_filter.h>
 #include <groundfusion_msgs/SaveMap.h>
 #include <groundfusion_msgs/SetFusionMode.h>
 #include <message_filters/subscriber.h>
@@ -126,7 +128,8 @@ class SlamNodelet : public nodelet::Nodelet {
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
-  message_filters::Subscriber<sensor_msgs::Image> rgb_sub_, depth_sub_;
+  std::unique_ptr<image_transport::ImageTransport> image_transport_;
+  image_transport::SubscriberFilter rgb_sub_, depth_sub_;
   message_filters::Subscriber<sensor_msgs::CameraInfo> info_sub_;
   std::unique_ptr<message_filters::Synchronizer<ApproxPolicy>> approx_sync_;
   std::unique_ptr<message_filters::Synchronizer<ExactPolicy>> exact_sync_;
