@@ -6,6 +6,7 @@ find_package(catkin REQUIRED COMPONENTS message_generation std_msgs actionlib_ms
 add_message_files(FILES
   BumperEvent.msg
   CliffEvent.msg
+  Octomap.msg
   TrackingHealth.msg
 )
 add_service_files(FILES

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <sstream>
 #include <map>
 #include <Eigen/Geometry>
 #include <unordered_map>
@@ -169,6 +170,22 @@ sensor_msgs::PointCloud2 toPointCloud2(const MapSnapshot& s, const std::string& 
     }
   }
   return cloud;
+}
+
+groundfusion_msgs::Octomap octomapBinaryMsg(const octomap::OcTree& tree, const std::string& frame_id,
+                                            const ros::Time& stamp) {
+  groundfusion_msgs::Octomap msg;
+  msg.header.frame_id = frame_id;
+  msg.header.stamp = stamp;
+  msg.binary = true;
+  msg.id = tree.getTreeType();
+  msg.resolution = tree.getResolution();
+  std::stringstream ss(std::ios_base::in | std::ios_base::out | std::ios_base::binary);
+  if (!tree.writeBinaryData(ss)) throw std::runtime_error("octomapBinaryMsg: OcTree::writeBinaryData failed");
+  const std::string bytes = ss.str();
+  msg.data.resize(bytes.size());
+  std::memcpy(msg.data.data(), bytes.data(), bytes.size());
+  return msg;
 }
 
 visualization_msgs::MarkerArray octomapMarkers(const octomap::OcTree& tree, const std::string& frame_id,

@@ -93,7 +93,7 @@ void SlamNodelet::onInit() {
     std::lock_guard<std::mutex> lock(mutex_);
     return mapper_->snapshot(true, true, false);  // the exports need no trajectory
   };
-  cb.want_tree = [this] { return markers_pub_.getNumSubscribers() > 0; };
+  cb.want_tree = [this] { return markers_pub_.getNumSubscribers() > 0 || octomap_pub_.getNumSubscribers() > 0; };
   cb.deliver = [this](gf::NavigationMaps&& maps) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -105,6 +105,9 @@ void SlamNodelet::onInit() {
     const double floor_z = config_.mapper.exports.grid.floor_z_m;
     grid_pub_.publish(toOccupancyGridMsg(maps.grid, config_.ros.map_frame, stamp, floor_z));
     if (maps.tree) {
+      if (octomap_pub_.getNumSubscribers() > 0) {
+        octomap_pub_.publish(octomapBinaryMsg(*maps.tree, config_.ros.map_frame, stamp));
+      }
       markers_pub_.publish(octomapMarkers(*maps.tree, config_.ros.map_frame, stamp, floor_z,
                                           floor_z + config_.mapper.exports.grid.max_obstacle_height_m));
     }
@@ -149,6 +152,7 @@ void SlamNodelet::advertise() {
   health_text_pub_ = pnh.advertise<visualization_msgs::Marker>("health_text", 2);
   cloud_pub_ = pnh.advertise<sensor_msgs::PointCloud2>("map_cloud", 1);
   markers_pub_ = pnh.advertise<visualization_msgs::MarkerArray>("octomap_markers", 1, true);
+  octomap_pub_ = pnh.advertise<groundfusion_msgs::Octomap>("octomap_binary", 1, true);
   grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>(config_.ros.grid_topic, 1, true);
   path_.header.frame_id = config_.ros.map_frame;
   save_srv_ = pnh.advertiseService("save_map", &SlamNodelet::onSaveMap, this);

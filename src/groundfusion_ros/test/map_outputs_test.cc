@@ -6,6 +6,8 @@
 #include "groundfusion_core/mapper/map_export.h"
 
 #include <gtest/gtest.h>
+
+#include <sstream>
 #include <tuple>
 #include <set>
 #include <stdlib.h>
@@ -161,6 +163,29 @@ TEST(MapOutputsTest, OctoMapMarkersAndGrid) {
   size_t occupied = 0;
   for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) occupied += tree->isNodeOccupied(*it);
   EXPECT_EQ(cubes, occupied);
+
+  // ~octomap_binary: octomap_msgs' layout, read back as octomap_msgs' users do.
+  const groundfusion_msgs::Octomap bin = octomapBinaryMsg(*tree, "map", ros::Time(1.0));
+  EXPECT_EQ(bin.header.frame_id, "map");
+  EXPECT_TRUE(bin.binary);
+  EXPECT_EQ(bin.id, "OcTree");
+  EXPECT_DOUBLE_EQ(bin.resolution, tree->getResolution());
+  ASSERT_FALSE(bin.data.empty());
+  std::stringstream in(std::string(reinterpret_cast<const char*>(bin.data.data()), bin.data.size()),
+                       std::ios_base::in | std::ios_base::binary);
+  octomap::OcTree back(bin.resolution);
+  ASSERT_TRUE(back.readBinaryData(in));
+  size_t back_occupied = 0, back_leaves = 0, leaves = 0;
+  for (auto it = back.begin_leafs(); it != back.end_leafs(); ++it) {
+    ++back_leaves;
+    back_occupied += back.isNodeOccupied(*it);
+  }
+  for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) ++leaves;
+  EXPECT_EQ(back_occupied, occupied);
+  EXPECT_EQ(back_leaves, leaves);
+  const octomap::OcTreeNode* wall_back = back.search(2.01, 0.0, 0.7);
+  ASSERT_NE(wall_back, nullptr);
+  EXPECT_TRUE(back.isNodeOccupied(wall_back));
 
   gf::OccupancyGridConfig gc;
   const gf::OccupancyGrid2D grid = gf::projectToGrid(*tree, gc);

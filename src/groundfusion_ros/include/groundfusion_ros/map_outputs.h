@@ -6,6 +6,7 @@
 #pragma once
 
 #include <geometry_msgs/PoseStamped.h>
+#include <groundfusion_msgs/Octomap.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Path.h>
 #include <ros/time.h>
@@ -54,6 +55,11 @@ void setPathFromTrajectory(nav_msgs::Path* path, const std::vector<groundfusion:
 /// (z_high_m). An empty tree gives a DELETEALL marker.
 visualization_msgs::MarkerArray octomapMarkers(const octomap::OcTree& tree, const std::string& frame_id,
                                                const ros::Time& stamp, double z_low_m, double z_high_m);
+
+/// The tree's binary serialisation (OcTree::writeBinaryConst) in the
+/// octomap_msgs/Octomap layout.
+groundfusion_msgs::Octomap octomapBinaryMsg(const octomap::OcTree& tree, const std::string& frame_id,
+                                            const ros::Time& stamp);
 
 /// nav_msgs/OccupancyGrid of a projected grid; the origin is at z = floor_z_m.
 nav_msgs::OccupancyGrid toOccupancyGridMsg(const groundfusion::OccupancyGrid2D& grid,

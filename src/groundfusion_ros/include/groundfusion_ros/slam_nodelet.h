@@ -9,6 +9,8 @@
 //              every frame taken), ~health_text (visualization_msgs/Marker, while
 //              subscribed), ~map_cloud (sensor_msgs/PointCloud2, while subscribed),
 //              ~octomap_markers (visualization_msgs/MarkerArray, latched),
+//              ~octomap_binary (groundfusion_msgs/Octomap, octomap_msgs' layout,
+//              latched, while subscribed),
 //              grid_topic (nav_msgs/OccupancyGrid, latched, default /map),
 //              TF map_frame -> odom_frame (REP-105; on a timer, every
 //              transform_publish_period, from the latest estimate), /diagnostics
@@ -134,7 +136,7 @@ class SlamNodelet : public nodelet::Nodelet {
   std::unique_ptr<message_filters::Synchronizer<ApproxPolicy>> approx_sync_;
   std::unique_ptr<message_filters::Synchronizer<ExactPolicy>> exact_sync_;
   ros::Publisher pose_pub_, path_pub_, diagnostics_pub_, health_pub_, health_text_pub_, cloud_pub_, markers_pub_,
-      grid_pub_;
+      octomap_pub_, grid_pub_;
   ros::ServiceServer save_srv_, reset_srv_, mode_srv_;
   ros::Timer diagnostics_timer_, cloud_timer_, octomap_timer_;
   ros::WallTimer watchdog_timer_;
