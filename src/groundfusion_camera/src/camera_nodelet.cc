@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "groundfusion_camera/frame_source_factory.h"
+#include "groundfusion_ros_common/param_reader.h"
 
 namespace groundfusion_camera {
 
@@ -75,13 +76,9 @@ bool CameraNodelet::configure() {
     NODELET_FATAL("groundfusion camera nodelet not started: %s", e.what());
     return false;
   }
-  std::ostringstream os;
-  os << "groundfusion camera nodelet effective parameters:";
-  for (const auto& [key, value] : config_.effective) os << "\n  " << key << ": " << value;
-  NODELET_INFO("%s", os.str().c_str());
+  NODELET_INFO("%s", groundfusion_ros::effectiveParametersText("groundfusion camera nodelet", config_.effective).c_str());
   for (const std::string& name : config_.unknown) {
-    NODELET_WARN("parameter %s/%s is not one of this node's (misspelt?); ignored",
-                 getPrivateNodeHandle().getNamespace().c_str(), name.c_str());
+    NODELET_WARN("%s", groundfusion_ros::unknownParameterText(getPrivateNodeHandle().getNamespace(), name).c_str());
   }
   return true;
 }

@@ -5,12 +5,12 @@
 #include <pluginlib/class_list_macros.hpp>
 
 #include <boost/bind/bind.hpp>
-#include <sstream>
 
 #include "groundfusion_core/camera/rgbd_frame.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_ros/map_outputs.h"
 #include "groundfusion_ros_common/conversions.h"
+#include "groundfusion_ros_common/param_reader.h"
 #include "groundfusion_ros_common/tf_lookup.h"
 
 namespace groundfusion_ros {
@@ -66,13 +66,9 @@ bool SlamNodelet::configure() {
     NODELET_FATAL("groundfusion SLAM nodelet not started: %s", e.what());
     return false;
   }
-  std::ostringstream os;
-  os << "groundfusion SLAM nodelet effective parameters:";
-  for (const auto& [key, value] : config_.effective) os << "\n  " << key << ": " << value;
-  NODELET_INFO("%s", os.str().c_str());
+  NODELET_INFO("%s", effectiveParametersText("groundfusion SLAM nodelet", config_.effective).c_str());
   for (const std::string& name : config_.unknown) {
-    NODELET_WARN("parameter %s/%s is not one of this node's (misspelt?); ignored",
-                 getPrivateNodeHandle().getNamespace().c_str(), name.c_str());
+    NODELET_WARN("%s", unknownParameterText(getPrivateNodeHandle().getNamespace(), name).c_str());
   }
   return true;
 }

@@ -136,4 +136,15 @@ std::vector<std::string> ParamReader::unknown(const std::vector<std::string>& al
   return {out.begin(), out.end()};
 }
 
+std::string effectiveParametersText(const std::string& title,
+                                    const std::vector<std::pair<std::string, std::string>>& effective) {
+  std::string text = title + " effective parameters:";
+  for (const auto& [key, value] : effective) text += "\n  " + key + ": " + value;
+  return text;
+}
+
+std::string unknownParameterText(const std::string& ns, const std::string& name) {
+  return "parameter " + ns + "/" + name + " is not one of this node's (misspelt?); ignored";
+}
+
 }  // namespace groundfusion_ros

@@ -55,6 +55,13 @@ class ParamReader {
   std::vector<std::pair<std::string, std::string>> effective_;
 };
 
+/// The start-up log of a node's parameters: "<title> effective parameters:"
+/// and one "  key: value" line each.
+std::string effectiveParametersText(const std::string& title,
+                                    const std::vector<std::pair<std::string, std::string>>& effective);
+/// The warning for a parameter set under `ns` that the node does not read.
+std::string unknownParameterText(const std::string& ns, const std::string& name);
+
 /// `name` if set (strictly typed, see ParamReader), else `def`.
 template <typename T>
 T param(const ros::NodeHandle& nh, const std::string& name, T def) {
