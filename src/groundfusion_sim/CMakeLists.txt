@@ -62,8 +62,10 @@ add_executable(render_benchmark tools/render_benchmark.cc)
 target_link_libraries(render_benchmark groundfusion_sim_core)
 add_executable(octomap_benchmark tools/octomap_benchmark.cc)
 target_link_libraries(octomap_benchmark groundfusion_sim_core)
+add_executable(plan_pattern_scenario tools/plan_pattern_scenario.cc)
+target_link_libraries(plan_pattern_scenario groundfusion_sim_core)
 
-install(TARGETS groundfusion_sim_core simulate_dataset render_benchmark octomap_benchmark
+install(TARGETS groundfusion_sim_core simulate_dataset render_benchmark octomap_benchmark plan_pattern_scenario
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -73,17 +75,21 @@ install(DIRECTORY include/${PROJECT_NAME}/
 if(CATKIN_ENABLE_TESTING)
   foreach(t world_test scenario_test materials_test scene_mesh_test kinect_model_test
             renderer_test robot_test drive_script_test simulator_test world_truth_test
-            dataset_writer_test calibration_scenario_test colour_sensor_test)
+            dataset_writer_test calibration_scenario_test colour_sensor_test plan_pattern_scenario_test)
     catkin_add_gtest(${t} test/${t}.cc WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     if(TARGET ${t})
       target_link_libraries(${t} groundfusion_sim_core ${GTEST_MAIN_LIBRARIES})
       target_compile_definitions(${t} PRIVATE
         GF_SIM_CONFIG_DIR="${GF_SIM_CONFIG_DIR}"
-        GF_SIMULATE_DATASET_BIN="$<TARGET_FILE:simulate_dataset>")
+        GF_SIMULATE_DATASET_BIN="$<TARGET_FILE:simulate_dataset>"
+        GF_PLAN_PATTERN_BIN="$<TARGET_FILE:plan_pattern_scenario>")
     endif()
   endforeach()
   if(TARGET dataset_writer_test)
     add_dependencies(dataset_writer_test simulate_dataset)
+  endif()
+  if(TARGET plan_pattern_scenario_test)
+    add_dependencies(plan_pattern_scenario_test plan_pattern_scenario)
   endif()
 endif()
 
