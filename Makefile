@@ -4,9 +4,11 @@
 #   make bench  benchmarks, results in bench/results/
 #   make soak   the nodelet beside the simulator for 20,000 frames (bench/results/soak.md)
 #   make docs   the images of README.md / docs/ from one run of the demo (scripts/make_docs.sh)
+#   make build-gcc11  the whole workspace (gtests too) with g++-11 into build_gcc11/ devel_gcc11/
+#               (scripts/build_gcc11.sh; not part of make test)
 SHELL := /bin/bash
 
-.PHONY: all deps build test demo bench soak docs clean
+.PHONY: all deps build build-gcc11 test demo bench soak docs clean
 
 all: build
 
@@ -15,6 +17,9 @@ deps:
 
 build: deps
 	bash scripts/build.sh
+
+build-gcc11: deps
+	bash scripts/build_gcc11.sh
 
 test:
 	bash scripts/run_tests.sh
@@ -32,4 +37,4 @@ docs:
 	bash scripts/make_docs.sh
 
 clean:
-	rm -rf build devel logs install
+	rm -rf build devel logs install build_gcc11 devel_gcc11
