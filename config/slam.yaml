@@ -53,6 +53,8 @@ map_publish_period_s: 1.0
 # point each) stays a few MB a message. 0: every surfel.
 map_cloud_voxel_m: 0.02
 diagnostics_period_s: 1.0
+# The camera's frame rate the diagnostics check the synchronised frames against (Hz).
+expected_camera_rate_hz: 30.0
 
 # OctoMap (~octomap_markers) and 2D grid (grid_topic), rebuilt from a snapshot on a
 # background thread every octomap_period_s (<= 0: only on save and at shutdown).

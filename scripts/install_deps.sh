@@ -17,7 +17,7 @@ PACKAGES=(
   python3-nav-msgs ros-geometry-msgs libgeometry-msgs-dev python3-geometry-msgs ros-std-msgs
   python3-std-msgs ros-std-srvs libstd-srvs-dev python3-std-srvs python3-rostopic python3-rosnode python3-rosservice
   python3-rosparam python3-rosmsg ros-visualization-msgs libvisualization-msgs-dev
-  ros-diagnostic-msgs libdiagnostic-msgs-dev python3-diagnostic-msgs
+  ros-diagnostic-msgs libdiagnostic-msgs-dev python3-diagnostic-msgs libdiagnostic-updater-dev
   topic-tools python3-topic-tools ros-topic-tools-srvs
   rviz librviz-dev liboctomap-dev octomap-tools libopenni2-dev libfreenect-dev libpcl-dev libpcl-conversions-dev
   libopencv-dev libopencv-contrib-dev libeigen3-dev libceres-dev libyaml-cpp-dev

@@ -18,6 +18,7 @@
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>diagnostic_updater</depend>
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>

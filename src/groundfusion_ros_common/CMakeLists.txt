@@ -8,12 +8,12 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
-find_package(catkin REQUIRED COMPONENTS groundfusion_core roscpp sensor_msgs geometry_msgs tf2_ros)
+find_package(catkin REQUIRED COMPONENTS groundfusion_core roscpp sensor_msgs geometry_msgs tf2_ros cv_bridge)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES groundfusion_ros_common
-  CATKIN_DEPENDS groundfusion_core roscpp sensor_msgs geometry_msgs tf2_ros
+  CATKIN_DEPENDS groundfusion_core roscpp sensor_msgs geometry_msgs tf2_ros cv_bridge
 )
 
 include_directories(include ${catkin_INCLUDE_DIRS})

@@ -5,7 +5,8 @@
   <description>
     What the groundfusion ROS nodes share: the strict reading of ROS parameters onto
     the core's config structs (with the names in effect and the unknown ones), and the
-    conversions between sensor / geometry messages and the core's types.
+    conversions between sensor / geometry messages and the core's types (images through
+    cv_bridge, camera_info with its lens distortion).
   </description>
   <maintainer email="groundfusion@example.org">groundfusion developers</maintainer>
   <license>BSD-3-Clause</license>
@@ -16,5 +17,6 @@
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>tf2_ros</depend>
+  <depend>cv_bridge</depend>
   <test_depend>rosunit</test_depend>
 </package>

@@ -195,9 +195,10 @@ class CalibrationNode {
       return;
     }
     gf::PinholeCamera camera;
+    gf::LensDistortion distortion;
     cv::Mat rgb8, depth_m;
     std::string err;
-    if (!groundfusion_ros::cameraInfoToPinhole(*info, &camera, &err) ||
+    if (!groundfusion_ros::cameraInfoToPinhole(*info, &camera, &distortion, &err) ||
         !groundfusion_ros::imageToRgb(*rgb, &rgb8, &err) ||
         !groundfusion_ros::imageToDepth(*depth, &depth_m, &err)) {
       ROS_ERROR_THROTTLE(2.0, "calibration: frame skipped: %s", err.c_str());
@@ -209,13 +210,18 @@ class CalibrationNode {
       return;
     }
     if (have_camera_ && (camera.fx != camera_.fx || camera.fy != camera_.fy || camera.cx != camera_.cx ||
-                         camera.cy != camera_.cy || camera.width != camera_.width)) {
+                         camera.cy != camera_.cy || camera.width != camera_.width ||
+                         distortion != undistorter_.distortion())) {
       ROS_ERROR_THROTTLE(2.0, "calibration: frame skipped: the camera info changed (%s, was %s)",
                          camera.toString().c_str(), camera_.toString().c_str());
       return;
     }
     camera_ = camera;
     have_camera_ = true;
+    // A camera with lens distortion: the board and the floor in rectified images.
+    undistorter_.setCalibration(camera, distortion);  // both checked: does not throw
+    rgb8 = undistorter_.rectifyColour(rgb8);
+    depth_m = undistorter_.rectifyDepth(depth_m);
     cv::Mat bgr;
     cv::cvtColor(rgb8, bgr, cv::COLOR_RGB2BGR);
     gf::BoardView v;
@@ -321,6 +327,7 @@ class CalibrationNode {
   gf::CalibrationViewSelector selector_;
   std::vector<gf::BoardView> views_;
   gf::PinholeCamera camera_;
+  gf::Undistorter undistorter_;  // camera_info's distortion (identity without)
   bool have_camera_ = false;
   bool done_ = false;
   long frames_ = 0;

@@ -234,6 +234,55 @@ TEST_F(RunDatasetTest, BadImagesAreSkippedAndNamedAndTheRunGoesOn) {
   EXPECT_FALSE(fs::exists(strict_out + "/map.ply"));
 }
 
+// A camera with lens distortion (k1 = 0.2, in intrinsics.txt): --undistort
+// rectifies the images (and says so, in the output and summary.json); without
+// it the run says the distortion is not applied.
+TEST_F(RunDatasetTest, UndistortRectifiesWithTheIntrinsicsDistortion) {
+  const PinholeCamera cam = test::halfKinectCamera();
+  const LensDistortion k1{"plumb_bob", {0.2, 0.0, 0.0, 0.0, 0.0}};
+  const test::SyntheticScene room = test::SyntheticScene::room();
+  constexpr int kUsed = 10;
+  for (int i = 0; i < kUsed; ++i) {
+    const double t = i / 30.0;
+    const RgbdFrame f = room.renderDistorted(cam, k1, groundTruthCamera(t), t);
+    cv::Mat bgr, raw;
+    cv::cvtColor(f.rgb, bgr, cv::COLOR_RGB2BGR);
+    f.depth.convertTo(raw, CV_16UC1, 5000.0);
+    char name[64];
+    std::snprintf(name, sizeof(name), "%.6f.png", t);
+    ASSERT_TRUE(cv::imwrite(ds_ + "/rgb/" + name, bgr));
+    ASSERT_TRUE(cv::imwrite(ds_ + "/depth/" + name, raw));
+  }
+  std::ofstream(ds_ + "/intrinsics.txt", std::ios::trunc)
+      << "# width height fx fy cx cy depth_scale k1 k2 p1 p2 k3\n"
+      << cam.width << " " << cam.height << " " << cam.fx << " " << cam.fy << " " << cam.cx << " "
+      << cam.cy << " 5000 0.2 0 0 0 0\n";
+  const std::string args = " --no-progress --max-frames " + std::to_string(kUsed) + " --no-ply --no-octomap";
+  const RunResult fixed = runTool(ds_ + " " + dir_ + "/fixed" + args + " --undistort");
+  ASSERT_EQ(fixed.status, 0) << fixed.output;
+  EXPECT_NE(fixed.output.find("images rectified (plumb_bob [0.2, 0, 0, 0, 0])"), std::string::npos)
+      << fixed.output;
+  EXPECT_NE(slurp(dir_ + "/fixed/summary.json").find("\"undistorted\": true"), std::string::npos);
+  const RunResult as_is = runTool(ds_ + " " + dir_ + "/as_is" + args);
+  ASSERT_EQ(as_is.status, 0) << as_is.output;
+  EXPECT_NE(as_is.output.find("lists a lens distortion, not applied"), std::string::npos) << as_is.output;
+  const double ate_fixed = jsonNumber(slurp(dir_ + "/fixed/summary.json"), "ate_rmse_m");
+  const double ate_as_is = jsonNumber(slurp(dir_ + "/as_is/summary.json"), "ate_rmse_m");
+  // Measured 0.8 mm rectified, 1.2 mm as it is: frame-to-model tracking of
+  // distorted frames is consistent with itself over a short drive (the
+  // single-frame comparison is undistorter_test's).
+  std::printf("k1 = 0.2, %d frames: ATE %.2f mm rectified, %.2f mm as it is\n", kUsed, 1e3 * ate_fixed,
+              1e3 * ate_as_is);
+  EXPECT_LT(ate_fixed, 0.002);
+  // A coefficient count that is no model: refused by name.
+  std::ofstream(ds_ + "/intrinsics.txt", std::ios::trunc)
+      << cam.width << " " << cam.height << " " << cam.fx << " " << cam.fy << " " << cam.cx << " "
+      << cam.cy << " 5000 0.2 0 0\n";
+  const RunResult three = runTool(ds_ + " " + dir_ + "/three" + args + " --undistort");
+  EXPECT_EQ(three.status, 1) << three.output;
+  EXPECT_NE(three.output.find("3 distortion coefficients"), std::string::npos) << three.output;
+}
+
 TEST_F(RunDatasetTest, BadInputIsNamedAndLeavesNoOutputFolder) {
   const std::string out = dir_ + "/out";
   // A contradictory fusion parameter: exit 1, the key named, nothing created.

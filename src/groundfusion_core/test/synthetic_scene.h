@@ -15,6 +15,7 @@
 
 #include "groundfusion_core/camera/pinhole_camera.h"
 #include "groundfusion_core/camera/rgbd_frame.h"
+#include "groundfusion_core/camera/undistorter.h"
 #include "groundfusion_core/geometry/se3.h"
 
 namespace groundfusion {
@@ -143,12 +144,7 @@ class SyntheticScene {
         const double z = t / ray_c.norm();
         if (z > max_depth_m) continue;
         depth.at<float>(v, u) = static_cast<float>(z);
-        cv::Vec3b c = textured_ ? colour(o + t * dir) : cv::Vec3b(128, 128, 128);
-        if (patchwork_) {
-          const double f = patchwork(o + t * dir);
-          for (int k = 0; k < 3; ++k) c[k] = cv::saturate_cast<uint8_t>(c[k] * f);
-        }
-        rgb.at<cv::Vec3b>(v, u) = c;
+        rgb.at<cv::Vec3b>(v, u) = surfaceColour(o + t * dir);
       }
     }
     if (sigma_a_m > 0.0 || sigma_b_per_m > 0.0) {
@@ -165,7 +161,58 @@ class SyntheticScene {
     return makeFrame(timestamp_s, rgb, depth);
   }
 
+  /// The ideal pixel of `cam` that the forward model of `d` puts at raw pixel
+  /// `raw` (Newton's method on distortPixel, independent of OpenCV's inverse).
+  static Eigen::Vector2d idealPixel(const PinholeCamera& cam, const LensDistortion& d,
+                                    const Eigen::Vector2d& raw) {
+    Eigen::Vector2d p = raw;
+    const Eigen::Vector2d hx(1e-4, 0.0), hy(0.0, 1e-4);
+    for (int it = 0; it < 30; ++it) {
+      const Eigen::Vector2d r = distortPixel(cam, d, p) - raw;
+      if (r.norm() < 1e-10) break;
+      Eigen::Matrix2d J;
+      J.col(0) = (distortPixel(cam, d, p + hx) - distortPixel(cam, d, p - hx)) / 2e-4;
+      J.col(1) = (distortPixel(cam, d, p + hy) - distortPixel(cam, d, p - hy)) / 2e-4;
+      p -= J.inverse() * r;
+    }
+    return p;
+  }
+
+  /// The frame a camera with lens distortion `d` (and intrinsics `cam`) takes
+  /// at T_W_C: each raw pixel ray-cast exactly along the ray of the ideal
+  /// pixel that distorts onto it; depth is the camera-frame z of the hit.
+  /// Noise-free; colour as render() gives it.
+  RgbdFrame renderDistorted(const PinholeCamera& cam, const LensDistortion& d, const SE3& T_W_C,
+                            double timestamp_s) const {
+    cv::Mat depth(cam.height, cam.width, CV_32FC1, cv::Scalar(0));
+    cv::Mat rgb(cam.height, cam.width, CV_8UC3, cv::Scalar(0, 0, 0));
+    const Eigen::Matrix3d R = T_W_C.rotation();
+    const Eigen::Vector3d o = T_W_C.translation();
+#pragma omp parallel for schedule(static)
+    for (int v = 0; v < cam.height; ++v) {
+      for (int u = 0; u < cam.width; ++u) {
+        const Eigen::Vector2d p = idealPixel(cam, d, Eigen::Vector2d(u, v));
+        const Eigen::Vector3d ray_c((p.x() - cam.cx) / cam.fx, (p.y() - cam.cy) / cam.fy, 1.0);
+        const Eigen::Vector3d dir = (R * ray_c).normalized();
+        const double t = intersect(o, dir);
+        if (!std::isfinite(t)) continue;
+        depth.at<float>(v, u) = static_cast<float>(t / ray_c.norm());
+        rgb.at<cv::Vec3b>(v, u) = surfaceColour(o + t * dir);
+      }
+    }
+    return makeFrame(timestamp_s, rgb, depth);
+  }
+
  private:
+  cv::Vec3b surfaceColour(const Eigen::Vector3d& p) const {
+    cv::Vec3b c = textured_ ? colour(p) : cv::Vec3b(128, 128, 128);
+    if (patchwork_) {
+      const double f = patchwork(p);
+      for (int k = 0; k < 3; ++k) c[k] = cv::saturate_cast<uint8_t>(c[k] * f);
+    }
+    return c;
+  }
+
   std::vector<Plane> planes_;
   std::vector<Box> boxes_;
   std::vector<Sphere> spheres_;

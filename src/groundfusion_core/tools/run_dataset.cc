@@ -5,7 +5,7 @@
 //               [--mode visual|odometry|fixed|adaptive|tight] [--extrinsic FILE[:BLOCK]]
 //               [--start N] [--max-frames N] [--track-only N]
 //               [--loop-closure | --no-loop-closure] [--loop-closure-inline]
-//               [--no-ply] [--ply-all] [--no-octomap] [--no-grid] [--strict]
+//               [--no-ply] [--ply-all] [--no-octomap] [--no-grid] [--undistort] [--strict]
 //               [--progress | --no-progress]
 //
 // The frames go through the Mapper with the dataset's odometry.txt (when it
@@ -34,6 +34,7 @@
 #include <sys/stat.h>
 #include <vector>
 
+#include "groundfusion_core/camera/undistorter.h"
 #include "groundfusion_core/eval/trajectory_eval.h"
 #include "groundfusion_core/io/command_line.h"
 #include "groundfusion_core/io/json_writer.h"
@@ -74,6 +75,11 @@ constexpr char kUsage[] =
     "                       --ply-stable-only, the default, is accepted for older scripts)\n"
     "  --no-octomap         do not write map.bt\n"
     "  --no-grid            do not write map.pgm / map.yaml\n"
+    "  --undistort          rectify colour and depth with intrinsics.txt's distortion\n"
+    "                       (5 numbers: plumb_bob, 8: rational_polynomial) before tracking\n"
+    "                       (camera/undistorter.h, as the SLAM nodelet does with a\n"
+    "                       camera_info's D); default: the images as they are, with a note\n"
+    "                       when the file lists a non-zero distortion\n"
     "  --strict             stop at the first unreadable image (exit 1); default: skip the\n"
     "                       frame, name it on stderr and in frames.csv, and go on\n"
     "  --progress           always draw the progress bar (default: when stderr is a tty)\n"
@@ -83,7 +89,7 @@ struct Options {
   std::string dataset, out_dir, config;
   std::string mode = "visual", fusion_config, extrinsic;
   long start = 0, max_frames = -1, track_only = 0;
-  bool ply = true, ply_all = false, octomap = true, grid = true, strict = false;
+  bool ply = true, ply_all = false, octomap = true, grid = true, strict = false, undistort = false;
   int progress = -1;  // -1 auto
   int loop_closure = -1;  // -1: as the fusion config says
   bool loop_inline = false;
@@ -105,6 +111,7 @@ Options parseArgs(int argc, char** argv) {
       .flag("--progress", &progress)
       .flag("--no-progress", &no_progress)
       .flag("--strict", &o.strict)
+      .flag("--undistort", &o.undistort)
       .flag("--loop-closure-inline", &o.loop_inline)
       .flag("--loop-closure", &lc_on)
       .flag("--no-loop-closure", &lc_off)
@@ -298,7 +305,8 @@ void summarise(const Options& o, const Mapper& mapper, size_t n, const RunTimes&
       .add("median_ms", median)
       .add("p90_ms", p90)
       .add("median_tracking_ms", percentile(times.tracking_ms, 0.5))
-      .add("threads", omp_get_max_threads());
+      .add("threads", omp_get_max_threads())
+      .add("undistorted", o.undistort);
   mapper.addSummary(json);
   std::printf("frames: %zu, %lu processed, %lu tracking failures, %lu rejected\n", n, st.frames_processed,
               st.failures, st.frames_rejected);
@@ -399,9 +407,32 @@ FrameStatus loadFrame(const TumDataset& ds, size_t i, RgbdFrame* frame, std::str
   }
 }
 
+// intrinsics.txt's distortion coefficients as a model: 5 numbers are
+// plumb_bob, 8 rational_polynomial (OpenCV's order); none: no distortion.
+LensDistortion datasetDistortion(const TumDataset& ds) {
+  const std::vector<double>& d = ds.intrinsics().distortion;
+  if (d.empty()) return LensDistortion();
+  if (d.size() == 5) return LensDistortion{"plumb_bob", d};
+  if (d.size() == 8) return LensDistortion{"rational_polynomial", d};
+  throw std::runtime_error(ds.directory() + "/intrinsics.txt: " + std::to_string(d.size()) +
+                           " distortion coefficients; --undistort takes 5 (plumb_bob) or 8 (rational_polynomial)");
+}
+
 int run(const Options& o) {
   const TumDataset ds = TumDataset::load(o.dataset, TumDatasetConfig());
   std::unique_ptr<Mapper> mapper = makeMapper(o, ds);
+  Undistorter undistorter;
+  if (o.undistort) {
+    undistorter.setCalibration(ds.camera(), datasetDistortion(ds));
+    std::printf("run_dataset: images rectified (%s)\n", undistorter.distortion().toString().c_str());
+  } else {
+    undistorter.setCalibration(ds.camera(), LensDistortion());
+    for (double c : ds.intrinsics().distortion) {
+      if (c == 0.0) continue;
+      std::printf("run_dataset: intrinsics.txt lists a lens distortion, not applied (--undistort applies it)\n");
+      break;
+    }
+  }
   const size_t first = std::min<size_t>(o.start, ds.size());
   size_t last = ds.size();
   if (o.max_frames >= 0) last = std::min(last, first + static_cast<size_t>(o.max_frames));
@@ -443,6 +474,10 @@ int run(const Options& o) {
                    problem.c_str());
       csv += csvRow(i, ds.pair(i).timestamp_s, bad);
       continue;
+    }
+    if (undistorter.active()) {
+      in.frame = makeFrame(in.frame.timestamp_s, undistorter.rectifyColour(in.frame.rgb),
+                           undistorter.rectifyDepth(in.frame.depth));
     }
     in.camera = ds.camera();
     in.update_map = o.track_only == 0 || (i - first) % (o.track_only + 1) == 0;

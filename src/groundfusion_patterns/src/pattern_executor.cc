@@ -317,11 +317,13 @@ class PatternNode {
     std::lock_guard<std::mutex> lock(mutex_);
     std::string err;
     gf::PinholeCamera c;
-    if (!groundfusion_ros::cameraInfoToPinhole(*m, &c, &err)) {
+    gf::LensDistortion d;
+    if (!groundfusion_ros::cameraInfoToPinhole(*m, &c, &d, &err)) {
       ROS_ERROR_THROTTLE(5.0, "patterns: camera info ignored: %s", err.c_str());
       return;
     }
     camera_ = c;
+    undistorter_.setCalibration(c, d);  // both checked: does not throw
     have_camera_ = true;
   }
 
@@ -334,6 +336,8 @@ class PatternNode {
       ROS_ERROR_THROTTLE(2.0, "patterns: depth ignored: %s", err.c_str());
       return;
     }
+    // Depth of a camera with lens distortion, rectified (nearest raw pixel).
+    if (d.size() == cv::Size(camera_.width, camera_.height)) d = undistorter_.rectifyDepth(d);
     const gf::ObstacleCheck c = gf::checkObstacles(d, camera_, T_B_C_, obstacle_);
     if (!c.ok) {
       ROS_ERROR_THROTTLE(2.0, "patterns: depth ignored: %s", c.message.c_str());
@@ -706,6 +710,7 @@ class PatternNode {
   bool check_obstacles_ = true;
   gf::SE3 T_B_C_;
   gf::PinholeCamera camera_;
+  gf::Undistorter undistorter_;  // camera_info's distortion (identity without)
   bool have_camera_ = false, have_depth_ = false, have_odom_ = false, blocked_ = false;
   double nearest_m_ = 0.0;
   double rate_hz_ = 20.0, odom_timeout_s_ = 0.5, depth_timeout_s_ = 1.0, odom_abort_s_ = 5.0;

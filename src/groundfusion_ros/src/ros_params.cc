@@ -31,6 +31,7 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("map_publish_period_s", c->map_publish_period_s);
   r.get("map_cloud_voxel_m", c->map_cloud_voxel_m);
   r.get("diagnostics_period_s", c->diagnostics_period_s);
+  r.get("expected_camera_rate_hz", c->expected_camera_rate_hz);
   r.get("octomap_period_s", c->octomap_period_s);
   r.get("path_publish_period_s", c->path_publish_period_s);
   r.get("max_path_poses", c->max_path_poses);
@@ -66,6 +67,9 @@ void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {
                                      {"diagnostics_period_s", c.diagnostics_period_s},
                                      {"octomap_period_s", c.octomap_period_s}}) {
     if (!std::isfinite(period)) r.fail(name, "must be finite (<= 0 disables)");
+  }
+  if (!(c.expected_camera_rate_hz > 0.0) || !std::isfinite(c.expected_camera_rate_hz)) {
+    r.fail("expected_camera_rate_hz", "must be > 0 (Hz)");
   }
   if (!std::isfinite(c.path_publish_period_s)) r.fail("path_publish_period_s", "must be finite (<= 0: every frame)");
   if (c.max_path_poses < 2) r.fail("max_path_poses", "must be >= 2");

@@ -73,13 +73,33 @@ bool SlamNodelet::configure() {
   return true;
 }
 
+namespace {
+// diagnostic_updater's Updater, without the placeholder status ("Node starting
+// up", no values) it publishes for each task as it is added: a reader of
+// /diagnostics takes the first status of a name for the real one.
+class QuietUpdater : public diagnostic_updater::Updater {
+ public:
+  using Updater::Updater;
+
+ private:
+  void addedTaskCallback(DiagnosticTaskInternal&) override {}
+};
+}  // namespace
+
 void SlamNodelet::onInit() {
   ros::NodeHandle& nh = getNodeHandle();
-  diagnostics_pub_ = nh.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 1);
   configured_ = configure();
+  // The Updater names a status "<node name without its first character>:
+  // <task>"; given "/" + the nodelet's name ("/slam"), they read
+  // "/slam: configuration", ... as the nodelet's statuses always have.
+  updater_ = std::make_unique<QuietUpdater>(nh, getPrivateNodeHandle(), "/" + getName());
+  updater_->setHardwareID("groundfusion");
+  addDiagnostics();
   const double period = configured_ ? config_.ros.diagnostics_period_s : 1.0;
-  if (period > 0.0) diagnostics_timer_ = nh.createTimer(ros::Duration(period), &SlamNodelet::publishDiagnostics, this);
-  if (!configured_) return;
+  if (!configured_) {
+    diagnostics_timer_ = nh.createTimer(ros::Duration(period), &SlamNodelet::publishDiagnostics, this);
+    return;
+  }
   tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(30.0));
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
   advertise();
@@ -137,6 +157,75 @@ void SlamNodelet::onInit() {
     octomap_timer_ = nh.createTimer(ros::Duration(config_.ros.octomap_period_s),
                                     [this](const ros::TimerEvent&) { exporter_->request(); });
   }
+  // Last: its tasks read the queue and TF buffer made above.
+  if (period > 0.0) {
+    diagnostics_timer_ = nh.createTimer(ros::Duration(period), &SlamNodelet::publishDiagnostics, this);
+  }
+}
+
+void SlamNodelet::addDiagnostics() {
+  using diagnostic_updater::DiagnosticStatusWrapper;
+  updater_->add("configuration", [this](DiagnosticStatusWrapper& s) {
+    configurationDiagnostics(configured_ ? &config_ : nullptr, config_error_, s);
+  });
+  if (!configured_) return;
+  updater_->add("tracking", [this](DiagnosticStatusWrapper& s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    trackingDiagnostics(*mapper_, status_, s);
+  });
+  // The synchronised frames' rate (OK within 50 % of expected_camera_rate_hz,
+  // over the last 5 reports) and their stamps (-1 .. 1 s from now on arrival).
+  camera_rate_hz_ = config_.ros.expected_camera_rate_hz;
+  frames_rate_ = std::make_unique<diagnostic_updater::TopicDiagnostic>(
+      "camera frames", *updater_,
+      diagnostic_updater::FrequencyStatusParam(&camera_rate_hz_, &camera_rate_hz_, 0.5, 5),
+      diagnostic_updater::TimeStampStatusParam(-1.0, 1.0));
+  updater_->add("frames", [this](DiagnosticStatusWrapper& s) {
+    FramesReport r;
+    r.queue_depth = queue_ ? queue_->size() : 0;
+    r.queue_capacity = static_cast<size_t>(config_.mapper.scheduling.max_queued_frames);
+    std::lock_guard<std::mutex> lock(mutex_);
+    r.frames_fused = status_.frames_fused;
+    r.dropped_at_last_report = dropped_at_last_report_;
+    r.rectification = undistorter_.active() ? undistorter_.distortion().toString() : "none";
+    framesDiagnostics(mapper_->stats(), r, s);
+    dropped_at_last_report_ = mapper_->stats().frames_dropped;
+  });
+  updater_->add("odometry", [this](DiagnosticStatusWrapper& s) {
+    const SlamRosConfig& c = config_.ros;
+    OdometryReport r;
+    r.transform = c.odom_frame + " -> " + c.base_frame;
+    r.required = config_.mapper.require_odometry;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      r.used = mapper_->config().system.fusion.mode != gf::FusionMode::kVisual;
+    }
+    try {
+      const ros::Time newest = tf_buffer_->lookupTransform(c.odom_frame, c.base_frame, ros::Time(0)).header.stamp;
+      r.available = true;
+      r.age_s = (ros::Time::now() - newest).toSec();
+    } catch (const tf2::TransformException& e) {
+      r.problem = e.what();
+    }
+    odometryDiagnostics(r, s);
+  });
+  updater_->add("tf", [this](DiagnosticStatusWrapper& s) {
+    const SlamRosConfig& c = config_.ros;
+    TransformReport r;
+    r.transform = c.map_frame + " -> " + c.odom_frame;
+    r.period_s = c.transform_publish_period;
+    r.extrinsic_source = c.extrinsic_source;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      r.extrinsic_known = mapper_->hasExtrinsic();
+    }
+    const ros::Time now = ros::Time::now();
+    std::lock_guard<std::mutex> lock(tf_mutex_);
+    r.published = !last_tf_stamp_.isZero();
+    r.age_s = (now - last_tf_stamp_).toSec();
+    r.since_last_s = (now - last_tf_sent_).toSec();
+    transformDiagnostics(r, s);
+  });
 }
 
 void SlamNodelet::advertise() {
@@ -200,6 +289,7 @@ void SlamNodelet::subscribe() {
 void SlamNodelet::onFrame(const sensor_msgs::ImageConstPtr& rgb, const sensor_msgs::ImageConstPtr& depth,
                           const sensor_msgs::CameraInfoConstPtr& info) {
   watchdog_.seen(InputWatchdog::kSynced);  // here, not after processing: a slow frame is no missing input
+  frames_rate_->tick(depth->header.stamp);
   const size_t dropped = queue_->push(PendingFrame{rgb, depth, info, ros::WallTime::now(), ros::Time::now()});
   if (dropped > 0) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -222,12 +312,18 @@ bool SlamNodelet::prepareFrame(const PendingFrame& f, gf::MapperInput* in, std::
   };
   if (!imageToRgb(*f.rgb, &rgb, &err)) return fail("colour " + f.rgb->header.frame_id + ": " + err);
   if (!imageToDepth(*f.depth, &depth, &err)) return fail("depth: " + err);
-  if (!cameraInfoToPinhole(*f.info, &in->camera, &err)) return fail(err);
+  gf::LensDistortion distortion;
+  if (!cameraInfoToPinhole(*f.info, &in->camera, &distortion, &err)) return fail(err);
   if (rgb.size() != depth.size() || depth.cols != in->camera.width || depth.rows != in->camera.height) {
     return fail("size mismatch: colour " + std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) +
                 ", depth " + std::to_string(depth.cols) + "x" + std::to_string(depth.rows) + ", camera_info " +
                 std::to_string(in->camera.width) + "x" + std::to_string(in->camera.height));
   }
+  // A camera_info with lens distortion: both images rectified onto its K
+  // (the tables built once per calibration; zero distortion touches nothing).
+  undistorter_.setCalibration(in->camera, distortion);  // both checked above: does not throw
+  rgb = undistorter_.rectifyColour(rgb);
+  depth = undistorter_.rectifyDepth(depth);
   in->camera_frame = f.depth->header.frame_id;
   if (in->camera_frame.empty()) return fail("the depth image has an empty header.frame_id");
   in->frame = gf::makeFrame(stamp.toSec(), rgb, depth);
@@ -295,6 +391,7 @@ void SlamNodelet::processFrame(const PendingFrame& f) {
 
 void SlamNodelet::publishResult(const gf::MapperFrameResult& r, const ros::Time& stamp) {
   status_.last = r.slam;
+  if (r.slam.fused) ++status_.frames_fused;
   status_.T_map_C = r.T_map_C;
   geometry_msgs::PoseStamped pose;
   pose.header.stamp = stamp;
@@ -337,6 +434,7 @@ void SlamNodelet::publishMapToOdom(const ros::Time& stamp) {
     if (stamp.isZero()) return;
     if (stamp <= last_tf_stamp_ && stamp + ros::Duration(1.0) > last_tf_stamp_) return;
     last_tf_stamp_ = stamp;
+    last_tf_sent_ = ros::Time::now();
     tf.transform = toTransform(map_to_odom_);
   }
   tf.header.stamp = stamp;
@@ -437,9 +535,7 @@ void SlamNodelet::publishMapCloud(const ros::TimerEvent&) {
 
 void SlamNodelet::publishDiagnostics(const ros::TimerEvent&) {
   refreshHeapStats(30.0);  // outside the map's lock
-  std::lock_guard<std::mutex> lock(mutex_);
-  diagnostics_pub_.publish(
-      diagnostics(getName(), config_, mapper_.get(), status_, config_error_, ros::Time::now()));
+  updater_->force_update();  // each task takes the locks it needs
 }
 
 }  // namespace groundfusion_ros

@@ -2,6 +2,8 @@
 
 #include <malloc.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <vector>
@@ -113,12 +115,10 @@ HeapStats heapStats() {
 
 namespace {
 
-void add(diagnostic_msgs::DiagnosticStatus& s, const std::string& k, const std::string& v) {
-  diagnostic_msgs::KeyValue kv;
-  kv.key = k;
-  kv.value = v;
-  s.values.push_back(kv);
-}
+using diagnostic_updater::DiagnosticStatusWrapper;
+using Level = diagnostic_msgs::DiagnosticStatus;
+
+void add(DiagnosticStatusWrapper& s, const std::string& k, const std::string& v) { s.add(k, v); }
 
 std::string mb(double bytes) {
   char buf[32];
@@ -126,10 +126,16 @@ std::string mb(double bytes) {
   return buf;
 }
 
+std::string seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f", s);
+  return buf;
+}
+
 // What the map holds (its arrays' allocated capacity, the keyframes' images)
 // beside what the process's allocator holds: in use, and freed but kept from
 // the system (glibc's mallinfo2; RSS above in-use + mmapped is fragmentation).
-void addMemory(diagnostic_msgs::DiagnosticStatus& track, const gf::Mapper& mapper) {
+void addMemory(DiagnosticStatusWrapper& track, const gf::Mapper& mapper) {
   if (const gf::SlamSystem* system = mapper.system()) {
     const gf::SurfelMapStats ms = system->map().stats();
     add(track, "surfels_active", std::to_string(ms.active));
@@ -150,85 +156,130 @@ void addMemory(diagnostic_msgs::DiagnosticStatus& track, const gf::Mapper& mappe
   }
 }
 
-diagnostic_msgs::DiagnosticStatus trackingStatus(const std::string& name, const gf::Mapper& mapper,
-                                                 const SlamStatus& s) {
-  diagnostic_msgs::DiagnosticStatus track;
-  track.name = name + ": tracking";
-  track.hardware_id = "groundfusion";
+}  // namespace
+
+void configurationDiagnostics(const SlamNodeConfig* config, const std::string& config_error,
+                              DiagnosticStatusWrapper& s) {
+  if (!config) {
+    s.summary(Level::ERROR, config_error);
+    return;
+  }
+  s.summary(Level::OK, "configured");
+  for (const auto& [key, value] : config->effective) add(s, key, value);
+}
+
+void trackingDiagnostics(const gf::Mapper& mapper, const SlamStatus& st, DiagnosticStatusWrapper& track) {
   const gf::SlamSystem* system = mapper.system();
   if (!system) {
-    track.level = diagnostic_msgs::DiagnosticStatus::WARN;
-    track.message = s.last_problem.empty() ? "waiting for RGB-D input" : s.last_problem;
+    track.summary(Level::WARN, st.last_problem.empty() ? "waiting for RGB-D input" : st.last_problem);
   } else {
     const unsigned faults = system->sources().faults();
     const bool ok = system->state() == gf::TrackingState::kTracking && faults == 0;
-    track.level = ok ? diagnostic_msgs::DiagnosticStatus::OK : diagnostic_msgs::DiagnosticStatus::WARN;
-    track.message = gf::toString(system->state());
-    if (faults) track.message += std::string(", fault ") + gf::faultsToString(faults);
+    std::string message = gf::toString(system->state());
+    if (faults) message += std::string(", fault ") + gf::faultsToString(faults);
+    track.summary(ok ? Level::OK : Level::WARN, message);
     add(track, "faults", faults ? gf::faultsToString(faults) : "none");
     for (unsigned bit = 1; bit <= gf::kFaultVisualLost; bit <<= 1) {
-      if (faults & bit) add(track, std::string("fault_") + gf::faultName(bit) + "_since_s", std::to_string(system->sources().since(bit)));
+      if (faults & bit) {
+        add(track, std::string("fault_") + gf::faultName(bit) + "_since_s", std::to_string(system->sources().since(bit)));
+      }
     }
     add(track, "odometry_distrusted", system->sources().odometryDistrusted() ? "true" : "false");
     add(track, "frames_odometry_distrusted", std::to_string(system->stats().frames_odometry_distrusted));
     add(track, "source_faults", std::to_string(system->stats().source_faults));
-    const gf::TrackingHealth& h = s.last.front_end.tracking.health;
+    const gf::TrackingHealth& h = st.last.front_end.tracking.health;
     add(track, "state", gf::toString(system->state()));
-    add(track, "fusion_weight", std::to_string(s.last.fusion.weight));
-    add(track, "fusion_distance", std::to_string(s.last.fusion.distance));
-    add(track, "fusion_interval_periods", std::to_string(s.last.fusion.interval_periods));
+    add(track, "fusion_weight", std::to_string(st.last.fusion.weight));
+    add(track, "fusion_distance", std::to_string(st.last.fusion.distance));
+    add(track, "fusion_interval_periods", std::to_string(st.last.fusion.interval_periods));
     add(track, "icp_inlier_ratio", std::to_string(h.icp_inlier_ratio));
     add(track, "icp_rmse_m", std::to_string(h.icp_rmse_m));
-    add(track, "odometry_used", s.last.odometry_used ? "true" : "false");
+    add(track, "odometry_used", st.last.odometry_used ? "true" : "false");
     add(track, "frames_fused_at_odometry", std::to_string(system->stats().frames_fused_at_odometry));
-    add(track, "floor_tilt_deg", s.floor.ok ? std::to_string(s.floor.tilt_deg) : "n/a (no floor fit yet)");
+    add(track, "floor_tilt_deg", st.floor.ok ? std::to_string(st.floor.tilt_deg) : "n/a (no floor fit yet)");
     if (system->fusionConfig().planar_weight > 0.0) {
       add(track, "planar_constraint",
-          s.last.fusion.planar ? "on" : (system->floorNormal().ready() ? "ready" : "waiting for floor fits"));
+          st.last.fusion.planar ? "on" : (system->floorNormal().ready() ? "ready" : "waiting for floor fits"));
       add(track, "planar_floor_fits", std::to_string(system->stats().floor_fits));
       add(track, "planar_floor_refused", std::to_string(system->stats().floor_refused));
-      add(track, "planar_correction_m", std::to_string(s.last.fusion.planar_correction_m));
+      add(track, "planar_correction_m", std::to_string(st.last.fusion.planar_correction_m));
     } else {
       add(track, "planar_constraint", "off");
     }
   }
-  const gf::MapperStats& st = mapper.stats();
-  add(track, "failures", std::to_string(st.failures));
-  add(track, "recoveries", std::to_string(st.recoveries));
+  const gf::MapperStats& ms = mapper.stats();
+  add(track, "failures", std::to_string(ms.failures));
+  add(track, "recoveries", std::to_string(ms.recoveries));
   add(track, "keyframes", std::to_string(mapper.keyframes().size()));
   addMemory(track, mapper);
-  add(track, "frames_in", std::to_string(st.frames_in));
-  add(track, "frames_processed", std::to_string(st.frames_processed));
-  add(track, "frames_dropped_busy", std::to_string(st.frames_dropped));
-  add(track, "frames_track_only", std::to_string(st.frames_track_only));
-  add(track, "frames_rejected", std::to_string(st.frames_rejected));
-  add(track, "frames_waiting_for_odometry", std::to_string(st.frames_waiting_for_odometry));
-  if (!s.last_problem.empty()) add(track, "last_problem", s.last_problem);
-  return track;
+  if (!st.last_problem.empty()) add(track, "last_problem", st.last_problem);
 }
 
-}  // namespace
-
-diagnostic_msgs::DiagnosticArray diagnostics(const std::string& name, const SlamNodeConfig& config,
-                                             const gf::Mapper* mapper, const SlamStatus& s,
-                                             const std::string& config_error, const ros::Time& stamp) {
-  diagnostic_msgs::DiagnosticArray array;
-  array.header.stamp = stamp;
-  diagnostic_msgs::DiagnosticStatus status;
-  status.name = name + ": configuration";
-  status.hardware_id = "groundfusion";
-  if (!mapper) {
-    status.level = diagnostic_msgs::DiagnosticStatus::ERROR;
-    status.message = config_error;
-    array.status.push_back(status);
-    return array;
+void framesDiagnostics(const gf::MapperStats& st, const FramesReport& r, DiagnosticStatusWrapper& s) {
+  const unsigned long dropped = st.frames_dropped - std::min(st.frames_dropped, r.dropped_at_last_report);
+  char text[160];
+  std::snprintf(text, sizeof(text), "%lu fused, %lu tracked only, %lu dropped, %lu rejected", r.frames_fused,
+                st.frames_track_only, st.frames_dropped, st.frames_rejected);
+  if (dropped > 0) {
+    s.summaryf(Level::WARN, "%lu frames dropped since the last report (processing behind the camera); %s", dropped,
+               text);
+  } else {
+    s.summary(Level::OK, text);
   }
-  status.level = diagnostic_msgs::DiagnosticStatus::OK;
-  status.message = "configured";
-  for (const auto& [key, value] : config.effective) add(status, key, value);
-  array.status.push_back(status);
-  array.status.push_back(trackingStatus(name, *mapper, s));
-  return array;
+  add(s, "queue_depth", std::to_string(r.queue_depth));
+  add(s, "queue_capacity", std::to_string(r.queue_capacity));
+  add(s, "frames_in", std::to_string(st.frames_in));
+  add(s, "frames_processed", std::to_string(st.frames_processed));
+  add(s, "frames_fused", std::to_string(r.frames_fused));
+  add(s, "frames_track_only", std::to_string(st.frames_track_only));
+  add(s, "frames_dropped_busy", std::to_string(st.frames_dropped));
+  add(s, "frames_rejected", std::to_string(st.frames_rejected));
+  add(s, "frames_waiting_for_odometry", std::to_string(st.frames_waiting_for_odometry));
+  add(s, "rectification", r.rectification);
+}
+
+void odometryDiagnostics(const OdometryReport& r, DiagnosticStatusWrapper& s) {
+  add(s, "transform", r.transform);
+  add(s, "odometry_age_s", r.available ? seconds(r.age_s) : "n/a");
+  add(s, "fused", r.used ? "true" : "false (visual mode)");
+  add(s, "require_odometry", r.required ? "true" : "false");
+  if (!r.available) {
+    add(s, "odometry_problem", r.problem);
+    if (!r.used) {
+      s.summary(Level::OK, "no " + r.transform + " in TF (the visual mode does not need it; map -> odom stays put)");
+    } else {
+      s.summary(r.required ? Level::ERROR : Level::WARN, "no " + r.transform + " in TF: " + r.problem);
+    }
+    return;
+  }
+  if (r.used && r.age_s > OdometryReport::kStaleS) {
+    s.summaryf(Level::WARN, "stale: the newest %s is %.2f s old", r.transform.c_str(), r.age_s);
+  } else {
+    s.summaryf(Level::OK, "%s %.3f s old", r.transform.c_str(), r.age_s);
+  }
+}
+
+void transformDiagnostics(const TransformReport& r, DiagnosticStatusWrapper& s) {
+  add(s, "transform", r.transform);
+  add(s, "transform_publish_period", seconds(r.period_s));
+  add(s, "map_to_odom_age_s", r.published ? seconds(r.age_s) : "n/a");
+  add(s, "map_to_odom_since_last_s", r.published ? seconds(r.since_last_s) : "n/a");
+  add(s, "extrinsic_source", r.extrinsic_source);
+  add(s, "extrinsic", r.extrinsic_known ? "known" : "not yet (looked up in TF at the first frame)");
+  // The timer broadcasts every period; a gap of 5 periods (1 s at least) is a
+  // stalled timer or clock. Per frame (period <= 0) it follows the frames.
+  const double late_s = std::max(1.0, 5.0 * r.period_s);
+  if (r.period_s > 0.0 && (!r.published || r.since_last_s > late_s)) {
+    s.summary(Level::WARN, r.published ? r.transform + " not broadcast for " + seconds(r.since_last_s) + " s"
+                                       : r.transform + " not broadcast yet");
+  } else if (r.period_s <= 0.0 && !r.published) {
+    s.summary(Level::WARN, r.transform + " not broadcast yet (once per processed frame)");
+  } else if (!r.extrinsic_known) {
+    s.summary(Level::WARN, "no camera extrinsic yet (" + r.extrinsic_source + ")");
+  } else {
+    s.summaryf(Level::OK, "%s stamped %.3f s %s now", r.transform.c_str(), std::abs(r.age_s),
+               r.age_s <= 0.0 ? "ahead of" : "behind");
+  }
 }
 
 bool ProblemThrottle::shouldLog(const std::string& why) {

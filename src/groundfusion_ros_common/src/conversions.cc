@@ -1,14 +1,20 @@
 #include "groundfusion_ros_common/conversions.h"
 
+#include <cv_bridge/cv_bridge.h>
+#include <sensor_msgs/image_encodings.h>
+
 #include <cmath>
-#include <cstring>
-#include <opencv2/imgproc.hpp>
+#include <stdexcept>
 
 #include "groundfusion_core/camera/rgbd_frame.h"
 
 namespace groundfusion_ros {
 
+namespace enc = sensor_msgs::image_encodings;
+
 namespace {
+// What cv_bridge would refuse (with less helpful words) or read past the end
+// of: named here, with the numbers.
 bool checkLayout(const sensor_msgs::Image& msg, size_t bytes_per_pixel, std::string* error) {
   if (msg.width == 0 || msg.height == 0) {
     *error = "image has zero size (" + std::to_string(msg.width) + "x" + std::to_string(msg.height) + ")";
@@ -19,61 +25,81 @@ bool checkLayout(const sensor_msgs::Image& msg, size_t bytes_per_pixel, std::str
              std::to_string(bytes_per_pixel) + " bytes";
     return false;
   }
-  if (msg.data.size() < static_cast<size_t>(msg.step) * msg.height) {
+  if (msg.data.size() != static_cast<size_t>(msg.step) * msg.height) {
     *error = "image data has " + std::to_string(msg.data.size()) + " bytes, expected step x height = " +
              std::to_string(static_cast<size_t>(msg.step) * msg.height);
     return false;
   }
-  if (msg.is_bigendian) {
-    *error = "big-endian images are not supported";
+  return true;
+}
+
+// The message's pixels as they are (no copy), through cv_bridge; false with
+// *error on a cv_bridge error.
+bool view(const sensor_msgs::Image& msg, cv::Mat* image, std::string* error) {
+  try {
+    *image = cv_bridge::toCvShare(msg, boost::shared_ptr<void const>())->image;
+    return true;
+  } catch (const cv_bridge::Exception& e) {
+    *error = "'" + msg.encoding + "' image " + std::to_string(msg.width) + "x" + std::to_string(msg.height) +
+             ": " + e.what();
     return false;
   }
-  return true;
 }
 }  // namespace
 
 bool imageToRgb(const sensor_msgs::Image& msg, cv::Mat* rgb, std::string* error) {
   int channels = 0;
-  if (msg.encoding == "rgb8" || msg.encoding == "bgr8") {
+  if (msg.encoding == enc::RGB8 || msg.encoding == enc::BGR8) {
     channels = 3;
-  } else if (msg.encoding == "mono8") {
+  } else if (msg.encoding == enc::MONO8) {
     channels = 1;
   } else {
     *error = "colour encoding '" + msg.encoding + "' is not supported (expected rgb8, bgr8 or mono8)";
     return false;
   }
   if (!checkLayout(msg, channels, error)) return false;
-  const cv::Mat view(msg.height, msg.width, channels == 3 ? CV_8UC3 : CV_8UC1,
-                     const_cast<uint8_t*>(msg.data.data()), msg.step);
-  if (msg.encoding == "rgb8") {
-    *rgb = view.clone();
-  } else if (msg.encoding == "bgr8") {
-    cv::cvtColor(view, *rgb, cv::COLOR_BGR2RGB);
-  } else {
-    cv::cvtColor(view, *rgb, cv::COLOR_GRAY2RGB);
+  try {
+    // A copy converted to rgb8 (bgr8 swapped, mono8 expanded).
+    *rgb = cv_bridge::toCvCopy(msg, enc::RGB8)->image;
+  } catch (const cv_bridge::Exception& e) {
+    *error = "colour '" + msg.encoding + "' image " + std::to_string(msg.width) + "x" + std::to_string(msg.height) +
+             ": " + e.what();
+    return false;
+  } catch (const cv::Exception& e) {
+    *error = "colour '" + msg.encoding + "' image: " + e.what();
+    return false;
   }
   return true;
 }
 
 bool imageToDepth(const sensor_msgs::Image& msg, cv::Mat* depth_m, std::string* error) {
-  if (msg.encoding == "16UC1" || msg.encoding == "mono16") {
-    if (!checkLayout(msg, 2, error)) return false;
-    const cv::Mat view(msg.height, msg.width, CV_16UC1, const_cast<uint8_t*>(msg.data.data()), msg.step);
-    *depth_m = groundfusion::depthToMetres(view, 1000.0);
-    return true;
+  double per_metre = 0.0;
+  size_t bytes = 0;
+  if (msg.encoding == enc::TYPE_16UC1 || msg.encoding == enc::MONO16) {
+    per_metre = 1000.0;  // millimetres
+    bytes = 2;
+  } else if (msg.encoding == enc::TYPE_32FC1) {
+    per_metre = 1.0;
+    bytes = 4;
+  } else {
+    *error = "depth encoding '" + msg.encoding + "' is not supported (expected 16UC1 in mm or 32FC1 in m)";
+    return false;
   }
-  if (msg.encoding == "32FC1") {
-    if (!checkLayout(msg, 4, error)) return false;
-    const cv::Mat view(msg.height, msg.width, CV_32FC1, const_cast<uint8_t*>(msg.data.data()), msg.step);
-    *depth_m = groundfusion::depthToMetres(view, 1.0);
-    return true;
+  if (!checkLayout(msg, bytes, error)) return false;
+  if (msg.is_bigendian) {
+    // cv_bridge 1.16 (Debian 12) swaps the bytes but returns them as a
+    // two-channel 8-bit image.
+    *error = "big-endian images are not supported";
+    return false;
   }
-  *error = "depth encoding '" + msg.encoding + "' is not supported (expected 16UC1 in mm or 32FC1 in m)";
-  return false;
+  cv::Mat raw;
+  if (!view(msg, &raw, error)) return false;
+  *depth_m = groundfusion::depthToMetres(raw, per_metre);  // a new image; NaN, inf, <= 0 become 0
+  return true;
 }
 
 bool cameraInfoToPinhole(const sensor_msgs::CameraInfo& msg, groundfusion::PinholeCamera* camera,
-                         std::string* error) {
+                         groundfusion::LensDistortion* distortion, std::string* error) {
   groundfusion::PinholeCamera c;
   c.width = static_cast<int>(msg.width);
   c.height = static_cast<int>(msg.height);
@@ -81,13 +107,16 @@ bool cameraInfoToPinhole(const sensor_msgs::CameraInfo& msg, groundfusion::Pinho
   c.fy = msg.K[4];
   c.cx = msg.K[2];
   c.cy = msg.K[5];
+  groundfusion::LensDistortion d{msg.distortion_model, msg.D};
   try {
     c.validate();
+    d.validate();
   } catch (const std::invalid_argument& e) {
     *error = std::string("camera_info: ") + e.what();
     return false;
   }
   *camera = c;
+  *distortion = d;
   return true;
 }
 

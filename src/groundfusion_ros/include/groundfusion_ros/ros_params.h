@@ -59,6 +59,8 @@ struct SlamRosConfig {
   double map_publish_period_s = 1.0;
   double map_cloud_voxel_m = 0.02;  // one point per voxel of this size; 0: every stable surfel
   double diagnostics_period_s = 1.0;
+  // The synchronised frames' rate that /diagnostics calls OK: within 50 % of it.
+  double expected_camera_rate_hz = 30.0;
   double octomap_period_s = 5.0;
   // ~path: published at most once per path_publish_period_s (<= 0: every
   // frame), at most max_path_poses poses (beyond, every other pose is dropped).

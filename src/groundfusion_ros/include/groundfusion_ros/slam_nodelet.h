@@ -14,19 +14,24 @@
 //              grid_topic (nav_msgs/OccupancyGrid, latched, default /map),
 //              TF map_frame -> odom_frame (REP-105; on a timer, every
 //              transform_publish_period, from the latest estimate), /diagnostics
+//              (diagnostic_updater: configuration, tracking, camera frame rate,
+//              frames and queue, odometry age, TF)
 //  services    ~save_map (groundfusion_msgs/SaveMap), ~reset (std_srvs/Trigger),
 //              ~set_fusion_mode (groundfusion_msgs/SetFusionMode);
 //              dynamic_reconfigure (cfg/SlamFusion.cfg) for the fusion parameters
 //
 // Threading: the sync callback (a manager thread) converts nothing; it puts
-// the messages into a FrameQueue (the oldest dropped when full). One
-// processing thread converts and hands each frame to the Mapper, which says
-// whether a frame that waited is tracked only. `mutex_` guards the Mapper
+// the messages into a FrameQueue (the oldest dropped when full) and ticks the
+// frame-rate diagnostic. One processing thread converts (and rectifies, with
+// a camera_info's lens distortion) and hands each frame to the Mapper, which
+// says whether a frame that waited is tracked only. `mutex_` guards the Mapper
 // and the path; the timers and services take it only to copy a snapshot. The
 // OctoMap markers and the grid are built by a BackgroundExporter off the
 // tracking thread.
 #pragma once
 
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <diagnostic_updater/publisher.h>
 #include <dynamic_reconfigure/server.h>
 #include <image_transport/image_transport.h>
 #include <image_transport/subscriber_filter.h>
@@ -53,6 +58,7 @@
 #include <string>
 #include <thread>
 
+#include "groundfusion_core/camera/undistorter.h"
 #include "groundfusion_core/mapper/background_export.h"
 #include "groundfusion_core/mapper/frame_queue.h"
 #include "groundfusion_core/mapper/mapper.h"
@@ -98,6 +104,8 @@ class SlamNodelet : public nodelet::Nodelet {
                        groundfusion_msgs::SetFusionMode::Response& res);
   void onReconfigure(SlamFusionConfig& config, uint32_t level);
   void publishMapCloud(const ros::TimerEvent&);
+  /// The diagnostic_updater's tasks (configuration only when not configured).
+  void addDiagnostics();
   void publishDiagnostics(const ros::TimerEvent&);
   /// map -> odom from the latest estimate (the timer), or at `stamp`.
   void publishMapToOdom(const ros::Time& stamp);
@@ -111,6 +119,7 @@ class SlamNodelet : public nodelet::Nodelet {
   std::mutex mutex_;  // the Mapper, the path, the last result
   std::unique_ptr<groundfusion::Mapper> mapper_;
   SlamStatus status_;  // what ~health and /diagnostics report
+  groundfusion::Undistorter undistorter_;  // the processing thread's (mutex_ held)
   nav_msgs::Path path_;
   ProblemThrottle problems_;
 
@@ -124,6 +133,7 @@ class SlamNodelet : public nodelet::Nodelet {
   std::mutex tf_mutex_;
   groundfusion::SE3 map_to_odom_;
   ros::Time last_tf_stamp_;
+  ros::Time last_tf_sent_;  // when last_tf_stamp_ was broadcast
   ros::CallbackQueue tf_queue_;
   std::unique_ptr<ros::AsyncSpinner> tf_spinner_;
   ros::Timer tf_timer_;
@@ -135,10 +145,15 @@ class SlamNodelet : public nodelet::Nodelet {
   message_filters::Subscriber<sensor_msgs::CameraInfo> info_sub_;
   std::unique_ptr<message_filters::Synchronizer<ApproxPolicy>> approx_sync_;
   std::unique_ptr<message_filters::Synchronizer<ExactPolicy>> exact_sync_;
-  ros::Publisher pose_pub_, path_pub_, diagnostics_pub_, health_pub_, health_text_pub_, cloud_pub_, markers_pub_,
+  ros::Publisher pose_pub_, path_pub_, health_pub_, health_text_pub_, cloud_pub_, markers_pub_,
       octomap_pub_, grid_pub_;
   ros::ServiceServer save_srv_, reset_srv_, mode_srv_;
   ros::Timer diagnostics_timer_, cloud_timer_, octomap_timer_;
+  // /diagnostics: published by the timer every diagnostics_period_s.
+  std::unique_ptr<diagnostic_updater::Updater> updater_;
+  double camera_rate_hz_ = 30.0;  // the frame-rate check's target (min = max)
+  std::unique_ptr<diagnostic_updater::TopicDiagnostic> frames_rate_;  // ticked per synchronised frame
+  unsigned long dropped_at_last_report_ = 0;
   ros::WallTimer watchdog_timer_;
   boost::recursive_mutex reconfigure_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<SlamFusionConfig>> reconfigure_server_;

@@ -1,10 +1,11 @@
 // What the SLAM nodelet reports about itself, as messages: the per-frame
 // ~health (groundfusion_msgs/TrackingHealth) and its text marker for rviz,
-// /diagnostics, and the input watchdog that names a silent input topic.
+// the statuses its diagnostic_updater publishes on /diagnostics, and the
+// input watchdog that names a silent input topic.
 // Pure functions of the Mapper's state, except InputWatchdog (thread-safe).
 #pragma once
 
-#include <diagnostic_msgs/DiagnosticArray.h>
+#include <diagnostic_updater/DiagnosticStatusWrapper.h>
 #include <groundfusion_msgs/TrackingHealth.h>
 #include <ros/time.h>
 #include <visualization_msgs/Marker.h>
@@ -27,6 +28,7 @@ struct SlamStatus {
   double queue_wait_s = 0.0;             // synchronised -> processing started (wall time)
   std::string last_problem;              // of the last skipped frame or a silent input
   groundfusion::MapFloorFit floor;       // of the last background export
+  unsigned long frames_fused = 0;        // processed frames fused into the map
 };
 
 /// The process's allocator (glibc mallinfo2): bytes in use (including
@@ -50,10 +52,53 @@ groundfusion_msgs::TrackingHealth healthMessage(const groundfusion::Mapper& mapp
 /// The health as text above the camera, green while tracking, red otherwise.
 visualization_msgs::Marker healthText(const groundfusion_msgs::TrackingHealth& health,
                                       const groundfusion::SE3& T_map_C);
-/// The configuration and tracking statuses; mapper may be null (not configured).
-diagnostic_msgs::DiagnosticArray diagnostics(const std::string& name, const SlamNodeConfig& config,
-                                             const groundfusion::Mapper* mapper, const SlamStatus& status,
-                                             const std::string& config_error, const ros::Time& stamp);
+// The statuses of /diagnostics (diagnostic_updater tasks; the nodelet names
+// them "<nodelet>: configuration", ": tracking", ...). Levels and keys:
+// docs/nodes/slam_nodelet.md.
+
+/// OK with every parameter in effect; ERROR with why the nodelet did not
+/// start (config null).
+void configurationDiagnostics(const SlamNodeConfig* config, const std::string& config_error,
+                              diagnostic_updater::DiagnosticStatusWrapper& s);
+/// The tracking state (WARN while not tracking or a fault is active), the
+/// fusion's last figures, failures, keyframes and memory.
+void trackingDiagnostics(const groundfusion::Mapper& mapper, const SlamStatus& status,
+                         diagnostic_updater::DiagnosticStatusWrapper& s);
+
+/// The frame queue and what became of the frames.
+struct FramesReport {
+  size_t queue_depth = 0, queue_capacity = 0;
+  unsigned long frames_fused = 0;
+  unsigned long dropped_at_last_report = 0;  // WARN when frames_dropped grew since
+  std::string rectification = "none";        // the last frame's lens distortion
+};
+void framesDiagnostics(const groundfusion::MapperStats& stats, const FramesReport& report,
+                       diagnostic_updater::DiagnosticStatusWrapper& s);
+
+/// The base odometry in TF (odom_frame -> base_frame), its newest sample.
+struct OdometryReport {
+  std::string transform;       // "odom -> base_footprint"
+  bool available = false;      // in TF now
+  double age_s = 0.0;          // now - its newest stamp
+  std::string problem;         // TF's words when not available
+  bool used = true;            // the fusion mode fuses it (all but visual)
+  bool required = true;        // require_odometry: frames without it are skipped
+  static constexpr double kStaleS = 0.5;  // older: WARN (a base publishes at 20-100 Hz)
+};
+void odometryDiagnostics(const OdometryReport& report, diagnostic_updater::DiagnosticStatusWrapper& s);
+
+/// What the nodelet puts into and takes from TF: map -> odom as broadcast,
+/// and the camera extrinsic.
+struct TransformReport {
+  std::string transform;            // "map -> odom"
+  double period_s = 0.05;           // transform_publish_period (<= 0: once per processed frame)
+  bool published = false;
+  double age_s = 0.0;               // now - the last broadcast's stamp (< 0: stamped ahead)
+  double since_last_s = 0.0;        // now - when it was broadcast
+  std::string extrinsic_source;     // "tf" or a calibration YAML
+  bool extrinsic_known = false;     // the Mapper has it (tf: looked up at the first frame)
+};
+void transformDiagnostics(const TransformReport& report, diagnostic_updater::DiagnosticStatusWrapper& s);
 
 /// Says whether to log a problem now: at most once per kThrottleS for each
 /// kind of problem (the text up to its first ':' or digit), so that different

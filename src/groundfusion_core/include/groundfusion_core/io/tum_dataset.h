@@ -38,7 +38,8 @@ struct CameraIntrinsics {
   /// Raw depth units per metre (5000 for TUM and ICL 16-bit PNGs).
   double depth_scale = 5000.0;
   /// Optional distortion coefficients of the colour camera, as listed (plumb bob
-  /// k1 k2 p1 p2 k3 for TUM). Not applied by the loader.
+  /// k1 k2 p1 p2 k3 for TUM). Not applied by the loader; run_dataset
+  /// --undistort rectifies the images with them (camera/undistorter.h).
   std::vector<double> distortion;
 };
 
