@@ -19,6 +19,21 @@
   <arg name="fusion_mode" default="adaptive"/>
   <arg name="rviz" default="false"/>
   <arg name="shutdown_octomap_path" default=""/>
+  <!-- The SLAM's other arguments, as launch/slam.launch's (launch/replay.launch takes the
+       same, so that a bag recorded on the robot maps as the robot would). -->
+  <arg name="config" default="$(dirname)/../config/slam.yaml"/>
+  <arg name="tracking_config" default="$(dirname)/../config/tracking.yaml"/>
+  <arg name="fusion_config" default="$(dirname)/../config/fusion.yaml"/>
+  <arg name="map_dir" default=""/>
+  <arg name="map_publish_period_s" default="1.0"/>
+  <arg name="rgb_topic" default="camera/rgb/image_raw"/>
+  <arg name="depth_topic" default="camera/depth_registered/image_raw"/>
+  <arg name="camera_info_topic" default="camera/rgb/camera_info"/>
+  <arg name="image_transport" default="raw"/>
+  <arg name="map_frame" default="map"/>
+  <arg name="odom_frame" default="odom"/>
+  <arg name="base_frame" default="base_footprint"/>
+  <arg name="grid_topic" default="map"/>
 
   <param name="/use_sim_time" value="false"/>
   <include if="$(eval base_launch != '')" file="$(arg base_launch)"/>
@@ -33,6 +48,19 @@
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>
     <arg name="extrinsic_source" value="$(arg extrinsic)"/>
     <arg name="shutdown_octomap_path" value="$(arg shutdown_octomap_path)"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="tracking_config" value="$(arg tracking_config)"/>
+    <arg name="fusion_config" value="$(arg fusion_config)"/>
+    <arg name="map_dir" value="$(arg map_dir)"/>
+    <arg name="map_publish_period_s" value="$(arg map_publish_period_s)"/>
+    <arg name="rgb_topic" value="$(arg rgb_topic)"/>
+    <arg name="depth_topic" value="$(arg depth_topic)"/>
+    <arg name="camera_info_topic" value="$(arg camera_info_topic)"/>
+    <arg name="image_transport" value="$(arg image_transport)"/>
+    <arg name="map_frame" value="$(arg map_frame)"/>
+    <arg name="odom_frame" value="$(arg odom_frame)"/>
+    <arg name="base_frame" value="$(arg base_frame)"/>
+    <arg name="grid_topic" value="$(arg grid_topic)"/>
   </include>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(dirname)/../rviz/slam.rviz"/>
 </launch>

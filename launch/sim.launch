@@ -1,7 +1,9 @@
 <launch>
   <!-- The simulated TurtleBot2 + Kinect in a world, speaking the robot's topics.
        roslaunch launch/sim.launch scenario:=office_loop [world:=long_office]
-         [drive_script:=true] [rviz:=true] [use_sim_time:=true] [realtime_factor:=1.0] -->
+         [drive_script:=true] [rviz:=true] [use_sim_time:=true] [realtime_factor:=1.0]
+         [record_bag:=/tmp/office.bag  (the camera topics, /tf, /tf_static, /odom into a
+          rosbag with launch/record.launch, for launch/replay.launch bag:=...)] -->
   <arg name="scenario" default="office_loop"/>
   <arg name="world" default=""/>
   <arg name="use_sim_time" default="true"/>
@@ -20,6 +22,9 @@
   <!-- A launch-prefix for sim_node, e.g. "$(dirname)/../scripts/run_pinned.sh" (the demo's). -->
   <arg name="launch_prefix" default=""/>
   <arg name="rviz_config" default="$(dirname)/../rviz/sim.rviz"/>
+  <!-- A rosbag of the robot's topics, as launch/record.launch writes on the robot ("" = none). -->
+  <arg name="record_bag" default=""/>
+  <arg name="record_compression" default="none"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
   <node pkg="groundfusion_sim" type="sim_node" name="groundfusion_sim" output="screen" launch-prefix="$(arg launch_prefix)"
@@ -36,6 +41,11 @@
     <env name="OMP_WAIT_POLICY" value="passive"/>
     <env name="OMP_NUM_THREADS" value="$(arg render_threads)"/>
   </node>
+
+  <include if="$(eval record_bag != '')" file="$(dirname)/record.launch">
+    <arg name="bag" value="$(arg record_bag)"/>
+    <arg name="compression" value="$(arg record_compression)"/>
+  </include>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>
 </launch>

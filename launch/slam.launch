@@ -1,13 +1,17 @@
 <launch>
   <!-- The groundfusion SLAM nodelet in a nodelet manager, all parameters from
        config/ (slam.yaml for the node, tracking.yaml and fusion.yaml for the core).
+       A thin entry point over the package's includable launch file,
+       $(find groundfusion_ros)/launch/slam.launch (every argument is passed on).
          roslaunch launch/slam.launch [fusion_mode:=adaptive] [manager:=slam_manager]
            [start_manager:=false  (load into an existing manager, e.g. the camera's)]
            [extrinsic_source:=tf | calibration/camera_to_base.yaml]
            [shutdown_octomap_path:=/tmp/map.bt] [map_dir:=/path/to/maps]
+           [rgb_topic:=... depth_topic:=... camera_info_topic:=... map_frame:=... ...]
        Topics, services and parameters: docs/nodes/slam_nodelet.md. -->
   <arg name="manager" default="slam_manager"/>
   <arg name="start_manager" default="true"/>
+  <arg name="node_name" default="slam"/>
   <arg name="config" default="$(dirname)/../config/slam.yaml"/>
   <arg name="tracking_config" default="$(dirname)/../config/tracking.yaml"/>
   <arg name="fusion_config" default="$(dirname)/../config/fusion.yaml"/>
@@ -20,27 +24,15 @@
   <!-- A launch-prefix for the manager, e.g. "$(dirname)/../scripts/run_idle.sh" (the
        demo's: the SLAM then takes only the CPU the simulator leaves). -->
   <arg name="manager_prefix" default=""/>
+  <!-- Inputs, frames and the grid's topic (relative names: /camera/... at the top level). -->
+  <arg name="rgb_topic" default="camera/rgb/image_raw"/>
+  <arg name="depth_topic" default="camera/depth_registered/image_raw"/>
+  <arg name="camera_info_topic" default="camera/rgb/camera_info"/>
+  <arg name="image_transport" default="raw"/>
+  <arg name="map_frame" default="map"/>
+  <arg name="odom_frame" default="odom"/>
+  <arg name="base_frame" default="base_footprint"/>
+  <arg name="grid_topic" default="map"/>
 
-  <!-- OpenMP threads sleep between parallel regions instead of spinning: the
-       camera driver (or the simulator) needs the same two cores. glibc serves
-       every allocation of 1 MB or more (the map's arrays, the export's copies)
-       from memory of its own, returned to the system when freed; by default it
-       raises that threshold up to 32 MB as large blocks are freed, and the
-       resident memory of a long run then grows with the holes they leave. -->
-  <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
-        output="screen" launch-prefix="$(arg manager_prefix)">
-    <env name="OMP_WAIT_POLICY" value="passive"/>
-    <env name="MALLOC_MMAP_THRESHOLD_" value="1048576"/>
-  </node>
-  <node pkg="nodelet" type="nodelet" name="slam" args="load groundfusion_ros/SlamNodelet $(arg manager)"
-        output="screen">
-    <rosparam command="load" file="$(arg config)"/>
-    <param name="tracking_config" value="$(arg tracking_config)"/>
-    <param name="fusion_config" value="$(arg fusion_config)"/>
-    <param name="fusion_mode" value="$(arg fusion_mode)"/>
-    <param name="extrinsic_source" value="$(arg extrinsic_source)"/>
-    <param name="shutdown_octomap_path" value="$(arg shutdown_octomap_path)"/>
-    <param name="map_dir" value="$(arg map_dir)"/>
-    <param name="map_publish_period_s" value="$(arg map_publish_period_s)"/>
-  </node>
+  <include file="$(find groundfusion_ros)/launch/slam.launch" pass_all_args="true"/>
 </launch>

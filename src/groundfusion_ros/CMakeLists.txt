@@ -9,8 +9,9 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
-  groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs std_msgs std_srvs
-  sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters image_transport tf2_ros dynamic_reconfigure)
+  groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs diagnostic_updater
+  std_msgs std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters image_transport tf2_ros
+  dynamic_reconfigure)
 find_package(octomap REQUIRED)
 
 # The fusion parameters on dynamic_reconfigure (Python generator, Debian's
@@ -23,7 +24,8 @@ add_custom_command(OUTPUT ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_INCLUDE_DESTIN
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES groundfusion_ros_params groundfusion_map_outputs groundfusion_slam_nodelet
-  CATKIN_DEPENDS groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs std_msgs
+  CATKIN_DEPENDS groundfusion_core groundfusion_msgs groundfusion_ros_common roscpp nodelet pluginlib diagnostic_msgs
+    diagnostic_updater std_msgs
     std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs message_filters image_transport tf2_ros
     dynamic_reconfigure
 )
@@ -56,7 +58,7 @@ add_executable(evaluate_octomap tools/evaluate_octomap.cc)
 target_link_libraries(evaluate_octomap ${catkin_LIBRARIES} ${OCTOMAP_LIBRARIES})
 add_dependencies(evaluate_octomap ${catkin_EXPORTED_TARGETS})
 
-catkin_install_python(PROGRAMS scripts/tum_player.py scripts/demo_recorder.py
+catkin_install_python(PROGRAMS scripts/tum_player.py scripts/demo_recorder.py scripts/grid_server.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(TARGETS groundfusion_ros_params groundfusion_map_outputs groundfusion_slam_nodelet
@@ -65,6 +67,8 @@ install(TARGETS groundfusion_ros_params groundfusion_map_outputs groundfusion_sl
 install(TARGETS slam_node evaluate_octomap RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# The includable launch file: $(find groundfusion_ros)/launch/slam.launch.
+install(DIRECTORY launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
@@ -93,6 +97,14 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/replay_bag.test DEPENDENCIES groundfusion_slam_nodelet)
   # launch/robot.launch with the simulator standing in for the robot's drivers.
   add_rostest(test/robot_launch.test DEPENDENCIES groundfusion_slam_nodelet)
+  # launch/slam.launch of the package, included from another launch file: in a
+  # namespace, another manager name, the camera topics remapped.
+  add_rostest(test/include_launch.test DEPENDENCIES groundfusion_slam_nodelet)
+  # A simulator run recorded by launch/record.launch with the SLAM live, the bag
+  # replayed by launch/replay.launch into a fresh SLAM: trajectories and maps compared.
+  add_rostest(test/record_replay.test DEPENDENCIES groundfusion_slam_nodelet)
+  # grid_server.py: a saved grid on /map and static_map; bad files named.
+  add_rostest(test/grid_server.test)
   # The fusion study's report and claim checks (bench/study/run_study.py).
   add_rostest(test/bench_study.test)
   # The disagreement analysis (bench/study/disagreement.py) on known errors.
