@@ -10,7 +10,8 @@ sweeps side by side; the rule of issue 30 (claims 4-6: adaptive no worse than
 the better of fixed and visual, wheel_slip within 1.5x of visual, the map after a
 lift) and the fault windows (bench/study/fault_windows.py); the yaw-error analysis (bench/study/yaw_error.py) on a
 turn it over-estimates by a known fraction; the live-simulator latency
-report (bench/slam/latency_report.py, run by run_latency.sh). No simulator or SLAM run: the
+report (bench/slam/latency_report.py, run by run_latency.sh); the patterns study's
+verdicts and map metrics (bench/study/run_patterns.py) on a synthetic map. No simulator or SLAM run: the
 functions that turn results into the report are tested, not the runs."""
 import argparse
 import json
@@ -28,6 +29,7 @@ sys.path.insert(0, os.path.join(REPO, 'bench', 'study'))
 sys.path.insert(0, os.path.join(REPO, 'bench', 'slam'))
 import fault_windows  # noqa: E402
 import latency_report  # noqa: E402
+import run_patterns  # noqa: E402
 import run_study  # noqa: E402  (bench/study is not a Python package)
 import sweep  # noqa: E402
 import yaw_error  # noqa: E402
@@ -460,6 +462,73 @@ class StudyReportTest(unittest.TestCase):
         with self.assertRaises(SystemExit) as cm:
             yaw_error.main([ds, other])
         self.assertIn(os.path.join(other, 'trajectory.txt') + ':1: expected 8 columns', str(cm.exception))
+
+    def test_patterns_verdicts_follow_the_noise_rule(self):
+        # P2 - P1 per seed; lower is better.
+        self.assertEqual(run_patterns.verdict([-1.0, -1.1, -0.9], True)[0], '**holds**')
+        self.assertEqual(run_patterns.verdict([1.0, 1.1, 0.9], True)[0], '**contradicted**')
+        self.assertEqual(run_patterns.verdict([-1.0, 1.2, -0.1], True)[0], 'tie')
+        self.assertEqual(run_patterns.verdict([1.0, 1.1, 0.9], False)[0], '**holds**')  # higher is better
+        self.assertTrue(run_patterns.verdict([-1.0], True)[0].startswith('not measured'))
+        self.assertTrue(run_patterns.verdict([float('nan'), -1.0], True)[0].startswith('not measured'))
+
+    def test_patterns_map_metrics_on_a_synthetic_map(self):
+        """A 2 x 1 m floor mapped at t = 0 s over its western half and at t = 100 s over
+        all of it 3 mm higher where it overlaps: coverage of the free cells, the
+        self-misalignment 3 mm; frames adding little are counted."""
+        import numpy as np
+        d = os.path.join(self.tmp, 'data')
+        out = os.path.join(self.tmp, 'run')
+        os.makedirs(d)
+        os.makedirs(out)
+        # The planning grid: 2 x 1 m at 5 cm from (10, 20), its eastern 0.5 m occupied.
+        w, h = 40, 20
+        img = np.full((h, w), 254, np.uint8)
+        img[:, 30:] = 0
+        with open(os.path.join(self.tmp, 'grid.pgm'), 'wb') as f:
+            f.write(b'P5\n%d %d\n255\n' % (w, h) + img[::-1].tobytes())
+        plan = {'grid_resolution_m': 0.05, 'grid_width': w, 'grid_height': h, 'grid_origin_m': [10.0, 20.0],
+                'grid_pgm': os.path.join(self.tmp, 'grid.pgm')}
+        self.assertEqual(len(run_patterns.free_floor_cells(plan)), 15 * 10)
+        # The map (in the world frame: identity trajectories), 1 cm spacing.
+        xs, ys = np.meshgrid(np.arange(10.005, 12.0, 0.01), np.arange(20.005, 21.0, 0.01))
+        first = np.stack([xs.ravel(), ys.ravel()], 1)
+        first = first[first[:, 0] < 10.8]                  # 0.8 m seen at t = 0
+        later = np.stack([xs.ravel(), ys.ravel()], 1)
+        later = later[later[:, 0] >= 10.5]                 # 10.5-12 m at t = 100, 3 mm up
+        pts = np.concatenate([np.c_[first, np.zeros(len(first))], np.c_[later, np.full(len(later), 0.003)]])
+        ts = np.concatenate([np.zeros(len(first)), np.full(len(later), 100.0)])
+        dt = np.dtype([('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('nx', '<f4'), ('ny', '<f4'), ('nz', '<f4'),
+                       ('first_seen_s', '<f4')])
+        a = np.zeros(len(pts), dt)
+        a['x'], a['y'], a['z'], a['nz'], a['first_seen_s'] = pts[:, 0], pts[:, 1], pts[:, 2], 1.0, ts
+        with open(os.path.join(out, 'map.ply'), 'wb') as f:
+            f.write(('ply\nformat binary_little_endian 1.0\nelement vertex %d\n' % len(a)).encode())
+            for n in dt.names:
+                f.write(('property float %s\n' % n).encode())
+            f.write(b'end_header\n' + a.tobytes())
+        for name in ('groundtruth.txt',):
+            with open(os.path.join(d, name), 'w') as f:
+                for k, (x, y) in enumerate([(10, 20), (11, 20), (11, 21), (10, 21.5)]):
+                    f.write('%d %f %f 1.0 0 0 0 1\n' % (k, x, y))
+        shutil.copy(os.path.join(d, 'groundtruth.txt'), os.path.join(out, 'trajectory.txt'))
+        m = run_patterns.map_metrics(d, out, plan)
+        self.assertAlmostEqual(m['coverage_pct'], 100.0, delta=0.1)   # every free cell has floor
+        self.assertAlmostEqual(m['covered_m2'], 1.5, delta=0.01)
+        self.assertAlmostEqual(m['self_mm'], 3.0, delta=0.05)
+        self.assertGreater(m['self_pairs'], 1000)
+        # Only x < 10.5 mapped: a third of the free cells.
+        keep = a['x'] < 10.5
+        with open(os.path.join(out, 'map.ply'), 'wb') as f:
+            f.write(('ply\nformat binary_little_endian 1.0\nelement vertex %d\n' % keep.sum()).encode())
+            for n in dt.names:
+                f.write(('property float %s\n' % n).encode())
+            f.write(b'end_header\n' + a[keep].tobytes())
+        self.assertAlmostEqual(run_patterns.map_metrics(d, out, plan)['coverage_pct'], 100.0 / 3, delta=0.1)
+        with open(os.path.join(out, 'frames.csv'), 'w') as f:
+            f.write('frame,status,fused,created\n0,ok,0,1000\n1,ok,990,10\n2,ok,900,100\n3,rejected,0,0\n')
+        self.assertAlmostEqual(run_patterns.frame_metrics(out)['low_novelty_pct'], 100.0 / 3, places=6)
+
 
 if __name__ == '__main__':
     rostest.rosrun(PKG, 'bench_study', StudyReportTest)
