@@ -285,13 +285,15 @@ class RecordReplayTest(unittest.TestCase):
         """What the chain guarantees, whatever the machine's speed."""
         summary = {k: v for k, v in r.items() if not k.startswith('_')}
         stamps, complete = r['_stamps'], r['_complete']
-        # The recording: the simulator's frames up to its last one, with no gap;
-        # only the first few can be missing (sim_node publishes from its first
-        # frame on, before the subscribers' connections are up: a race at start).
+        # The recording: the simulator's frames with no gap; only the first few
+        # can be missing (sim_node publishes from its first frame on, before the
+        # subscribers' connections are up: a race at start), and its very last
+        # one (it exits right after publishing it: a race at the end).
         self.assertGreater(r['sim_frames_published'], 0.9 * 30 * r['duration_s'], summary)
         for topic in CAMERA:
             self.assertEqual(r['bag_gaps'][topic], 0, summary)
-            self.assertAlmostEqual(max(stamps[topic]) - 100.0, r['duration_s'], 3, summary)
+            self.assertLessEqual(max(stamps[topic]) - 100.0, r['duration_s'] + 1e-3, summary)
+            self.assertGreaterEqual(max(stamps[topic]) - 100.0, r['duration_s'] - 1.5 / 30.0, summary)
         self.assertGreaterEqual(len(complete), 0.8 * r['sim_frames_published'], summary)
         self.assertGreaterEqual(len(complete), r['sim_frames_published'] - 30, summary)
         for topic in ('/tf', '/tf_static', '/odom'):
