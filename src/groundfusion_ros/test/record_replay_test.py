@@ -344,9 +344,10 @@ class RecordReplayTest(unittest.TestCase):
         and the mapper_equivalence rostest do) and a queue that holds the whole
         backlog: both runs fuse the same frames in the same order, so the replay
         gives the live trajectory within position_tolerance_m (1 mm) and the same
-        OctoMap (mapper_equivalence's criteria). The live run may have one or more
-        frames at the start that the recorder missed (see check_recording_and_replay);
-        they are in the live map only."""
+        OctoMap (mapper_equivalence's criteria) when both took the same frames. The
+        start race (see check_recording_and_replay) can cost the live SLAM or the
+        recorder a few first frames the other has; the poses are then still held to
+        1 mm, the maps to the shipped case's bound."""
         r = self.round_trip('every_frame_fused', float(rospy.get_param('~fused_realtime_factor', 0.15)),
                             float(rospy.get_param('~fused_replay_rate', 0.15)),
                             {'track_only_backlog_s': 0.0, 'max_queued_frames': 30})
@@ -356,10 +357,21 @@ class RecordReplayTest(unittest.TestCase):
         self.assertEqual((r['live']['frames_track_only'], r['replay']['frames_track_only']), (0, 0), summary)
         self.assertLess(max(r['_dpos']), float(rospy.get_param('~position_tolerance_m', 0.001)), summary)
         n = r['octomap']
+        live_surfels, replay_surfels = r['surfels_ply']
+        if r['live']['frames_in'] != r['replay']['frames_in']:
+            # The start race cost one side frames the other has (the live SLAM and
+            # the recorder each miss their own number of the simulator's first
+            # frames): those are in one map only, so the maps are held to the
+            # shipped case's bound, the poses still to 1 mm.
+            print('record_replay: the live SLAM took %d frames, the replay %d: the maps differ at the start'
+                  % (r['live']['frames_in'], r['replay']['frames_in']))
+            self.assertLessEqual(n['occupied_a_far_from_b'] + n['occupied_b_far_from_a'], 0.01 * n['occupied_a'],
+                                 summary)
+            self.assertLessEqual(abs(live_surfels - replay_surfels), 0.05 * live_surfels, summary)
+            return
         self.assertEqual((n['occupied_a_far_from_b'], n['occupied_b_far_from_a']), (0, 0), summary)
         differ = n['occupied_a_free_b'] + n['free_a_occupied_b'] + n['known_a_unknown_b'] + n['unknown_a_known_b']
         self.assertLessEqual(differ, 0.005 * n['known_a'], summary)
-        live_surfels, replay_surfels = r['surfels_ply']
         self.assertLessEqual(abs(live_surfels - replay_surfels), 0.005 * live_surfels, summary)
 
 
