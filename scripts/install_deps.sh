@@ -21,7 +21,7 @@ PACKAGES=(
   topic-tools python3-topic-tools ros-topic-tools-srvs
   rviz librviz-dev liboctomap-dev octomap-tools libopenni2-dev libfreenect-dev libpcl-dev libpcl-conversions-dev
   libopencv-dev libopencv-contrib-dev libeigen3-dev libceres-dev libyaml-cpp-dev
-  python3-numpy python3-yaml python3-matplotlib python3-pil python3-venv
+  python3-numpy python3-scipy python3-yaml python3-matplotlib python3-pil python3-venv
   xvfb x11-apps imagemagick
 )
 
