@@ -4,7 +4,7 @@
        map and the ground truth into out_dir when the drive is over, then ends the
        launch. `make demo` runs it headless and evaluates the result.
          roslaunch launch/demo.launch [scenario:=office_loop] [realtime_factor:=1.0]
-           [rviz:=true] [out_dir:=/tmp/groundfusion_demo] [record:=true]
+           [rviz:=true] [out_dir:=/tmp/groundfusion_demo] [record:=true] [loop_closure:=true]
        realtime_factor < 1 slows the simulator down so that the SLAM (sharing the
        two cores with it) fuses more of the 30 Hz frames. -->
   <arg name="scenario" default="office_loop"/>
@@ -13,6 +13,9 @@
   <arg name="record" default="true"/>
   <arg name="out_dir" default="/tmp/groundfusion_demo"/>
   <arg name="fusion_mode" default="adaptive"/>
+  <!-- Loop closure and relocalisation in the SLAM: true | false, or "" for
+       the config file's (config/slam.yaml: false). -->
+  <arg name="loop_closure" default=""/>
   <arg name="max_duration_s" default="300.0"/>
   <!-- The SLAM at idle CPU priority (scripts/run_idle.sh): the simulated Kinect is
        hardware on the robot and must not be slowed down by the SLAM it feeds. -->
@@ -31,6 +34,7 @@
   </include>
   <include file="$(dirname)/slam.launch">
     <arg name="fusion_mode" value="$(arg fusion_mode)"/>
+    <arg name="loop_closure" value="$(arg loop_closure)"/>
     <arg name="map_dir" value="$(arg out_dir)"/>
     <arg if="$(arg slam_idle)" name="manager_prefix" value="$(dirname)/../scripts/run_idle.sh"/>
   </include>

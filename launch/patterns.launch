@@ -1,7 +1,7 @@
 <launch>
   <!-- The movement-pattern executor (groundfusion_patterns), optionally with the SLAM.
        On the robot (the base and camera drivers running, as for robot.launch):
-         roslaunch launch/patterns.launch pattern:=2 slam:=true
+         roslaunch launch/patterns.launch pattern:=2 slam:=true [loop_closure:=true]
        In simulation (the office_loop scenario's robot, driven only by the executor):
          roslaunch launch/patterns.launch sim:=true pattern:=1 [slam:=true] [rviz:=true]
        Pattern 1: a full circle at each of `spots` spots `spacing_m` apart; Pattern 2:
@@ -22,6 +22,9 @@
   <arg name="sim" default="false"/>
   <arg name="scenario" default="office_loop"/>
   <arg name="slam" default="false"/>
+  <!-- With slam: loop closure true | false (Pattern 2's loops are made for it), or
+       "" for the config file's (config/slam.yaml: false). -->
+  <arg name="loop_closure" default=""/>
   <arg name="rviz" default="false"/>
   <arg name="pattern" default="1"/>
   <arg name="spots" default="3"/>
@@ -46,6 +49,7 @@
   </include>
   <include if="$(arg slam)" file="$(dirname)/slam.launch">
     <arg name="extrinsic_source" value="$(arg extrinsic)"/>
+    <arg name="loop_closure" value="$(arg loop_closure)"/>
   </include>
 
   <include if="$(arg mux)" file="$(dirname)/base_mux.launch">

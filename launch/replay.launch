@@ -39,6 +39,7 @@
   <arg name="config" default="$(dirname)/../config/slam.yaml"/>
   <arg name="tracking_config" default="$(dirname)/../config/tracking.yaml"/>
   <arg name="fusion_config" default="$(dirname)/../config/fusion.yaml"/>
+  <arg name="loop_closure" default=""/>
   <arg name="map_dir" default=""/>
   <arg name="map_publish_period_s" default="1.0"/>
   <arg name="rgb_topic" default="camera/rgb/image_raw"/>
@@ -77,6 +78,7 @@
     <arg name="config" value="$(arg config)"/>
     <arg name="tracking_config" value="$(arg tracking_config)"/>
     <arg name="fusion_config" value="$(arg fusion_config)"/>
+    <arg name="loop_closure" value="$(arg loop_closure)"/>
     <arg name="map_dir" value="$(arg map_dir)"/>
     <arg name="map_publish_period_s" value="$(arg map_publish_period_s)"/>
     <arg name="rgb_topic" value="$(arg rgb_topic)"/>

@@ -5,7 +5,7 @@
        $(find groundfusion_ros)/launch/slam.launch (every argument is passed on).
          roslaunch launch/slam.launch [fusion_mode:=adaptive] [manager:=slam_manager]
            [start_manager:=false  (load into an existing manager, e.g. the camera's)]
-           [extrinsic_source:=tf | calibration/camera_to_base.yaml]
+           [extrinsic_source:=tf | calibration/camera_to_base.yaml] [loop_closure:=true]
            [shutdown_octomap_path:=/tmp/map.bt] [map_dir:=/path/to/maps]
            [rgb_topic:=... depth_topic:=... camera_info_topic:=... map_frame:=... ...]
        Topics, services and parameters: docs/nodes/slam_nodelet.md. -->
@@ -17,6 +17,8 @@
   <arg name="fusion_config" default="$(dirname)/../config/fusion.yaml"/>
   <arg name="fusion_mode" default="adaptive"/>
   <arg name="extrinsic_source" default="tf"/>
+  <!-- true | false, or "" for the config file's (config/slam.yaml: false). -->
+  <arg name="loop_closure" default=""/>
   <arg name="shutdown_octomap_path" default=""/>
   <!-- Where ~save_map (and the save before a reset) writes; "" = $ROS_HOME/groundfusion_maps. -->
   <arg name="map_dir" default=""/>

@@ -8,12 +8,14 @@
 # Environment: GF_DEMO_SCENARIO (office_loop), GF_DEMO_RTF (simulator real-time
 # factor, 1.0: real time; a SLAM that falls behind tracks frames without fusing
 # them or drops them, see docs/nodes/slam_nodelet.md; < 1 slows the simulator so
-# that more frames are fused), GF_DEMO_SKIP_BUILD=1 to skip install + build.
+# that more frames are fused), GF_DEMO_LOOP_CLOSURE (true | false; default: the
+# demo's), GF_DEMO_SKIP_BUILD=1 to skip install + build.
 set -eo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-/tmp/groundfusion_demo}"
 scenario="${GF_DEMO_SCENARIO:-office_loop}"
 rtf="${GF_DEMO_RTF:-1.0}"
+loop_closure="${GF_DEMO_LOOP_CLOSURE:-}"
 if [ "${GF_DEMO_SKIP_BUILD:-0}" != 1 ]; then
   bash scripts/install_deps.sh
   bash scripts/build.sh
@@ -47,7 +49,7 @@ echo "[demo] running launch/demo.launch (scenario $scenario, real-time factor $r
 start=$(date +%s)
 set +e
 roslaunch --screen launch/demo.launch scenario:="$scenario_file" realtime_factor:="$rtf" out_dir:="$out" \
-  > "$log" 2>&1
+  ${loop_closure:+loop_closure:="$loop_closure"} > "$log" 2>&1
 rc=$?
 set -e
 echo "[demo] launch finished after $(( $(date +%s) - start )) s wall (rc $rc)"

@@ -190,6 +190,10 @@ def main():
         'latency_median_ms': (summary['latency_median_s'] or 0) * 1e3,
         'latency_p90_ms': (summary['latency_p90_s'] or 0) * 1e3,
         'realtime_factor_achieved': summary.get('realtime_factor_achieved'),
+        'loop_closure': bool(summary.get('loop_closure', False)),
+        'loops_accepted': summary.get('loops_accepted'), 'loop_corrections': summary.get('loop_corrections'),
+        'loop_keyframes': summary.get('loop_keyframes'), 'relocalisations': summary.get('relocalisations'),
+        'max_correction_ms': summary.get('max_correction_ms'),
     }
     with open(os.path.join(out, 'results.json.tmp'), 'w') as f:
         json.dump(results, f, indent=2)
@@ -209,6 +213,13 @@ def main():
     print('  per frame: processing median %.0f ms, p90 %.0f ms; image stamp -> pose median %.0f ms, p90 %.0f ms'
           ' (ROS time)' % (results['processing_median_ms'], results['processing_p90_ms'],
                            results['latency_median_ms'], results['latency_p90_ms']))
+    if results['loop_closure']:
+        print('  loop closure: %s keyframes, %s loops accepted, %s corrections applied (longest %.1f ms), '
+              '%s relocalisations' % (results['loop_keyframes'], results['loops_accepted'],
+                                     results['loop_corrections'], results['max_correction_ms'] or 0.0,
+                                     results['relocalisations']))
+    else:
+        print('  loop closure: off')
     if results['realtime_factor_achieved'] is not None:
         print('  simulated time ran at %.2f x the wall clock (the simulator slows down rather than burst when '
               'short of CPU)' % results['realtime_factor_achieved'])

@@ -337,10 +337,10 @@ void summarise(const Options& o, const Mapper& mapper, size_t n, const RunTimes&
               median, p90, fps, omp_get_max_threads());
 }
 
-// Loop closure's figures (summary, stdout) and files: loops.csv, every
-// verified candidate and relocalisation; keyframes.txt, the graph's nodes.
-void addLoopClosure(const LoopCloser& lc, const Mapper& mapper, JsonObject* json,
-                    std::vector<ExtraFile>* files) {
+// Loop closure's figures (stdout; summary.json has them from the mapper) and
+// files: loops.csv, every verified candidate and relocalisation; keyframes.txt,
+// the graph's nodes.
+void addLoopClosure(const LoopCloser& lc, const Mapper& mapper, std::vector<ExtraFile>* files) {
   const LoopClosureStats st = lc.stats();
   const SlamSystemStats& ss = mapper.system()->stats();
   std::printf("loop closure: %d keyframes, %d candidates verified, %d loops accepted, %d rejected by the "
@@ -349,12 +349,6 @@ void addLoopClosure(const LoopCloser& lc, const Mapper& mapper, JsonObject* json
               st.keyframes, st.candidates_verified, st.loops_accepted, st.loops_rejected_by_graph,
               ss.loop_corrections, ss.max_correction_ms, st.relocalisations, st.relocalisation_attempts,
               st.memory_bytes / 1048576.0);
-  json->add("loop_keyframes", st.keyframes)
-      .add("loop_candidates_verified", st.candidates_verified)
-      .add("loops_accepted", st.loops_accepted)
-      .add("loops_rejected_by_graph", st.loops_rejected_by_graph)
-      .add("loop_last_optimise_ms", st.last_optimise_ms)
-      .add("loop_keyframes_mb", st.memory_bytes / 1048576.0);
   std::string csv =
       "query_node,match_node,query_frame,match_frame,query_time,match_time,accepted,rejected_by_graph,"
       "similarity,inliers,dense_only,dense_rmse_m,correction_m,tx,ty,tz,qx,qy,qz,qw,reason\n";
@@ -511,7 +505,7 @@ int run(const Options& o) {
   summarise(o, *mapper, n, times, &json);
   std::vector<ExtraFile> extra_files = {{"frames.csv", csv}};
   if (const LoopCloser* lc = mapper->system() ? mapper->system()->loopCloser() : nullptr) {
-    addLoopClosure(*lc, *mapper, &json, &extra_files);
+    addLoopClosure(*lc, *mapper, &extra_files);
   }
   json.add("unreadable_frames", unreadable).add("complete", !interrupted);
   evaluateTrajectory(ds, snapshot.trajectory_map, &json);

@@ -43,6 +43,9 @@
   <!-- "tf" (base_frame -> the camera's optical frame from TF) or a calibration YAML
        (e.g. calibration/camera_to_base.yaml). -->
   <arg name="extrinsic_source" default="tf"/>
+  <!-- Loop closure and relocalisation (docs/loop_closure.md): true | false, or "" for
+       the config file's loop_closure (config/slam.yaml: false). -->
+  <arg name="loop_closure" default=""/>
 
   <!-- Inputs. -->
   <arg name="rgb_topic" default="camera/rgb/image_raw"/>
@@ -81,6 +84,7 @@
     <param name="fusion_config" value="$(arg fusion_config)"/>
     <param name="fusion_mode" value="$(arg fusion_mode)"/>
     <param name="extrinsic_source" value="$(arg extrinsic_source)"/>
+    <param if="$(eval arg('loop_closure') != '')" name="loop_closure" type="bool" value="$(arg loop_closure)"/>
     <param name="rgb_topic" value="$(arg rgb_topic)"/>
     <param name="depth_topic" value="$(arg depth_topic)"/>
     <param name="camera_info_topic" value="$(arg camera_info_topic)"/>

@@ -206,6 +206,16 @@ void trackingDiagnostics(const gf::Mapper& mapper, const SlamStatus& st, Diagnos
     } else {
       add(track, "planar_constraint", "off");
     }
+    if (const gf::LoopCloser* lc = system->loopCloser()) {
+      const gf::LoopClosureStats ls = lc->stats();
+      add(track, "loop_closure", "on");
+      add(track, "loop_keyframes", std::to_string(ls.keyframes));
+      add(track, "loops_accepted", std::to_string(ls.loops_accepted));
+      add(track, "loop_corrections", std::to_string(system->stats().loop_corrections));
+      add(track, "relocalisations", std::to_string(system->stats().relocalisations));
+    } else {
+      add(track, "loop_closure", "off");
+    }
   }
   const gf::MapperStats& ms = mapper.stats();
   add(track, "failures", std::to_string(ms.failures));

@@ -28,6 +28,7 @@ class IncludeLaunchTest(unittest.TestCase):
     def test_included_launch_runs_the_slam(self):
         rospy.wait_for_service('/robot/my_manager/list', timeout=60.0)
         listed = rospy.ServiceProxy('/robot/my_manager/list', NodeletList)()
+        self.assertIs(rospy.get_param('/robot/slam/loop_closure'), True)
         self.assertIn('/robot/slam', listed.nodelets)
 
         est = PoseLog('/robot/slam/pose')
@@ -70,6 +71,8 @@ class IncludeLaunchTest(unittest.TestCase):
         self.assertIsNotNone(tf)
         with lock:
             self.assertEqual(values.get('map_frame'), 'robot_map', values)
+            self.assertEqual(values.get('loop_closure'), 'on', values)
+            self.assertGreater(int(values.get('loop_keyframes', '0')), 0, values)
             self.assertTrue(values.get('fusion_config', '').endswith('config/fusion.yaml'), values)
             self.assertTrue(values.get('tracking_config', '').endswith('config/tracking.yaml'), values)
         stamps, poses = est.snapshot()

@@ -399,6 +399,16 @@ void Mapper::addSummary(JsonObject* json) const {
       .add("surfels_inactive", static_cast<unsigned long>(ms.inactive))
       .add("surfels_stable_active", static_cast<unsigned long>(ms.stable_active))
       .add("memory_mb", ms.memory_bytes / 1048576.0);
+  const LoopCloser* lc = system_->loopCloser();
+  json->add("loop_closure", lc != nullptr);
+  if (!lc) return;
+  const LoopClosureStats ls = lc->stats();
+  json->add("loop_keyframes", ls.keyframes)
+      .add("loop_candidates_verified", ls.candidates_verified)
+      .add("loops_accepted", ls.loops_accepted)
+      .add("loops_rejected_by_graph", ls.loops_rejected_by_graph)
+      .add("loop_last_optimise_ms", ls.last_optimise_ms)
+      .add("loop_keyframes_mb", ls.memory_bytes / 1048576.0);
 }
 
 SaveResult Mapper::save(const std::string& directory) const {
