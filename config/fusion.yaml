@@ -71,6 +71,7 @@ sources:
   truncation: 3.0                # |r| capped here (people, occlusions, edges)
   min_pixels: 200                # fewer pixels seen under both poses: no evidence
   min_disagreement_m: 0.002      # per frame, base frame: the odometry's translation beyond vision's by less agrees
+  observable_eigenvalue_ratio: 3.0e-3  # the disagreement along eigen-directions of vision's H below this x the largest is vision's (0: judge all)
   evidence_z: 8.0                # the summed z-scores (less evidence_slack a frame) that convict the odometry
   evidence_slack: 1.5
   min_effect: 0.01               # a frame counts when the mean r^2 improves by this much

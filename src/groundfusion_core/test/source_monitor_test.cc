@@ -213,6 +213,68 @@ TEST(SourceMonitorTest, LessTranslationOrAnotherTurnThanVisionSeesIsNoFaultOfThe
   EXPECT_FALSE(m.odometryDistrusted());
 }
 
+// Vision weak along the camera's x (an aisle seen lengthwise: eigenvalue
+// 1/2000 of the largest, above the tracker's degeneracy threshold of 1/1000)
+// and the odometry 2 cm ahead of it there, 1 cm in y: only the y part is
+// vision's to judge. A disagreement along the observed directions is judged
+// whole, and the odometry takes vision's pose when nothing is observed.
+TEST(SourceMonitorTest, TheOdometryIsJudgedOnlyAlongTheDirectionsVisionObserves) {
+  Vector6d eigenvalues;
+  eigenvalues << 0.5, 40.0, 120.0, 300.0, 600.0, 1000.0;  // ascending
+  Matrix6d eigenvectors = Matrix6d::Identity();          // column 0: tx
+  const SE3 T_vis = SE3::fromXYYaw(0.3, -0.1, 0.2);
+  Vector6d delta;
+  delta << 0.02, 0.01, 0.0, 0.0, 0.0, 0.003;
+  const SE3 T_odo = SE3::exp(delta) * T_vis;
+  int removed = -1;
+  const SE3 judged = observableOdometryPose(T_vis, T_odo, eigenvalues, eigenvectors, 3e-3, &removed);
+  EXPECT_EQ(removed, 1);
+  const Vector6d left = (judged * T_vis.inverse()).log();
+  EXPECT_NEAR(left(0), 0.0, 1e-12);
+  EXPECT_NEAR(left(1), 0.01, 1e-12);
+  EXPECT_NEAR(left(5), 0.003, 1e-12);
+  // Every direction observed (or the rule off): the odometry's own pose.
+  EXPECT_TRUE(observableOdometryPose(T_vis, T_odo, eigenvalues, eigenvectors, 1e-4, &removed).matrix().isApprox(T_odo.matrix(), 1e-12));
+  EXPECT_EQ(removed, 0);
+  EXPECT_TRUE(observableOdometryPose(T_vis, T_odo, eigenvalues, eigenvectors, 0.0, &removed).matrix().isApprox(T_odo.matrix(), 1e-12));
+  EXPECT_EQ(removed, 0);
+  // An eigen-basis rotated away from the axes: the part along the weak
+  // direction goes, whatever its axes.
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  Matrix6d rotated = Matrix6d::Identity();
+  rotated.topLeftCorner<3, 3>() = Q;
+  const Vector6d weak = rotated.col(0);
+  const SE3 judged_rot = observableOdometryPose(T_vis, T_odo, eigenvalues, rotated, 3e-3, &removed);
+  EXPECT_EQ(removed, 1);
+  const Vector6d left_rot = (judged_rot * T_vis.inverse()).log();
+  EXPECT_NEAR(weak.dot(left_rot), 0.0, 1e-12);
+  EXPECT_NEAR((left_rot - (delta - weak.dot(delta) * weak)).norm(), 0.0, 1e-12);
+  // No information at all: nothing is judged.
+  EXPECT_TRUE(observableOdometryPose(T_vis, T_odo, Vector6d::Zero(), eigenvectors, 3e-3, &removed).matrix().isApprox(T_vis.matrix(), 1e-12));
+  EXPECT_EQ(removed, 6);
+}
+
+// The same on the images: the odometry 7 mm further forward than the camera
+// went (slipping wheels). With forward observed the images convict it; with
+// forward unobserved, its judged pose is vision's and there is no evidence.
+TEST_F(MotionEvidenceTest, AnUnobservedDirectionGivesNoEvidenceAgainstTheOdometry) {
+  const SE3 odometry = SE3::fromTranslation(Eigen::Vector3d(0.0, 0.0, 0.014));
+  Vector6d eigenvalues;
+  eigenvalues << 0.5, 40.0, 120.0, 300.0, 600.0, 1000.0;
+  Matrix6d eigenvectors = Matrix6d::Identity();
+  eigenvectors.col(0).swap(eigenvectors.col(2));  // the weak one: tz
+  const SE3 observed_all =
+      observableOdometryPose(truth_, odometry, eigenvalues, Matrix6d::Identity(), config_.observable_eigenvalue_ratio);
+  const MotionEvidence judged = compareMotions(prev_, cur_, cam_, truth_, observed_all, config_);
+  EXPECT_GT(judged.z, 3.0);
+  const SE3 forward_unobserved =
+      observableOdometryPose(truth_, odometry, eigenvalues, eigenvectors, config_.observable_eigenvalue_ratio);
+  EXPECT_TRUE(forward_unobserved.matrix().isApprox(truth_.matrix(), 1e-12));
+  const MotionEvidence none = compareMotions(prev_, cur_, cam_, truth_, forward_unobserved, config_);
+  EXPECT_NEAR(none.z, 0.0, 1e-9);
+  EXPECT_NEAR(none.mean_b - none.mean_a, 0.0, 1e-12);
+}
+
 TEST(SourceMonitorTest, VisualDegenerateAndLostAreNamedWithTheirTimes) {
   SourceMonitor m{SourceMonitorConfig()};
   const int n = SourceMonitorConfig().degenerate_frames;
@@ -236,6 +298,9 @@ TEST(SourceMonitorTest, ConfigIsValidatedAndReadWithItsKeysNamed) {
   SourceMonitorConfig c;
   EXPECT_NO_THROW(c.validate());
   c.exit_frames = 0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = SourceMonitorConfig();
+  c.observable_eigenvalue_ratio = 1.0;
   EXPECT_THROW(c.validate(), std::invalid_argument);
   ConfigReader r = ConfigReader::fromText("evidence_z: 8.0\nexit_frames: 4\n", "sources.yaml");
   SourceMonitorConfig read;

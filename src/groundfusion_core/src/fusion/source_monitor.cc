@@ -76,6 +76,9 @@ void SourceMonitorConfig::validate() const {
   positive(truncation, "truncation");
   if (min_pixels < 1) fail("min_pixels must be >= 1");
   nonNegative(min_disagreement_m, "min_disagreement_m");
+  if (!(observable_eigenvalue_ratio >= 0.0 && observable_eigenvalue_ratio < 1.0)) {
+    fail("observable_eigenvalue_ratio must be in [0, 1)");
+  }
   positive(evidence_z, "evidence_z");
   nonNegative(evidence_slack, "evidence_slack");
   nonNegative(min_effect, "min_effect");
@@ -99,6 +102,7 @@ void readSourceMonitorConfig(ConfigReader& r, SourceMonitorConfig* c) {
   r.get("truncation", &c->truncation);
   r.get("min_pixels", &c->min_pixels);
   r.get("min_disagreement_m", &c->min_disagreement_m);
+  r.get("observable_eigenvalue_ratio", &c->observable_eigenvalue_ratio);
   r.get("evidence_z", &c->evidence_z);
   r.get("evidence_slack", &c->evidence_slack);
   r.get("min_effect", &c->min_effect);
@@ -161,6 +165,31 @@ MotionEvidence compareMotions(const cv::Mat& depth_prev, const cv::Mat& depth_cu
   const double var_d = std::max(sum_d2 / n - mean_d * mean_d, 1e-12);
   ev.z = mean_d / std::sqrt(var_d / n);
   return ev;
+}
+
+SE3 observableOdometryPose(const SE3& T_vis, const SE3& T_odo, const Vector6d& eigenvalues,
+                           const Matrix6d& eigenvectors, double ratio, int* removed) {
+  if (removed) *removed = 0;
+  if (!(ratio > 0.0)) return T_odo;
+  const double largest = eigenvalues.maxCoeff();
+  if (!(largest > 0.0) || !std::isfinite(largest) || !eigenvectors.allFinite()) {
+    if (removed) *removed = 6;
+    return T_vis;
+  }
+  const Vector6d delta = (T_odo * T_vis.inverse()).log();
+  Vector6d unobserved = Vector6d::Zero();
+  int n = 0;
+  for (int i = 0; i < 6; ++i) {
+    if (eigenvalues(i) < ratio * largest) {
+      const Vector6d v = eigenvectors.col(i);
+      unobserved += v.dot(delta) * v;
+      ++n;
+    }
+  }
+  if (removed) *removed = n;
+  if (n == 0) return T_odo;
+  if (n == 6) return T_vis;
+  return SE3::exp(delta - unobserved) * T_vis;
 }
 
 double validDepthFraction(const cv::Mat& depth_m, int stride) {

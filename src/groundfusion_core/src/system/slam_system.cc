@@ -269,11 +269,30 @@ void SlamSystem::updateSources(const RgbdFrame& frame, const VisualFrameResult& 
       const SE3& T_B_C = camera_odometry_.cameraToBase();
       obs.has_visual_motion = true;
       obs.visual_motion = T_B_C * (previous_visual_pose_.inverse() * T_W_vis) * T_B_C.inverse();
-      // The evidence: both poses of this frame against the map's reference.
-      if (obs.has_odometry && in.odometry_known && !in.reference_depth.empty() &&
-          monitor_.disagree(obs.visual_motion, obs.odometry_motion)) {
-        obs.evidence = compareMotions(in.reference_depth, frame.depth, config_.front_end.camera,
-                                      in.T_W_R.inverse() * T_W_vis, in.T_odo, config_.sources);
+      // The evidence: both poses of this frame against the map's reference,
+      // the odometry's taking vision's in the directions vision does not
+      // observe (the same change applied to its base motion).
+      if (obs.has_odometry && in.odometry_known && !in.reference_depth.empty()) {
+        const SE3 T_R_vis = in.T_W_R.inverse() * T_W_vis;
+        const TrackingHealth& h = fr.tracking.health;
+        const double ratio = config_.sources.observable_eigenvalue_ratio;
+        // The frame's motions: the odometry's camera motion differs from
+        // vision's by D (at the current camera); vision's pose moved by D is
+        // judged in the tracker's coordinates, and the base motion follows.
+        const SE3 M_vis = T_B_C.inverse() * obs.visual_motion * T_B_C;
+        const SE3 D = M_vis.inverse() * (T_B_C.inverse() * obs.odometry_motion * T_B_C);
+        const SE3 T_R_moved =
+            observableOdometryPose(T_R_vis, T_R_vis * D, h.eigenvalues, h.eigenvectors, ratio,
+                                   &obs.unobserved_directions);
+        if (obs.unobserved_directions > 0) {
+          obs.odometry_motion = obs.visual_motion * (T_B_C * (T_R_vis.inverse() * T_R_moved) * T_B_C.inverse());
+        }
+        if (monitor_.disagree(obs.visual_motion, obs.odometry_motion)) {
+          // The pose the odometry gives this frame from the reference, judged alike.
+          const SE3 T_R_odo = observableOdometryPose(T_R_vis, in.T_odo, h.eigenvalues, h.eigenvectors, ratio);
+          obs.evidence = compareMotions(in.reference_depth, frame.depth, config_.front_end.camera, T_R_vis, T_R_odo,
+                                        config_.sources);
+        }
       }
     }
   }

@@ -79,6 +79,13 @@ struct SourceMonitorConfig {
   // this much (base frame, per frame: what spinning or slipping wheels do);
   // otherwise there is no evidence against the odometry.
   double min_disagreement_m = 0.002;
+  // Vision judges the odometry only along the directions its images observe:
+  // the disagreement's components along the eigenvectors of the tracker's
+  // normal equations whose eigenvalue is below this times the largest (a
+  // band above the tracker's weak_eigenvalue_ratio, where vision is weak but
+  // not yet flagged degenerate) are taken as vision's, and so are no evidence.
+  // 0: every direction is judged.
+  double observable_eigenvalue_ratio = 3e-3;
   // Vision convicts the odometry when the sum S of the paired z-scores of
   // successive disagreeing frames (each less evidence_slack) reaches
   // evidence_z; a frame counts when its residual improves by min_effect
@@ -122,6 +129,16 @@ struct MotionEvidence {
 MotionEvidence compareMotions(const cv::Mat& depth_prev, const cv::Mat& depth_cur, const PinholeCamera& camera,
                               const SE3& T_prev_cur_a, const SE3& T_prev_cur_b, const SourceMonitorConfig& config);
 
+/// The odometry's pose of the current camera (T_R_C, as the tracker's) with
+/// the part of its disagreement with vision's pose that vision cannot observe
+/// removed: the left twist delta (T_odo = exp(delta) T_vis, the tracker's
+/// coordinates) loses its components along the eigenvectors (columns,
+/// eigenvalues ascending) of the tracker's H whose eigenvalue is below
+/// `ratio` x the largest. T_odo itself when nothing is removed; T_vis when
+/// every direction is (H not positive). *removed counts the directions.
+SE3 observableOdometryPose(const SE3& T_vis, const SE3& T_odo, const Vector6d& eigenvalues,
+                           const Matrix6d& eigenvectors, double ratio, int* removed = nullptr);
+
 /// Fraction of valid (finite, > 0) pixels of a depth image, on the monitor's grid.
 double validDepthFraction(const cv::Mat& depth_m, int stride);
 
@@ -129,7 +146,7 @@ double validDepthFraction(const cv::Mat& depth_m, int stride);
 struct SourceObservation {
   double t_s = 0.0;
   bool has_odometry = false;     // the odometry's base motion since the previous frame is known
-  SE3 odometry_motion;           // T_Bprev_Bcur from the odometry
+  SE3 odometry_motion;           // T_Bprev_Bcur from the odometry (with vision's in the directions it cannot observe)
   double interval_s = 1.0 / 30.0;  // the time the motions span
   bool vision_ok = false;        // the frame was tracked (not lost)
   bool tracking = false;         // the system is tracking (re-acquired) after this frame
@@ -141,6 +158,7 @@ struct SourceObservation {
   /// Vision's and the odometry's motions of the frame against the map's
   /// reference (a = vision, b = odometry), when both are known and disagree.
   MotionEvidence evidence;
+  int unobserved_directions = 0;  // of the disagreement, left out (observable_eigenvalue_ratio)
 };
 
 struct SourceVerdict {
