@@ -18,19 +18,7 @@ using test::SyntheticScene;
 
 constexpr double kDeg = M_PI / 180.0;
 
-// A prediction taken straight from an exact rendering (no map involved).
-ModelPrediction exactPrediction(const RgbdFrame& f, const PinholeCamera& cam, const SE3& T_W_C) {
-  ModelPrediction p;
-  p.camera = cam;
-  p.T_W_C = T_W_C;
-  p.depth = f.depth.clone();
-  p.vertices = depthToVertexMap(f.depth, cam);
-  p.normals = vertexToNormalMap(p.vertices, 0.05f);
-  p.intensity = f.intensity.clone();
-  p.index = cv::Mat(f.depth.size(), CV_32SC1, cv::Scalar(-1));
-  p.valid_pixels = cv::countNonZero(f.depth > 0.0f);
-  return p;
-}
+using test::exactPrediction;
 
 TrackingFrame trackingFrame(const RgbdFrame& f, const PinholeCamera& cam, int levels) {
   return buildTrackingFrame(f.depth, f.intensity, cam, levels);

@@ -168,18 +168,7 @@ TEST(UndistorterTest, UnknownModelsAndBadCoefficientsAreRefusedByName) {
 // ---------------------------------------------------------------------------
 // Acceptance: tracking a frame of a distorted camera.
 
-ModelPrediction exactPrediction(const RgbdFrame& f, const PinholeCamera& cam, const SE3& T_W_C) {
-  ModelPrediction p;
-  p.camera = cam;
-  p.T_W_C = T_W_C;
-  p.depth = f.depth.clone();
-  p.vertices = depthToVertexMap(f.depth, cam);
-  p.normals = vertexToNormalMap(p.vertices, 0.05f);
-  p.intensity = f.intensity.clone();
-  p.index = cv::Mat(f.depth.size(), CV_32SC1, cv::Scalar(-1));
-  p.valid_pixels = cv::countNonZero(f.depth > 0.0f);
-  return p;
-}
+using test::exactPrediction;
 
 struct TrackingError {
   double translation_mm = 0.0, rotation_deg = 0.0;
