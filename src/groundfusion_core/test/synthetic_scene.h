@@ -231,17 +231,9 @@ inline PinholeCamera kinectCamera() {
   return c;
 }
 
-/// The Kinect camera at half resolution (320 x 240, f = 262.5 px), as the
-/// system-level tests render it.
-inline PinholeCamera halfKinectCamera() {
-  PinholeCamera c;
-  c.width = 320;
-  c.height = 240;
-  c.fx = c.fy = 262.5;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  return c;
-}
+/// The Kinect camera at half resolution (320 x 240, f = 262.5 px, centre
+/// 159.5, 119.5), as the system-level tests render it.
+inline PinholeCamera halfKinectCamera() { return kinectCamera().level(1); }
 
 /// Pose from a translation and a rotation vector (radians).
 inline SE3 poseFrom(const Eigen::Vector3d& t, const Eigen::Vector3d& w) {
