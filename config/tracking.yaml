@@ -30,7 +30,7 @@ tracker:
   rgb_edge_jump_ratio: 0.03
   rgb_consistency_chi2: 1.0     # the photometric term pulling against the geometry beyond this: weighed down (0: off)
   rgb_consistency_pixels: 1000
-  rgb_weak_direction_weight: 0.1  # the photometric weight along the directions ICP leaves free (a floor, a wall; 0: off)
+  rgb_weak_direction_weight: 1.0  # the photometric weight along the directions ICP leaves free (a floor, a wall; 0: off)
   robust_kernel: huber          # huber | none
   huber_icp_m: 0.01
   huber_rgb: 0.02

@@ -6,12 +6,14 @@ sensor, by ATE (and, on the simulator, the map's error against the true
 surfaces) and the median time per frame. Writes bench/results/tracking_ablation.md
 and .json.
 
-usage: ablation.py [--out bench/results] [--work DIR] [--sim-frames N] [--only NAME,...]
+usage: ablation.py [--out bench/results] [--work DIR] [--sim-frames N] [--only NAME,...] [--datasets NAME,...]
 
 Every row is config/tracking.yaml with the row's keys of the `tracker:` block
 replaced (run_dataset --config, vision only). The simulated sequences are made
-once into --work by simulate_dataset (config/scenarios/office_loop.yaml and
-office_loop_realistic.yaml) and cut to their first --sim-frames frames.
+once into --work by simulate_dataset (config/scenarios/office_loop.yaml,
+office_loop_realistic.yaml, and empty_hall, low_texture and corridor_out_of_range
+with the realistic sensor); office_loop and empty_hall are cut to their first
+--sim-frames frames, low_texture and corridor are run whole.
 """
 import argparse
 import json
@@ -32,7 +34,7 @@ DATA = os.environ.get("GROUNDFUSION_DATA", os.path.join(REPO, "..", "shared", "d
 # row states all the photometric keys, so that it means the same whatever the
 # shipped file holds.
 SHIPPED = {"rgb_weighting": "noise", "w_rgb": 1.0, "rgb_affine": True, "rgb_gradient_scale": 0.05,
-           "rgb_edge_band_px": 4, "rgb_consistency_chi2": 1.0, "rgb_weak_direction_weight": 0.1,
+           "rgb_edge_band_px": 4, "rgb_consistency_chi2": 1.0, "rgb_weak_direction_weight": 1.0,
            "icp_noise_weighting": True, "iterations_per_level": [4, 3, 8]}
 OLD = dict(SHIPPED, rgb_weighting="fixed", w_rgb=0.1, rgb_affine=False, rgb_gradient_scale=0.0,
            rgb_edge_band_px=0, rgb_consistency_chi2=0.0, rgb_weak_direction_weight=0.0)
@@ -50,7 +52,7 @@ ROWS = [
     ("shipped_minus_consistency", "without the colour-depth consistency check", dict(SHIPPED, rgb_consistency_chi2=0.0)),
     ("shipped_consistency_3", "the consistency threshold at chi^2 3 (1 shipped)", dict(SHIPPED, rgb_consistency_chi2=3.0)),
     ("shipped_minus_weak", "without the weak-direction weight", dict(SHIPPED, rgb_weak_direction_weight=0.0)),
-    ("shipped_weak_1", "the weak-direction weight at 1 (0.1 shipped)", dict(SHIPPED, rgb_weak_direction_weight=1.0)),
+    ("shipped_weak_0.1", "the weak-direction weight at 0.1 (1 shipped)", dict(SHIPPED, rgb_weak_direction_weight=0.1)),
     ("shipped_fixed_weight", "w_rgb 0.1 fixed instead of the noise ratio", dict(SHIPPED, rgb_weighting="fixed", w_rgb=0.1)),
     ("shipped_w0.3", "the noise ratio x 0.3", dict(SHIPPED, w_rgb=0.3)),
     ("shipped_w3", "the noise ratio x 3", dict(SHIPPED, w_rgb=3.0)),
@@ -142,10 +144,13 @@ def run_one(dataset, out_dir, cfg, max_frames, truth):
     return res
 
 
-# (name, scenario): a scenario "X+realistic" is config/scenarios/X.yaml with
-# the simulator's realistic colour_sensor preset.
-SIM_DATASETS = [("office_loop", "office_loop.yaml"), ("office_loop_realistic", "office_loop_realistic.yaml"),
-                ("empty_hall_realistic", "empty_hall.yaml+realistic")]
+# (name, scenario, frames): a scenario "X+realistic" is config/scenarios/X.yaml
+# with the simulator's realistic colour_sensor preset; frames None: the first
+# --sim-frames, 0: the whole run (the blank walls and the corridor come late).
+SIM_DATASETS = [("office_loop", "office_loop.yaml", None), ("office_loop_realistic", "office_loop_realistic.yaml", None),
+                ("empty_hall_realistic", "empty_hall.yaml+realistic", None),
+                ("low_texture_realistic", "low_texture.yaml+realistic", 0),
+                ("corridor_realistic", "corridor_out_of_range.yaml+realistic", 0)]
 
 
 def simulate(scenario, out_dir, work):
@@ -184,12 +189,13 @@ def main():
             datasets.append((name, d, 0, None, True))
         else:
             print("ablation: %s not found (no ../shared/data): skipped" % d, file=sys.stderr)
-    for name, scen in SIM_DATASETS:
+    for name, scen, frames in SIM_DATASETS:
         d = os.path.join(a.work, name + "_data")
         if a.datasets and name not in a.datasets.split(","):
             continue
         if simulate(scen, d, a.work):
-            datasets.append((name, d, a.sim_frames, os.path.join(d, "world_points.ply"), False))
+            datasets.append((name, d, a.sim_frames if frames is None else frames, os.path.join(d, "world_points.ply"),
+                             False))
     if a.datasets:
         datasets = [d for d in datasets if d[0] in a.datasets.split(",")]
     rows = [r for r in ROWS if not a.only or r[0] in a.only.split(",")]
@@ -214,6 +220,8 @@ def main():
                platform.processor())
     meta = {"started": started, "code": code + (" + uncommitted changes" if dirty else ""), "cpu": cpu,
             "load_before": load_before, "load_after": load_after, "sim_frames": a.sim_frames,
+            "frames_text": "; ".join("%s %s" % (d[0], "whole" if not d[2] else "first %d frames" % d[2])
+                                     for d in datasets if not d[4]),
             "command": "/usr/bin/python3 bench/tracking/ablation.py" + (" --only " + a.only if a.only else "") +
             (" --datasets " + a.datasets if a.datasets else "")}
     write_md(os.path.join(a.out, "tracking_ablation.md"), rows, datasets, results, meta)
@@ -235,11 +243,11 @@ def write_md(path, rows, datasets, results, meta):
     lines = ["# Tracker ablation: the photometric term's components on real and simulated data", "",
              "Measured by `%s` started %s on %s (2 threads), code %s; load average %s before, %s after. "
              "Vision only (`run_dataset --config`, config/tracking.yaml with the row's `tracker:` keys); "
-             "the simulated office_loop (ideal sensor) and office_loop_realistic (the realistic Kinect preset of "
-             "the simulator) cut to their first %d frames; map error = mean distance of the stable surfels to "
+             "the simulated scenarios (office_loop with the ideal sensor; the others with the realistic Kinect "
+             "preset of the simulator) %s; map error = mean distance of the stable surfels to "
              "the true surfaces (evaluate_map). Median time per frame over the frames after the first."
              % (meta["command"], meta["started"], meta["cpu"], meta["code"], " ".join(meta["load_before"]),
-                " ".join(meta["load_after"]), meta["sim_frames"]), ""]
+                " ".join(meta["load_after"]), meta["frames_text"]), ""]
     head = "| row | what |"
     sep = "|---|---|"
     for dname, _, _, truth, real in datasets:

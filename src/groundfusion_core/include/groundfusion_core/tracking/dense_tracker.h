@@ -101,7 +101,7 @@ struct DenseTrackerConfig {
   /// fixed w_rgb; not lowered by the consistency check): there the colour is
   /// the only measurement and must not be scaled down to the noise ratio of
   /// the constrained ones. 0 = off (one weight for all directions).
-  double rgb_weak_direction_weight = 0.1;
+  double rgb_weak_direction_weight = 1.0;
   RobustKernel robust_kernel = RobustKernel::kHuber;
   double huber_icp_m = 0.01;        // Huber threshold of point-to-plane residuals
   double huber_rgb = 0.02;          // Huber threshold of intensity residuals
