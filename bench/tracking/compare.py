@@ -21,9 +21,11 @@ import numpy as np
 
 METHODS = [
     ('groundfusion', 'groundfusion frame-to-model (ours)'),
+    ('groundfusion_icp', 'groundfusion frame-to-model, ICP only (ours, w_rgb 0)'),
     ('opencv_fast_icp', 'OpenCV rgbd FastICPOdometry (frame-to-frame)'),
     ('opencv_rgbd_icp', 'OpenCV rgbd RgbdICPOdometry (frame-to-frame)'),
-    ('open3d_slam', 'Open3D t.pipelines.slam frame-to-model (CPU)'),
+    ('open3d_slam', 'Open3D t.pipelines.slam frame-to-model (CPU), depth only'),
+    ('open3d_slam_colour', 'Open3D t.pipelines.slam frame-to-model (CPU), depth and colour (Hybrid)'),
 ]
 
 
@@ -106,9 +108,14 @@ def evaluate(gt_rows, est_rows):
     return res
 
 
+def ours_dir(work, method):
+    """Where run_dataset wrote a variant of ours (None for a peer)."""
+    return {'groundfusion': work, 'groundfusion_icp': os.path.join(work, 'groundfusion_icp')}.get(method)
+
+
 def times_of(work, method):
-    if method == 'groundfusion':
-        path = os.path.join(work, 'frames.csv')
+    if ours_dir(work, method):
+        path = os.path.join(ours_dir(work, method), 'frames.csv')
         if not os.path.exists(path):
             return None, None
         with open(path) as f:
@@ -154,8 +161,8 @@ def main():
         gt = read_tum(gt_path) if os.path.exists(gt_path) else None
         wdir = os.path.join(work, name)
         for method, label in METHODS:
-            traj = os.path.join(wdir, 'trajectory.txt' if method == 'groundfusion'
-                                else method + '_trajectory.txt')
+            traj = (os.path.join(ours_dir(wdir, method), 'trajectory.txt') if ours_dir(wdir, method)
+                    else os.path.join(wdir, method + '_trajectory.txt'))
             entry = {'dataset': name, 'method': method, 'label': label}
             if not os.path.exists(traj):
                 entry['skipped'] = True

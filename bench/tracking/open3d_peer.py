@@ -1,12 +1,15 @@
 #!/usr/bin/python3
 """Open3D's frame-to-model dense SLAM (open3d.t.pipelines.slam, CPU) on the
 frames listed by opencv_peers (OUT_DIR/frames.txt), as in Open3D's
-dense_slam.py example. Writes OUT_DIR/open3d_slam_trajectory.txt (TUM,
-T_W_C, first camera = world) and OUT_DIR/open3d_slam_times.txt (ms per
-frame, image loading excluded). Exits 3 with a message when open3d cannot be
-imported (the benchmark then skips it).
+dense_slam.py example: depth only (point-to-plane ICP against the raycast
+model, the example's default), or with --colour the joint depth and colour
+term (Method.Hybrid, the model's colour raycast). Writes
+OUT_DIR/open3d_slam[_colour]_trajectory.txt (TUM, T_W_C, first camera = world)
+and OUT_DIR/open3d_slam[_colour]_times.txt (ms per frame, image loading
+excluded). Exits 3 with a message when open3d cannot be imported (the
+benchmark then skips it).
 
-usage: open3d_peer.py DATASET_DIR OUT_DIR [--threads N]
+usage: open3d_peer.py DATASET_DIR OUT_DIR [--threads N] [--colour]
 """
 import os
 import sys
@@ -43,6 +46,8 @@ def main():
     threads = 2
     if '--threads' in sys.argv:
         threads = int(sys.argv[sys.argv.index('--threads') + 1])
+    colour = '--colour' in sys.argv
+    prefix = 'open3d_slam_colour' if colour else 'open3d_slam'
     os.environ.setdefault('OMP_NUM_THREADS', str(threads))
     try:
         import numpy as np
@@ -77,28 +82,30 @@ def main():
         input_frame.set_data_from_image('color', color)
         if i > 0:
             result = model.track_frame_to_model(input_frame, raycast_frame,
-                                                depth_scale, depth_max, odom_thr)
+                                                depth_scale, depth_max, odom_thr,
+                                                o3d.t.pipelines.odometry.Method.Hybrid if colour else
+                                                o3d.t.pipelines.odometry.Method.PointToPlane)
             T = T @ result.transformation.cpu().numpy()
         model.update_frame_pose(i, o3c.Tensor(T))
         model.integrate(input_frame, depth_scale, depth_max, trunc_mult)
         model.synthesize_model_frame(raycast_frame, depth_scale, depth_min,
-                                     depth_max, trunc_mult, False)
+                                     depth_max, trunc_mult, colour)
         if i > 0:
             times.append(1000.0 * (time.perf_counter() - t0))
         poses.append((t, T.copy()))
-    tmp = os.path.join(out, 'open3d_slam_trajectory.txt.tmp')
+    tmp = os.path.join(out, prefix + '_trajectory.txt.tmp')
     with open(tmp, 'w') as f:
-        f.write('# open3d.t.pipelines.slam frame-to-model, T_W_C\n')
+        f.write('# open3d.t.pipelines.slam frame-to-model (%s), T_W_C\n' % ('hybrid' if colour else 'point-to-plane'))
         for t, P in poses:
             x, y, z, qw = quaternion(P[:3, :3])[0], quaternion(P[:3, :3])[1], \
                 quaternion(P[:3, :3])[2], quaternion(P[:3, :3])[3]
             f.write('%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n' %
                     (t, P[0, 3], P[1, 3], P[2, 3], x, y, z, qw))
-    os.replace(tmp, os.path.join(out, 'open3d_slam_trajectory.txt'))
-    with open(os.path.join(out, 'open3d_slam_times.txt'), 'w') as f:
+    os.replace(tmp, os.path.join(out, prefix + '_trajectory.txt'))
+    with open(os.path.join(out, prefix + '_times.txt'), 'w') as f:
         f.write(''.join('%.3f\n' % v for v in times))
-    print('open3d_slam: %d frames, median %.1f ms' %
-          (len(frames), float(np.median(times)) if times else 0.0))
+    print('%s: %d frames, median %.1f ms' %
+          (prefix, len(frames), float(np.median(times)) if times else 0.0))
     return 0
 
 

@@ -92,15 +92,23 @@ for entry in "${DATASETS[@]}"; do
   echo "[bench/tracking] $name: groundfusion"
   "$RUN_DATASET" "$dir" "$W" --config "$REPO/config/tracking.yaml" --no-progress --no-ply \
     "${LIMIT[@]}" | tee "$W/groundfusion.log"
+  # Ours without the photometric term: config/tracking.yaml with w_rgb 0.
+  sed 's/^  w_rgb: .*/  w_rgb: 0.0/' "$REPO/config/tracking.yaml" > "$WORK/tracking_icp_only.yaml"
+  grep -q '^  w_rgb: 0.0$' "$WORK/tracking_icp_only.yaml" || { echo "[bench/tracking] no w_rgb key" >&2; exit 1; }
+  echo "[bench/tracking] $name: groundfusion, ICP only (w_rgb 0)"
+  "$RUN_DATASET" "$dir" "$W/groundfusion_icp" --config "$WORK/tracking_icp_only.yaml" --no-progress --no-ply \
+    --no-octomap --no-grid "${LIMIT[@]}" > "$W/groundfusion_icp.log"
   echo "[bench/tracking] $name: OpenCV FastICPOdometry, RgbdICPOdometry"
   "$WORK/opencv_peers" "$dir" "$W" --threads 2 "${LIMIT[@]}"
-  echo "[bench/tracking] $name: Open3D t.pipelines.slam"
-  rc=0
-  "$PY" "$REPO/bench/tracking/open3d_peer.py" "$dir" "$W" --threads 2 || rc=$?
-  if [ $rc -ne 0 ]; then
-    rm -f "$W/open3d_slam_trajectory.txt" "$W/open3d_slam_times.txt"
-    [ $rc -eq 3 ] || echo "[bench/tracking] Open3D failed (exit $rc), skipped" >&2
-  fi
+  for variant in "" _colour; do
+    echo "[bench/tracking] $name: Open3D t.pipelines.slam${variant:+ with colour}"
+    rc=0
+    "$PY" "$REPO/bench/tracking/open3d_peer.py" "$dir" "$W" --threads 2 ${variant:+--colour} || rc=$?
+    if [ $rc -ne 0 ]; then
+      rm -f "$W/open3d_slam${variant}_trajectory.txt" "$W/open3d_slam${variant}_times.txt"
+      [ $rc -eq 3 ] || echo "[bench/tracking] Open3D${variant:+ with colour} failed (exit $rc), skipped" >&2
+    fi
+  done
 done
 
 /usr/bin/python3 "$REPO/bench/tracking/compare.py" "$OUT" "$WORK" "${DATASETS[@]}"
