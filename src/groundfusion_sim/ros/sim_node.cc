@@ -272,8 +272,14 @@ void SimNode::publishCamera(const ros::Time& stamp) {
   info.header.frame_id = config_.optical_frame;
   info.width = cam.width;
   info.height = cam.height;
-  info.distortion_model = "plumb_bob";
-  info.D.assign(5, 0.0);
+  const LensDistortion& lens = sim_->distortion();
+  if (lens.isZero()) {
+    info.distortion_model = "plumb_bob";
+    info.D.assign(5, 0.0);
+  } else {
+    info.distortion_model = lens.model;
+    info.D = lens.coefficients;
+  }
   info.K = {cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0};
   info.R = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
   info.P = {cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0};

@@ -194,10 +194,16 @@ DatasetSummary writeDataset(const Scenario& scenario_in, const std::string& scen
   sum.script_finished = sim.scriptFinished();
 
   std::ostringstream intr;
-  intr << "# groundfusion_sim camera intrinsics (registered colour and depth, no distortion)\n"
-       << "# width height fx fy cx cy depth_scale\n"
+  const LensDistortion& lens = sim.distortion();
+  intr << "# groundfusion_sim camera intrinsics (registered colour and depth, "
+       << (lens.isZero() ? std::string("no distortion") : "lens distortion " + lens.toString()) << ")\n"
+       << "# width height fx fy cx cy depth_scale" << (lens.isZero() ? "" : " distortion...") << "\n"
        << std::setprecision(12) << cam.width << " " << cam.height << " " << cam.fx << " " << cam.fy
-       << " " << cam.cx << " " << cam.cy << " " << depth_scale << "\n";
+       << " " << cam.cx << " " << cam.cy << " " << depth_scale;
+  if (!lens.isZero()) {
+    for (double k : lens.coefficients) intr << " " << k;
+  }
+  intr << "\n";
   std::ostringstream ext;
   const double d = 180.0 / M_PI;
   ext << "# Camera optical frame (z forward, x right, y down) in base_footprint: p_B = T_B_C * p_C.\n"

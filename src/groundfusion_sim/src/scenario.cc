@@ -336,6 +336,17 @@ Scenario loadScenario(const std::string& path) {
     cam.exposure_s = c.inRange("exposure_s", cam.exposure_s, 0.0, 0.2);
     cam.motion_blur = c.boolean("motion_blur", cam.motion_blur);
     cam.motion_blur_samples = c.integer("motion_blur_samples", cam.motion_blur_samples, 2, 64);
+    if (c.has("distortion")) {
+      ConfigReader d = c.section("distortion");
+      cam.distortion.model = d.oneOf("model", "plumb_bob", {"plumb_bob", "rational_polynomial"});
+      cam.distortion.coefficients = d.numbers("coefficients", cam.distortion.model == "plumb_bob" ? 5 : 8);
+      d.finish();
+      try {
+        cam.distortion.validate();
+      } catch (const std::exception& e) {
+        d.fail("coefficients", "a valid lens distortion", e.what());
+      }
+    }
     c.finish();
     try {
       cam.intrinsics.validate();
@@ -557,6 +568,13 @@ std::string scenarioToYaml(const Scenario& sc, const std::string& world_file) {
     << vec(c.mount_error_xyz_m) << ", rpy_deg: " << vec(c.mount_error_rpy_rad, d) << "}\n"
     << "  exposure_s: " << num(c.exposure_s) << "\n  motion_blur: " << b(c.motion_blur)
     << "\n  motion_blur_samples: " << c.motion_blur_samples << "\n";
+  if (!c.distortion.isZero()) {
+    o << "  distortion: {model: " << c.distortion.model << ", coefficients: [";
+    for (size_t i = 0; i < c.distortion.coefficients.size(); ++i) {
+      o << (i ? ", " : "") << num(c.distortion.coefficients[i]);
+    }
+    o << "]}\n";
+  }
   const DepthNoiseConfig& n = sc.depth_noise;
   o << "depth_noise:\n  enabled: " << b(n.enabled) << "\n  min_range_m: " << num(n.min_range_m)
     << "\n  max_range_m: " << num(n.max_range_m) << "\n  sigma_a_m: " << num(n.sigma_a_m)

@@ -1,7 +1,10 @@
 #include "groundfusion_sim/simulator.h"
 
 #include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <vector>
 
 #include "groundfusion_sim/drive_script.h"
 #include "groundfusion_sim/noise_hash.h"
@@ -62,6 +65,29 @@ Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
   cfg.colour_sensor = scenario_.colour_sensor;
   cfg.frame_period_s = 1.0 / cam.rate_hz;
   renderer_ = std::make_unique<Renderer>(cfg);
+
+  if (!cam.distortion.isZero()) {
+    // For every raw pixel, the ideal pixel the lens images there: the inverse
+    // of the forward model, solved per pixel to 1e-9 of a normalised unit.
+    const PinholeCamera& K = cam.intrinsics;
+    const cv::Matx33d Km(K.fx, 0.0, K.cx, 0.0, K.fy, K.cy, 0.0, 0.0, 1.0);
+    std::vector<cv::Point2f> raw;
+    raw.reserve(static_cast<size_t>(K.width) * K.height);
+    for (int v = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u) raw.emplace_back(static_cast<float>(u), static_cast<float>(v));
+    }
+    std::vector<cv::Point2f> ideal;
+    cv::undistortPoints(raw, ideal, Km, cam.distortion.coefficients, cv::noArray(), Km,
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-9));
+    lens_map_x_.create(K.height, K.width, CV_32FC1);
+    lens_map_y_.create(K.height, K.width, CV_32FC1);
+    for (int v = 0, i = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u, ++i) {
+        lens_map_x_.at<float>(v, u) = ideal[i].x;
+        lens_map_y_.at<float>(v, u) = ideal[i].y;
+      }
+    }
+  }
 
   if (!scenario_.drive.segments.empty()) {
     DriveScript::Pose2 start;
@@ -156,6 +182,10 @@ RenderedFrame Simulator::renderFrame() {
   renderer_->render(*mesh, groundTruthCameraPose(), f.index, motion, &out);
   f.rgb = out.rgb;
   f.depth_m = out.depth_m;
+  if (!lens_map_x_.empty()) {
+    cv::remap(out.rgb, f.rgb, lens_map_x_, lens_map_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::remap(out.depth_m, f.depth_m, lens_map_x_, lens_map_y_, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+  }
   if (robot_->cameraCovered()) {
     // A hand or a body over the lens: nothing in the depth range, colour dark.
     f.depth_m.setTo(0.0f);

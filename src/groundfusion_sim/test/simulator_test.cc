@@ -140,6 +140,52 @@ TEST(SimulatorTest, PedestrianAppearsInDepth) {
   EXPECT_TRUE(without.pedestrians().empty());
 }
 
+// A lens (the TUM fr1 colour camera's published plumb_bob calibration): every
+// raw pixel shows the pinhole rendering at the ideal pixel the lens images
+// there, colour and depth alike, with the distortion in the outputs' camera
+// model; a distortion of the wrong size is refused by name.
+TEST(SimulatorTest, LensDistortionWarpsTheRawImages) {
+  const std::string lens =
+      "camera:\n  distortion: {model: plumb_bob, coefficients: [0.2624, -0.9531, -0.0054, 0.0026, 1.1633]}\n";
+  TempDir tmp, tmp2;
+  Simulator ideal(make(tmp, ""));
+  Simulator raw(make(tmp2, lens));
+  EXPECT_TRUE(ideal.distortion().isZero());
+  ASSERT_EQ(raw.distortion().coefficients.size(), 5u);
+  EXPECT_EQ(raw.distortion().model, "plumb_bob");
+  const RenderedFrame fi = ideal.renderFrame(), fr = raw.renderFrame();
+  ASSERT_EQ(fi.depth_m.size(), fr.depth_m.size());
+  const PinholeCamera cam = raw.camera();
+  int checked = 0, matched = 0, moved = 0;
+  for (int vi = 40; vi < cam.height - 40; vi += 7) {
+    for (int ui = 40; ui < cam.width - 40; ui += 7) {
+      const Eigen::Vector2d p = distortPixel(cam, raw.distortion(), Eigen::Vector2d(ui, vi));
+      const int ur = static_cast<int>(std::lround(p.x())), vr = static_cast<int>(std::lround(p.y()));
+      if (ur < 0 || vr < 0 || ur >= cam.width || vr >= cam.height) continue;
+      if (std::hypot(p.x() - ui, p.y() - vi) > 2.0) ++moved;
+      // Nearest sampling: the raw pixel holds one of the ideal pixels next to (ui, vi).
+      const float z = fr.depth_m.at<float>(vr, ur);
+      bool found = false;
+      for (int dv = -1; dv <= 1 && !found; ++dv) {
+        for (int du = -1; du <= 1 && !found; ++du) found = fi.depth_m.at<float>(vi + dv, ui + du) == z;
+      }
+      ++checked;
+      matched += found;
+    }
+  }
+  EXPECT_GT(checked, 3000);
+  EXPECT_GT(moved, checked / 4);  // the lens moves much of the image by more than 2 px
+  EXPECT_GE(matched, 0.99 * checked) << matched << " of " << checked;
+
+  TempDir tmp3;
+  try {
+    make(tmp3, "camera:\n  distortion: {model: plumb_bob, coefficients: [0.1, 0.0, 0.0]}\n");
+    FAIL() << "three plumb_bob coefficients were accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("coefficients"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace sim
 }  // namespace groundfusion

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "groundfusion_core/camera/pinhole_camera.h"
+#include "groundfusion_core/camera/undistorter.h"
 #include "groundfusion_core/geometry/se3.h"
 #include "groundfusion_core/motion/drive_follower.h"
 #include "groundfusion_sim/config_error.h"
@@ -38,6 +39,10 @@ struct CameraConfig {
   double exposure_s = 0.02;   // colour exposure (motion blur length)
   bool motion_blur = false;   // blur colour along the rotational image motion
   int motion_blur_samples = 9;
+  // The lens: the raw colour and (registered) depth images are distorted by
+  // this model (OpenCV's, as a ROS camera_info's D), published in camera_info
+  // and intrinsics.txt; none by default (ideal pinhole images).
+  LensDistortion distortion;
 };
 
 /// Kinect v1 depth model (see the simulator README, "Sensor models").

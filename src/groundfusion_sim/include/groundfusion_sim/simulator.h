@@ -85,12 +85,18 @@ class Simulator {
   /// T_link_C: the fixed rotation from camera_link to the optical frame.
   static SE3 linkToOptical();
   PinholeCamera camera() const;
+  /// The lens distortion of the raw images (scenario camera.distortion; zero:
+  /// ideal pinhole images).
+  const LensDistortion& distortion() const { return scenario_.camera.distortion; }
 
   /// Renders colour and depth at timeS() from the true camera pose, with the
   /// scenario's noise, and applies the drop schedule. The depth is at timeS();
   /// with the scenario's colour_sensor faults the colour is what the real
   /// colour camera sees (misregistered, time_offset_s later, rolling shutter),
-  /// from the base's current velocity (constant over the offset).
+  /// from the base's current velocity (constant over the offset). With a lens
+  /// distortion both images are the raw ones: raw pixel (u, v) shows the
+  /// pinhole rendering at the ideal pixel the lens maps onto it (colour
+  /// bilinear, depth nearest; nothing beyond the rendered field).
   RenderedFrame renderFrame();
 
   /// (v, w) of the scenario's scripted drive for the current time and the
@@ -128,6 +134,7 @@ class Simulator {
   std::unique_ptr<DriveScript> script_;
   double requested_time_s_ = 0.0;
   long frame_index_ = 0;
+  cv::Mat lens_map_x_, lens_map_y_;  // raw pixel -> ideal pixel (CV_32FC1), empty without distortion
 };
 
 }  // namespace sim
