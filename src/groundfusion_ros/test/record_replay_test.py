@@ -274,6 +274,12 @@ class RecordReplayTest(unittest.TestCase):
             'surfels_ply': (ply_vertices(os.path.join(live_dir, 'live', 'map.ply')),
                             ply_vertices(os.path.join(replay_dir, 'replay', 'map.ply'))),
             'octomap': n,
+            # What each SLAM refused, and why (a live run can refuse a frame the
+            # replay takes, e.g. one whose TF came too late on a busy machine).
+            'problems_live': ['%.4f: %s' % (h.header.stamp.to_sec(), h.problem) for h in live_health
+                              if h.problem][:10],
+            'problems_replay': ['%.4f: %s' % (h.header.stamp.to_sec(), h.problem) for h in replay_health
+                                if h.problem][:10],
         }
         print('record_replay: ' + json.dumps(r, sort_keys=True))
         rospy.loginfo('record_replay: %s', json.dumps(r, sort_keys=True))
@@ -358,13 +364,14 @@ class RecordReplayTest(unittest.TestCase):
         self.assertLess(max(r['_dpos']), float(rospy.get_param('~position_tolerance_m', 0.001)), summary)
         n = r['octomap']
         live_surfels, replay_surfels = r['surfels_ply']
-        if r['live']['frames_in'] != r['replay']['frames_in']:
-            # The start race cost one side frames the other has (the live SLAM and
-            # the recorder each miss their own number of the simulator's first
-            # frames): those are in one map only, so the maps are held to the
+        if set(r['_live_traj']) != set(r['_replay_traj']):
+            # One side has frames the other has not: the start race (the live SLAM
+            # and the recorder each miss their own number of the simulator's first
+            # frames), or a frame one SLAM refused (problems_live / problems_replay
+            # say why). Those are in one map only, so the maps are held to the
             # shipped case's bound, the poses still to 1 mm.
-            print('record_replay: the live SLAM took %d frames, the replay %d: the maps differ at the start'
-                  % (r['live']['frames_in'], r['replay']['frames_in']))
+            print('record_replay: the live SLAM placed %d frames, the replay %d (%d in common): the maps differ'
+                  % (len(r['_live_traj']), len(r['_replay_traj']), r['poses_common']))
             self.assertLessEqual(n['occupied_a_far_from_b'] + n['occupied_b_far_from_a'], 0.01 * n['occupied_a'],
                                  summary)
             self.assertLessEqual(abs(live_surfels - replay_surfels), 0.05 * live_surfels, summary)
