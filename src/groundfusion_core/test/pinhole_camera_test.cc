@@ -162,6 +162,72 @@ TEST(PinholeCameraTest, DepthDownsamplingMatchesThePerBlockRuleOnRandomDepth) {
   }
 }
 
+// The depth filter against cv::bilateralFilter (the same disc of taps, the
+// same weights, the same mirrored border) on noisy depth without holes, and
+// holes kept as holes that weigh nothing.
+TEST(PinholeCameraTest, BilateralDepthFilterMatchesOpenCvAndKeepsHoles) {
+  cv::Mat depth(61, 83, CV_32FC1);
+  cv::RNG rng(7);
+  for (int y = 0; y < depth.rows; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      // Two planes with a 0.4 m step between them (an edge to keep), 1 cm noise.
+      depth.at<float>(y, x) = (x < 40 ? 1.2f + 0.004f * y : 1.6f) + static_cast<float>(rng.gaussian(0.01));
+    }
+  }
+  const float sd = 0.03f, ss = 3.0f;
+  for (const int d : {3, 5, 7}) {
+    cv::Mat ref;
+    cv::bilateralFilter(depth, ref, d, sd, ss);
+    const cv::Mat ours = bilateralFilterDepth(depth, d, sd, ss);
+    ASSERT_EQ(ours.type(), CV_32FC1);
+    ASSERT_EQ(ours.size(), depth.size());
+    // OpenCV's range weights come from a table: agreement to 0.05 mm.
+    EXPECT_LT(cv::norm(ours, ref, cv::NORM_INF), 5e-5) << "diameter " << d;
+    // Smoothed: the noise on the left plane drops; the 0.28 m step stays.
+    double raw2 = 0.0, out2 = 0.0;
+    for (int y = 5; y < 55; ++y) {
+      for (int x = 5; x < 35; ++x) {
+        const double truth = 1.2 + 0.004 * y;
+        raw2 += std::pow(depth.at<float>(y, x) - truth, 2);
+        out2 += std::pow(ours.at<float>(y, x) - truth, 2);
+      }
+    }
+    EXPECT_LT(out2, 0.5 * raw2) << "diameter " << d;
+    EXPECT_GT(ours.at<float>(30, 41) - ours.at<float>(30, 38), 0.25f);
+  }
+  // Holes: a hole stays 0; its neighbour is the mean over its valid taps only.
+  cv::Mat holed(9, 9, CV_32FC1, cv::Scalar(2.0f));
+  holed.at<float>(4, 4) = 0.0f;
+  holed.at<float>(4, 5) = 2.01f;
+  const cv::Mat f = bilateralFilterDepth(holed, 3, sd, ss);
+  EXPECT_EQ(f.at<float>(4, 4), 0.0f);
+  double sw = 0.0, swz = 0.0;
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      if (dx * dx + dy * dy > 1) continue;  // the disc of diameter 3
+      const float z = holed.at<float>(4 + dy, 5 + dx);
+      if (z == 0.0f) continue;
+      const double wt = std::exp(-0.5 * (dx * dx + dy * dy) / (ss * ss)) *
+                        std::exp(-0.5 * (z - 2.01) * (z - 2.01) / (sd * sd));
+      sw += wt;
+      swz += wt * z;
+    }
+  }
+  EXPECT_NEAR(f.at<float>(4, 5), swz / sw, 1e-6);
+  // NaN and infinite depth are holes too.
+  holed.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();
+  holed.at<float>(0, 1) = std::numeric_limits<float>::infinity();
+  const cv::Mat g = bilateralFilterDepth(holed, 5, sd, ss);
+  EXPECT_EQ(g.at<float>(0, 0), 0.0f);
+  EXPECT_EQ(g.at<float>(0, 1), 0.0f);
+  EXPECT_TRUE(std::isfinite(g.at<float>(1, 1)));
+  EXPECT_NEAR(g.at<float>(1, 1), 2.0f, 0.011f);
+  // Bad arguments are named.
+  EXPECT_THROW(bilateralFilterDepth(holed, 4, sd, ss), std::invalid_argument);
+  EXPECT_THROW(bilateralFilterDepth(holed, 5, 0.0f, ss), std::invalid_argument);
+  EXPECT_THROW(bilateralFilterDepth(cv::Mat(4, 4, CV_16UC1), 5, sd, ss), std::invalid_argument);
+}
+
 TEST(PinholeCameraTest, IntensityPyramidIsTheBlockMean) {
   cv::Mat img(64, 64, CV_32FC1, cv::Scalar(0.0f));
   img.at<float>(32, 32) = 1.0f;

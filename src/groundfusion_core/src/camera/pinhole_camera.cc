@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -134,6 +136,89 @@ inline int downsampleDepthRow8(const float* r0, const float* r1, int n, float ma
   return x;
 }
 }  // namespace
+
+namespace {
+// exp(x) for x <= 0 (x below -87 gives 0), branch-free so that the loops that
+// call it vectorise: 2^(x log2 e) as 2^n times a degree-6 polynomial of the
+// fraction (relative error ~1e-7 on [0, 1)).
+inline float expNonPositive(float x) {
+  const float t = std::max(x, -87.0f) * 1.44269504f;
+  const float fl = std::floor(t);
+  const float f = t - fl;
+  float p = 1.5353362e-4f;
+  p = p * f + 1.3398874e-3f;
+  p = p * f + 9.6180779e-3f;
+  p = p * f + 5.5503406e-2f;
+  p = p * f + 2.4022652e-1f;
+  p = p * f + 6.9314720e-1f;
+  p = p * f + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(fl) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return x < -87.0f ? 0.0f : p * scale;
+}
+}  // namespace
+
+cv::Mat bilateralFilterDepth(const cv::Mat& depth, int diameter_px, float sigma_depth_m,
+                             float sigma_space_px) {
+  requireType(depth, CV_32FC1, "bilateralFilterDepth");
+  if (diameter_px < 1 || diameter_px % 2 == 0) {
+    throw std::invalid_argument("bilateralFilterDepth: diameter_px must be odd and >= 1, got " +
+                                std::to_string(diameter_px));
+  }
+  if (!(sigma_depth_m > 0.0f) || !(sigma_space_px > 0.0f)) {
+    throw std::invalid_argument("bilateralFilterDepth: sigma_depth_m and sigma_space_px must be > 0");
+  }
+  const int r = diameter_px / 2, w = depth.cols, h = depth.rows;
+  // The taps of the disc (cv::bilateralFilter's: distance <= radius).
+  struct Tap {
+    int dy, dx;
+    float weight;
+  };
+  std::vector<Tap> taps;
+  for (int dy = -r; dy <= r; ++dy) {
+    for (int dx = -r; dx <= r; ++dx) {
+      const float d2 = static_cast<float>(dx * dx + dy * dy);
+      if (std::sqrt(d2) > r) continue;
+      taps.push_back({dy, dx, std::exp(-0.5f * d2 / (sigma_space_px * sigma_space_px))});
+    }
+  }
+  // Padded by r on every side, mirrored (reflect-101).
+  cv::Mat padded;
+  cv::copyMakeBorder(depth, padded, r, r, r, r, cv::BORDER_REFLECT_101);
+  const float range_coeff = -0.5f / (sigma_depth_m * sigma_depth_m);
+  const float fmax = std::numeric_limits<float>::max();
+  cv::Mat out(h, w, CV_32FC1);
+#pragma omp parallel
+  {
+    std::vector<float> sum(w), wsum(w);
+#pragma omp for schedule(static)
+    for (int y = 0; y < h; ++y) {
+      const float* __restrict__ c = padded.ptr<float>(y + r) + r;
+      float* __restrict__ s = sum.data();
+      float* __restrict__ ws = wsum.data();
+      std::fill(sum.begin(), sum.end(), 0.0f);
+      std::fill(wsum.begin(), wsum.end(), 0.0f);
+      for (const Tap& tap : taps) {
+        const float* __restrict__ q = padded.ptr<float>(y + r + tap.dy) + r + tap.dx;
+        const float tw = tap.weight;
+#pragma omp simd
+        for (int x = 0; x < w; ++x) {
+          const bool valid = (q[x] > 0.0f) & (q[x] <= fmax);
+          const float qv = valid ? q[x] : 0.0f;  // NaN and inf add nothing
+          const float d = qv - c[x];
+          const float wt = valid ? tw * expNonPositive(range_coeff * d * d) : 0.0f;
+          s[x] += wt * qv;
+          ws[x] += wt;
+        }
+      }
+      float* o = out.ptr<float>(y);
+#pragma omp simd
+      for (int x = 0; x < w; ++x) o[x] = (c[x] > 0.0f) & (c[x] <= fmax) ? s[x] / ws[x] : 0.0f;
+    }
+  }
+  return out;
+}
 
 cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m) {
   requireType(depth, CV_32FC1, "downsampleDepth");

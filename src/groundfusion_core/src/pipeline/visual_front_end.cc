@@ -43,8 +43,8 @@ void VisualFrontEndConfig::validate() const {
   if (!(min_depth_m >= 0.0f) || !(max_depth_m > min_depth_m)) {
     fail("need 0 <= min_depth_m < max_depth_m");
   }
-  if (bilateral_diameter_px < 1 || bilateral_diameter_px > 15) {
-    fail("bilateral_diameter_px must be in [1, 15]");
+  if (bilateral_diameter_px < 1 || bilateral_diameter_px > 15 || bilateral_diameter_px % 2 == 0) {
+    fail("bilateral_diameter_px must be odd, in [1, 15], got " + std::to_string(bilateral_diameter_px));
   }
   if (!(bilateral_sigma_depth_m > 0.0f)) fail("bilateral_sigma_depth_m must be > 0");
   if (!(bilateral_sigma_space_px > 0.0f)) fail("bilateral_sigma_space_px must be > 0");
@@ -101,15 +101,9 @@ PreprocessedFrame VisualFrontEnd::preprocess(const RgbdFrame& frame,
   cv::Mat intensity = frame.intensity.empty() ? rgbToIntensity(frame.rgb) : frame.intensity;
   cv::Mat filtered;
   if (config.bilateral_filter) {
-    cv::bilateralFilter(depth, filtered, config.bilateral_diameter_px,
-                        config.bilateral_sigma_depth_m, config.bilateral_sigma_space_px);
-    // Keep holes as holes (the filter spreads valid depth into them).
-#pragma omp parallel for schedule(static)
-    for (int y = 0; y < depth.rows; ++y) {
-      const float* in = depth.ptr<float>(y);
-      float* out = filtered.ptr<float>(y);
-      for (int x = 0; x < depth.cols; ++x) out[x] = in[x] == 0.0f ? 0.0f : out[x];
-    }
+    // Holes stay holes and weigh nothing.
+    filtered = bilateralFilterDepth(depth, config.bilateral_diameter_px,
+                                    config.bilateral_sigma_depth_m, config.bilateral_sigma_space_px);
   }
   pre.tracking = buildTrackingFrame(filtered.empty() ? depth : filtered, intensity,
                                     config.camera, config.tracker.num_levels, cv::Mat(),

@@ -59,6 +59,18 @@ cv::Mat downsampleDepth(const cv::Mat& depth, float max_diff_m = 0.1f);
 /// intensities would not belong to the vertices of the depth at that pixel).
 cv::Mat downsampleIntensity(const cv::Mat& intensity);
 
+/// Edge-preserving smoothing of a depth image (CV_32FC1 metres, 0 = no depth):
+/// each valid pixel becomes the mean of the valid pixels within a disc of
+/// diameter `diameter_px` (odd; the taps cv::bilateralFilter uses), weighted by
+/// exp(-r^2 / 2 sigma_space^2) exp(-dz^2 / 2 sigma_depth^2). Invalid pixels stay
+/// 0 and weigh nothing (cv::bilateralFilter averages them in, and spreads depth
+/// into holes); the image is mirrored at its border (reflect-101, as
+/// cv::bilateralFilter's default). The range weight
+/// is a polynomial exp (relative error below 1e-5), so the rows vectorise; both
+/// cores (OpenMP).
+cv::Mat bilateralFilterDepth(const cv::Mat& depth, int diameter_px, float sigma_depth_m,
+                             float sigma_space_px);
+
 /// `levels` images, level 0 the input.
 std::vector<cv::Mat> buildDepthPyramid(const cv::Mat& depth, int levels,
                                        float max_diff_m = 0.1f);
