@@ -1,5 +1,6 @@
 #include "groundfusion_core/prediction/model_prediction.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -104,41 +105,64 @@ void computeGradients(const cv::Mat& intensity, const cv::Mat& vertices, cv::Mat
 }
 
 // Halves normals and intensity over the valid fine pixels of each 2x2 block,
-// keeping only blocks whose coarse depth is valid.
+// keeping only blocks whose coarse depth is valid; the coarse vertices of the
+// blocks left without a normal become NaN (unusable for point-to-plane ICP).
+// Invalid samples add exactly 0 (branch-free, so the rows vectorise): the sums
+// are those over the valid samples, in the same order.
 void downsampleNormalsIntensity(const cv::Mat& normals, const cv::Mat& intensity,
                                 const cv::Mat& coarse_depth, cv::Mat* out_normals,
-                                cv::Mat* out_intensity) {
+                                cv::Mat* out_intensity, cv::Mat* coarse_vertices) {
   const int w = coarse_depth.cols, h = coarse_depth.rows;
-  *out_normals = cv::Mat(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
-  *out_intensity = cv::Mat::zeros(h, w, CV_32FC1);
+  out_normals->create(h, w, CV_32FC3);
+  out_intensity->create(h, w, CV_32FC1);
 #pragma omp parallel for schedule(static)
   for (int y = 0; y < h; ++y) {
     const float* cd = coarse_depth.ptr<float>(y);
-    cv::Vec3f* on = out_normals->ptr<cv::Vec3f>(y);
+    float* on = out_normals->ptr<float>(y);
     float* oi = out_intensity->ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
-      if (!(cd[x] > 0.0f)) continue;
-      cv::Vec3f n(0, 0, 0);
-      float isum = 0.0f;
-      int ni = 0;
-      for (int dy = 0; dy < 2; ++dy) {
-        const int yy = 2 * y + dy;
-        if (yy >= normals.rows) continue;
-        const cv::Vec3f* nrow = normals.ptr<cv::Vec3f>(yy);
-        const float* irow = intensity.ptr<float>(yy);
-        for (int dx = 0; dx < 2; ++dx) {
-          const int xx = 2 * x + dx;
-          if (xx >= normals.cols || std::isnan(nrow[xx][2])) continue;
-          n += nrow[xx];
-          isum += irow[xx];
-          ++ni;
-        }
+    float* ov = coarse_vertices->ptr<float>(y);
+    const int y0 = 2 * y, y1 = std::min(2 * y + 1, normals.rows - 1);
+    const bool has_y1 = 2 * y + 1 < normals.rows;
+    const float* n0 = normals.ptr<float>(y0);
+    const float* n1 = normals.ptr<float>(y1);
+    const float* i0 = intensity.ptr<float>(y0);
+    const float* i1 = intensity.ptr<float>(y1);
+    // Blocks with both columns inside the image, then an odd last column.
+    const int full = std::min(w, normals.cols / 2);
+#pragma omp simd
+    for (int x = 0; x < full; ++x) {
+      const int a = 2 * x, b = 2 * x + 1;
+      const bool oa = n0[3 * a + 2] == n0[3 * a + 2], ob = n0[3 * b + 2] == n0[3 * b + 2];
+      const bool oc = has_y1 & (n1[3 * a + 2] == n1[3 * a + 2]);
+      const bool od = has_y1 & (n1[3 * b + 2] == n1[3 * b + 2]);
+      float n[3];
+      for (int c = 0; c < 3; ++c) {
+        n[c] = (((oa ? n0[3 * a + c] : 0.0f) + (ob ? n0[3 * b + c] : 0.0f)) + (oc ? n1[3 * a + c] : 0.0f)) +
+               (od ? n1[3 * b + c] : 0.0f);
       }
-      if (ni == 0) continue;
-      const float len = std::sqrt(n.dot(n));
-      if (len < 1e-3f) continue;
-      on[x] = n * (1.0f / len);
-      oi[x] = isum / ni;
+      const float isum = (((oa ? i0[a] : 0.0f) + (ob ? i0[b] : 0.0f)) + (oc ? i1[a] : 0.0f)) + (od ? i1[b] : 0.0f);
+      const float cnt = (oa ? 1.0f : 0.0f) + (ob ? 1.0f : 0.0f) + (oc ? 1.0f : 0.0f) + (od ? 1.0f : 0.0f);
+      const float len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      const bool ok = (cd[x] > 0.0f) & (cnt > 0.0f) & (len >= 1e-3f);
+      const float il = ok ? 1.0f / len : 0.0f;
+      for (int c = 0; c < 3; ++c) on[3 * x + c] = ok ? n[c] * il : kNaN;
+      oi[x] = ok ? isum / cnt : 0.0f;
+      for (int c = 0; c < 3; ++c) ov[3 * x + c] = ok ? ov[3 * x + c] : kNaN;
+    }
+    for (int x = full; x < w; ++x) {  // an odd last column: one or two samples
+      const int a = 2 * x;
+      const bool oa = n0[3 * a + 2] == n0[3 * a + 2];
+      const bool oc = has_y1 & (n1[3 * a + 2] == n1[3 * a + 2]);
+      float n[3];
+      for (int c = 0; c < 3; ++c) n[c] = (oa ? n0[3 * a + c] : 0.0f) + (oc ? n1[3 * a + c] : 0.0f);
+      const float isum = (oa ? i0[a] : 0.0f) + (oc ? i1[a] : 0.0f);
+      const float cnt = (oa ? 1.0f : 0.0f) + (oc ? 1.0f : 0.0f);
+      const float len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      const bool ok = cd[x] > 0.0f && cnt > 0.0f && len >= 1e-3f;
+      const float il = ok ? 1.0f / len : 0.0f;
+      for (int c = 0; c < 3; ++c) on[3 * x + c] = ok ? n[c] * il : kNaN;
+      oi[x] = ok ? isum / cnt : 0.0f;
+      if (!ok) ov[3 * x] = ov[3 * x + 1] = ov[3 * x + 2] = kNaN;
     }
   }
 }
@@ -166,15 +190,7 @@ std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& predi
     cv::Mat coarse = downsampleDepth(depth);
     lv.vertices = depthToVertexMap(coarse, lv.camera);
     downsampleNormalsIntensity(pyr[l - 1].normals, pyr[l - 1].intensity, coarse, &lv.normals,
-                               &lv.intensity);
-    // A vertex without a normal is unusable for point-to-plane ICP.
-    for (int y = 0; y < coarse.rows; ++y) {
-      cv::Vec3f* v = lv.vertices.ptr<cv::Vec3f>(y);
-      const cv::Vec3f* n = lv.normals.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < coarse.cols; ++x) {
-        if (std::isnan(n[x][2])) v[x] = cv::Vec3f(kNaN, kNaN, kNaN);
-      }
-    }
+                               &lv.intensity, &lv.vertices);
     depth = coarse;
   }
   for (auto& lv : pyr) {
