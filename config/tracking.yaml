@@ -44,6 +44,7 @@ tracker:
   depth_noise_b_per_m: 0.0019
   convergence_translation_m: 2.0e-5
   convergence_rotation_rad: 2.0e-5
+  convergence_level_scale: 2.0   # level l converges at the thresholds above x this^l (a coarse level stops at its own pixel scale)
   weak_eigenvalue_ratio: 1.0e-3
   min_inliers: 500
   min_inlier_ratio: 0.15

@@ -93,6 +93,36 @@ TEST(DenseTrackerTest, RecoversKnownMotionFrameToModel) {
   }
 }
 
+// convergence_level_scale: the coarse levels stop at their own scale's
+// thresholds (fewer iterations there), and the finest level still lands on
+// the motion.
+TEST(DenseTrackerTest, CoarseLevelsConvergeAtTheirOwnScale) {
+  const PinholeCamera cam;
+  const SyntheticScene scene = SyntheticScene::room();
+  const SE3 T_W_R = poseFrom({0.1, -0.1, 0.2}, {0.02, -0.05, 0.01});
+  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0);
+  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  DenseTrackerConfig fine, scaled;
+  fine.iterations_per_level = scaled.iterations_per_level = {10, 10, 20};
+  fine.convergence_level_scale = 1.0;
+  scaled.convergence_level_scale = 4.0;
+  int coarse_fine = 0, coarse_scaled = 0;
+  for (const Motion& m : testMotions()) {
+    const SE3 T_W_C = T_W_R * poseFrom(m.t, m.w);
+    const TrackingFrame cur = trackingFrame(scene.render(cam, T_W_C, 1.0), cam, 3);
+    const TrackingResult a = DenseTracker(fine).track(cur, pyr, T_W_R, T_W_R);
+    const TrackingResult b = DenseTracker(scaled).track(cur, pyr, T_W_R, T_W_R);
+    ASSERT_TRUE(a.ok() && b.ok()) << a.message << " / " << b.message;
+    expectPoseNear(b.T_W_C, T_W_C, 1e-3, 0.1);
+    coarse_fine += a.health.iterations[1] + a.health.iterations[2];
+    coarse_scaled += b.health.iterations[1] + b.health.iterations[2];
+  }
+  EXPECT_LT(coarse_scaled, coarse_fine);
+  DenseTrackerConfig bad;
+  bad.convergence_level_scale = 0.5;
+  EXPECT_THROW(DenseTracker{bad}, std::invalid_argument);
+}
+
 TEST(DenseTrackerTest, IcpOnlyAndNoRobustKernelAlsoConverge) {
   const PinholeCamera cam;
   const SyntheticScene scene = SyntheticScene::room();

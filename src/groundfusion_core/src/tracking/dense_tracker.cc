@@ -51,6 +51,9 @@ void DenseTrackerConfig::validate() const {
   }
   if (!(convergence_translation_m >= 0.0)) fail("convergence_translation_m must be >= 0");
   if (!(convergence_rotation_rad >= 0.0)) fail("convergence_rotation_rad must be >= 0");
+  if (!(convergence_level_scale >= 1.0 && convergence_level_scale <= 16.0)) {
+    fail("convergence_level_scale must be in [1, 16]");
+  }
   if (!(weak_eigenvalue_ratio > 0.0 && weak_eigenvalue_ratio < 1.0)) {
     fail("weak_eigenvalue_ratio must be in (0, 1)");
   }
@@ -821,8 +824,9 @@ void DenseTracker::solveLevel(const TrackingFrame& frame, const PredictionLevel&
     info.xi = xi;
     if (hook) T_R_C = hook->afterUpdate(info, T_R_C);
     ++solve->global_it;
-    const bool small_step = xi.head<3>().norm() < config_.convergence_translation_m &&
-                            xi.tail<3>().norm() < config_.convergence_rotation_rad;
+    const double scale = std::pow(config_.convergence_level_scale, level);
+    const bool small_step = xi.head<3>().norm() < scale * config_.convergence_translation_m &&
+                            xi.tail<3>().norm() < scale * config_.convergence_rotation_rad;
     if (final_pass) {
       ++it;
       health->converged = small_step;

@@ -36,6 +36,7 @@ void readDenseTrackerConfig(ConfigReader& r, DenseTrackerConfig* c) {
   r.get("depth_noise_b_per_m", &c->depth_noise_b_per_m);
   r.get("convergence_translation_m", &c->convergence_translation_m);
   r.get("convergence_rotation_rad", &c->convergence_rotation_rad);
+  r.get("convergence_level_scale", &c->convergence_level_scale);
   r.get("weak_eigenvalue_ratio", &c->weak_eigenvalue_ratio);
   r.get("min_inliers", &c->min_inliers);
   r.get("min_inlier_ratio", &c->min_inlier_ratio);

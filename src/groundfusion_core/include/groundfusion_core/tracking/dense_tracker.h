@@ -119,6 +119,11 @@ struct DenseTrackerConfig {
   /// Convergence: a level stops when the step is below both thresholds.
   double convergence_translation_m = 2e-5;
   double convergence_rotation_rad = 2e-5;
+  /// Level l's thresholds are the above times this^l (>= 1): a coarse level,
+  /// whose pixels are 2^l times larger, hands over to the next once its steps
+  /// are small at its own scale (1: every level to the finest's thresholds;
+  /// bench/results/tracking.md).
+  double convergence_level_scale = 2.0;
   /// Health: an eigenvalue of H below this fraction of the largest one marks
   /// its eigenvector as a weakly constrained direction.
   double weak_eigenvalue_ratio = 1e-3;
