@@ -113,7 +113,27 @@ def ours_dir(work, method):
     return {'groundfusion': work, 'groundfusion_icp': os.path.join(work, 'groundfusion_icp')}.get(method)
 
 
+def rounds_of(work):
+    """The dataset's folder and its later rounds' (round2/, round3/, ...), in order."""
+    extra = sorted((d for d in os.listdir(work) if d.startswith('round') and d[5:].isdigit()),
+                   key=lambda d: int(d[5:])) if os.path.isdir(work) else []
+    return [work] + [os.path.join(work, d) for d in extra]
+
+
 def times_of(work, method):
+    """The method's per-frame times pooled over the rounds, and its failures (first round)."""
+    times, failures = None, None
+    for i, w in enumerate(rounds_of(work)):
+        t, f = times_of_round(w, method)
+        if t is None:
+            continue
+        times = (times or []) + t
+        if i == 0:
+            failures = f
+    return times, failures
+
+
+def times_of_round(work, method):
     if ours_dir(work, method):
         path = os.path.join(ours_dir(work, method), 'frames.csv')
         if not os.path.exists(path):
@@ -136,9 +156,13 @@ STAGES = ['preprocess_ms', 'tracking_ms', 'tracking_l2_ms', 'tracking_l1_ms', 't
 
 
 def stage_medians(work):
-    """Median of each pipeline stage over the tracked frames (frames.csv)."""
-    with open(os.path.join(work, 'frames.csv')) as f:
-        ok = [r for r in csv.DictReader(f) if r['status'] in ('ok', 'tracking_failed')][1:]
+    """Median of each pipeline stage over the tracked frames (frames.csv) of every round."""
+    ok = []
+    for w in rounds_of(work):
+        path = os.path.join(w, 'frames.csv')
+        if os.path.exists(path):
+            with open(path) as f:
+                ok += [r for r in csv.DictReader(f) if r['status'] in ('ok', 'tracking_failed')][1:]
     return {c: float(np.median([float(r[c]) for r in ok])) for c in STAGES if c in ok[0]} if ok else {}
 
 
@@ -163,7 +187,7 @@ def main():
         for method, label in METHODS:
             traj = (os.path.join(ours_dir(wdir, method), 'trajectory.txt') if ours_dir(wdir, method)
                     else os.path.join(wdir, method + '_trajectory.txt'))
-            entry = {'dataset': name, 'method': method, 'label': label}
+            entry = {'dataset': name, 'method': method, 'label': label, 'rounds': len(rounds_of(wdir))}
             if not os.path.exists(traj):
                 entry['skipped'] = True
                 results.append(entry)
@@ -197,7 +221,11 @@ def main():
           'Time per frame: ours = the whole pipeline (pyramid, tracking, fusion, '
           'prediction), peers = their odometry / SLAM step; image loading excluded, '
           'first frame excluded. Load average at the end: %.2f %.2f %.2f '
-          '(the machine is shared; times are wall clock).' % (cpu, *load), '',
+          '(the machine is shared; times are wall clock).' % (cpu, *load)
+          + ''.join(' %s ran in %d rounds (every method once a round, one round after the other): '
+                    'its times pool the rounds, its ATE is the first round\'s.' % (n, k)
+                    for n, k in sorted({(r['dataset'], r['rounds']) for r in results if r['rounds'] > 1})),
+          '',
           '| dataset | method | ATE RMSE [cm] | drift / 1 m [%] | median [ms] | p90 [ms] | '
           'failures |', '|---|---|---|---|---|---|---|']
     for r in results:
@@ -223,7 +251,7 @@ def main():
            '(goal 16 ms); office_loop drift < 1 % with no tracking failure.', '']
     write_atomic(os.path.join(out, 'tracking.md'), '\n'.join(md) + '\n')
     keys = ['dataset', 'method', 'ate_rmse_m', 'drift_percent_1m', 'path_m', 'median_ms',
-            'p90_ms', 'frames_timed', 'tracking_failures', 'poses', 'skipped']
+            'p90_ms', 'frames_timed', 'rounds', 'tracking_failures', 'poses', 'skipped']
     lines = [','.join(keys)]
     for r in results:
         lines.append(','.join(str(r.get(k, '')) for k in keys))

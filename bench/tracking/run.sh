@@ -16,6 +16,10 @@
 #   GF_BENCH_OFFICE_FRAMES   limit the office_loop frames (default: all)
 #   GF_BENCH_SKIP_OFFICE=1   TUM only
 #   GF_BENCH_WORK            scratch folder (default /tmp/groundfusion_bench_tracking)
+#   GF_BENCH_TUM_REPEATS     rounds over TUM fr1/xyz (default 3): every method once
+#                            per round, the rounds one after the other, and the
+#                            times of all rounds pooled (37 frames is a short
+#                            sample on a shared machine); ATE from the first round
 # Writes OUT_DIR/tracking.md, tracking.csv, tracking.json.
 set -eo pipefail
 
@@ -80,34 +84,44 @@ if [ "${GF_BENCH_SKIP_OFFICE:-0}" != "1" ]; then
   [ -f "$OFFICE/rgb.txt" ] && DATASETS+=("office_loop=$OFFICE")
 fi
 
+# Ours without the photometric term: config/tracking.yaml with w_rgb 0.
+sed 's/^  w_rgb: .*/  w_rgb: 0.0/' "$REPO/config/tracking.yaml" > "$WORK/tracking_icp_only.yaml"
+grep -q '^  w_rgb: 0.0$' "$WORK/tracking_icp_only.yaml" || { echo "[bench/tracking] no w_rgb key" >&2; exit 1; }
+
 for entry in "${DATASETS[@]}"; do
   name="${entry%%=*}"
   dir="${entry#*=}"
-  W="$WORK/$name"
-  mkdir -p "$W"
   LIMIT=()
   if [ "$name" = office_loop ] && [ -n "${GF_BENCH_OFFICE_FRAMES:-}" ]; then
     LIMIT=(--max-frames "$GF_BENCH_OFFICE_FRAMES")
   fi
-  echo "[bench/tracking] $name: groundfusion"
-  "$RUN_DATASET" "$dir" "$W" --config "$REPO/config/tracking.yaml" --no-progress --no-ply \
-    "${LIMIT[@]}" | tee "$W/groundfusion.log"
-  # Ours without the photometric term: config/tracking.yaml with w_rgb 0.
-  sed 's/^  w_rgb: .*/  w_rgb: 0.0/' "$REPO/config/tracking.yaml" > "$WORK/tracking_icp_only.yaml"
-  grep -q '^  w_rgb: 0.0$' "$WORK/tracking_icp_only.yaml" || { echo "[bench/tracking] no w_rgb key" >&2; exit 1; }
-  echo "[bench/tracking] $name: groundfusion, ICP only (w_rgb 0)"
-  "$RUN_DATASET" "$dir" "$W/groundfusion_icp" --config "$WORK/tracking_icp_only.yaml" --no-progress --no-ply \
-    --no-octomap --no-grid "${LIMIT[@]}" > "$W/groundfusion_icp.log"
-  echo "[bench/tracking] $name: OpenCV FastICPOdometry, RgbdICPOdometry"
-  "$WORK/opencv_peers" "$dir" "$W" --threads 2 "${LIMIT[@]}"
-  for variant in "" _colour; do
-    echo "[bench/tracking] $name: Open3D t.pipelines.slam${variant:+ with colour}"
-    rc=0
-    "$PY" "$REPO/bench/tracking/open3d_peer.py" "$dir" "$W" --threads 2 ${variant:+--colour} || rc=$?
-    if [ $rc -ne 0 ]; then
-      rm -f "$W/open3d_slam${variant}_trajectory.txt" "$W/open3d_slam${variant}_times.txt"
-      [ $rc -eq 3 ] || echo "[bench/tracking] Open3D${variant:+ with colour} failed (exit $rc), skipped" >&2
-    fi
+  rounds=1
+  [ "$name" = tum_fr1_xyz_first37 ] && rounds="${GF_BENCH_TUM_REPEATS:-3}"
+  rm -rf "$WORK/$name/round"*
+  for round in $(seq 1 "$rounds"); do
+    # Round 1 writes into the dataset's folder, later rounds into round<N>/.
+    W="$WORK/$name"
+    [ "$round" -gt 1 ] && W="$WORK/$name/round$round"
+    mkdir -p "$W"
+    tag="$name"
+    [ "$rounds" -gt 1 ] && tag="$name (round $round of $rounds)"
+    echo "[bench/tracking] $tag: groundfusion"
+    "$RUN_DATASET" "$dir" "$W" --config "$REPO/config/tracking.yaml" --no-progress --no-ply \
+      "${LIMIT[@]}" | tee "$W/groundfusion.log"
+    echo "[bench/tracking] $tag: groundfusion, ICP only (w_rgb 0)"
+    "$RUN_DATASET" "$dir" "$W/groundfusion_icp" --config "$WORK/tracking_icp_only.yaml" --no-progress --no-ply \
+      --no-octomap --no-grid "${LIMIT[@]}" > "$W/groundfusion_icp.log"
+    echo "[bench/tracking] $tag: OpenCV FastICPOdometry, RgbdICPOdometry"
+    "$WORK/opencv_peers" "$dir" "$W" --threads 2 "${LIMIT[@]}"
+    for variant in "" _colour; do
+      echo "[bench/tracking] $tag: Open3D t.pipelines.slam${variant:+ with colour}"
+      rc=0
+      "$PY" "$REPO/bench/tracking/open3d_peer.py" "$dir" "$W" --threads 2 ${variant:+--colour} || rc=$?
+      if [ $rc -ne 0 ]; then
+        rm -f "$W/open3d_slam${variant}_trajectory.txt" "$W/open3d_slam${variant}_times.txt"
+        [ $rc -eq 3 ] || echo "[bench/tracking] Open3D${variant:+ with colour} failed (exit $rc), skipped" >&2
+      fi
+    done
   done
 done
 
