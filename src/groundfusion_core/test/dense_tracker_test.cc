@@ -53,12 +53,22 @@ void expectPoseNear(const SE3& est, const SE3& truth, double max_t_m, double max
 // accumulates, and the base the refinements' tests switch on one by one.
 DenseTrackerConfig plainPhotometric() { return test::plainPhotometricTracker(); }
 
+// The room seen from a reference pose, and the exact prediction's pyramid
+// there: the reference of the tests that track known motions.
+struct ExactRoom {
+  PinholeCamera cam;
+  SyntheticScene scene = SyntheticScene::room();
+  SE3 T_W_R = poseFrom({0.1, -0.1, 0.2}, {0.02, -0.05, 0.01});
+  std::vector<PredictionLevel> pyr =
+      buildPredictionPyramid(exactPrediction(scene.render(cam, T_W_R, 0.0), cam, T_W_R), 3);
+};
+
 TEST(DenseTrackerTest, RecoversKnownMotionAgainstExactPrediction) {
-  const PinholeCamera cam;
-  const SyntheticScene scene = SyntheticScene::room();
-  const SE3 T_W_R = poseFrom({0.1, -0.1, 0.2}, {0.02, -0.05, 0.01});
-  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0);
-  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  const ExactRoom room;
+  const PinholeCamera& cam = room.cam;
+  const SyntheticScene& scene = room.scene;
+  const SE3& T_W_R = room.T_W_R;
+  const std::vector<PredictionLevel>& pyr = room.pyr;
   DenseTracker tracker{DenseTrackerConfig()};
   for (const Motion& m : testMotions()) {
     const SE3 T_W_C = T_W_R * poseFrom(m.t, m.w);
@@ -97,21 +107,17 @@ TEST(DenseTrackerTest, RecoversKnownMotionFrameToModel) {
 // thresholds (fewer iterations there), and the finest level still lands on
 // the motion.
 TEST(DenseTrackerTest, CoarseLevelsConvergeAtTheirOwnScale) {
-  const PinholeCamera cam;
-  const SyntheticScene scene = SyntheticScene::room();
-  const SE3 T_W_R = poseFrom({0.1, -0.1, 0.2}, {0.02, -0.05, 0.01});
-  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0);
-  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  const ExactRoom room;
   DenseTrackerConfig fine, scaled;
   fine.iterations_per_level = scaled.iterations_per_level = {10, 10, 20};
   fine.convergence_level_scale = 1.0;
   scaled.convergence_level_scale = 4.0;
   int coarse_fine = 0, coarse_scaled = 0;
   for (const Motion& m : testMotions()) {
-    const SE3 T_W_C = T_W_R * poseFrom(m.t, m.w);
-    const TrackingFrame cur = trackingFrame(scene.render(cam, T_W_C, 1.0), cam, 3);
-    const TrackingResult a = DenseTracker(fine).track(cur, pyr, T_W_R, T_W_R);
-    const TrackingResult b = DenseTracker(scaled).track(cur, pyr, T_W_R, T_W_R);
+    const SE3 T_W_C = room.T_W_R * poseFrom(m.t, m.w);
+    const TrackingFrame cur = trackingFrame(room.scene.render(room.cam, T_W_C, 1.0), room.cam, 3);
+    const TrackingResult a = DenseTracker(fine).track(cur, room.pyr, room.T_W_R, room.T_W_R);
+    const TrackingResult b = DenseTracker(scaled).track(cur, room.pyr, room.T_W_R, room.T_W_R);
     ASSERT_TRUE(a.ok() && b.ok()) << a.message << " / " << b.message;
     expectPoseNear(b.T_W_C, T_W_C, 1e-3, 0.1);
     coarse_fine += a.health.iterations[1] + a.health.iterations[2];
@@ -467,11 +473,11 @@ TEST(DenseTrackerTest, NormalEquationsMatchAStraightforwardAccumulation) {
 }
 
 TEST(DenseTrackerTest, Level0StrideTwoStillRecoversKnownMotion) {
-  const PinholeCamera cam;
-  const SyntheticScene scene = SyntheticScene::room();
-  const SE3 T_W_R = poseFrom({0.1, -0.1, 0.2}, {0.02, -0.05, 0.01});
-  const RgbdFrame ref = scene.render(cam, T_W_R, 0.0);
-  const auto pyr = buildPredictionPyramid(exactPrediction(ref, cam, T_W_R), 3);
+  const ExactRoom room;
+  const PinholeCamera& cam = room.cam;
+  const SyntheticScene& scene = room.scene;
+  const SE3& T_W_R = room.T_W_R;
+  const std::vector<PredictionLevel>& pyr = room.pyr;
   DenseTrackerConfig c;
   c.level0_stride = 2;
   c.level0_final_full = false;  // every level-0 iteration strided
