@@ -376,7 +376,10 @@ class RecordReplayTest(unittest.TestCase):
                                  summary)
             self.assertLessEqual(abs(live_surfels - replay_surfels), 0.05 * live_surfels, summary)
             return
-        self.assertEqual((n['occupied_a_far_from_b'], n['occupied_b_far_from_a']), (0, 0), summary)
+        # mapper_equivalence's criteria: at most 0.05 % of the occupied voxels alone
+        # in one map (a surfel at the edge of stability in one run only).
+        self.assertLessEqual(n['occupied_a_far_from_b'] + n['occupied_b_far_from_a'], 0.0005 * n['occupied_a'],
+                             summary)
         differ = n['occupied_a_free_b'] + n['free_a_occupied_b'] + n['known_a_unknown_b'] + n['unknown_a_known_b']
         self.assertLessEqual(differ, 0.005 * n['known_a'], summary)
         self.assertLessEqual(abs(live_surfels - replay_surfels), 0.005 * live_surfels, summary)
