@@ -5,6 +5,7 @@
 #include <pluginlib/class_list_macros.hpp>
 
 #include <boost/bind/bind.hpp>
+#include <limits>
 
 #include "groundfusion_core/camera/rgbd_frame.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
@@ -360,7 +361,10 @@ void SlamNodelet::processFrame(const PendingFrame& f) {
   status_.arrival_delay_s = (f.arrived_ros - stamp).toSec();
   status_.queue_wait_s = (ros::WallTime::now() - f.arrived).toSec();
   gf::MapperInput in;
-  in.clock_s = ros::Time::now().toSec();
+  // With use_sim_time the clock reads 0 until the first /clock message: unknown,
+  // so no frame can be judged to come from the future yet.
+  const ros::Time now = ros::Time::now();
+  in.clock_s = now.isZero() ? std::numeric_limits<double>::quiet_NaN() : now.toSec();
   std::string why;
   in.update_map = mapper_->shouldUpdateMap(status_.queue_wait_s);
   if (!prepareFrame(f, &in, &why)) {
