@@ -13,6 +13,7 @@ pipeline:
   min_valid_pixels: 2000        # frames with less valid depth are rejected
   normal_level: 1               # finer levels' normals from this pyramid level (0 = own)
   fusion_level: 1               # fuse this pyramid level (1: 2x2-averaged raw depth, 4x fewer surfels; 0: every pixel)
+  prediction_level: 1           # render the prediction at this level (1: 320x240, ~3x cheaper; the index for fusion stays 640x480)
 
 tracker:
   num_levels: 3                 # 640x480, 320x240, 160x120

@@ -291,6 +291,37 @@ TEST(DenseTrackerTest, EmptyOrMismatchedReferenceIsReportedNotThrown) {
       << toString(r.status);
 }
 
+// A reference rendered at half resolution (prediction_level 1): the finest
+// level of the frame is aligned against the 320x240 level, and the motions
+// are recovered as against the full-resolution reference. A reference level
+// whose size is no power-of-two fraction of the frame's is refused.
+TEST(DenseTrackerTest, FinestLevelTracksAgainstAHalfResolutionReference) {
+  const ExactRoom room;
+  const PinholeCamera half_cam = room.cam.level(1);
+  ModelPrediction half =
+      exactPrediction(room.scene.render(half_cam, room.T_W_R, 0.0), half_cam, room.T_W_R);
+  half.camera = room.cam;
+  half.render_level = 1;
+  const std::vector<PredictionLevel> pyr = buildPredictionPyramid(half, 3);
+  ASSERT_EQ(pyr[0].vertices.cols, half_cam.width);
+  DenseTracker tracker{DenseTrackerConfig()};
+  for (const Motion& m : testMotions()) {
+    const SE3 T_W_C = room.T_W_R * poseFrom(m.t, m.w);
+    const TrackingFrame cur = trackingFrame(room.scene.render(room.cam, T_W_C, 1.0), room.cam, 3);
+    const TrackingResult r = tracker.track(cur, pyr, room.T_W_R, room.T_W_R);
+    ASSERT_TRUE(r.ok()) << r.message;
+    expectPoseNear(r.T_W_C, T_W_C, 1e-3, 0.1);
+    EXPECT_GT(r.health.icp_inlier_ratio, 0.5);
+  }
+  std::vector<PredictionLevel> odd = room.pyr;
+  cv::Mat cropped = odd[0].vertices(cv::Rect(0, 0, 600, 480));
+  odd[0].vertices = cropped;
+  const TrackingFrame cur = trackingFrame(room.scene.render(room.cam, room.T_W_R, 1.0), room.cam, 3);
+  const TrackingResult r = tracker.track(cur, odd, room.T_W_R, room.T_W_R);
+  EXPECT_EQ(r.status, TrackingStatus::kNoPrediction);
+  EXPECT_NE(r.message.find("reference level 0 is 600x480"), std::string::npos) << r.message;
+}
+
 // Straightforward reference of the tracker's normal equations at T_R_C: the
 // same per-pixel terms (float), accumulated one by one in double.
 struct ReferenceSystem {

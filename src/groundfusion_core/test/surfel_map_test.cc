@@ -338,6 +338,55 @@ TEST(SurfelMapTest, HalfResolutionFusionPredictsFullResolutionWithoutHoles) {
   expectConsistentPrediction(view, map);
 }
 
+// prediction_level 1: the surface images rendered at 320x240 from the map
+// fused at 320x240 (one centre per pixel there), the index image for fusion
+// still at 640x480 and that of the full-resolution rendering.
+TEST(SurfelMapTest, HalfResolutionRenderingKeepsTheFullResolutionIndex) {
+  const PinholeCamera cam;
+  const double sa = 0.001, sb = 0.0015;
+  const SurfelMap map = fuseRoom(cam, 1, sa, sb, roomPath);
+  const SE3 T_W_V = roomPath(0.45);
+  const ModelPrediction full = map.predict(cam, T_W_V);
+  const ModelPrediction half = map.predict(cam, T_W_V, 1);
+  const PinholeCamera hc = cam.level(1);
+  EXPECT_EQ(half.render_level, 1);
+  EXPECT_EQ(half.renderCamera().width, hc.width);
+  for (const cv::Mat* m : {&half.vertices, &half.normals, &half.intensity, &half.depth}) {
+    EXPECT_EQ(m->size(), cv::Size(hc.width, hc.height));
+  }
+  ASSERT_EQ(half.index.size(), full.index.size());
+  // The index: the same centres (the full-resolution rendering also leaves
+  // out unstable centres floating alone in front of a surface).
+  int set = 0, differ = 0;
+  for (int y = 0; y < cam.height; ++y) {
+    for (int x = 0; x < cam.width; ++x) {
+      const int a = full.index.at<int32_t>(y, x), b = half.index.at<int32_t>(y, x);
+      if (a >= 0) ++set;
+      if (a >= 0 && a != b) ++differ;
+    }
+  }
+  EXPECT_GT(set, cam.width * cam.height / 8);
+  EXPECT_EQ(differ, 0);
+  // The surface at half resolution: no holes, within the noise, as the
+  // full-resolution rendering is at its pixels.
+  const PredictionCheck r = checkPrediction(map, SyntheticScene::room(), hc, hc, T_W_V, half, sa, sb);
+  EXPECT_EQ(r.holes, 0);
+  EXPECT_GT(r.covered, r.truth * 0.999);
+  EXPECT_EQ(r.bad, 0);
+  EXPECT_LT(r.rms_ratio, 0.3);
+  EXPECT_NEAR(half.validFraction(), full.validFraction(), 0.01);
+  expectConsistentPrediction(half, map);
+  // Its pyramid serves the tracker's finest level with the rendered level.
+  const std::vector<PredictionLevel> pyr = buildPredictionPyramid(half, 3);
+  ASSERT_EQ(pyr.size(), 3u);
+  EXPECT_EQ(pyr[0].vertices.data, pyr[1].vertices.data);
+  EXPECT_EQ(pyr[0].camera.width, hc.width);
+  EXPECT_EQ(pyr[2].vertices.cols, cam.level(2).width);
+  EXPECT_THROW(buildPredictionPyramid(half, 1), std::invalid_argument);
+  EXPECT_THROW(map.predict(cam, T_W_V, 4), std::invalid_argument);
+  EXPECT_THROW(map.predict(cam, T_W_V, -1), std::invalid_argument);
+}
+
 // The horizontal shift (pixels) of the predicted intensity against the true
 // image at T_W_V: the least-squares d of I_pred(u) = I_true(u + d), over the
 // pixels the prediction covers with both neighbours on the same surface.

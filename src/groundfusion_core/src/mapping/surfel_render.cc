@@ -40,6 +40,8 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "groundfusion_core/mapping/surfel_map.h"
 
@@ -101,6 +103,7 @@ struct DiscGrid {
   float noise_a = 0.0f, noise_b = 0.0f;  // depth noise model (SurfelMapConfig)
   float band_sigmas = 0.0f;              // render_surface_sigmas
   bool blend = true;                     // blend_colour
+  bool write_index = true;               // the index image is at this grid's resolution
   // Grid index of pixel (0, v).
   size_t rowBase(int v) const { return static_cast<size_t>(v + P) * W + P; }
 };
@@ -377,11 +380,11 @@ struct RowBuffers {
   cv::Vec3f* N = pred->normals.ptr<cv::Vec3f>(v);
   float* I = pred->intensity.ptr<float>(v);
   float* D = pred->depth.ptr<float>(v);
-  int32_t* X = pred->index.ptr<int32_t>(v);
+  int32_t* X = g.write_index ? pred->index.ptr<int32_t>(v) : nullptr;
   const int32_t* idx0 = g.index + base;
   int valid = 0;
   for (int u = 0; u < w; ++u) {
-    X[u] = z0[u] < kInf ? idx0[u] : -1;
+    if (g.write_index) X[u] = z0[u] < kInf ? idx0[u] : -1;
     const float z = bzr[u];
     if (!(z < kInf)) {
       V[u] = cv::Vec3f(kNaN, kNaN, kNaN);
@@ -441,12 +444,24 @@ struct SurfelMap::RenderView {
   float c_stable;
   float band_sigmas;
   ViewFrustum frustum;  // of the image, depths [kMinZ, render_max_depth_m]
+  // The index image's pixels per pixel of this view along each axis (1: the
+  // index image is this view's; 2: this view is its half resolution), and
+  // the index image's size (render_scratch_.choice's).
+  int factor = 1;
+  int index_w = 0, index_h = 0;
 };
 
-ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C) const {
-  const int w = camera.width, h = camera.height;
+ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C,
+                                   int render_level) const {
+  if (render_level < 0 || render_level > 3) {
+    throw std::invalid_argument("SurfelMap::predict: render_level must be in [0, 3], got " +
+                                std::to_string(render_level));
+  }
+  const PinholeCamera rcam = camera.level(render_level);
+  const int w = rcam.width, h = rcam.height;
   ModelPrediction pred;
   pred.camera = camera;
+  pred.render_level = render_level;
   pred.T_W_C = T_W_C;
   pred.frame_index = last_frame_index_;
   pred.map_generation = generation_;
@@ -454,7 +469,7 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
   pred.normals.create(h, w, CV_32FC3);
   pred.intensity.create(h, w, CV_32FC1);
   pred.depth.create(h, w, CV_32FC1);
-  pred.index.create(h, w, CV_32SC1);
+  pred.index.create(camera.height, camera.width, CV_32SC1);
   if (active_.size() == 0) {
     pred.vertices.setTo(cv::Scalar(kNaN, kNaN, kNaN));
     pred.normals.setTo(cv::Scalar(kNaN, kNaN, kNaN));
@@ -463,13 +478,35 @@ ModelPrediction SurfelMap::predict(const PinholeCamera& camera, const SE3& T_W_C
     pred.index.setTo(-1);
     return pred;
   }
-  const RenderView view(camera, T_W_C, config_);
-  zBufferCentres(view);
+  // The centres are z-buffered at the index image's resolution; the discs
+  // are rendered at the surface images'.
+  const RenderView index_view(camera, T_W_C, config_);
+  RenderView view(rcam, T_W_C, config_);
+  view.factor = 1 << render_level;
+  view.index_w = camera.width;
+  view.index_h = camera.height;
+  zBufferCentres(index_view);
   pred.candidates = render_scratch_.list.size();
   layOutCentreGrid(view);
   dropFloatingCentres(view);
   pred.valid_pixels = renderDiscs(view, &pred);
+  if (view.factor > 1) writeIndex(&pred.index);
   return pred;
+}
+
+// The index image from the chosen centres of passes 1 and 2 (at its own
+// resolution, when the discs are rendered coarser).
+void SurfelMap::writeIndex(cv::Mat* index) const {
+  const uint64_t* cb = render_scratch_.choice.data();
+  const int w = index->cols, h = index->rows;
+#pragma omp parallel for schedule(static)
+  for (int v = 0; v < h; ++v) {
+    const uint64_t* row = cb + static_cast<size_t>(v) * w;
+    int32_t* X = index->ptr<int32_t>(v);
+    for (int u = 0; u < w; ++u) {
+      X[u] = row[u] == kEmpty ? -1 : static_cast<int32_t>(row[u] & 0xffffffffu);
+    }
+  }
 }
 
 // Passes 1 and 2: the most confident centre on each pixel's nearest surface,
@@ -598,12 +635,40 @@ void SurfelMap::layOutCentreGrid(const RenderView& view) const {
   const HotSurfel* hot = hot_.data();
   const float *red = active_.red.data(), *green = active_.green.data(),
               *blue = active_.blue.data();
+  const int f = view.factor, iw = view.index_w, ih = view.index_h;
+  // The chosen centre of a pixel covering f x f pixels of the index image:
+  // of those pixels' chosen centres, the most confident on the nearest
+  // surface (as pass 2 chooses among the centres of one pixel).
+  auto coarseKey = [&](int u, int v) {
+    uint64_t keys[64];
+    float zs[64];
+    int n = 0;
+    float zmin = kInf;
+    for (int y = v * f; y < std::min(ih, (v + 1) * f); ++y) {
+      for (int x = u * f; x < std::min(iw, (u + 1) * f); ++x) {
+        const uint64_t k = cb[static_cast<size_t>(y) * iw + x];
+        if (k == kEmpty) continue;
+        const float* p = hot[static_cast<uint32_t>(k & 0xffffffffu)].p;
+        const float z = R(2, 0) * p[0] + R(2, 1) * p[1] + R(2, 2) * p[2] + t(2);
+        keys[n] = k;
+        zs[n] = z;
+        zmin = std::min(zmin, z);
+        ++n;
+      }
+    }
+    uint64_t best = kEmpty;
+    const float cut = zmin + band(zmin);
+    for (int j = 0; j < n; ++j) {
+      if (zs[j] <= cut) best = std::min(best, keys[j]);
+    }
+    return best;
+  };
 #pragma omp parallel for schedule(dynamic, 8)
   for (int v = 0; v < h; ++v) {
     const size_t row = static_cast<size_t>(v) * w;
     const size_t grow = static_cast<size_t>(v + P) * W + P;
     for (int u = 0; u < w; ++u) {
-      const uint64_t key = cb[row + u];
+      const uint64_t key = f == 1 ? cb[row + u] : coarseKey(u, v);
       const size_t g = grow + u;
       if (key == kEmpty) {
         gz[g] = kInf;
@@ -725,6 +790,7 @@ int SurfelMap::renderDiscs(const RenderView& view, ModelPrediction* pred) const 
   g.noise_b = config_.depth_noise_b_per_m;
   g.band_sigmas = view.band_sigmas;
   g.blend = config_.blend_colour;
+  g.write_index = view.factor == 1;
   int valid = 0;
 #pragma omp parallel reduction(+ : valid)
   {

@@ -16,6 +16,7 @@ void readPipelineKeys(ConfigReader& r, VisualFrontEndConfig* c) {
   r.get("min_valid_pixels", &c->min_valid_pixels);
   r.get("normal_level", &c->normal_level);
   r.get("fusion_level", &c->fusion_level);
+  r.get("prediction_level", &c->prediction_level);
 }
 
 VisualFrontEndConfig readAll(ConfigReader r, const VisualFrontEndConfig& defaults) {

@@ -55,6 +55,10 @@ void VisualFrontEndConfig::validate() const {
   if (fusion_level < 0 || fusion_level >= tracker.num_levels) {
     fail("fusion_level must be in [0, num_levels - 1]");
   }
+  if (prediction_level < 0 || prediction_level >= tracker.num_levels || prediction_level > 3) {
+    fail("prediction_level must be in [0, min(num_levels - 1, 3)], got " +
+         std::to_string(prediction_level));
+  }
   const int coarse = 1 << (tracker.num_levels - 1);
   if (camera.width / coarse < 8 || camera.height / coarse < 8) {
     fail("camera too small for " + std::to_string(tracker.num_levels) + " pyramid levels");
@@ -238,8 +242,8 @@ bool VisualFrontEnd::trackFrame(const PreprocessedFrame& pre, TrackingHook* hook
   res->tracked = true;
   res->reference_coverage =
       reference_.empty() ? 0.0
-                         : std::min(1.0, static_cast<double>(prediction_.valid_pixels) /
-                                             std::max(1, pre.valid_pixels));
+                         : std::min(1.0, prediction_.validFraction() * config_.camera.width *
+                                             config_.camera.height / std::max(1, pre.valid_pixels));
   if (reference_.empty()) {
     res->tracking.status = TrackingStatus::kNoPrediction;
     res->tracking.message = "the map predicts nothing at the reference pose";
@@ -282,7 +286,7 @@ void VisualFrontEnd::fuseFrame(const RgbdFrame& frame, const PreprocessedFrame& 
 }
 
 void VisualFrontEnd::renderPrediction(const SE3& T_W_C, int frame_index) {
-  prediction_ = map_.predict(config_.camera, T_W_C);
+  prediction_ = map_.predict(config_.camera, T_W_C, config_.prediction_level);
   prediction_.frame_index = frame_index;
   reference_ = prediction_.empty()
                    ? std::vector<PredictionLevel>()

@@ -172,19 +172,26 @@ void downsampleNormalsIntensity(const cv::Mat& normals, const cv::Mat& intensity
 std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& prediction,
                                                     int levels) {
   if (levels < 1) throw std::invalid_argument("buildPredictionPyramid: levels must be >= 1");
-  const cv::Size size(prediction.camera.width, prediction.camera.height);
+  const int r = prediction.render_level;
+  if (r < 0 || r >= levels) {
+    throw std::invalid_argument("buildPredictionPyramid: render_level " + std::to_string(r) +
+                                " must be in [0, levels - 1] (levels " + std::to_string(levels) +
+                                ")");
+  }
+  const PinholeCamera rcam = prediction.renderCamera();
+  const cv::Size size(rcam.width, rcam.height);
   require(prediction.vertices, CV_32FC3, size, "vertices");
   require(prediction.normals, CV_32FC3, size, "normals");
   require(prediction.intensity, CV_32FC1, size, "intensity");
   require(prediction.depth, CV_32FC1, size, "depth");
 
   std::vector<PredictionLevel> pyr(levels);
-  pyr[0].camera = prediction.camera;
-  pyr[0].vertices = prediction.vertices;
-  pyr[0].normals = prediction.normals;
-  pyr[0].intensity = prediction.intensity;
+  pyr[r].camera = rcam;
+  pyr[r].vertices = prediction.vertices;
+  pyr[r].normals = prediction.normals;
+  pyr[r].intensity = prediction.intensity;
   cv::Mat depth = prediction.depth;
-  for (int l = 1; l < levels; ++l) {
+  for (int l = r + 1; l < levels; ++l) {
     PredictionLevel& lv = pyr[l];
     lv.camera = prediction.camera.level(l);
     cv::Mat coarse = downsampleDepth(depth);
@@ -193,9 +200,11 @@ std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& predi
                                &lv.intensity, &lv.vertices);
     depth = coarse;
   }
-  for (auto& lv : pyr) {
+  for (int l = r; l < levels; ++l) {
+    PredictionLevel& lv = pyr[l];
     computeGradients(lv.intensity, lv.vertices, &lv.grad_x, &lv.grad_y, &lv.photometric);
   }
+  for (int l = 0; l < r; ++l) pyr[l] = pyr[r];  // shares the rendered level's images
   return pyr;
 }
 

@@ -290,8 +290,14 @@ void SlamSystem::updateSources(const RgbdFrame& frame, const VisualFrameResult& 
         if (monitor_.disagree(obs.visual_motion, obs.odometry_motion)) {
           // The pose the odometry gives this frame from the reference, judged alike.
           const SE3 T_R_odo = observableOdometryPose(T_R_vis, in.T_odo, h.eigenvalues, h.eigenvectors, ratio);
-          obs.evidence = compareMotions(in.reference_depth, frame.depth, config_.front_end.camera, T_R_vis, T_R_odo,
-                                        config_.sources);
+          // At the prediction's resolution, with as many samples as at full.
+          const int level = in.reference_level;
+          cv::Mat depth = frame.depth;
+          for (int l = 0; l < level; ++l) depth = downsampleDepth(depth);
+          SourceMonitorConfig sources = config_.sources;
+          sources.pixel_stride = std::max(1, sources.pixel_stride >> level);
+          obs.evidence = compareMotions(in.reference_depth, depth, config_.front_end.camera.level(level), T_R_vis,
+                                        T_R_odo, sources);
         }
       }
     }
@@ -436,6 +442,7 @@ SlamFrameResult SlamSystem::processFrame(const RgbdFrame& frame, bool update_map
   if (!first && mode == FusionMode::kAdaptive && config_.sources.enabled) {
     // The prediction is re-rendered in place by process(): its depth is kept.
     sources.reference_depth = front_end_->lastPrediction().depth.clone();
+    sources.reference_level = front_end_->lastPrediction().render_level;
   }
   SE3& T_odo = sources.T_odo;
   const bool have_odo = setOdometryTarget(frame, first, &T_odo, &sources.odometry_known, &out);

@@ -363,6 +363,38 @@ inline void robust(bool huber, float delta, float r, float* w, float* rho) {
 
 inline bool validVertex(const cv::Vec3f& v) { return !std::isnan(v[2]); }
 
+// The reference's vertex and normal bilinearly interpolated at pixel (u, v)
+// where its 2x2 footprint lies on one surface (every vertex and normal
+// valid, depths within 5 mm + 3 sigma of the nearest pixel's); else *rv and
+// *rn (the nearest pixel's) are kept.
+inline void interpolateReference(const PredictionLevel& ref, float u, float v, float noise_a,
+                                 float noise_b, cv::Vec3f* rv, cv::Vec3f* rn) {
+  const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(v));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= ref.vertices.cols || y0 + 1 >= ref.vertices.rows) return;
+  const cv::Vec3f* V0 = ref.vertices.ptr<cv::Vec3f>(y0) + x0;
+  const cv::Vec3f* V1 = ref.vertices.ptr<cv::Vec3f>(y0 + 1) + x0;
+  const cv::Vec3f* N0 = ref.normals.ptr<cv::Vec3f>(y0) + x0;
+  const cv::Vec3f* N1 = ref.normals.ptr<cv::Vec3f>(y0 + 1) + x0;
+  const float z = (*rv)[2], dz = z - 0.4f;
+  const float tol = 0.005f + 3.0f * (noise_a + noise_b * dz * dz);
+  const cv::Vec3f* vs[4] = {V0, V0 + 1, V1, V1 + 1};
+  const cv::Vec3f* ns[4] = {N0, N0 + 1, N1, N1 + 1};
+  for (int k = 0; k < 4; ++k) {
+    if (!(std::fabs((*vs[k])[2] - z) <= tol) || std::isnan((*ns[k])[2])) return;
+  }
+  const float ax = u - x0, ay = v - y0;
+  const float w[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+  cv::Vec3f pv(0, 0, 0), pn(0, 0, 0);
+  for (int k = 0; k < 4; ++k) {
+    pv += w[k] * *vs[k];
+    pn += w[k] * *ns[k];
+  }
+  const float len = std::sqrt(pn.dot(pn));
+  if (!(len > 1e-3f)) return;
+  *rv = pv;
+  *rn = pn * (1.0f / len);
+}
+
 // Valid current pixels at level 0 on the grid of the given stride.
 int evaluatedValidPixels(const TrackingFrame& frame, int stride) {
   if (stride == 1) return frame.valid_pixels;
@@ -498,9 +530,15 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
   const float noise_b = static_cast<float>(config_.depth_noise_b_per_m);
   const float sigma_1m = noise_a + noise_b * 0.36f;
   const float gain = static_cast<float>(solve.gain), bias = static_cast<float>(solve.bias);
-  const float gscale = static_cast<float>(config_.rgb_gradient_scale * (1 << level));
+  // rgb_gradient_scale is per pixel at the finest level: the reference's
+  // pixels are (finest width / its width) of those.
+  const float gscale = static_cast<float>(config_.rgb_gradient_scale *
+                                          (static_cast<double>(frame.vertices[0].cols) / rw));
   const float gscale2 = gscale * gscale;
   const bool use_mask = !mask.empty();
+  // A reference coarser than the frame's level (a prediction rendered at
+  // half resolution): its surface interpolated at the warped point.
+  const bool coarse_ref = rw < cur_v.cols;
 
   // Rows are summed in fixed blocks handed out dynamically (the valid pixels
   // are unevenly spread over the image: a static split leaves one thread
@@ -535,12 +573,13 @@ DenseTracker::System DenseTracker::buildSystem(const TrackingFrame& frame,
           const float u = fx * p.x() * iz + cx, v = fy * p.y() * iz + cy;
           if (!(u > -0.5f && v > -0.5f && u < rw - 0.5f && v < rh - 0.5f)) continue;
           const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
-          const cv::Vec3f& rv = ref.vertices.at<cv::Vec3f>(vi, ui);
+          cv::Vec3f rv = ref.vertices.at<cv::Vec3f>(vi, ui);
           if (!validVertex(rv)) continue;
+          cv::Vec3f rn = ref.normals.at<cv::Vec3f>(vi, ui);
+          if (coarse_ref) interpolateReference(ref, u, v, noise_a, noise_b, &rv, &rn);
           // Point-to-plane ICP.
           const cv::Vec3f& nc = N[x];
           if (validVertex(nc)) {
-            const cv::Vec3f& rn = ref.normals.at<cv::Vec3f>(vi, ui);
             const Eigen::Vector3f n(rn[0], rn[1], rn[2]);
             const Eigen::Vector3f d = p - Eigen::Vector3f(rv[0], rv[1], rv[2]);
             const Eigen::Vector3f nc_r = R * Eigen::Vector3f(nc[0], nc[1], nc[2]);
@@ -665,8 +704,18 @@ std::string levelMismatch(const TrackingFrame& frame, const std::vector<Predicti
            std::to_string(frame.vertices.size()) + ", tracker needs " + std::to_string(levels);
   }
   for (int l = 0; l < levels; ++l) {
-    if (reference[l].vertices.size() != frame.vertices[l].size()) {
-      return "reference level " + std::to_string(l) + " size differs from the frame's";
+    // The reference level may be the frame's level or coarser by a power of
+    // two (a prediction rendered at half resolution serves the finest level).
+    const cv::Size rs = reference[l].vertices.size(), fs = frame.vertices[l].size();
+    bool ok = rs == fs;
+    for (int f = 2; !ok && f <= 8; f *= 2) ok = rs.width * f == fs.width && rs.height * f == fs.height;
+    if (!ok || rs.area() == 0) {
+      return "reference level " + std::to_string(l) + " is " + std::to_string(rs.width) + "x" +
+             std::to_string(rs.height) + ", the frame's " + std::to_string(fs.width) + "x" +
+             std::to_string(fs.height) + " (must be the same or coarser by 2, 4 or 8)";
+    }
+    if (reference[l].camera.width != rs.width || reference[l].camera.height != rs.height) {
+      return "reference level " + std::to_string(l) + "'s camera is not its images' size";
     }
   }
   return "";

@@ -218,8 +218,14 @@ class SurfelMap {
                    int frame_index, const ModelPrediction* association,
                    float confidence_scale = 1.0f);
 
-  /// Renders the active surfels into `camera` at T_W_C (see the class comment).
-  ModelPrediction predict(const PinholeCamera& camera, const SE3& T_W_C) const;
+  /// Renders the active surfels into `camera` at T_W_C (see the class
+  /// comment). With render_level > 0 the surface images (vertices, normals,
+  /// intensity, depth) are rendered at camera.level(render_level), a quarter
+  /// of the pixels per level, while the index image for fusion's association
+  /// stays at `camera`'s resolution. Throws std::invalid_argument for a
+  /// render_level outside [0, 3].
+  ModelPrediction predict(const PinholeCamera& camera, const SE3& T_W_C,
+                          int render_level = 0) const;
 
   /// Moves surfels anchored to the frames in `corrected_T_W_C` (frame index ->
   /// new pose) by new * old^-1, and records the new poses. With
@@ -302,6 +308,8 @@ class SurfelMap {
   // Pass 3: the discs covering each pixel; writes the images, returns the
   // pixels with a surface.
   int renderDiscs(const RenderView& view, ModelPrediction* pred) const;
+  // The index image from passes 1 and 2 (render_level > 0).
+  void writeIndex(cv::Mat* index) const;
 
   // Scratch of predict(), kept between calls to avoid reallocation.
   struct RenderScratch {

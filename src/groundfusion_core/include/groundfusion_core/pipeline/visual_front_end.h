@@ -52,6 +52,12 @@ struct VisualFrontEndConfig {
   /// 4 times fewer surfels, fusion and map upkeep are ~4 times cheaper, and
   /// the prediction is still rendered at the camera's full resolution.
   int fusion_level = 1;
+  /// Pyramid level the map's prediction is rendered at (its surface images;
+  /// the index image for fusion stays at full resolution): 0 renders every
+  /// pixel of the camera; 1 renders a quarter of them (the surfels fused at
+  /// fusion_level 1 are ~2 px apart at full resolution, one per pixel at
+  /// half), and the tracker's finest level is aligned against it.
+  int prediction_level = 1;
 
   /// Throws std::invalid_argument naming the first bad field (including the
   /// tracker's, the map's and the camera's).

@@ -47,27 +47,41 @@ struct ModelPrediction {
   /// Map generation the index image refers to (SurfelMap::generation()); the
   /// surfel indices are valid only while the map is still at this generation.
   uint64_t map_generation = 0;
-  cv::Mat vertices;       // CV_32FC3
-  cv::Mat normals;        // CV_32FC3
-  cv::Mat intensity;      // CV_32FC1 [0, 1]
-  cv::Mat depth;          // CV_32FC1 metres, 0 = no surface
-  /// CV_32SC1 active-surfel index of the surfel whose centre projects to the
-  /// pixel (point rendering, for fusion's data association; of several on the
-  /// nearest surface the most confident), -1 = none.
+  /// Pyramid level of `camera` that the surface images (vertices, normals,
+  /// intensity, depth) were rendered at: 0 = full resolution, 1 = half
+  /// (renderCamera()). The index image is always at `camera`'s resolution.
+  int render_level = 0;
+  cv::Mat vertices;       // CV_32FC3, renderCamera()'s size
+  cv::Mat normals;        // CV_32FC3, renderCamera()'s size
+  cv::Mat intensity;      // CV_32FC1 [0, 1], renderCamera()'s size
+  cv::Mat depth;          // CV_32FC1 metres, 0 = no surface, renderCamera()'s size
+  /// CV_32SC1 at `camera`'s resolution: active-surfel index of the surfel
+  /// whose centre projects to the pixel (point rendering, for fusion's data
+  /// association; of several on the nearest surface the most confident),
+  /// -1 = none.
   cv::Mat index;
-  int valid_pixels = 0;   // pixels with a predicted surface
+  int valid_pixels = 0;   // pixels of the surface images with a predicted surface
   /// Surfels the renderer considered: those of the map's blocks in the view
   /// frustum (the cost of the prediction follows it, not the map's size).
   size_t candidates = 0;
 
   bool empty() const { return vertices.empty() || valid_pixels == 0; }
+  /// The camera of the surface images: camera.level(render_level).
+  PinholeCamera renderCamera() const { return camera.level(render_level); }
+  /// Fraction of the surface images' pixels with a predicted surface.
+  double validFraction() const {
+    return vertices.empty() ? 0.0 : static_cast<double>(valid_pixels) / vertices.total();
+  }
 };
 
-/// Builds `levels` reference levels (level 0 = full resolution) from a
-/// prediction: depth is downsampled edge-aware, normals averaged over valid
-/// 2x2 blocks and renormalised, intensity averaged over valid pixels, and the
-/// intensity gradients are central differences where both neighbours are
-/// valid. Throws std::invalid_argument if the prediction images are malformed.
+/// Builds `levels` reference levels (level l for the frame's pyramid level l,
+/// 0 = full resolution) from a prediction: depth is downsampled edge-aware,
+/// normals averaged over valid 2x2 blocks and renormalised, intensity
+/// averaged over valid pixels, and the intensity gradients are central
+/// differences where both neighbours are valid. The levels finer than the
+/// prediction's render_level are the rendered level itself (the same images,
+/// its camera): the tracker aligns the frame's finer level against it.
+/// Throws std::invalid_argument if the prediction images are malformed.
 std::vector<PredictionLevel> buildPredictionPyramid(const ModelPrediction& prediction,
                                                     int levels);
 

@@ -198,6 +198,7 @@ class SlamSystem {
   struct SourceInputs {
     SE3 T_W_R;             // the reference pose
     cv::Mat reference_depth;  // the map's prediction there (empty: none)
+    int reference_level = 0;  // its pyramid level (ModelPrediction::render_level)
     bool odometry_known = false;  // the odometry motion since the reference (even if distrusted)
     SE3 T_odo;             // camera motion reference -> frame
   };
