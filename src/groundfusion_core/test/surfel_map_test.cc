@@ -313,15 +313,24 @@ TEST(SurfelMapTest, PredictionMatchesDirectRenderingWithoutHoles) {
   expectConsistentPrediction(view, map);
 }
 
+// The room fused as the pipeline fuses it (fusion_level 1: the 2x2-downsampled
+// raw depth at 320x240), and a view between the fused poses.
+struct HalfFusedRoom {
+  PinholeCamera cam;
+  double sa = 0.001, sb = 0.0015;
+  SurfelMap map = fuseRoom(cam, 1, sa, sb, roomPath);
+  SE3 T_W_V = roomPath(0.45);
+};
+
 TEST(SurfelMapTest, HalfResolutionFusionPredictsFullResolutionWithoutHoles) {
-  // As the pipeline runs (fusion_level 1): the map fuses the 2x2-downsampled
-  // raw depth at 320x240 (surfels ~2 px apart at 640x480) and predict()
-  // renders at 640x480, where ~3 of 4 pixels have no centre of their own and
-  // are filled by the discs of their neighbours.
-  const PinholeCamera cam;
-  const double sa = 0.001, sb = 0.0015;
-  const SurfelMap map = fuseRoom(cam, 1, sa, sb, roomPath);
-  const SE3 T_W_V = roomPath(0.45);
+  // As the pipeline runs (fusion_level 1): the surfels are ~2 px apart at
+  // 640x480, and predict() renders at 640x480, where ~3 of 4 pixels have no
+  // centre of their own and are filled by the discs of their neighbours.
+  const HalfFusedRoom room;
+  const PinholeCamera& cam = room.cam;
+  const double sa = room.sa, sb = room.sb;
+  const SurfelMap& map = room.map;
+  const SE3& T_W_V = room.T_W_V;
   const ModelPrediction view = map.predict(cam, T_W_V);
   const PredictionCheck r =
       checkPrediction(map, SyntheticScene::room(), cam, cam.level(1), T_W_V, view, sa, sb);
@@ -342,12 +351,11 @@ TEST(SurfelMapTest, HalfResolutionFusionPredictsFullResolutionWithoutHoles) {
 // fused at 320x240 (one centre per pixel there), the index image for fusion
 // still at 640x480 and that of the full-resolution rendering.
 TEST(SurfelMapTest, HalfResolutionRenderingKeepsTheFullResolutionIndex) {
-  const PinholeCamera cam;
-  const double sa = 0.001, sb = 0.0015;
-  const SurfelMap map = fuseRoom(cam, 1, sa, sb, roomPath);
-  const SE3 T_W_V = roomPath(0.45);
-  const ModelPrediction full = map.predict(cam, T_W_V);
-  const ModelPrediction half = map.predict(cam, T_W_V, 1);
+  const HalfFusedRoom room;
+  const SurfelMap& map = room.map;
+  const PinholeCamera& cam = room.cam;
+  const ModelPrediction full = map.predict(cam, room.T_W_V);
+  const ModelPrediction half = map.predict(cam, room.T_W_V, 1);
   const PinholeCamera hc = cam.level(1);
   EXPECT_EQ(half.render_level, 1);
   EXPECT_EQ(half.renderCamera().width, hc.width);
@@ -369,7 +377,8 @@ TEST(SurfelMapTest, HalfResolutionRenderingKeepsTheFullResolutionIndex) {
   EXPECT_EQ(differ, 0);
   // The surface at half resolution: no holes, within the noise, as the
   // full-resolution rendering is at its pixels.
-  const PredictionCheck r = checkPrediction(map, SyntheticScene::room(), hc, hc, T_W_V, half, sa, sb);
+  const PredictionCheck r =
+      checkPrediction(map, SyntheticScene::room(), hc, hc, room.T_W_V, half, room.sa, room.sb);
   EXPECT_EQ(r.holes, 0);
   EXPECT_GT(r.covered, r.truth * 0.999);
   EXPECT_EQ(r.bad, 0);
@@ -383,8 +392,8 @@ TEST(SurfelMapTest, HalfResolutionRenderingKeepsTheFullResolutionIndex) {
   EXPECT_EQ(pyr[0].camera.width, hc.width);
   EXPECT_EQ(pyr[2].vertices.cols, cam.level(2).width);
   EXPECT_THROW(buildPredictionPyramid(half, 1), std::invalid_argument);
-  EXPECT_THROW(map.predict(cam, T_W_V, 4), std::invalid_argument);
-  EXPECT_THROW(map.predict(cam, T_W_V, -1), std::invalid_argument);
+  EXPECT_THROW(map.predict(cam, room.T_W_V, 4), std::invalid_argument);
+  EXPECT_THROW(map.predict(cam, room.T_W_V, -1), std::invalid_argument);
 }
 
 // The horizontal shift (pixels) of the predicted intensity against the true
