@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "groundfusion_core/camera/rgbd_frame.h"
+#include "groundfusion_core/mapper/process_memory.h"
 #include "groundfusion_core/odometry/camera_odometry.h"
 #include "groundfusion_ros/map_outputs.h"
 #include "groundfusion_ros_common/conversions.h"
@@ -68,6 +69,9 @@ bool SlamNodelet::configure() {
     return false;
   }
   NODELET_INFO("%s", effectiveParametersText("groundfusion SLAM nodelet", config_.effective).c_str());
+  // Process-wide (the manager's other nodelets too): each frame's images reuse
+  // the pages the previous frame freed instead of faulting in new ones.
+  NODELET_INFO("%s", gf::retainFreedFrameMemory().describe().c_str());
   for (const std::string& name : config_.unknown) {
     NODELET_WARN("%s", unknownParameterText(getPrivateNodeHandle().getNamespace(), name).c_str());
   }

@@ -3,6 +3,7 @@ gf_add_library(groundfusion_mapper
   keyframe_store.cc
   map_export.cc
   map_snapshot.cc
+  process_memory.cc
   mapper.cc)
 target_link_libraries(groundfusion_mapper PUBLIC groundfusion_system groundfusion_navmap groundfusion_mapping
   groundfusion_io)
@@ -17,3 +18,5 @@ gf_add_gtest(map_export_test ${PROJECT_SOURCE_DIR}/test/map_export_test.cc groun
   groundfusion_eval)
 # The fault suite (docs/reliability.md): each fault and bad input on the Mapper.
 gf_add_gtest(mapper_fault_test ${PROJECT_SOURCE_DIR}/test/mapper_fault_test.cc groundfusion_mapper)
+# The allocator settings the runtimes apply (a binary of its own: they are process-wide).
+gf_add_gtest(process_memory_test ${PROJECT_SOURCE_DIR}/test/process_memory_test.cc groundfusion_mapper)
