@@ -80,6 +80,52 @@ double reflectInto(double x, double bound) {
   return y <= 2.0 * bound ? y - bound : 3.0 * bound - y;
 }
 
+// Linear colour -> 8-bit encoded with the colour noise, per pixel from its
+// hash (the three channels from three 21-bit fields). The tables are read
+// through local pointers: the 8-bit stores may alias anything, and members
+// would be reloaded after every one.
+struct PixelEncoder {
+  const std::uint8_t* gamma8;  // linear * 4095 -> 8 bit (no noise)
+  const float* gamma;          // linear * 4095 -> encoded [0, 1]
+  const float* sigma;          // linear * 4095 -> noise sigma (encoded)
+  const float* normal;         // normalQuantileTable()
+  float gain[3];
+  bool noise;
+
+  inline void encode(const float* c, std::uint64_t h, std::uint8_t* out) const {
+    std::uint8_t o[3];
+    for (int ch = 0; ch < 3; ++ch) {
+      const float lin = std::min(1.0f, std::max(0.0f, c[ch] * gain[ch]));
+      const int idx = static_cast<int>(lin * 4095.0f + 0.5f);
+      if (!noise) {
+        o[ch] = gamma8[idx];
+        continue;
+      }
+      const float g = normal[(static_cast<std::uint32_t>(h >> (21 * ch + 8))) & (kNormalTableSize - 1)];
+      const float val = (gamma[idx] + sigma[idx] * g) * 255.0f + 0.5f;
+      o[ch] = static_cast<std::uint8_t>(val < 0.f ? 0.f : (val > 255.f ? 255.f : val));
+    }
+    out[0] = o[0];
+    out[1] = o[1];
+    out[2] = o[2];
+  }
+};
+
+PixelEncoder makeEncoder(const std::vector<std::uint8_t>& gamma8, const std::vector<float>& gamma,
+                         const std::vector<float>& sigma, float gain_r, float gain_g, float gain_b,
+                         bool noise) {
+  PixelEncoder e;
+  e.gamma8 = gamma8.data();
+  e.gamma = gamma.data();
+  e.sigma = sigma.data();
+  e.normal = normalQuantileTable();
+  e.gain[0] = gain_r;
+  e.gain[1] = gain_g;
+  e.gain[2] = gain_b;
+  e.noise = noise;
+  return e;
+}
+
 }  // namespace
 
 Renderer::Renderer(const Config& config) : config_(config) {
@@ -318,8 +364,8 @@ void Renderer::shade(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
   const float ifx = 1.0f / cam.fx, ify = 1.0f / cam.fy;
   const float cx = cam.cx, cy = cam.cy;
   const ColorNoiseConfig& cn = config_.color_noise;
-  const bool noise = cn.enabled;
   const float gain = cn.gain;
+  const PixelEncoder enc = makeEncoder(gamma_lut_, gamma_lut_f_, sigma_lut_, gain, gain, gain, cn.enabled);
   const std::uint64_t key = hashKey(config_.seed, kStreamColorNoise, frame_index);
   const Eigen::Vector3f bg = config_.background;
 
@@ -404,20 +450,7 @@ void Renderer::shade(const SceneMesh& mesh, const SE3& T_W_C, long frame_index,
         rgbf[3 * u + 2] = c[2];
         continue;
       }
-      const std::uint64_t h = pixelHash(key, static_cast<std::uint64_t>(v) * W + u);
-      for (int ch = 0; ch < 3; ++ch) {
-        const float lin = std::min(1.0f, std::max(0.0f, c[ch] * gain));
-        const int idx = static_cast<int>(lin * 4095.0f + 0.5f);
-        if (!noise) {
-          rgb8[3 * u + ch] = gamma_lut_[idx];
-          continue;
-        }
-        const float e = gamma_lut_f_[idx];
-        const float sigma = sigma_lut_[idx];
-        const float g = tableGaussian21(static_cast<std::uint32_t>(h >> (21 * ch)) & 0x1fffffu);
-        const float val = (e + sigma * g) * 255.0f + 0.5f;
-        rgb8[3 * u + ch] = static_cast<std::uint8_t>(val < 0.f ? 0.f : (val > 255.f ? 255.f : val));
-      }
+      enc.encode(c, pixelHash(key, static_cast<std::uint64_t>(v) * W + u), rgb8 + 3 * u);
     }
   }
 }
@@ -438,6 +471,8 @@ void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, cv::
   const Eigen::Matrix3f Rm = so3Exp(-half_angle).cast<float>();
   const bool blur = half_angle.norm() * cam.fx > 0.25;  // less than a quarter pixel: skip
   const ColorNoiseConfig& cn = config_.color_noise;
+  const float gain = static_cast<float>(cn.gain);
+  const PixelEncoder enc = makeEncoder(gamma_lut_, gamma_lut_f_, sigma_lut_, gain, gain, gain, cn.enabled);
   const std::uint64_t key = hashKey(config_.seed, kStreamColorNoise, frame_index);
   const float fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
 
@@ -484,20 +519,7 @@ void Renderer::motionBlur(const Eigen::Vector3d& omega_C, long frame_index, cv::
         lin_row[3 * u + 2] = c[2];
         continue;
       }
-      const std::uint64_t h = pixelHash(key, static_cast<std::uint64_t>(v) * W + u);
-      for (int ch = 0; ch < 3; ++ch) {
-        const float lin = std::min(1.0f, std::max(0.0f, c[ch] * static_cast<float>(cn.gain)));
-        const int idx = static_cast<int>(lin * 4095.0f + 0.5f);
-        if (!cn.enabled) {
-          rgb8[3 * u + ch] = gamma_lut_[idx];
-          continue;
-        }
-        const float e = gamma_lut_f_[idx];
-        const float sigma = sigma_lut_[idx];
-        const float g = tableGaussian21(static_cast<std::uint32_t>(h >> (21 * ch)) & 0x1fffffu);
-        const float val = (e + sigma * g) * 255.0f + 0.5f;
-        rgb8[3 * u + ch] = static_cast<std::uint8_t>(val < 0.f ? 0.f : (val > 255.f ? 255.f : val));
-      }
+      enc.encode(c, pixelHash(key, static_cast<std::uint64_t>(v) * W + u), rgb8 + 3 * u);
     }
   }
 }
@@ -624,10 +646,9 @@ void Renderer::colourSensor(const cv::Mat& linear, const Motion& motion, long fr
   const ColorNoiseConfig& cn = config_.color_noise;
   const ColourState& st = colour_state_;
   const double g = cn.gain * st.exposure_gain;
-  const float gain[3] = {static_cast<float>(g * st.red_gain), static_cast<float>(g),
-                         static_cast<float>(g * st.blue_gain)};
+  const PixelEncoder enc = makeEncoder(gamma_lut_, gamma_lut_f_, sigma_lut_, static_cast<float>(g * st.red_gain),
+                                       static_cast<float>(g), static_cast<float>(g * st.blue_gain), cn.enabled);
   const std::uint64_t key = hashKey(config_.seed, kStreamColorNoise, frame_index);
-  const bool noise = cn.enabled;
   std::vector<std::int64_t> row_sum(H, 0);
 
 #pragma omp parallel for schedule(static)
@@ -636,23 +657,9 @@ void Renderer::colourSensor(const cv::Mat& linear, const Motion& motion, long fr
     std::uint8_t* rgb8 = out->rgb.ptr<std::uint8_t>(v);
     std::int64_t sum = 0;
     for (int u = 0; u < W; ++u) {
-      const std::uint64_t h = pixelHash(key, static_cast<std::uint64_t>(v) * W + u);
-      for (int ch = 0; ch < 3; ++ch) {
-        const float lin = std::min(1.0f, std::max(0.0f, c[3 * u + ch] * gain[ch]));
-        const int idx = static_cast<int>(lin * 4095.0f + 0.5f);
-        std::uint8_t o;
-        if (!noise) {
-          o = gamma_lut_[idx];
-        } else {
-          const float e = gamma_lut_f_[idx];
-          const float sigma = sigma_lut_[idx];
-          const float gn = tableGaussian21(static_cast<std::uint32_t>(h >> (21 * ch)) & 0x1fffffu);
-          const float val = (e + sigma * gn) * 255.0f + 0.5f;
-          o = static_cast<std::uint8_t>(val < 0.f ? 0.f : (val > 255.f ? 255.f : val));
-        }
-        rgb8[3 * u + ch] = o;
-        sum += o;
-      }
+      std::uint8_t* o = rgb8 + 3 * u;
+      enc.encode(c + 3 * u, pixelHash(key, static_cast<std::uint64_t>(v) * W + u), o);
+      sum += o[0] + o[1] + o[2];
     }
     row_sum[v] = sum;
   }
