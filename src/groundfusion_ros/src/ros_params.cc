@@ -40,6 +40,7 @@ void readRosParams(ParamReader& r, SlamRosConfig* c) {
   r.get("map_dir", c->map_dir);
   r.get("save_before_reset", c->save_before_reset);
   r.get("mutating_services", c->mutating_services);
+  r.get("retain_freed_memory", c->retain_freed_memory);
 }
 
 void validateRosParams(const ParamReader& r, const SlamRosConfig& c) {

@@ -71,7 +71,7 @@ bool SlamNodelet::configure() {
   NODELET_INFO("%s", effectiveParametersText("groundfusion SLAM nodelet", config_.effective).c_str());
   // Process-wide (the manager's other nodelets too): each frame's images reuse
   // the pages the previous frame freed instead of faulting in new ones.
-  NODELET_INFO("%s", gf::retainFreedFrameMemory().describe().c_str());
+  if (config_.ros.retain_freed_memory) NODELET_INFO("%s", gf::retainFreedFrameMemory().describe().c_str());
   for (const std::string& name : config_.unknown) {
     NODELET_WARN("%s", unknownParameterText(getPrivateNodeHandle().getNamespace(), name).c_str());
   }

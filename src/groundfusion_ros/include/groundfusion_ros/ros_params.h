@@ -78,6 +78,10 @@ struct SlamRosConfig {
   // false: no ~reset, ~set_fusion_mode or dynamic_reconfigure (a robot on a
   // shared network; ROS 1 has no authentication). ~save_map stays, in map_dir.
   bool mutating_services = true;
+  // true: the process's allocator keeps what a frame frees for the next frame
+  // (retainFreedFrameMemory: no page faults for every frame's images); it acts on
+  // the whole manager process, read at start-up.
+  bool retain_freed_memory = true;
 };
 
 struct SlamNodeConfig {
