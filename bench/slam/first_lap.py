@@ -11,6 +11,8 @@ varies one setting a row against the shipped configuration:
     consistency_off    tracker.rgb_consistency_chi2 0
     weak_ratio_1e-2    fusion.weak_eigenvalue_ratio 1e-2 (1e-3 shipped)
     weak_ratio_1e-2_consistency_off   both
+    weak_ratio_1e-2_no_source_monitor, consistency_off_no_source_monitor
+    weak_ratio_1e-2_observable_3e-2   the monitor's observable band scaled with it
     tight              the tight mode
     no_bilateral_800, fusion_level_0_800, prediction_level_0_800, normal_level_0_800
                        the pipeline's depth filter off, or a stage at full
@@ -60,6 +62,11 @@ ROWS = {
     "weak_ratio_1e-2": ("adaptive", {}, {"fusion.weak_eigenvalue_ratio": "1.0e-2"}),
     "weak_ratio_1e-2_consistency_off": ("adaptive", {"rgb_consistency_chi2": "0.0"},
                                         {"fusion.weak_eigenvalue_ratio": "1.0e-2"}),
+    "weak_ratio_1e-2_no_source_monitor": ("adaptive", {}, {"fusion.weak_eigenvalue_ratio": "1.0e-2",
+                                                            "sources.enabled": "false"}),
+    "weak_ratio_1e-2_observable_3e-2": ("adaptive", {}, {"fusion.weak_eigenvalue_ratio": "1.0e-2",
+                                                          "sources.observable_eigenvalue_ratio": "3.0e-2"}),
+    "consistency_off_no_source_monitor": ("adaptive", {"rgb_consistency_chi2": "0.0"}, {"sources.enabled": "false"}),
     "tight": ("tight", {}, {}),
     # The pipeline's stages at full resolution, or the depth unfiltered (the first 800 frames).
     "no_bilateral_800": ("adaptive", {"bilateral_filter": "false"}, {}, 800),
