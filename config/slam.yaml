@@ -90,9 +90,10 @@ time_reset_confirm_frames: 3
 max_future_s: 1.0
 map_dir: ""
 save_before_reset: true
-# The process's allocator keeps the memory a frame frees for the next frame (no
-# page faults for every frame's images; the resident size stays at its peak).
-retain_freed_memory: true
+# true: the process's allocator keeps the memory a frame frees for the next frame
+# (fewer page faults for every frame's images), at the cost of resident memory:
+# each thread's arena may hold up to 256 MiB freed (bench/results/soak.md).
+retain_freed_memory: false
 
 # ROS 1 has no authentication: anyone who reaches the master can call the
 # services. false: no ~reset, ~set_fusion_mode or dynamic_reconfigure (~save_map

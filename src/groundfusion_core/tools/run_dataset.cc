@@ -41,7 +41,6 @@
 #include "groundfusion_core/io/trajectory_io.h"
 #include "groundfusion_core/io/tum_dataset.h"
 #include "groundfusion_core/mapper/mapper.h"
-#include "groundfusion_core/mapper/process_memory.h"
 #include "groundfusion_core/pipeline/config_yaml.h"
 
 namespace {
@@ -414,7 +413,6 @@ LensDistortion datasetDistortion(const TumDataset& ds) {
 }
 
 int run(const Options& o) {
-  retainFreedFrameMemory();  // the frames' images reuse the pages the previous frame freed
   const TumDataset ds = TumDataset::load(o.dataset, TumDatasetConfig());
   std::unique_ptr<Mapper> mapper = makeMapper(o, ds);
   Undistorter undistorter;

@@ -80,8 +80,10 @@ struct SlamRosConfig {
   bool mutating_services = true;
   // true: the process's allocator keeps what a frame frees for the next frame
   // (retainFreedFrameMemory: no page faults for every frame's images); it acts on
-  // the whole manager process, read at start-up.
-  bool retain_freed_memory = true;
+  // the whole manager process, read at start-up. Off by default: every thread's
+  // arena then holds up to the trim threshold of freed memory, and on a long
+  // drive the resident size grew by hundreds of MB (bench/results/soak.md).
+  bool retain_freed_memory = false;
 };
 
 struct SlamNodeConfig {
