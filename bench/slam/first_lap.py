@@ -46,6 +46,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from loop_closure import read_tum  # noqa: E402  (the TUM trajectory reader of loop_closure.py)
+
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DEVEL = os.path.join(REPO, "devel", "lib")
 RUN_DATASET = os.path.join(DEVEL, "groundfusion_core", "run_dataset")
@@ -172,24 +175,10 @@ def run_sensor_row(name, data, work, reuse):
         subprocess.run(cmd, check=True, stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ, OMP_NUM_THREADS="1"))
 
 
-def quat_to_R(q):
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def read_poses(path):
-    poses = {}
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        v = [float(x) for x in line.split()]
-        T = np.eye(4)
-        T[:3, :3] = quat_to_R(v[4:8])
-        T[:3, 3] = v[1:4]
-        poses[round(v[0], 4)] = T
-    return poses
+    """{stamp rounded to 0.1 ms: T} of a TUM trajectory."""
+    t, T = read_tum(path)
+    return {round(float(a), 4): M for a, M in zip(t, T)}
 
 
 def aligned_rmse(A, B, scale):
